@@ -25,7 +25,6 @@ Frames: body (the mesh's axes), ECI (`disturb.orbit`). Units SI: s, m, N, N m, N
 
 from __future__ import annotations
 
-import csv
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -38,7 +37,7 @@ from numpy.typing import NDArray
 from scipy.integrate import cumulative_trapezoid
 from scipy.spatial.transform import Rotation
 
-from . import laws
+from . import __version__, laws, table_files
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
 from .environment import Environment, atmosphere_state, free_stream, from_config
@@ -217,7 +216,7 @@ def simulate(
     if recording is not None:
         from . import viz
 
-        labels = {"altitude_km": np.array([e.altitude for e in envs]) / 1000.0, "shadow": st.shadow}
+        labels = {"altitude_km": np.array([e.altitude for e in envs]) / 1000.0, "sunlit_fraction": st.shadow}
         viz.record(sc, result, recording, color=color, steps=labels, times=times, name="disturb orbit")
 
     names = [*result.by_model, "total"]
@@ -238,15 +237,15 @@ def simulate(
     per_model = ("model", "time", "axis")
     data = {
         "position": (vec, r, "m", "spacecraft position, ECI"),
-        "velocity": (vec, v, "m/s", "inertial velocity, ECI"),
+        "velocity": (vec, v, "m s-1", "inertial velocity, ECI"),
         "altitude": ("time", np.array([e.altitude for e in envs]), "m", "altitude over the spherical Earth"),
-        "density": ("time", per_step("density"), "kg/m^3", "free-stream density"),
+        "density": ("time", per_step("density"), "kg m-3", "free-stream density"),
         "temperature": ("time", per_step("temperature"), "K", "free-stream kinetic temperature"),
-        "speed": ("time", st.speed, "m/s", "speed relative to the atmosphere"),
+        "speed": ("time", st.speed, "m s-1", "speed relative to the atmosphere"),
         "dynamic_pressure": ("time", per_step("dynamic_pressure"), "Pa", "rho v^2 / 2"),
-        "shadow": ("time", st.shadow, "1", f"fraction of the solar disc seen past the Earth ({o['eclipse']})"),
-        "solar_flux": ("time", np.array([e.solar_flux for e in envs]), "W/m^2", "solar flux at the spacecraft, eclipse included"),
-        "sun_distance": ("time", st.distance, "AU", "Earth-Sun distance"),
+        "sunlit_fraction": ("time", st.shadow, "1", f"fraction of the solar disc seen past the Earth ({o['eclipse']}): 1 in full Sun"),
+        "solar_flux": ("time", np.array([e.solar_flux for e in envs]), "W m-2", "solar flux at the spacecraft, eclipse included"),
+        "sun_distance": ("time", st.distance, "au", "Earth-Sun distance"),
         "flow_body": (vec, cases.flow, "1", "velocity relative to the air, body frame, unit"),
         "sun_body": (vec, cases.sun, "1", "spacecraft to Sun, body frame, unit"),
         "nadir_body": (vec, cases.nadir, "1", "spacecraft to Earth's centre, body frame, unit"),
@@ -268,6 +267,7 @@ def simulate(
     )
     ds.attrs = {
         "title": "disturb orbit: disturbance torques and accumulated angular momentum",
+        "tool": f"disturb {__version__}",
         "epoch": str(epoch.astype("datetime64[s]")),
         "attitude": law_name or type(law).__name__,
         "a_m": el.a, "e": el.e, "i_deg": np.degrees(el.i), "raan_deg": np.degrees(el.raan),
@@ -309,8 +309,7 @@ def summarise(ds: xr.Dataset) -> dict:
                 "cyclic_amplitude": (0.5 * (residual.max(axis=0) - residual.min(axis=0))).tolist(),
             }
         out["models"][str(m)] = entry
-    shadow = ds["shadow"].values
-    out["eclipse_fraction"] = float(np.mean(shadow < 1.0))
+    out["eclipse_fraction"] = float(np.mean(ds["sunlit_fraction"].values < 1.0))
     return out
 
 
@@ -336,42 +335,30 @@ def format_summary(summary: dict, ds: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
-def write(ds: xr.Dataset, path: str | Path) -> None:
-    """Write the dataset to NetCDF (.nc, h5netcdf) or CSV (.csv, one row per step), atomically."""
+def write(ds: xr.Dataset, path: str | Path) -> list[Path]:
+    """Write the dataset to CF NetCDF (.nc) or CSV (.csv, one row per step, sidecar PATH.json), atomically.
+
+    Returns the files written. In the NetCDF file `time` is "seconds since <epoch>" (xarray
+    decodes it into UTC datetimes), so the `utc` column of the CSV is left out there.
+    """
     path = Path(path)
     if not path.parent.is_dir():
         raise DisturbError(f"{path}: folder {path.parent} does not exist")
     if path.suffix == ".nc":
+        epoch = np.datetime_as_string(ds["utc"].values[0] - np.timedelta64(int(round(float(ds["time"][0]) * 1e9)), "ns"), unit="ms")
+        cf = ds.drop_vars("utc")
+        cf = cf.assign_coords(time=cf["time"].assign_attrs(units=f"seconds since {epoch.replace('T', ' ')}", calendar="standard",
+                                                           standard_name="time", axis="T"))
+        cf.attrs = {**cf.attrs, "history": f"{datetime.now(timezone.utc).isoformat(timespec='seconds')} written by {cf.attrs.get('tool', 'disturb')}"}
         with atomic_path(path) as tmp:
-            ds.to_netcdf(tmp, engine="h5netcdf")
-    elif path.suffix == ".csv":
-        with atomic_path(path) as tmp:
-            _write_csv(ds, tmp)
-    else:
-        raise DisturbError(f"--out {path}: expected a .nc or .csv file")
-
-
-def _write_csv(ds: xr.Dataset, path: Path) -> None:
-    """Wide CSV: `time [s]`, `utc`, then `name[_model][_axis] [unit]` per column."""
-    header, columns = ["time [s]", "utc"], [ds["time"].values, np.datetime_as_string(ds["utc"].values, unit="ms")]
-    for name, da in ds.data_vars.items():
-        unit = da.attrs["units"]
-        if da.dims == ("time",):
-            header.append(f"{name} [{unit}]")
-            columns.append(da.values)
-            continue
-        labels = ds["model"].values if "model" in da.dims else [None]
-        inner = "component" if "component" in da.dims else "axis"
-        for m in labels:
-            sub = da.sel(model=m) if m is not None else da
-            for c in ds[inner].values:
-                header.append(f"{name}{'_' + str(m) if m is not None else ''}_{c} [{unit}]")
-                columns.append(sub.sel({inner: c}).values)
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        for row in zip(*columns):
-            w.writerow([x if isinstance(x, str) else repr(float(x)) for x in row])
+            table_files.write_netcdf(cf, tmp)
+        return [path]
+    if path.suffix == ".csv":
+        meta = table_files.sidecar(path)
+        with atomic_path(meta) as tmp_meta, atomic_path(path) as tmp:
+            table_files.write_csv(ds, tmp, ["time"], tmp_meta)
+        return [path, meta]
+    raise DisturbError(f"--out {path}: expected a .nc or .csv file")
 
 
 def plot(ds: xr.Dataset, path: str | Path) -> None:
@@ -402,7 +389,7 @@ def plot(ds: xr.Dataset, path: str | Path) -> None:
             ax.plot(minutes, values[:, k], label=c)
         ax.set_ylabel(label)
         ax.legend(fontsize="small", ncol=3)
-    dark = ds["shadow"].values < 1.0
+    dark = ds["sunlit_fraction"].values < 1.0
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.fill_between(minutes, 0, 1, where=dark, transform=ax.get_xaxis_transform(), color="0.85", zorder=0, lw=0)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, atmosphere, attitude, viz
+from . import __version__, atmosphere, attitude, progress, viz
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
@@ -382,9 +382,6 @@ def _atmosphere_table(out: dict, single: bool) -> str:
 
 
 def cmd_orbit(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
     from . import budget, laws
     from .orbit import period
 
@@ -419,18 +416,17 @@ def cmd_orbit(args: argparse.Namespace) -> int:
         raise DisturbError(f"--rrd: {len(times):,} steps x {len(sc):,} elements is too much to record "
                            f"(limit {MAX_VIEW_VALUES:,}); use a longer --step or a shorter --duration")
 
-    columns = (TextColumn("loads"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"), TimeRemainingColumn())
-    console = Console(stderr=True)
-    with Progress(*columns, console=console, transient=True, disable=not console.is_terminal) as bar:
-        task = bar.add_task("loads", total=len(times))
-        ds = budget.simulate(config, sc, law, epoch, times, lambda n: bar.advance(task, n), law_name=args.attitude,
+    with progress.bar("orbit loads", len(times), quiet=args.quiet) as advance:
+        ds = budget.simulate(config, sc, law, epoch, times, advance, law_name=args.attitude,
                              recording=args.rrd, color=args.color)
     summary = budget.summarise(ds)
-    for path in args.out or []:
-        budget.write(ds, path)
+    written = [f for path in args.out or [] for f in budget.write(ds, path)]
     if args.plot:
         budget.plot(ds, args.plot)
+        written.append(args.plot)
     print(json.dumps(summary, indent=2) if args.json else budget.format_summary(summary, ds))
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
     if args.rrd:
         print(f"wrote {args.rrd}: open it with `rerun {args.rrd}`", file=sys.stderr)
     return 0
@@ -627,6 +623,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rrd", type=Path, metavar="FILE.rrd", help="also write a Rerun recording: elements coloured by load over the orbit")
     p.add_argument("--color", default="pressure", metavar="QUANTITY", help="what colours the elements in --rrd (as for disturb view)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = command("view", cmd_view, "a Rerun recording of the loads over a sweep: elements coloured by load, arrows, series",
                 "disturb view configs/cubesat-3u.toml --aoa 0:90:5 --aos 20 --color pressure")

@@ -24,11 +24,14 @@ body-frame source directions. Layout:
 - Attributes: conventions (the `attitude` module's), mesh SHA-256, the full validated
   configuration as JSON, the tool version, the creation time.
 
-Writers by extension: `.nc` NetCDF (h5netcdf), `.csv` long format (one value per row, a
-JSON header line that lets `open_table` rebuild the Dataset exactly), `.xml` Basilisk's
-radiation-pressure lookup (`srp_values` with `sHatBValues`/`forceBValues`/`torqueBValues`,
-read by Basilisk's `parseSRPLookup.py`): the Sun direction, and the SRP force and torque
-at 1 AU, the torque about the body-frame origin (Basilisk's point B), not the centre of mass.
+Writers by extension (`disturb.table_files`): `.nc` CF-1.10 NetCDF (h5netcdf; dotted
+axis names stored with "_", string labels as auxiliary coordinates), `.csv` one row per
+attitude (and environment point), one column per value with its units in the header, its
+metadata in the sidecar `OUT.csv.json` that lets `open_table` rebuild the Dataset exactly,
+`.xml` Basilisk's radiation-pressure lookup (`srp_values` with
+`sHatBValues`/`forceBValues`/`torqueBValues`, read by Basilisk's `parseSRPLookup.py`): the
+Sun direction, and the SRP force and torque at 1 AU, the torque about the body-frame origin
+(Basilisk's point B), not the centre of mass; repeated directions written once.
 Every file is written to a temporary file in the same folder and then renamed.
 
 Execution: attitudes are evaluated in chunks, each chunk one `evaluate` call (all its
@@ -40,7 +43,6 @@ process. Finished chunks are kept in `OUT.partial/` so an interrupted sweep resu
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import itertools
 import json
@@ -58,7 +60,7 @@ import numpy as np
 import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
 
-from . import __version__, attitude
+from . import __version__, attitude, table_files
 from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
 from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
@@ -67,7 +69,9 @@ from .errors import DisturbError
 from .files import atomic_path
 from .spacecraft import Spacecraft, build_spacecraft
 
-FORMATS = {".nc": "NetCDF", ".csv": "long-format CSV", ".xml": "Basilisk SRP lookup XML"}
+FORMATS = {".nc": "NetCDF (CF-1.10)", ".csv": "CSV with a JSON sidecar", ".xml": "Basilisk SRP lookup XML"}
+# "deg" in tables written before the UDUNITS spelling "degree".
+ANGLE_UNITS = ("degree", "deg")
 AXIS = ("x", "y", "z")
 # The environment scalar each model's loads are divided by in the `*_norm` variables.
 NORMALISERS = {
@@ -94,6 +98,14 @@ CONVENTIONS = (
     "*_norm variables are divided by the variable named in their normalised_by attribute. "
     "flow_B: unit velocity relative to the atmosphere; sun_B: unit direction to the Sun; nadir_B: unit nadir; "
     "all body frame. Angles in degrees."
+)
+ATTITUDE_CONVENTIONS = (
+    "The reference frame has +x along the velocity relative to the atmosphere, +z towards nadir and +y completing "
+    "the right-handed set. An attitude is the direction-cosine matrix C that maps reference-frame components to "
+    "body-frame components (v_B = C v_R, Basilisk's [BN]): the flow source direction in the body frame is C e_x and "
+    "the nadir C e_z. Angles of attack and sideslip give C e_x = (cos aoa cos aos, sin aos, sin aoa cos aos). "
+    "Quaternions (scalar first) and Euler angles (the stated sequence) are the rotation carrying the reference axes "
+    "onto the body axes; C is its transpose."
 )
 
 
@@ -463,10 +475,10 @@ def _variable_attrs(name: str, model: str | None = None, scale: str | None = Non
 def _coord_attrs(name: str, sweep: Sweep) -> dict[str, str]:
     if name in ("aoa", "aos"):
         what = "angle of attack" if name == "aoa" else "angle of sideslip"
-        return {"units": "deg", "long_name": f"{what}: flow_B = (cos aoa cos aos, sin aos, sin aoa cos aos)"}
+        return {"units": "degree", "long_name": f"{what}: flow_B = (cos aoa cos aos, sin aos, sin aoa cos aos)"}
     if name.startswith("euler"):
         k = int(name[-1])
-        return {"units": "deg", "long_name": f"Euler angle {k} about axis {sweep.attrs['euler_sequence'][k - 1]} of the sequence {sweep.attrs['euler_sequence']}"}
+        return {"units": "degree", "long_name": f"Euler angle {k} about axis {sweep.attrs['euler_sequence'][k - 1]} of the sequence {sweep.attrs['euler_sequence']}"}
     if name.startswith("q"):
         return {"units": "1", "long_name": f"attitude quaternion component {name[1]} (scalar first, reference to body)"}
     return {}
@@ -491,7 +503,7 @@ def _attributes(config, sweep, models, fixed_sun, sun, files, digest, descriptio
         "sun": f"fixed, body frame: {sun[0].tolist()}" if fixed_sun else "the sweep's source direction (sun_B = flow_B)",
         "frame": "body frame: the mesh frame after unit scaling, m",
         "reference_length": float(sc.length),
-        "attitude_conventions": (attitude.__doc__ or "").strip(),
+        "attitude_conventions": ATTITUDE_CONVENTIONS,
         "conventions": CONVENTIONS,
         "warnings": "\n".join(sc.warnings + _eclipse_warning(config)),
     }
@@ -516,7 +528,11 @@ def write_table(table: xr.Dataset, path: str | Path) -> Path:
     suffix = path.suffix.lower()
     if suffix not in FORMATS:
         check_output(path, [], False)
-    writer = {".nc": _write_netcdf, ".csv": _write_csv, ".xml": _write_basilisk}[suffix]
+    if suffix == ".csv":  # with its sidecar PATH.json
+        with atomic_path(table_files.sidecar(path)) as meta, atomic_path(path) as tmp:
+            table_files.write_csv(table, tmp, [d for d in table.dims if d != "axis"], meta)
+        return path
+    writer = {".nc": table_files.write_netcdf, ".xml": _write_basilisk}[suffix]
     with atomic_path(path) as tmp:
         writer(table, tmp)
     return path
@@ -530,72 +546,17 @@ def open_table(path: str | Path) -> xr.Dataset:
     suffix = path.suffix.lower()
     try:
         if suffix == ".nc":
-            with xr.open_dataset(path, engine="h5netcdf") as ds:
-                return ds.load()
+            return table_files.read_netcdf(path)
         if suffix == ".csv":
-            return _read_csv(path)
+            return table_files.read_csv(path)
         if suffix == ".xml":
-            return _read_basilisk(path)
+            return table_files.read_basilisk(path)
     except (OSError, ValueError, KeyError, ET.ParseError, json.JSONDecodeError) as exc:
         if isinstance(exc, DisturbError):
             raise
         raise DisturbError(f"{path}: not a readable {FORMATS[suffix]} table ({exc})") from None
     check_output(path, [], False)
     raise AssertionError(suffix)
-
-
-def _write_netcdf(table: xr.Dataset, path: Path) -> None:
-    table.to_netcdf(path, engine="h5netcdf")
-
-
-def _write_csv(table: xr.Dataset, path: Path) -> None:
-    """One row per value: the coordinates along its dimensions, variable, axis, value, units."""
-    index_dims = [d for d in table.dims if d != "axis"]
-    extra = [c for c in table.coords if c not in table.dims and table[c].dims and set(table[c].dims) <= set(index_dims)]
-    header = {
-        "attrs": {k: _jsonable(v) for k, v in table.attrs.items()},
-        "coords": {c: {"dims": list(table[c].dims), "values": table[c].values.tolist(), "attrs": dict(table[c].attrs)} for c in table.coords},
-        "variables": {v: {"dims": list(table[v].dims), "attrs": dict(table[v].attrs)} for v in table.data_vars},
-    }
-    with open(path, "w", newline="") as f:
-        f.write("# disturb-table " + json.dumps(header) + "\n")
-        out = csv.writer(f)
-        out.writerow([*index_dims, *extra, "variable", "axis", "value", "units"])
-        coords = {c: table[c].values for c in [*index_dims, *extra]}
-        for name, var in table.data_vars.items():
-            units, values = var.attrs.get("units", ""), var.values
-            for idx in np.ndindex(var.shape):
-                at = dict(zip(var.dims, idx))
-                cells = [_cell(coords[d][at[d]]) if d in at else "" for d in index_dims]
-                cells += [_cell(coords[c][tuple(at[d] for d in table[c].dims)]) if all(d in at for d in table[c].dims) else "" for c in extra]
-                axis = AXIS[at["axis"]] if "axis" in at else ""
-                out.writerow([*cells, name, axis, repr(float(values[idx])), units])
-
-
-def _read_csv(path: Path) -> xr.Dataset:
-    with open(path, newline="") as f:
-        first = f.readline()
-        if not first.startswith("# disturb-table "):
-            raise DisturbError(f"{path}: not a disturb table (no '# disturb-table' header line)")
-        header = json.loads(first[len("# disturb-table "):])
-        rows = csv.DictReader(f)
-        coords = header["coords"]
-        lookup = {d: {v: i for i, v in enumerate(c["values"])} for d, c in coords.items() if c["dims"] == [d]}
-        shapes = {d: len(c["values"]) for d, c in coords.items() if c["dims"] == [d]}
-        arrays = {v: np.full([shapes[d] for d in spec["dims"]], np.nan) for v, spec in header["variables"].items()}
-        for number, row in enumerate(rows, start=3):
-            dims = header["variables"][row["variable"]]["dims"]
-            try:
-                idx = tuple(lookup[d][row[d] if d == "axis" else float(row[d])] for d in dims)
-            except (KeyError, ValueError):
-                raise DisturbError(f"{path}:{number}: coordinates {[row.get(d) for d in dims]} are not on the table's grid") from None
-            arrays[row["variable"]][idx] = float(row["value"])
-    ds = xr.Dataset(
-        {v: xr.Variable(spec["dims"], arrays[v], spec["attrs"]) for v, spec in header["variables"].items()},
-        {c: xr.Variable(spec["dims"], np.asarray(spec["values"]), spec["attrs"]) for c, spec in coords.items()},
-    )
-    ds.attrs.update(header["attrs"])
-    return ds
 
 
 def _write_basilisk(table: xr.Dataset, path: Path) -> None:
@@ -613,32 +574,16 @@ def _write_basilisk(table: xr.Dataset, path: Path) -> None:
     s_hat = table["sun_B"].values.reshape(-1, 3)
     if len(s_hat) > 1 and np.ptp(s_hat, axis=0).max() < 1e-12:
         raise DisturbError(f"{path}: every row has the same Sun direction; a Basilisk SRP lookup needs the Sun to follow the sweep")
-    root = ET.Element("srp_values")
-    for group, item, values in (("sHatBValues", "sHat_B", s_hat), ("forceBValues", "force_B", force), ("torqueBValues", "torque_B", torque)):
-        node = ET.SubElement(root, group)
-        for i, v in enumerate(values):
-            entry = ET.SubElement(node, item, index=str(i))
-            for k in range(3):
-                # 17 significant digits: Basilisk's own files use fixed 16 decimals, which
-                # would keep only a few digits of forces of order 1e-6 N.
-                ET.SubElement(entry, f"value_{k + 1}").text = f"{v[k]:.17g}"
-    ET.indent(root, space="   ")
-    ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
-
-
-def _read_basilisk(path: Path) -> xr.Dataset:
-    root = ET.parse(path).getroot()
-    out = {}
-    for group, item, name in (("sHatBValues", "sHat_B", "sHat_B"), ("forceBValues", "force_B", "forceB"), ("torqueBValues", "torque_B", "torqueB")):
-        node = root.find(group)
-        if node is None:
-            raise DisturbError(f"{path}: no <{group}> element (not a Basilisk SRP lookup)")
-        entries = node.findall(item)
-        values = np.full((len(entries), 3), np.nan)
-        for entry in entries:
-            values[int(entry.attrib["index"])] = [float(entry.find(f"value_{k + 1}").text) for k in range(3)]
-        out[name] = xr.Variable(("index", "axis"), values)
-    return xr.Dataset(out, {"axis": list(AXIS)})
+    about = {
+        "tool": table.attrs.get("tool", ""),
+        "mesh": f"{table.attrs.get('mesh_file', '')} sha256 {table.attrs.get('mesh_sha256', '')}",
+        "sweep": table.attrs.get("sweep", ""),
+        "centre of mass": f"{com.tolist()} m, body frame (torques are about B, the body-frame origin)",
+        "units": "sHat_B unit vector to the Sun, body frame; force_B N; torque_B N m",
+        "reference distance": f"1 au (solar pressure {p1:.6g} Pa); Basilisk scales by the inverse square distance",
+    }
+    found = table_files.write_basilisk(s_hat, force, torque, path, about)
+    table.attrs["warnings"] = "\n".join(filter(None, [table.attrs.get("warnings", ""), *found]))
 
 
 # --- interpolation -------------------------------------------------------------------
@@ -683,7 +628,7 @@ class Interpolator:
                 raise DisturbError(f"the table has no axis {name!r} (axes: {', '.join(names)})")
         self.axes, self.method = axes, method
         self.grids = {name: np.asarray(table[name].values, dtype=float) for name in axes}
-        self.periods = {name: _period(x) if table[name].attrs.get("units") == "deg" else None for name, x in self.grids.items()}
+        self.periods = {name: _period(x) if table[name].attrs.get("units") in ANGLE_UNITS else None for name, x in self.grids.items()}
         for name, x in self.grids.items():
             if method == "cubic" and 1 < len(x) < 4 and self.periods[name] is None:
                 raise DisturbError(f"cubic interpolation needs at least 4 points along {name} (the table has {len(x)})")
@@ -946,11 +891,3 @@ def _toml(value) -> str:
 
 def _str(path: Path | None) -> str | None:
     return str(path) if path else None
-
-
-def _cell(value) -> str:
-    return value if isinstance(value, str) else repr(value.item() if hasattr(value, "item") else value)
-
-
-def _jsonable(value):
-    return value.tolist() if isinstance(value, np.ndarray) else value.item() if isinstance(value, np.generic) else value

@@ -14,6 +14,7 @@ import pytest
 import trimesh
 import xarray as xr
 
+from disturb import table_files
 from disturb.cli import main
 from disturb.orbit import MU_EARTH, R_EARTH, Elements, period, propagate
 
@@ -66,7 +67,7 @@ def setup(tmp_path_factory):
 def lvlh(setup):
     config, out, args = setup
     assert main(args) == 0
-    return xr.load_dataset(out["nc"])
+    return table_files.read_netcdf(out["nc"])
 
 
 def orbit_normal():
@@ -137,13 +138,42 @@ def test_outputs_carry_units_and_agree(lvlh, setup):
     assert not list(out["nc"].parent.glob(".*.tmp"))  # the atomic writes left no temporary file
 
 
+def test_netcdf_is_cf_with_time_since_the_epoch(lvlh, setup):
+    """Plain xarray decodes `time` into UTC datetimes epoch + t (to 1 ms); CF attributes; no fill value on coordinates."""
+    _, out, _ = setup
+    raw = xr.load_dataset(out["nc"])
+    assert raw.attrs["Conventions"] == "CF-1.10" and raw.attrs["history"]
+    assert raw["time"].attrs["standard_name"] == "time" and raw["time"].attrs["axis"] == "T"
+    elapsed = (raw["time"].values - np.datetime64("2026-03-20T00:00:00")) / np.timedelta64(1, "s")
+    np.testing.assert_allclose(elapsed, lvlh["time"].values, rtol=0, atol=1e-3)
+    assert raw["density"].attrs["standard_name"] == "air_density" and raw["density"].attrs["units"] == "kg m-3"
+    assert raw["temperature"].attrs["standard_name"] == "air_temperature"
+    assert {raw[k].attrs["units"] for k in ("velocity", "speed", "solar_flux", "sun_distance")} == {"m s-1", "W m-2", "au"}
+    assert "shadow" not in raw and raw["sunlit_fraction"].attrs["units"] == "1"
+    assert list(raw["model_label"].values) == list(lvlh["model"].values)
+    with xr.open_dataset(out["nc"], engine="h5netcdf", decode_times=False, mask_and_scale=False) as plain:
+        assert all("_FillValue" not in plain[c].attrs for c in plain.coords)
+
+
+def test_orbit_csv_reads_with_plain_pandas_and_back(lvlh, setup):
+    """`pandas.read_csv(path)` with no options: one row per step, numeric columns with units; the sidecar rebuilds the data."""
+    pd = pytest.importorskip("pandas")
+    _, out, _ = setup
+    frame = pd.read_csv(out["csv"])
+    assert frame.shape[0] == STEPS + 1 and frame["time [s]"].dtype == float
+    np.testing.assert_array_equal(frame["torque_total_x [N m]"], lvlh["torque"].sel(model="total", axis="x").values)
+    back = table_files.read_csv(out["csv"])
+    for name in ("torque", "momentum_inertial", "quaternion", "sunlit_fraction"):
+        np.testing.assert_array_equal(back[name].values, lvlh[name].values)
+
+
 def test_sun_pointing_puts_the_axis_on_the_sun(setup, tmp_path):
     config, _, _ = setup
     nc = tmp_path / "sun.nc"
     args = ["orbit", str(config), "--duration", "3000", "--step", "100", "--attitude", "sun-pointing",
             "--sun-axis", "0,1,1", "--align-to", "orbit-normal", "--out", str(nc)]
     assert main(args) == 0
-    sun = xr.load_dataset(nc)["sun_body"].values
+    sun = table_files.read_netcdf(nc)["sun_body"].values
     assert np.abs(sun - [0.0, np.sqrt(0.5), np.sqrt(0.5)]).max() < 1e-12
 
 
@@ -158,7 +188,7 @@ def test_attitude_csv_of_the_output_quaternions_reproduces_lvlh(lvlh, setup, tmp
     replay = [a if a != "lvlh" else str(table) for a in args[: args.index("--out")]] + ["--out", str(nc)]
     assert main(replay) == 0
     capsys.readouterr()
-    got, expected = xr.load_dataset(nc)["torque"].values, lvlh["torque"].values
+    got, expected = table_files.read_netcdf(nc)["torque"].values, lvlh["torque"].values
     assert np.abs(got - expected).max() <= 1e-9 * np.abs(expected).max()
 
 
