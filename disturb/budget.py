@@ -268,6 +268,7 @@ def simulate(
     ds.attrs = {
         "title": "disturb orbit: disturbance torques and accumulated angular momentum",
         "tool": f"disturb {__version__}",
+        "history": f"{datetime.now(timezone.utc).isoformat(timespec='seconds')} made by disturb {__version__} orbit",
         "epoch": str(epoch.astype("datetime64[s]")),
         "attitude": law_name or type(law).__name__,
         "a_m": el.a, "e": el.e, "i_deg": np.degrees(el.i), "raan_deg": np.degrees(el.raan),
@@ -349,7 +350,6 @@ def write(ds: xr.Dataset, path: str | Path) -> list[Path]:
         cf = ds.drop_vars("utc")
         cf = cf.assign_coords(time=cf["time"].assign_attrs(units=f"seconds since {epoch.replace('T', ' ')}", calendar="standard",
                                                            standard_name="time", axis="T"))
-        cf.attrs = {**cf.attrs, "history": f"{datetime.now(timezone.utc).isoformat(timespec='seconds')} written by {cf.attrs.get('tool', 'disturb')}"}
         with atomic_path(path) as tmp:
             table_files.write_netcdf(cf, tmp)
         return [path]

@@ -489,7 +489,8 @@ def _attributes(config, sweep, models, fixed_sun, sun, files, digest, descriptio
     attrs: dict[str, str | float] = {
         "title": "disturb lookup table",
         "tool": f"disturb {__version__}",
-        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "created": (created := datetime.now(timezone.utc).isoformat(timespec="seconds")),
+        "history": f"{created} made by disturb {__version__} sweep",
         "mesh_file": mesh.name,
         "mesh_sha256": hashlib.sha256(files[mesh.name]).hexdigest(),
         "mesh_files_sha256": digest,

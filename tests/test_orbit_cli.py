@@ -155,6 +155,19 @@ def test_netcdf_is_cf_with_time_since_the_epoch(lvlh, setup):
         assert all("_FillValue" not in plain[c].attrs for c in plain.coords)
 
 
+def test_orbit_netcdf_passes_the_ioos_cf_checker(setup, tmp_path):
+    """No CF-1.10 error; its only warnings recommend the model and axis dimensions left of time."""
+    pytest.importorskip("compliance_checker")
+    from compliance_checker.runner import CheckSuite, ComplianceChecker
+
+    _, out, _ = setup
+    CheckSuite.load_all_available_checkers()
+    report = tmp_path / "report.txt"
+    ok, errors = ComplianceChecker.run_checker(str(out["nc"]), ["cf:1.10"], 0, "lenient", output_filename=str(report),
+                                              output_format="text")
+    assert ok and not errors, report.read_text()
+
+
 def test_orbit_csv_reads_with_plain_pandas_and_back(lvlh, setup):
     """`pandas.read_csv(path)` with no options: one row per step, numeric columns with units; the sidecar rebuilds the data."""
     pd = pytest.importorskip("pandas")

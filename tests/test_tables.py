@@ -346,25 +346,73 @@ def small_table(cubesat):
 
 def test_netcdf_carries_units_conventions_and_provenance(small_table, cubesat, out_dir):
     path = tables.write_table(small_table, out_dir / "t.nc")
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
+    with xr.open_dataset(path, engine="h5netcdf", mask_and_scale=False) as ds:
+        assert ds.attrs["Conventions"] == "CF-1.10"
         assert ds.force_aero.dims == ("aoa", "aos", "axis")
         assert ds.force_aero.attrs["units"] == "N" and ds.torque_srp.attrs["units"] == "N m"
         assert ds.force_srp_norm.attrs["normalised_by"] == "solar_pressure"
-        assert ds.aoa.attrs["units"] == "deg" and "cos aoa cos aos" in ds.aoa.attrs["long_name"]
-        assert "v_B = C v_R" in ds.attrs["attitude_conventions"]
+        assert ds.aoa.attrs["units"] == "degree" and "cos aoa cos aos" in ds.aoa.attrs["long_name"]
+        assert ds.density.attrs["standard_name"] == "air_density" and ds.density.attrs["units"] == "kg m-3"
+        assert ds.temperature.attrs["standard_name"] == "air_temperature"
+        # CF coordinate variables are numeric: the x, y, z labels are an auxiliary coordinate.
+        assert ds.axis.dtype.kind == "i" and list(ds.axis_label.values) == ["x", "y", "z"]
+        assert all("_FillValue" not in ds[c].attrs for c in ds.coords)
+        assert "v_B = C v_R" in ds.attrs["attitude_conventions"] and '"""' not in ds.attrs["attitude_conventions"]
+        assert "`" not in ds.attrs["attitude_conventions"] and "- " not in ds.attrs["attitude_conventions"]
         assert ds.attrs["mesh_sha256"] == hashlib.sha256(cubesat.mesh_path.read_bytes()).hexdigest()
         assert json.loads(ds.attrs["config_json"])["visibility"]["samples"] == 4
-        assert ds.attrs["tool"].startswith("disturb ") and ds.attrs["created"]
-        xr.testing.assert_allclose(ds.load(), small_table, rtol=0, atol=0)
+        assert ds.attrs["tool"].startswith("disturb ") and ds.attrs["created"] and ds.attrs["history"]
+    xr.testing.assert_identical(tables.open_table(path), small_table)
     assert list(out_dir.iterdir()) == [path]  # no temporary file left
 
 
-def test_csv_round_trips(small_table, tmp_path):
+def test_units_are_udunits_spellings(small_table):
+    """Every `units` of a table parses with UDUNITS-2 (when its command-line tool is installed)."""
+    import shutil
+    import subprocess
+
+    if not shutil.which("udunits2"):
+        pytest.skip("udunits2 not installed (apt-get install udunits-bin)")
+    units = {v.attrs["units"] for v in small_table.variables.values() if "units" in v.attrs}
+    assert {"N", "N m", "m2", "m3", "kg m-3", "m s-1", "degree", "1", "Pa", "K", "s-2"} <= units
+    for unit in units:
+        run = subprocess.run(["udunits2", "-H", unit, "-W", ""], capture_output=True, text=True, input="")
+        assert "Don't recognize" not in run.stdout + run.stderr, unit
+
+
+def test_environment_axis_has_no_dot_in_the_netcdf_name(cube, tmp_path):
+    table = tables.build_table(cube, attitude.sphere_grid(90), axes={"environment.altitude_km": [300.0, 500.0]})
+    path = tables.write_table(table, tmp_path / "e.nc")
+    with xr.open_dataset(path, engine="h5netcdf") as raw:
+        assert not any("." in d for d in raw.dims) and raw.environment_altitude_km.attrs["config_key"] == "environment.altitude_km"
+    xr.testing.assert_identical(tables.open_table(path), table)
+
+
+def test_netcdf_passes_the_ioos_cf_checker(small_table, tmp_path):
+    """compliance-checker's CF-1.10 suite finds no error (it runs offline with its own standard-name table)."""
+    pytest.importorskip("compliance_checker")
+    from compliance_checker.runner import CheckSuite, ComplianceChecker
+
+    path = tables.write_table(small_table, tmp_path / "t.nc")
+    CheckSuite.load_all_available_checkers()
+    ok, errors = ComplianceChecker.run_checker(str(path), ["cf:1.10"], 0, "normal", output_filename=str(tmp_path / "report.txt"),
+                                              output_format="text")
+    assert ok and not errors, (tmp_path / "report.txt").read_text()
+
+
+def test_csv_reads_with_plain_pandas_and_round_trips(small_table, tmp_path):
+    """`pandas.read_csv(path)` with no options: one row per attitude, numeric columns named with units;
+    the sidecar PATH.json lets `open_table` rebuild the table exactly."""
+    pd = pytest.importorskip("pandas")
     path = tables.write_table(small_table, tmp_path / "t.csv")
-    header = path.read_text().splitlines()[1].split(",")
-    assert header == ["aoa", "aos", "variable", "axis", "value", "units"]
-    back = tables.open_table(path)
-    xr.testing.assert_identical(back, small_table)
+    frame = pd.read_csv(path)
+    assert frame.shape[0] == small_table.sizes["aoa"] * small_table.sizes["aos"]
+    assert list(frame.columns[:3]) == ["aoa [degree]", "aos [degree]", "force_aero_x [N]"]
+    assert all(dtype == float for dtype in frame.dtypes)
+    row = frame[(frame["aoa [degree]"] == 60.0) & (frame["aos [degree]"] == -45.0)]
+    assert row["torque_srp_z [N m]"].item() == small_table.torque_srp.sel(aoa=60.0, aos=-45.0, axis="z").item()
+    assert (tmp_path / "t.csv.json").is_file()
+    xr.testing.assert_identical(tables.open_table(path), small_table)
 
 
 def test_csv_round_trips_scattered_and_environment_axes(cube, tmp_path):
@@ -373,31 +421,67 @@ def test_csv_round_trips_scattered_and_environment_axes(cube, tmp_path):
     xr.testing.assert_identical(back, table)
 
 
+def test_csv_without_its_sidecar_or_with_reordered_rows_is_refused(small_table, tmp_path):
+    path = tables.write_table(small_table, tmp_path / "t.csv")
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([lines[0], lines[2], lines[1], *lines[3:]]) + "\n")
+    with pytest.raises(DisturbError, match="rows reordered"):
+        tables.open_table(path)
+    (tmp_path / "t.csv.json").unlink()
+    with pytest.raises(DisturbError, match=r"t\.csv\.json is missing"):
+        tables.open_table(path)
+
+
+def _basilisk_values(path):
+    """The three lookups as Basilisk's parseSRPLookup.py builds them: arrays sized by the number of
+    children of each group, each child's `index` attribute placing its value_1..3."""
+    root = ET.parse(path).getroot()
+    out = []
+    for group in ("sHatBValues", "forceBValues", "torqueBValues"):
+        children = list(root.find(group))
+        values = np.zeros((len(children), 3))
+        for node in children:
+            for value in node:
+                values[int(node.attrib["index"]), int(value.tag[-1]) - 1] = float(value.text)
+        out.append(values)
+    return out
+
+
 def test_basilisk_xml_parses_back_to_the_srp_at_1au(write_config, tmp_path):
     # At 2 AU the table's own SRP is a quarter of what Basilisk is given (1 AU values).
     config = load_config(write_config(CUBESAT, mesh="cubesat-3u.obj"), ["environment.sun_distance_au=2"])
     table = tables.build_table(config, attitude.sphere_grid(45))
     path = tables.write_table(table, tmp_path / "srp.xml")
-    root = ET.parse(path).getroot()
-    assert root.tag == "srp_values"
-
-    def values(group, item):  # as Basilisk's parseSRPLookup.py reads them
-        nodes = root.find(group).findall(item)
-        out = np.zeros((len(nodes), 3))
-        for node in nodes:
-            out[int(node.attrib["index"])] = [float(node.find(f"value_{k}").text) for k in (1, 2, 3)]
-        return out
-
-    s_hat, force, torque = values("sHatBValues", "sHat_B"), values("forceBValues", "force_B"), values("torqueBValues", "torque_B")
-    assert len(s_hat) == 8 * 5
-    assert np.array_equal(s_hat, table.sun_B.values.reshape(-1, 3))
-    f_1au = 4.0 * table.force_srp.values.reshape(-1, 3)
+    assert ET.parse(path).getroot().tag == "srp_values"
+    s_hat, force, torque = _basilisk_values(path)
+    # 8 aoa x 5 aos, less the 2 x 7 repeats of the poles (aos = +-90 is one direction for every aoa).
+    assert len(s_hat) == 8 * 3 + 2
+    s_all = table.sun_B.values.reshape(-1, 3)
+    nearest = np.argmax(s_all @ s_hat.T, axis=0)  # the table row of each entry
+    assert np.abs(s_all[nearest] - s_hat).max() == 0.0
+    assert np.min(1.0 - np.triu(s_hat @ s_hat.T, 1)[np.triu_indices(len(s_hat), 1)]) > 1e-6  # no entry repeated
+    f_1au = 4.0 * table.force_srp.values.reshape(-1, 3)[nearest]
     assert close(force, f_1au, 1e-14)
     # Basilisk's torque is about the body origin B: T_cm + r_cm x F.
     t_b = 4.0 * (table.torque_srp.values.reshape(-1, 3) + np.cross(table.center_of_mass.values, table.force_srp.values.reshape(-1, 3)))
-    assert close(torque, t_b, 1e-14)
+    assert close(torque, t_b[nearest], 1e-14)
     back = tables.open_table(path)
     assert np.array_equal(back.forceB.values, force) and np.array_equal(back.sHat_B.values, s_hat)
+    assert not table.attrs["warnings"]  # the whole sphere: no coverage warning
+
+
+def test_basilisk_xml_comment_and_repeats_at_180(cubesat, tmp_path):
+    """aoa = -180 and 180 are one direction: written once. The leading comment names tool, mesh, CoM, units, distance."""
+    sweep = attitude.angle_grid(attitude.parse_range("-180:180:90", "--aoa"), attitude.parse_range("-45:45:45", "--aos"))
+    table = tables.build_table(cubesat, sweep)
+    path = tables.write_table(table, tmp_path / "srp.xml")
+    s_hat, _, _ = _basilisk_values(path)
+    assert len(s_hat) == 4 * 3
+    text = path.read_text()
+    comment = text[text.index("<!--"):text.index("-->")]
+    for needle in ("tool: disturb", f"sha256 {table.attrs['mesh_sha256']}", "centre of mass: [", "force_B N", "torque_B N m", "1 au"):
+        assert needle in comment, needle
+    assert "cover part of the sphere" in table.attrs["warnings"]  # |aos| <= 45: the poles are 45 deg from every entry
 
 
 def test_writers_refuse_what_they_cannot_hold(cube, small_table, out_dir):
