@@ -261,6 +261,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         "dynamic_pressure": env.stream.dynamic_pressure,
         "solar_pressure": env.solar_pressure,
     }
+    out["units"] = RUN_UNITS
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if "aero" in models and not regime.free_molecular:
@@ -273,27 +274,45 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+# Units of `disturb run --json`, by key (nested keys joined by "."; by_model and by_panel
+# entries have the units of "force" and "torque").
+RUN_UNITS = {
+    "force": "N", "torque": "N m", "by_model": "force N, torque N m", "by_panel": "force N, torque N m",
+    "coefficients": "1", "reference_area": "m2", "reference_length": "m", "projected_area": "m2", "directions": "1 (unit vectors, body frame)",
+    "flow.length": "m", "flow.mean_free_path": "m", "flow.knudsen": "1", "flow.mach": "1", "flow.speed_ratio": "1",
+    "environment.altitude_km": "km", "environment.density": "kg m-3", "environment.temperature": "K",
+    "environment.molar_mass": "g mol-1", "environment.speed": "m s-1", "environment.speed_ratio": "1",
+    "environment.dynamic_pressure": "Pa", "environment.solar_pressure": "Pa",
+}
+# Components below this fraction of the largest force (torque) component print as 0: round-off.
+ROUND_OFF = 1e-12
+
+
 def _table(out: dict) -> str:
-    fmt = lambda v: "  ".join(f"{x:+.4e}" for x in v)
+    panels = out["by_panel"].values()
+    scale = {kind: max([np.abs(v[kind]).max(initial=0.0) for v in [out, *out["by_model"].values(), *panels] if kind in v])
+             for kind in ("force", "torque")}
+    fmt = lambda v, kind: "  ".join(f"{x:+.4e}" for x in np.where(np.abs(v) < ROUND_OFF * scale[kind], 0.0, v) + 0.0)
     rows = []
     for name, loads in out["by_model"].items():
         if name != "gravity_gradient":  # a body torque: no force
-            rows.append((f"{name} force", loads["force"], "N"))
-        rows.append((f"{name} torque", loads["torque"], "N m"))
-    rows += [("total force", out["force"], "N"), ("total torque", out["torque"], "N m")]
+            rows.append((f"{name} force", loads["force"], "force"))
+        rows.append((f"{name} torque", loads["torque"], "torque"))
+    rows += [("total force", out["force"], "force"), ("total torque", out["torque"], "torque")]
+    unit = {"force": "N", "torque": "N m"}
     w = max(len("coefficients"), *(len(label) for label, _, _ in rows)) + 2
     lines = [f"{'':{w}}{'x':>11}  {'y':>11}  {'z':>11}"]
-    lines += [f"{label:<{w}}{fmt(v)}  {unit}" for label, v, unit in rows]
+    lines += [f"{label:<{w}}{fmt(v, kind)}  {unit[kind]}" for label, v, kind in rows]
     number = lambda v, spec: "-" if v is None else f"{v:{spec}}"  # None: undefined (no gas: q = 0, Kn infinite)
     coeffs = "  ".join(f"{k} {number(v, '.5g')}" for k, v in out["coefficients"].items())
     lines.append(f"{'coefficients':<{w}}{coeffs}  (reference area {out['reference_area']:.5g} m^2)")
     f = out["flow"]
-    lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"
-                 f"  (length {f['length']:.4g} m)")
-    lines.append("by panel:")
+    gas = "" if f["regime"] == "vacuum" else f"  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"  # no gas: no Mach number
+    lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}{gas}  (length {f['length']:.4g} m)")
+    lines.append("by panel (torque about the centre of mass):")
     p = max((len(name) for name in out["by_panel"]), default=0) + 2
     for name, loads in out["by_panel"].items():
-        lines.append(f"  {name:<{p}}F {fmt(loads['force'])}  T {fmt(loads['torque'])}")
+        lines.append(f"  {name:<{p}}F {fmt(loads['force'], 'force')} N  T {fmt(loads['torque'], 'torque')} N m")
     return "\n".join(lines)
 
 
@@ -515,7 +534,7 @@ def _axis(text: str) -> tuple[str, list[float]]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     import time
 
-    from . import tables
+    from . import table_files, tables
 
     config = _load_config(args)
     sweep, shown = sweep_from_args(args)
@@ -534,6 +553,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"warning: {w}", file=sys.stderr)
     count = len(sweep) * int(np.prod([len(v) for v in axes.values()]))
     print(f"wrote {args.out}: {count:,} attitudes in {elapsed:.1f} s ({count / elapsed:,.1f} attitudes/s)")
+    if args.out.suffix.lower() == ".csv":
+        print(f"wrote {table_files.sidecar(args.out)}: the CSV's metadata (units, attributes, axes)")
     return 0
 
 
@@ -547,7 +568,13 @@ def cmd_lookup(args: argparse.Namespace) -> int:
         if len(values) != 1:
             raise DisturbError(f"--at {item!r}: expected one value")
         at[key] = values[0]
+    # An axis with one value (--euler ZYX:0:90:10,0,0 gives one euler2 and euler3) is taken as given.
+    at |= {d: float(table[d].values[0]) for d in table.dims if d not in at and d in table.coords and table.sizes[d] == 1
+           and table[d].dtype.kind == "f"}
     out = tables.lookup(table, method=args.method, **at)
+    models = [m for m in out["by_model"].values() if None not in m["force"] + m["torque"]]
+    out["total"] = {k: np.sum([m[k] for m in models], axis=0).tolist() for k in ("force", "torque")} if models else {}
+    out["units"] |= {"total force": "N", "total torque": "N m"}
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -557,6 +584,8 @@ def cmd_lookup(args: argparse.Namespace) -> int:
     for model, loads in out["by_model"].items():
         for key, value in loads.items():
             print(f"{model + ' ' + key:<22}{fmt(value)}  {out['units'][model + ' ' + key]}")
+    for key, value in out["total"].items():
+        print(f"{'total ' + key:<22}{fmt(value)}  {out['units']['total ' + key]}")
     if out["coefficients"]:
         print("coefficients          " + "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in out["coefficients"].items()))
     for key, value in out["projected_area"].items():

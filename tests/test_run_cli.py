@@ -31,7 +31,33 @@ def test_table_rows_equal_the_json_to_the_printed_digits(capsys):
     expected.update({"total force": out["force"], "total torque": out["torque"]})
     del expected["gravity_gradient force"]
     assert set(rows) == set(expected)
+    # Components below 1e-12 of the largest force (torque) component are printed as 0 (round-off).
+    scale = {kind: max(np.abs(v).max() for k, v in expected.items() if k.endswith(kind)) for kind in ("force", "torque")}
     for label, (line, values) in rows.items():
-        np.testing.assert_allclose(values, expected[label], rtol=1e-4, atol=1e-30, err_msg=label)
+        floor = 1e-12 * scale[label.split()[-1]]
+        np.testing.assert_allclose(values, expected[label], rtol=1e-4, atol=floor, err_msg=label)
+        assert all(v == 0.0 or abs(v) >= floor for v in values), label
     starts = {line.index(next(t for t in line.split() if t[0] in "+-")) for line, _ in rows.values()}
     assert len(starts) == 1
+
+
+def test_round_off_prints_as_zero_units_everywhere_and_no_mach_in_vacuum(capsys):
+    """GEO (a vacuum): no Mach or speed ratio; by-panel rows carry N and N m; a symmetric case's
+    1e-20 torque components print as exact zeros while the JSON keeps them; JSON has a units block."""
+    args = [str(CONFIGS / "cubesat-3u.toml"), "--set", "environment.altitude_km=35786"]
+    assert main(["run", *args, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["units"]["force"] == "N" and out["units"]["torque"] == "N m" and out["units"]["environment.density"] == "kg m-3"
+    assert main(["run", *args]) == 0
+    text = capsys.readouterr().out
+    flow = next(l for l in text.splitlines() if l.startswith("flow"))
+    assert "vacuum" in flow and "Mach" not in flow and " s " not in flow
+    panels = text.split("by panel")[1].splitlines()[1:]
+    assert panels and all(" N  T " in l and l.endswith(" N m") for l in panels)
+    torque = np.array(out["torque"])
+    tiny = (torque != 0) & (np.abs(torque) < 1e-12 * np.abs(torque).max())
+    row = next(l for l in text.splitlines() if l.startswith("total torque"))
+    printed = np.array([float(x) for x in row.split()[2:5]])
+    assert tiny.any(), torque  # the case has round-off to hide
+    assert np.all(printed[tiny] == 0.0)
+    np.testing.assert_allclose(printed[~tiny], torque[~tiny], rtol=1e-4)

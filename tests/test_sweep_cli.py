@@ -94,11 +94,29 @@ def test_quaternion_and_euler_sweeps_equal_disturb_run(config, out_dir, tmp_path
     assert_same_loads(json.loads(out), run_json(capsys, config, "--euler", "ZYX:90,30,-45"))
 
 
+def test_lookup_takes_single_value_axes_as_given_and_prints_a_total(config, out_dir, capsys):
+    """An Euler grid along euler1 only: `--at euler1=V` is enough; the total is the sum of the models."""
+    table = out_dir / "e.csv"
+    rc, out, err = cli(capsys, "sweep", config, "--euler", "ZYX:0:90:45,30,-45", "--out", table, "--quiet")
+    assert rc == 0, err
+    assert f"wrote {table}.json" in out
+    rc, out, err = cli(capsys, "lookup", table, "--at", "euler1=45", "--json")
+    assert rc == 0, err
+    looked = json.loads(out)
+    assert looked["at"] == {"euler1": 45.0, "euler2": 30.0, "euler3": -45.0}
+    run = run_json(capsys, config, "--euler", "ZYX:45,30,-45")
+    assert_same_loads(looked, run)
+    assert close(looked["total"]["force"], run["force"], 1e-12) and close(looked["total"]["torque"], run["torque"], 1e-12, 1e-12 * np.linalg.norm(run["force"]))
+    rc, out, err = cli(capsys, "lookup", table, "--at", "euler1=45")
+    line = next(l for l in out.splitlines() if l.startswith("total force"))
+    assert close([float(x) for x in line.split()[2:5]], run["force"], 1e-6) and line.endswith(" N")
+
+
 def test_sweep_writes_basilisk_xml_and_fixed_sun(config, out_dir, capsys):
     rc, out, err = cli(capsys, "sweep", config, "--sphere", 90, "--out", out_dir / "srp.xml", "--quiet")
     assert rc == 0, err
     xml = tables.open_table(out_dir / "srp.xml")
-    assert xml.sHat_B.shape == (4 * 3, 3)
+    assert xml.sHat_B.shape == (4 + 2, 3)  # 4 aoa x 3 aos: the poles aos = +-90 once each
     rc, out, err = cli(capsys, "sweep", config, "--aoa", "0:90:45", "--sun", "0,0,-2", "--out", out_dir / "sun.nc", "--quiet")
     assert rc == 0, err
     table = tables.open_table(out_dir / "sun.nc")
