@@ -213,18 +213,18 @@ def simulate(
     o, env_cfg = config["orbit"], config["environment"]
     result = evaluate(sc, envs, cases, enabled_models(config), config["models"]["gas_surface"], progress=progress,
                       keep_elements=recording is not None)
-    if recording is not None:
-        from . import viz
-
-        labels = {"altitude_km": np.array([e.altitude for e in envs]) / 1000.0, "sunlit_fraction": st.shadow}
-        viz.record(sc, result, recording, color=color, steps=labels, times=times, name="disturb orbit")
-
     names = [*result.by_model, "total"]
     loads = [*result.by_model.values(), result.total]
     force = np.stack([l.force for l in loads])
     torque = np.stack([l.torque for l in loads])
     h_body = cumulative_trapezoid(torque, times, axis=1, initial=0.0)
     h_inertial = cumulative_trapezoid(np.einsum("tji,mtj->mti", dcm, torque), times, axis=1, initial=0.0)
+    if recording is not None:
+        from . import viz
+
+        labels = {"altitude_km": np.array([e.altitude for e in envs]) / 1000.0, "sunlit_fraction": st.shadow}
+        momentum = {"inertial": h_inertial[-1], "body": h_body[-1]}  # H_I, H_B of all models together
+        viz.record(sc, result, recording, color=color, steps=labels, times=times, name="disturb orbit", series=momentum)
 
     # Quaternion of the rotation carrying ECI onto body axes (C^T), sign kept continuous.
     quat = Rotation.from_matrix(np.swapaxes(dcm, -1, -2)).as_quat(scalar_first=True)

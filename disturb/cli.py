@@ -477,18 +477,25 @@ def cmd_view(args: argparse.Namespace) -> int:
     dcm = sweep.flat_dcm
     flow = attitude.flow_direction(dcm)
     cases = Cases(flow, sun_from_args(args, config, flow), attitude.nadir_direction(dcm))
-    result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"], keep_elements=True)
-    for w in result.warnings:
-        print(f"warning: {w}", file=sys.stderr)
     path = None if args.spawn else (args.rrd or args.config.with_suffix(".rrd"))
     if path is not None and path.suffix != ".rrd":
         raise DisturbError(f"--rrd {path}: expected a .rrd file name")
+    if args.rrd is None and path is not None and path.exists() and not args.force:
+        raise DisturbError(f"{path} exists (the default recording beside the configuration): give --force to overwrite it, "
+                           "or --rrd FILE.rrd")
+    with progress.bar("loads", len(cases), quiet=args.quiet) as advance:
+        result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"],
+                          keep_elements=True, progress=advance)
+    for w in result.warnings:
+        print(f"warning: {w}", file=sys.stderr)
     # The colouring is checked before anything is written or spawned.
     scale = viz.coloring(sc, result, args.color)
     if args.plot:
         viz.plot_sweep(result, sweep, args.plot)
         print(f"wrote {args.plot}")
-    viz.record(sc, result, path, spawn=args.spawn, color=args.color, steps=viz.sweep_labels(sweep), attitudes=dcm)
+    with progress.bar("recording", len(cases), quiet=args.quiet) as advance:
+        viz.record(sc, result, path, spawn=args.spawn, color=args.color, steps=viz.sweep_labels(sweep), attitudes=dcm,
+                   progress=advance)
     where = "the viewer" if args.spawn else path
     print(f"{'sent to' if args.spawn else 'wrote'} {where}: {len(cases)} steps x {len(sc):,} elements, "
           f"coloured by {scale.label}" + ("" if scale.categories else f" from {scale.vmin:.4g} to {scale.vmax:.4g}"))
@@ -670,6 +677,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="element colours: pressure (default), force, torque, lit, lit:sun, material or model:NAME (e.g. model:srp)")
     p.add_argument("--plot", type=Path, metavar="FILE.png",
                    help="also plot the coefficients against the angle (one varying axis) or heat maps (two)")
+    p.add_argument("--force", action="store_true", help="overwrite the default recording CONFIG.rrd if it exists")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
 
     p = command("atmosphere", cmd_atmosphere, "atmosphere state and flow numbers at an altitude or over a range",
                 "disturb atmosphere --altitude-km 0:700:10 --model seed")

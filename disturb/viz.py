@@ -54,6 +54,11 @@ PANEL_TABLE = "panels/table"
 PANEL_BARS = "panels/force"
 SCALE = "colors/scale"
 SCALE_MAX = "colors/max"
+COLOR_BAR = "colors/bar"  # an image: the colour map with its numbers and units
+MOMENTUM = f"{SERIES}/momentum"
+# The Sun arrow is moved sideways by this fraction of its length when it would hide the flow's.
+SAME_SOURCE = 0.999
+SOURCE_OFFSET = 0.12
 
 
 @dataclass
@@ -221,6 +226,8 @@ def record(
     attitudes: np.ndarray | None = None,
     cmap: str = CMAP,
     name: str = "disturb",
+    series: Mapping[str, np.ndarray] | None = None,
+    progress=None,
 ) -> Path | None:
     """Write a Rerun recording of `result` to `path` (.rrd, atomically) or stream it to a viewer.
 
@@ -233,6 +240,9 @@ def record(
     steps : labels of each step, e.g. {"aoa": (m,) degrees, "aos": ...}, logged as scalar series.
     times : (m,) s since the start, for an orbit: adds a "time" timeline beside "step".
     attitudes : (m, 3, 3) reference -> body DCMs; default rebuilt from the flow and nadir.
+    series : more series per step, name -> (m, 3) in N m s, logged under `MOMENTUM`/name with
+        x, y, z and magnitude (an orbit's accumulated momentum).
+    progress : called with 1 after each step is logged.
 
     Everything is in body frame, where the mesh sits still; the reference frame (+x velocity,
     +z nadir) turns with the attitude as the transform of `REFERENCE`.
@@ -245,13 +255,14 @@ def record(
     steps = {k: np.broadcast_to(np.asarray(v, float), (m,)) for k, v in (steps or {}).items()}
     dcm = attitude_matrices(result) if attitudes is None else np.asarray(attitudes, float)
 
+    series = {k: np.asarray(v, float) for k, v in (series or {}).items()}
     rec = rr.RecordingStream(name)
     rec.set_log_time_enabled(False)  # wall-clock time of logging is noise here
-    blueprint = _blueprint(result)
+    blueprint = _blueprint(result, bool(series))
 
     def log() -> None:
-        _log_static(rec, sc, result, col, cmap)
-        _log_steps(rec, sc, result, rgba, col, steps, times, dcm)
+        _log_static(rec, sc, result, col, cmap, series)
+        _log_steps(rec, sc, result, rgba, col, steps, times, dcm, series, progress)
         rec.flush()
         rec.disconnect()
 
@@ -267,10 +278,12 @@ def record(
     return Path(path)
 
 
-def _blueprint(result: Result):
+def _blueprint(result: Result, momentum: bool = False):
     import rerun.blueprint as rrb
 
     tabs = [rrb.TimeSeriesView(origin=f"{SERIES}/force", name="force (N)"), rrb.TimeSeriesView(origin=f"{SERIES}/torque", name="torque (N m)")]
+    if momentum:
+        tabs.append(rrb.TimeSeriesView(origin=MOMENTUM, name="momentum (N m s)"))
     if result.coefficients:
         tabs.append(rrb.TimeSeriesView(origin=f"{SERIES}/coefficients", name="coefficients"))
     tabs.append(rrb.TimeSeriesView(origin=f"{SERIES}/attitude", name="attitude"))
@@ -278,12 +291,14 @@ def _blueprint(result: Result):
         rrb.Horizontal(
             rrb.Spatial3DView(origin="body", name="loads (body frame)"),
             rrb.Vertical(
+                rrb.Spatial2DView(origin=COLOR_BAR, name="colour scale"),
                 rrb.Tabs(*tabs),
                 rrb.Tabs(
                     rrb.TextDocumentView(origin=PANEL_TABLE, name="per panel"),
-                    rrb.BarChartView(origin=PANEL_BARS, name="|F| per panel"),
-                    rrb.TextDocumentView(origin=SCALE, name="colour scale"),
+                    rrb.BarChartView(origin=PANEL_BARS, name="|F| per panel (N)"),
+                    rrb.TextDocumentView(origin=SCALE, name="colour legend"),
                 ),
+                row_shares=[1, 3, 3],
             ),
             column_shares=[3, 2],
         ),
@@ -291,7 +306,7 @@ def _blueprint(result: Result):
     )
 
 
-def _log_static(rec, sc: Spacecraft, result: Result, col: Coloring, cmap: str) -> None:
+def _log_static(rec, sc: Spacecraft, result: Result, col: Coloring, cmap: str, series: dict) -> None:
     import rerun as rr
 
     s = sc.surface
@@ -313,13 +328,17 @@ def _log_static(rec, sc: Spacecraft, result: Result, col: Coloring, cmap: str) -
     for key, rgb in ARROW_COLORS.items():
         rec.log(ARROWS[key], rr.Arrows3D.from_fields(colors=[rgb], show_labels=True), static=True)
     rec.log(SCALE, rr.TextDocument(col.describe(cmap), media_type="text/markdown"), static=True)
+    rec.log(COLOR_BAR, rr.Image(color_bar_image(col, cmap)), static=True)
+    for name in series:
+        rec.log(f"{MOMENTUM}/{name}", rr.SeriesLines(names=[f"{name} {a}" for a in ("x", "y", "z", "magnitude")]), static=True)
     for kind in ("force", "torque"):
         for model in [*result.by_model, "total"]:
             axes_names = ["x", "y", "z", "magnitude"]
             rec.log(f"{SERIES}/{kind}/{model}", rr.SeriesLines(names=[f"{model} {a}" for a in axes_names]), static=True)
 
 
-def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Coloring, steps: dict, times, dcm: np.ndarray) -> None:
+def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Coloring, steps: dict, times, dcm: np.ndarray,
+               series: dict, progress) -> None:
     import rerun as rr
 
     s = sc.surface
@@ -342,10 +361,8 @@ def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Color
             v = vec[i]
             rec.log(ARROWS[kind], rr.Arrows3D(origins=[com], vectors=[v / peak[kind] * length],
                                               labels=[f"{kind} {np.linalg.norm(v):.3e} {unit}"]))
-        for src, direction in (("flow", result.cases.flow[i]), ("sun", result.cases.sun[i])):
-            # Drawn arriving: from the source side towards the centre of mass.
-            rec.log(ARROWS[src], rr.Arrows3D(origins=[com + 1.6 * length * direction], vectors=[-0.8 * length * direction],
-                                            labels=["flow" if src == "flow" else "sunlight"]))
+        for src, origin, vector in source_arrows(result.cases.flow[i], result.cases.sun[i], com, length):
+            rec.log(ARROWS[src], rr.Arrows3D(origins=[origin], vectors=[vector], labels=["flow" if src == "flow" else "sunlight"]))
         rec.log(ARROWS["nadir"], rr.Arrows3D(origins=[com], vectors=[0.6 * length * result.cases.nadir[i]], labels=["nadir"]))
         rec.log(REFERENCE, rr.Transform3D(translation=com, mat3x3=dcm[i]))
         for model, l in [*result.by_model.items(), ("total", total)]:
@@ -356,8 +373,54 @@ def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Color
                 rec.log(f"{SERIES}/coefficients/{k}", rr.Scalars(float(v[i])))
         for k, v in steps.items():
             rec.log(f"{SERIES}/attitude/{k}", rr.Scalars(float(v[i])))
-        rec.log(PANEL_BARS, rr.BarChart(np.linalg.norm(total.panel_force[i], axis=-1)))
+        for g, (panel, f) in enumerate(zip(groups, np.linalg.norm(total.panel_force[i], axis=-1))):
+            rec.log(f"{PANEL_BARS}/{panel}", rr.BarChart([f], abscissa=[float(g)]))
+        for k, v in series.items():
+            rec.log(f"{MOMENTUM}/{k}", rr.Scalars([*v[i], np.linalg.norm(v[i])]))
+        if progress is not None:
+            progress(1)
         rec.log(PANEL_TABLE, rr.TextDocument(_panel_table(total, i, groups, steps, result), media_type="text/markdown"))
+
+
+def source_arrows(flow: np.ndarray, sun: np.ndarray, com: np.ndarray, length: float) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, origin, vector) of the flow and sunlight arrows, drawn arriving at the centre of mass.
+
+    When the two directions (nearly) coincide the sunlight arrow is moved sideways, by
+    `SOURCE_OFFSET` of the length, so that both arrows and their labels show.
+    """
+    out = []
+    for name, direction in (("flow", flow), ("sun", sun)):
+        origin = com + 1.6 * length * direction
+        if name == "sun" and float(flow @ sun) > SAME_SOURCE:
+            side = np.cross(direction, [0.0, 0.0, 1.0] if abs(direction[2]) < 0.9 else [1.0, 0.0, 0.0])
+            origin = origin + SOURCE_OFFSET * length * side / np.linalg.norm(side)
+        out.append((name, origin, -0.8 * length * direction))
+    return out
+
+
+def color_bar_image(col: Coloring, cmap: str = CMAP, size: tuple[int, int] = (520, 110), dpi: int = 100) -> np.ndarray:
+    """(h, w, 3) uint8: the colour map with its numbers and the quantity's units, or the material legend.
+
+    The no-load and back-face greys are shown beside the scale, as they are not in the map.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Patch
+
+    fig = _figure(size, dpi)
+    canvas = FigureCanvasAgg(fig)
+    greys = [Patch(color=SHADOW / 255.0, label=col.dark_means.split(" (")[0]), Patch(color=BACKSIDE / 255.0, label="back of a sheet")]
+    if col.categories is not None:
+        handles = [Patch(color=c / 255.0, label=n) for n, c in zip(col.categories, categorical_colors(np.arange(len(col.categories))))]
+        fig.legend(handles=handles + greys[1:], loc="center", ncols=min(len(handles) + 1, 4), fontsize="small", title=col.label)
+    else:
+        ax, key = fig.subplots(1, 2, width_ratios=[4, 1])
+        fig.colorbar(ScalarMappable(Normalize(col.vmin, col.vmax), cmap), cax=ax, orientation="horizontal", label=col.label)
+        key.axis("off")
+        key.legend(handles=greys, loc="center", fontsize="x-small", frameon=False)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
 def _panel_table(total, i: int, groups: list[str], steps: dict, result: Result) -> str:

@@ -283,3 +283,23 @@ def test_orbit_recording_has_colours_on_a_time_timeline(setup, tmp_path, capsys)
     colours = [v for b in rows for v in b.column("Mesh3D:vertex_colors").to_pylist()]
     assert len(times) == len(colours) == 11  # 0, 60, ..., 600 s
     assert [t.total_seconds() if hasattr(t, "total_seconds") else t / 1e9 for t in times] == [60.0 * k for k in range(11)]
+
+
+def test_orbit_recording_holds_the_accumulated_momentum(setup, tmp_path, capsys):
+    """The recording's momentum series equal the NetCDF's H_I and H_B of the total, x y z and magnitude, at each step."""
+    import rerun as rr
+
+    from disturb import viz
+
+    config, _, _ = setup
+    rrd, nc = tmp_path / "orbit.rrd", tmp_path / "orbit.nc"
+    assert main(["orbit", str(config), "--duration", "600", "--step", "60", "--rrd", str(rrd), "--out", str(nc)]) == 0
+    ds = table_files.read_netcdf(nc)
+    chunks = [c for c in rr.chunk.RrdReader(rrd).stream().to_chunks() if not c.is_static]
+    for frame in ("inertial", "body"):
+        rows = [c.to_record_batch() for c in chunks if c.entity_path == f"/{viz.MOMENTUM}/{frame}"]
+        steps = [s for b in rows for s in b.column("step").to_pylist()]
+        values = np.array([v for b in rows for v in b.column("Scalars:scalars").to_pylist()])[np.argsort(steps)]
+        h = ds[f"momentum_{frame}"].sel(model="total").values
+        np.testing.assert_allclose(values[:, :3], h, rtol=1e-6, atol=1e-6 * np.abs(h).max())
+        np.testing.assert_allclose(values[:, 3], np.linalg.norm(h, axis=1), rtol=1e-6, atol=1e-6 * np.abs(h).max())

@@ -148,6 +148,37 @@ def _rgba(packed):
     return np.stack([(p >> 24) & 255, (p >> 16) & 255, (p >> 8) & 255, p & 255], axis=-1).astype(np.uint8)
 
 
+def test_recording_holds_a_colour_bar_image_with_its_scale(cubesat, tmp_path):
+    """A static image at COLOR_BAR: the colour map's own colours run across it, from its bottom to its top colour."""
+    sc, env = cubesat
+    result = sweep(sc, env, np.array([0.0, 40.0]))
+    path = viz.record(sc, result, tmp_path / "bar.rrd")
+    chunks = _chunks(path)
+    image = chunks[("/" + viz.COLOR_BAR, True)]
+    fmt = _column(image, "Image:format")[0][0]
+    pixels = np.frombuffer(bytes(_column(image, "Image:buffer")[0][0]), np.uint8).reshape(fmt["height"], fmt["width"], 3)
+    expected = viz.color_bar_image(viz.coloring(sc, result))
+    assert np.array_equal(pixels, expected)
+    lut = np.round(np.asarray(matplotlib.colormaps[viz.CMAP](np.linspace(0, 1, 256)))[:, :3] * 255)
+    # The bar: a row of pixels whose colours are the map's (within antialiasing), both ends present.
+    row = pixels[pixels.shape[0] // 3].astype(float)
+    distance = np.abs(row[:, None, :] - lut[None]).sum(axis=-1)
+    on_map = distance.min(axis=1) <= 6
+    assert on_map.sum() > 0.5 * pixels.shape[1]
+    hits = distance[on_map].argmin(axis=1)
+    assert hits.min() <= 8 and hits.max() >= 247
+
+
+def test_flow_and_sun_arrows_are_apart_when_they_coincide():
+    com, length = np.zeros(3), 1.0
+    d = np.array([1.0, 0.0, 0.0])
+    (_, o_flow, v_flow), (_, o_sun, v_sun) = viz.source_arrows(d, d, com, length)
+    assert np.allclose(v_flow, v_sun)  # same direction, drawn side by side
+    assert np.linalg.norm(o_sun - o_flow) == pytest.approx(viz.SOURCE_OFFSET * length)
+    (_, o_flow, _), (_, o_sun, _) = viz.source_arrows(d, np.array([0.0, 1.0, 0.0]), com, length)
+    assert np.allclose(o_flow, 1.6 * d) and np.allclose(o_sun, [0.0, 1.6, 0.0])  # distinct: not moved
+
+
 def test_recording_holds_mesh_colours_arrows_and_series(cubesat, tmp_path):
     sc, env = cubesat
     aoa = np.array([0.0, 20.0, 40.0, 60.0])
@@ -188,13 +219,16 @@ def test_recording_holds_mesh_colours_arrows_and_series(cubesat, tmp_path):
     values = np.array(_column(series, "Scalars:scalars"))[order]
     assert np.allclose(values[:, :3], total) and np.allclose(values[:, 3], np.linalg.norm(total, axis=1))
     for key in ("/series/force/aero", "/series/torque/aero", "/series/torque/total", "/series/coefficients/CD",
-                "/" + viz.PANEL_TABLE, "/" + viz.PANEL_BARS, "/" + viz.REFERENCE, "/" + viz.SCALE_MAX):
+                "/" + viz.PANEL_TABLE, "/" + viz.REFERENCE, "/" + viz.SCALE_MAX):
         assert len(_column(chunks[(key, False)], "step")) == m, key
     angles = chunks[("/series/attitude/aoa", False)]
     assert sorted(np.array(_column(angles, "Scalars:scalars"))[:, 0]) == aoa.tolist()
-    bars = chunks[("/" + viz.PANEL_BARS, False)]
-    first = _column(bars, "BarChart:values")[int(np.argmin(_column(bars, "step")))][0]["buffer"]
-    assert np.allclose(first, np.linalg.norm(result.total.panel_force[0], axis=-1))
+    # One bar chart per panel, named by the panel's group, each at its own abscissa.
+    for g, panel in enumerate(result.total.groups):
+        bars = chunks[(f"/{viz.PANEL_BARS}/{panel}", False)]
+        first = int(np.argmin(_column(bars, "step")))
+        assert np.allclose(_column(bars, "BarChart:values")[first][0]["buffer"], np.linalg.norm(result.total.panel_force[0, g]))
+        assert _column(bars, "BarChart:abscissa")[first][0]["buffer"] == [float(g)]
     scale = _column(chunks[("/" + viz.SCALE, True)], "TextDocument:text")[0][0]
     assert f"top = {viz.coloring(sc, result).vmax:.4g}" in scale
 
