@@ -59,6 +59,8 @@ from .orbit import (
 from .spacecraft import Spacecraft
 
 AXES = ("x", "y", "z")
+# The orbit plot's log panel shows torques down to this fraction of the largest.
+LOG_FLOOR = 1e-8
 
 
 def parse_epoch(text: str, name: str = "--epoch") -> np.datetime64:
@@ -361,8 +363,11 @@ def write(ds: xr.Dataset, path: str | Path) -> list[Path]:
     raise DisturbError(f"--out {path}: expected a .nc or .csv file")
 
 
-def plot(ds: xr.Dataset, path: str | Path) -> None:
-    """PNG of torque magnitude per model, total torque, and H_I and H_B components over time."""
+def plot(ds: xr.Dataset, path: str | Path):
+    """PNG of torque magnitude per model, total torque, and H_I and H_B components over time.
+
+    Returns the matplotlib Figure (its first axes is the log panel of |T|).
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -378,8 +383,12 @@ def plot(ds: xr.Dataset, path: str | Path) -> None:
     for m in ds["model"].values:
         mag = np.linalg.norm(ds["torque"].sel(model=m).values, axis=1)
         axes[0].plot(minutes, mag, label=str(m), lw=2.0 if m == "total" else 1.2)
-    if np.any(np.linalg.norm(ds["torque"].values, axis=-1) > 0):
+    peak = float(np.linalg.norm(ds["torque"].values, axis=-1).max())
+    if peak > 0:
+        # Round-off (a gravity-gradient torque of 1e-24 N m where it vanishes by symmetry)
+        # would stretch the log axis over twenty decades: clip below LOG_FLOOR of the peak.
         axes[0].set_yscale("log")
+        axes[0].set_ylim(bottom=LOG_FLOOR * peak, top=2.0 * peak)
     axes[0].set_ylabel("|T| (N m)")
     axes[0].legend(fontsize="small", ncol=3)
     panels = (("torque", "total torque, body (N m)"), ("momentum_inertial", "H_I, ECI (N m s)"), ("momentum_body", "H_B = ∫T_B dt (N m s)"))
@@ -397,3 +406,4 @@ def plot(ds: xr.Dataset, path: str | Path) -> None:
     fig.suptitle(f"{ds.attrs['attitude']}: disturbance torques and accumulated momentum")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
+    return fig

@@ -505,8 +505,8 @@ def plot_heatmap(
     """Heat maps of 2-D xarray DataArrays (one panel each) as a PNG of `size` pixels.
 
     The first dimension runs up the panel, the second across; axis labels come from the
-    dimension names and their coordinates' `units` attribute, the colour-bar label from
-    the array's name and `units`.
+    coordinates' `label` attribute, else the dimension names and their `units` attribute,
+    the colour-bar label from the array's name and `units`.
     """
     arrays = [data] if hasattr(data, "dims") else list(data)
     if not arrays:
@@ -519,7 +519,7 @@ def plot_heatmap(
         ydim, xdim = da.dims
         xs, ys = (np.asarray(da[d].values if d in da.coords else np.arange(da.sizes[d]), float) for d in (xdim, ydim))
         mesh = ax.pcolormesh(xs, ys, np.asarray(da.values, float), shading="nearest", cmap=cmap)
-        label = lambda name, obj: f"{name} ({obj.attrs['units']})" if "units" in obj.attrs else str(name)
+        label = lambda name, obj: obj.attrs.get("label") or (f"{name} [{obj.attrs['units']}]" if "units" in obj.attrs else str(name))
         ax.set_xlabel(label(xdim, da[xdim]) if xdim in da.coords else xdim)
         ax.set_ylabel(label(ydim, da[ydim]) if ydim in da.coords else ydim)
         fig.colorbar(mesh, ax=ax, label=label(da.name or "value", da))
@@ -609,28 +609,57 @@ def sweep_labels(sweep) -> dict[str, np.ndarray]:
     return out
 
 
+# Names of the angles of the aerospace sequence (intrinsic Z, Y', X'': yaw, pitch, roll).
+EULER_NAMES = {"ZYX": ("yaw", "pitch", "roll")}
+
+
+def sweep_axis_names(sweep) -> tuple[dict[str, str], str]:
+    """Plot labels of a sweep's axes, e.g. {"euler1": "yaw (Z) [deg]"}, and what is held fixed ("aos = 20 deg").
+
+    The fixed part names every axis with a single value, so a plot over the others says
+    where it was cut.
+    """
+    unit = "deg" if sweep.kind in ("angles", "sphere", "euler") else ""
+    sequence = sweep.attrs.get("euler_sequence", "")
+    names = {}
+    for k, dim in enumerate(sweep.dims):
+        name = dim
+        if dim.startswith("euler") and sequence:
+            j = int(dim[-1]) - 1
+            known = EULER_NAMES.get(sequence)
+            name = f"{known[j]} ({sequence[j]})" if known else f"{dim} about {sequence[j].upper()}"
+        names[dim] = name
+    fixed = []
+    for k, dim in enumerate(sweep.dims):
+        if sweep.shape[k] == 1 and dim in sweep.coords:
+            fixed.append(f"{names[dim]} = {float(np.ravel(sweep.coords[dim][1])[0]):g}{' ' + unit if unit else ''}")
+    labels = {d: f"{n} [{unit}]" if unit else n for d, n in names.items()}
+    return labels, ", ".join(fixed)
+
+
 def plot_sweep(result: Result, sweep, path: str | Path, *, size: tuple[int, int] | None = None) -> Path:
     """Coefficient curves of a sweep along one axis, or heat maps over two (CD, CL, CR and |torque|).
 
-    `result` holds the attitudes of `sweep` in its C order (as `Sweep.flat_dcm`).
+    `result` holds the attitudes of `sweep` in its C order (as `Sweep.flat_dcm`). The title
+    says which axes were held fixed and at what value.
     """
     import xarray as xr
 
     varying = [k for k, n in enumerate(sweep.shape) if n > 1]
     if not varying or len(varying) > 2:
         raise DisturbError(f"a plot needs a sweep along one or two axes (this one has {len(varying)}): give e.g. --aoa 0:90:5")
-    unit = "deg" if sweep.kind in ("angles", "sphere", "euler") else ""
+    labels, fixed = sweep_axis_names(sweep)
+    title = f"held fixed: {fixed}" if fixed else None
     axis = lambda k: sweep.coords[sweep.dims[k]][1] if sweep.dims[k] in sweep.coords else np.arange(sweep.shape[k])
     keep = tuple(slice(None) if k in varying else 0 for k in range(len(sweep.shape)))
     if len(varying) == 1:
         (k,) = varying
         curves = {name: v.reshape(sweep.shape)[keep] for name, v in result.coefficients.items()}
-        return plot_coefficients(axis(k), curves, path, xlabel=f"{sweep.dims[k]} ({unit})" if unit else sweep.dims[k],
-                                 size=size or (800, 500))
+        return plot_coefficients(axis(k), curves, path, xlabel=labels[sweep.dims[k]], title=title, size=size or (800, 500))
     dims = [sweep.dims[k] for k in varying]
-    coords = {d: xr.Variable(d, axis(k), attrs={"units": unit} if unit else {}) for d, k in zip(dims, varying)}
+    coords = {d: xr.Variable(d, axis(k), attrs={"label": labels[d]}) for d, k in zip(dims, varying)}
     arrays = [xr.DataArray(result.coefficients[name].reshape(sweep.shape)[keep], dims=dims, coords=coords, name=name)
               for name in ("CD", "CL", "CR") if name in result.coefficients]
     torque = np.linalg.norm(result.total.torque, axis=-1).reshape(sweep.shape)[keep]
     arrays.append(xr.DataArray(torque, dims=dims, coords=coords, name="|torque|", attrs={"units": "N m"}))
-    return plot_heatmap(arrays, path, size=size or (380 * len(arrays), 360))
+    return plot_heatmap(arrays, path, title=title, size=size or (380 * len(arrays), 360 + 30 * bool(title)))

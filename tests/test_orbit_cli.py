@@ -180,6 +180,17 @@ def test_orbit_csv_reads_with_plain_pandas_and_back(lvlh, setup):
         np.testing.assert_array_equal(back[name].values, lvlh[name].values)
 
 
+def test_orbit_plot_log_panel_clips_round_off(lvlh, tmp_path):
+    """The |T| panel spans LOG_FLOOR of the peak to twice the peak, whatever round-off lies below."""
+    from disturb import budget
+
+    peak = np.linalg.norm(lvlh["torque"].values, axis=-1).max()
+    noisy = lvlh.copy(deep=True)
+    noisy["torque"].loc[{"model": "gravity_gradient"}] = 1e-24  # round-off where a torque vanishes by symmetry
+    bottom, top = budget.plot(noisy, tmp_path / "p.png").axes[0].get_ylim()
+    assert bottom == pytest.approx(budget.LOG_FLOOR * peak, rel=1e-12) and top == pytest.approx(2 * peak, rel=1e-12)
+
+
 def test_sun_pointing_puts_the_axis_on_the_sun(setup, tmp_path):
     config, _, _ = setup
     nc = tmp_path / "sun.nc"

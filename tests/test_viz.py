@@ -169,6 +169,19 @@ def test_recording_holds_a_colour_bar_image_with_its_scale(cubesat, tmp_path):
     assert hits.min() <= 8 and hits.max() >= 247
 
 
+def test_sweep_plots_say_what_was_held_fixed_and_name_euler_axes(cubesat, tmp_path, monkeypatch):
+    labels, fixed = viz.sweep_axis_names(attitude.parse_euler_grid("ZYX:0:90:30,20,-10:10:10"))
+    assert labels == {"euler1": "yaw (Z) [deg]", "euler2": "pitch (Y) [deg]", "euler3": "roll (X) [deg]"} and fixed == "pitch (Y) = 20 deg"
+    labels, fixed = viz.sweep_axis_names(attitude.parse_euler_grid("XYZ:0,0:90:30,0"))
+    assert labels["euler2"] == "euler2 about Y [deg]" and fixed == "euler1 about X = 0 deg, euler3 about Z = 0 deg"
+    sc, env = cubesat
+    grid = attitude.angle_grid(attitude.parse_range("0:60:20", "--aoa"), np.array([20.0]))
+    seen = {}
+    monkeypatch.setattr(viz, "plot_coefficients", lambda x, curves, path, **kw: seen.update(kw))
+    viz.plot_sweep(sweep(sc, env, grid.coords["aoa"][1]), grid, tmp_path / "c.png")
+    assert seen["title"] == "held fixed: aos = 20 deg" and seen["xlabel"] == "aoa [deg]"
+
+
 def test_flow_and_sun_arrows_are_apart_when_they_coincide():
     com, length = np.zeros(3), 1.0
     d = np.array([1.0, 0.0, 0.0])
