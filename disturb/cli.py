@@ -363,7 +363,7 @@ def cmd_atmosphere(args: argparse.Namespace) -> int:
         lo, hi = (h[0], h[-1]) if h is not None and len(h) > 1 else (0.0, 200.0)  # Example 9.1: 0-200 km
         atmosphere.plot_profile(lo * 1000.0, hi * 1000.0, args.plot, model=args.model, **kwargs)
         print(f"wrote {args.plot}", file=sys.stderr)
-    if h is None:
+    if h is None or (args.plot is not None and not (args.table or args.json)):  # the plot was asked for, not the rows
         return 0
     single = args.altitude_km.count(":") == 0
     state = atmosphere.atmosphere(h[0] * 1000.0 if single else h * 1000.0, model=args.model, **kwargs)
@@ -687,6 +687,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object (lists for a range)")
     p.add_argument("--plot", type=Path, metavar="FILE.png",
                    help="plot density, pressure and temperature over the range (default 0-200 km, the seed's Example 9.1)")
+    p.add_argument("--table", action="store_true", help="with --plot: print the rows too")
     p.add_argument("--speed", type=float, metavar="M/S", help="vehicle speed: adds Mach, Knudsen, Reynolds, s, regime")
     p.add_argument("--length", type=float, metavar="M", help="characteristic length l_c for Knudsen and Reynolds, m")
     msis = p.add_argument_group("NRLMSIS (--model nrlmsis; F10.7, F10.7a and Ap are required, nothing is downloaded)")

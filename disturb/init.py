@@ -103,15 +103,20 @@ def _spacecraft(config: Config, sc: Spacecraft, mesh: str, guess: UnitGuess | No
     else:
         units_note = (f"guessed from the size: the diagonal is {guess.diagonal:.4g} in the file, "
                       f"{guess.diagonal * UNITS[units]:.3g} m if {UNIT_NAMES[units]}")
-    values = dict(config["spacecraft"], mesh=mesh, center_of_mass=sc.center_of_mass.tolist())
+    # A computed centre of mass stays the commented default: the run recomputes it from the
+    # mesh, so it follows edits to the groups, and a symmetric mesh's 1e-18 m round-off is shown as 0.
+    values = dict(config["spacecraft"], mesh=mesh, center_of_mass=sc.center_of_mass.tolist() if com_given else None)
     notes = {
         "mesh": "relative to this file",
         "units": f"length unit of the mesh ({units_note})",
-        "center_of_mass": "given" if com_given else "m, from the mesh (mass model above); put the real one here",
+        "center_of_mass": "given",
     }
     inertia = np.where(np.abs(sc.inertia) < 1e-12 * np.abs(sc.inertia).max(), 0.0, sc.inertia)  # round-off off the diagonal
-    hints = {"reference_length": _short(sc.surface.scale), "inertia": [[_short(x) for x in row] for row in inertia]}
-    hint_notes = {"reference_length": "the mesh diagonal here", "inertia": f"the mesh gives this for {sc.mass:g} kg"}
+    com = np.where(np.abs(sc.center_of_mass) < 1e-12 * sc.surface.scale, 0.0, sc.center_of_mass) + 0.0
+    hints = {"reference_length": _short(sc.surface.scale), "inertia": [[_short(x) for x in row] for row in inertia],
+             "center_of_mass": [_short(x) for x in com]}
+    hint_notes = {"reference_length": "the mesh diagonal here", "inertia": f"the mesh gives this for {sc.mass:g} kg",
+                  "center_of_mass": "computed at each run, so it follows the groups; uncomment and put the real one"}
     return [f"# Mass model: {sc.mass_model}."] + _table("[spacecraft]", SCHEMA["spacecraft"], values, notes, hints, hint_notes)
 
 

@@ -102,6 +102,14 @@ def test_plot_writes_a_png(capsys, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["profile.png"]  # no temporary left behind
 
 
+def test_plot_over_a_range_prints_the_rows_only_when_asked(capsys, tmp_path):
+    path = tmp_path / "profile.png"
+    code, out, err = atmosphere_cli(capsys, "--altitude-km", "0:200:1", "--plot", str(path))
+    assert code == 0 and out == "" and f"wrote {path}" in err
+    code, out, err = atmosphere_cli(capsys, "--altitude-km", "0:200:1", "--plot", str(path), "--table")
+    assert code == 0 and len(out.splitlines()) == 1 + 201
+
+
 @pytest.mark.parametrize(
     ("args", "words"),
     [

@@ -61,7 +61,9 @@ def test_every_schema_key_is_listed_with_its_default(capsys, tmp_path):
             else:
                 assert data[section][key] == spec.default, f"{section}.{key}"
     assert data["spacecraft"]["units"] == "m"
-    assert data["spacecraft"]["center_of_mass"] == pytest.approx([0, 0, 0], abs=1e-15)  # the bus box's centroid
+    # The computed centre of mass is the commented default, rounded: the bus box's centroid (round-off 1e-18) is 0.
+    assert "center_of_mass" not in data["spacecraft"]
+    assert re.search(r"^# center_of_mass = \[0\.0, 0\.0, 0\.0\] +# .*computed at each run", text, re.M)
     assert data["spacecraft"]["mesh"] == Path(os.path.relpath(MESHES / "cubesat-3u.obj", tmp_path)).as_posix()
 
 
