@@ -1,0 +1,62 @@
+"""Progress bars on stderr for the slow commands, and a "wrote PATH" line for every file written."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from disturb.cli import main
+
+from .conftest import CONFIGS
+
+ORBIT = ["--duration", "600", "--step", "60"]
+
+
+@pytest.fixture
+def config(tmp_path):
+    """The CubeSat configuration copied beside its mesh path, so `view` writes its default .rrd in tmp_path."""
+    text = (CONFIGS / "cubesat-3u.toml").read_text().replace('mesh = "../meshes/', f'mesh = "{(CONFIGS.parent / "meshes").as_posix()}/')
+    path = tmp_path / "sat.toml"
+    path.write_text(text)
+    return path
+
+
+def run(capsys, *argv):
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    return out, err
+
+
+@pytest.mark.parametrize("command, label", [(["orbit", *ORBIT], "orbit loads"), (["view", "--aoa", "0:40:20", "--force"], "recording")])
+def test_progress_shows_on_a_terminal_unless_quiet(config, capsys, monkeypatch, command, label):
+    name, *flags = command
+    monkeypatch.setenv("FORCE_COLOR", "1")  # rich takes stderr for a terminal
+    assert label in run(capsys, name, config, *flags)[1]
+    assert label not in run(capsys, name, config, *flags, "--quiet")[1]
+    monkeypatch.delenv("FORCE_COLOR")
+    assert label not in run(capsys, name, config, *flags)[1]  # stderr captured, not a terminal: no bar
+
+
+def test_orbit_confirms_every_file_it_writes(config, tmp_path, capsys):
+    nc, csv, png, rrd = (tmp_path / f"o.{k}" for k in ("nc", "csv", "png", "rrd"))
+    out, err = run(capsys, "orbit", config, *ORBIT, "--out", nc, "--out", csv, "--plot", png, "--rrd", rrd, "--json")
+    for path in (nc, csv, tmp_path / "o.csv.json", png, rrd):
+        assert path.is_file() and f"wrote {path}" in err, path
+    assert out.lstrip().startswith("{")  # stdout stays the JSON
+
+
+def test_view_keeps_its_default_recording_unless_forced(config, capsys):
+    default = config.with_suffix(".rrd")
+    run(capsys, "view", config, "--quiet")
+    first = default.stat().st_mtime_ns
+    assert main(["view", str(config), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{default} exists" in err and "--force" in err
+    assert default.stat().st_mtime_ns == first
+    out, _ = run(capsys, "view", config, "--quiet", "--force")
+    assert f"wrote {default}" in out
+    other = config.with_name("other.rrd")
+    shutil.copy(default, other)
+    run(capsys, "view", config, "--quiet", "--rrd", other)  # a named --rrd is the user's choice: written
