@@ -710,7 +710,7 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument("--quat-csv", type=Path, metavar="FILE", help="CSV of unit quaternions w,x,y,z (reference to body)")
     p.add_argument("--sun", metavar="X,Y,Z", help="fix the Sun direction, body frame")
     p.add_argument("--axis", action="append", metavar="KEY=V1,V2,...", help="an environment axis, e.g. environment.altitude_km=300,400,500")
-    p.add_argument("--out", required=True, type=Path, metavar="FILE", help="output: .nc (NetCDF), .csv (long format) or .xml (Basilisk SRP lookup)")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE", help="output: .nc (CF NetCDF), .csv (one row per attitude, metadata in FILE.csv.json) or .xml (Basilisk SRP lookup)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler at ADDRESS, or on a new local cluster")
     p.add_argument("--chunk", type=int, metavar="N", help="attitudes per task (default: by mesh size)")
     p.add_argument("--no-resume", action="store_true", help="do not keep or reuse finished chunks in FILE.partial/")

@@ -307,3 +307,26 @@ def test_view_command_writes_recording_beside_config(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("disturb: error: ") for e in err)
     assert not (tmp_path / "x.png").exists()
+
+
+def test_screenshot_script_reads_the_recordings_own_colours(cubesat, tmp_path):
+    """scripts/render_recording.py takes the colours, arrows and colour bar of a step from the .rrd itself."""
+    import importlib.util
+
+    from .conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location("render_recording", ROOT / "scripts" / "render_recording.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    sc, env = cubesat
+    aoa = np.array([0.0, 30.0, 60.0])
+    result = sweep(sc, env, aoa)
+    path = viz.record(sc, result, tmp_path / "r.rrd")
+    data = script.read_recording(path, 1)
+    assert np.allclose(data["triangles"], sc.surface.triangles, atol=1e-6)
+    assert np.array_equal(np.round(data["rgba"] * 255).astype(np.uint8), viz.coloring(sc, result).colors()[1])
+    origin, vector, label = data["arrows"]["flow"]
+    assert np.allclose(-vector / np.linalg.norm(vector), result.cases.flow[1], atol=1e-6) and label == "flow"
+    assert np.array_equal(data["color_bar"], viz.color_bar_image(viz.coloring(sc, result)))
+    png = script.render(data, tmp_path / "shot.png")
+    assert matplotlib.image.imread(png).shape[:2] == (720, 800)
