@@ -155,7 +155,7 @@ def test_netcdf_is_cf_with_time_since_the_epoch(lvlh, setup):
         assert all("_FillValue" not in plain[c].attrs for c in plain.coords)
 
 
-def test_orbit_netcdf_passes_the_ioos_cf_checker(setup, tmp_path):
+def test_orbit_netcdf_passes_the_ioos_cf_checker(lvlh, setup, tmp_path):
     """No CF-1.10 error; its only warnings recommend the model and axis dimensions left of time."""
     pytest.importorskip("compliance_checker")
     from compliance_checker.runner import CheckSuite, ComplianceChecker
