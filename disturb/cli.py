@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, atmosphere, attitude, progress, viz
+from . import __version__, atmosphere, attitude, plots, progress, viz
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
@@ -491,7 +491,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     # The colouring is checked before anything is written or spawned.
     scale = viz.coloring(sc, result, args.color)
     if args.plot:
-        viz.plot_sweep(result, sweep, args.plot)
+        plots.plot_sweep(result, sweep, args.plot)
         print(f"wrote {args.plot}")
     with progress.bar("recording", len(cases), quiet=args.quiet) as advance:
         viz.record(sc, result, path, spawn=args.spawn, color=args.color, steps=viz.sweep_labels(sweep), attitudes=dcm,

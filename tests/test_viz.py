@@ -11,7 +11,7 @@ import pytest
 import rerun as rr
 import xarray as xr
 
-from disturb import attitude, viz
+from disturb import attitude, plots, viz
 from disturb.analysis import Cases, evaluate
 from disturb.cli import main
 from disturb.config import load_config
@@ -170,15 +170,15 @@ def test_recording_holds_a_colour_bar_image_with_its_scale(cubesat, tmp_path):
 
 
 def test_sweep_plots_say_what_was_held_fixed_and_name_euler_axes(cubesat, tmp_path, monkeypatch):
-    labels, fixed = viz.sweep_axis_names(attitude.parse_euler_grid("ZYX:0:90:30,20,-10:10:10"))
+    labels, fixed = plots.sweep_axis_names(attitude.parse_euler_grid("ZYX:0:90:30,20,-10:10:10"))
     assert labels == {"euler1": "yaw (Z) [deg]", "euler2": "pitch (Y) [deg]", "euler3": "roll (X) [deg]"} and fixed == "pitch (Y) = 20 deg"
-    labels, fixed = viz.sweep_axis_names(attitude.parse_euler_grid("XYZ:0,0:90:30,0"))
+    labels, fixed = plots.sweep_axis_names(attitude.parse_euler_grid("XYZ:0,0:90:30,0"))
     assert labels["euler2"] == "euler2 about Y [deg]" and fixed == "euler1 about X = 0 deg, euler3 about Z = 0 deg"
     sc, env = cubesat
     grid = attitude.angle_grid(attitude.parse_range("0:60:20", "--aoa"), np.array([20.0]))
     seen = {}
-    monkeypatch.setattr(viz, "plot_coefficients", lambda x, curves, path, **kw: seen.update(kw))
-    viz.plot_sweep(sweep(sc, env, grid.coords["aoa"][1]), grid, tmp_path / "c.png")
+    monkeypatch.setattr(plots, "plot_coefficients", lambda x, curves, path, **kw: seen.update(kw))
+    plots.plot_sweep(sweep(sc, env, grid.coords["aoa"][1]), grid, tmp_path / "c.png")
     assert seen["title"] == "held fixed: aos = 20 deg" and seen["xlabel"] == "aoa [deg]"
 
 
@@ -274,16 +274,16 @@ def test_plots_are_images_of_the_requested_size(cubesat, l_shape, tmp_path):
     sc, env = cubesat
     aoa = np.linspace(0.0, 90.0, 7)
     result = sweep(sc, env, aoa)
-    _png(viz.plot_coefficients(aoa, result.coefficients, tmp_path / "c.png", xlabel="aoa (deg)", size=(640, 480)), (640, 480))
+    _png(plots.plot_coefficients(aoa, result.coefficients, tmp_path / "c.png", xlabel="aoa (deg)", size=(640, 480)), (640, 480))
 
     aos = np.array([-10.0, 0.0, 10.0])
     table = xr.DataArray(np.add.outer(aoa, aos), dims=("aoa", "aos"), coords={"aoa": aoa, "aos": aos}, name="CD")
-    _png(viz.plot_heatmap(table, tmp_path / "h.png", size=(500, 300)), (500, 300))
+    _png(plots.plot_heatmap(table, tmp_path / "h.png", size=(500, 300)), (500, 300))
     with pytest.raises(viz.DisturbError, match="exactly two"):
-        viz.plot_heatmap(table.isel(aos=0), tmp_path / "bad.png")
+        plots.plot_heatmap(table.isel(aos=0), tmp_path / "bad.png")
 
     sc_l, result_l = l_shape
-    image = _png(viz.render_loads_png(sc_l, result_l, tmp_path / "l.png", size=(400, 300)), (400, 300))
+    image = _png(plots.render_loads_png(sc_l, result_l, tmp_path / "l.png", size=(400, 300)), (400, 300))
     # The shadowed floor shows: the shadow colour covers a visible part of the picture.
     grey = np.all(np.abs(image[..., :3] - viz.SHADOW[:3] / 255.0) < 2 / 255.0, axis=-1)
     assert grey.mean() > 0.01
