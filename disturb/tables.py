@@ -872,7 +872,9 @@ def _progress(show: bool, total: int, completed: int) -> Iterator[_Bar]:
 
     columns = (TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("attitudes"), Rate(),
                TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
-    with Progress(*columns, console=Console(stderr=True)) as progress:
+    console = Console(stderr=True)
+    # A log file or pipe gets no bar (only its last frame would land there).
+    with Progress(*columns, console=console, disable=not console.is_terminal) as progress:
         yield _Bar(progress, progress.add_task("sweep", total=total, completed=completed))
 
 

@@ -29,9 +29,11 @@ def run(capsys, *argv):
     return out, err
 
 
-@pytest.mark.parametrize("command, label", [(["orbit", *ORBIT], "orbit loads"), (["view", "--aoa", "0:40:20", "--force"], "recording")])
+@pytest.mark.parametrize("command, label", [(["orbit", *ORBIT], "orbit loads"), (["view", "--aoa", "0:40:20", "--force"], "recording"),
+                                            (["sweep", "--aoa", "0:40:20", "--out", "SWEEP"], "attitudes")])
 def test_progress_shows_on_a_terminal_unless_quiet(config, capsys, monkeypatch, command, label):
     name, *flags = command
+    flags = [str(config.with_name("t.nc")) if f == "SWEEP" else f for f in flags]
     monkeypatch.setenv("FORCE_COLOR", "1")  # rich takes stderr for a terminal
     assert label in run(capsys, name, config, *flags)[1]
     assert label not in run(capsys, name, config, *flags, "--quiet")[1]
