@@ -26,6 +26,8 @@ from .visibility import single_threaded_blas
 MODELS = ("aero", "srp", "albedo", "earth_ir", "gravity_gradient")
 # Element-direction pairs per batch: bounds the (m, n, 3) lit-centroid arrays to ~100 MB.
 BATCH_ELEMENTS = 4_000_000
+# Projected areas below this fraction of the surface are round-off of an edge-on view.
+EDGE_ON = 1e-9
 
 
 @dataclass
@@ -60,7 +62,7 @@ class Result:
         Each enabled model's force and torque about the centre of mass, batched (m, ...).
     reference_area : (m,) float
         Area of the coefficients, m^2 (configured, else projected area along the flow,
-        else along the Sun).
+        else along the Sun; NaN where there is none, e.g. a plate edge-on).
     reference_length : float
         Length of the moment coefficients, m.
     projected_area : dict of (m,) float
@@ -75,6 +77,8 @@ class Result:
         `evaluate(..., keep_elements=True)`.
     lit_fraction : dict of (m, n) float
         Lit fraction of every element towards the flow ("flow") and the Sun ("sun"), with `keep_elements`.
+    reference_area_source : str
+        Where `reference_area` comes from (see `reference_area`).
     """
 
     by_model: dict[str, Loads]
@@ -86,6 +90,7 @@ class Result:
     warnings: list[str] = field(default_factory=list)
     elements: dict[str, ElementLoads] = field(default_factory=dict)
     lit_fraction: dict[str, np.ndarray] = field(default_factory=dict)
+    reference_area_source: str = "spacecraft.reference_area"
 
     @property
     def total(self) -> Loads:
@@ -104,12 +109,29 @@ class Result:
             "by_model": {k: {"force": v.force[i].tolist(), "torque": v.torque[i].tolist()} for k, v in self.by_model.items()},
             # Undefined coefficients (aero in a vacuum: q = 0) are null, not NaN, in JSON.
             "coefficients": {k: float(v[i]) if np.isfinite(v[i]) else None for k, v in self.coefficients.items()},
-            "reference_area": float(self.reference_area[i]),
+            "reference_area": float(self.reference_area[i]) if np.isfinite(self.reference_area[i]) else None,
+            "reference_area_source": self.reference_area_source,
             "reference_length": self.reference_length,
             "projected_area": {k: float(v[i]) for k, v in self.projected_area.items()},
             "by_panel": t.by_panel((i,)),
             "directions": {"flow": self.cases.flow[i].tolist(), "sun": self.cases.sun[i].tolist(), "nadir": self.cases.nadir[i].tolist()},
         }
+
+
+def reference_area(sc: Spacecraft, projected: dict[str, np.ndarray], m: int) -> tuple[np.ndarray, str]:
+    """The (m,) reference area of the coefficients and where it comes from.
+
+    The configured `spacecraft.reference_area`, else the projected area along the flow, else
+    towards the Sun. A projected area of round-off size (a plate edge-on: 1e-17 m^2) is no
+    area: it is NaN there, so the coefficients are undefined (NaN, null in JSON) instead of 1e15.
+    """
+    if sc.reference_area:
+        return np.full(m, float(sc.reference_area)), "spacecraft.reference_area"
+    for key, source in (("flow", "projected area along the flow"), ("sun", "projected area towards the Sun")):
+        if key in projected:
+            area = projected[key]
+            return np.where(area > EDGE_ON * sc.surface.areas.sum(), area, np.nan), source
+    return np.full(m, np.nan), "none (no aero or SRP model)"
 
 
 def enabled_models(config: Config) -> list[str]:
@@ -152,7 +174,7 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
     }
     lit_fraction = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
 
-    ref = np.full(len(cases), sc.reference_area) if sc.reference_area else area.get("flow", area.get("sun"))
+    ref, ref_source = reference_area(sc, area, len(cases))
     coefficients = {}
     if "aero" in by_model:
         q = env.stream.dynamic_pressure
@@ -171,7 +193,7 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
             coefficients["CR"] = np.einsum("mk,mk->m", by_model["srp"].force, -cases.sun) / (p_s * ref)
     if progress:
         progress(len(cases))
-    return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction)
+    return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, ref_source)
 
 
 def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models, gas_surface, keep, progress) -> Result:
@@ -196,9 +218,9 @@ def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models,
     }
     pick = lambda name: {k: join([getattr(r, name)[k] for r in results]) for k in getattr(first, name)}
     elements = {k: ElementLoads(join([r.elements[k].force for r in results]), join([r.elements[k].moment for r in results])) for k in first.elements}
-    ref = None if first.reference_area is None else join([r.reference_area for r in results])  # None: no flow or Sun area
+    ref = join([r.reference_area for r in results])
     return Result(by_model, ref, first.reference_length, pick("projected_area"),
-                  pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"))
+                  pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"), first.reference_area_source)
 
 
 def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str], gas_surface: str, keep: bool):

@@ -285,8 +285,11 @@ def _table(out: dict) -> str:
     lines = [f"{'':{w}}{'x':>11}  {'y':>11}  {'z':>11}"]
     lines += [f"{label:<{w}}{fmt(v)}  {unit}" for label, v, unit in rows]
     number = lambda v, spec: "-" if v is None else f"{v:{spec}}"  # None: undefined (no gas: q = 0, Kn infinite)
-    coeffs = "  ".join(f"{k} {number(v, '.5g')}" for k, v in out["coefficients"].items())
-    lines.append(f"{'coefficients':<{w}}{coeffs}  (reference area {out['reference_area']:.5g} m^2)")
+    if out["coefficients"]:
+        coeffs = "  ".join(f"{k} {number(v, '.5g')}" for k, v in out["coefficients"].items())
+        area = "undefined: edge-on, set spacecraft.reference_area" if out["reference_area"] is None else \
+            f"{out['reference_area']:.5g} m^2, {out['reference_area_source']}"
+        lines.append(f"{'coefficients':<{w}}{coeffs}  (reference area {area})")
     f = out["flow"]
     lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"
                  f"  (length {f['length']:.4g} m)")

@@ -57,6 +57,7 @@ from typing import Callable, Iterator
 import numpy as np
 import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
+from scipy.sparse.linalg import spsolve
 
 from . import __version__, attitude
 from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
@@ -713,7 +714,11 @@ class Interpolator:
             grid_x.append(x)
             self._use.append(k)
         self._values = values
-        self._rgi = RegularGridInterpolator(grid_x, values, method=method, bounds_error=False, fill_value=None) if grid_x else None
+        # Cubic splines solve for their coefficients; scipy's default solver is iterative with
+        # an absolute tolerance, which returned 0 for variables of 1e-8 (SRP torques). A
+        # direct solve is exact whatever the magnitude.
+        solver = {"solver": spsolve} if method == "cubic" else {}
+        self._rgi = RegularGridInterpolator(grid_x, values, method=method, bounds_error=False, fill_value=None, **solver) if grid_x else None
 
     def __call__(self, **at) -> dict[str, np.ndarray]:
         """Each interpolated variable at the coordinates `at` (numbers or 1-D arrays of one length).

@@ -1,0 +1,116 @@
+"""Every command with every non-empty subset of the five models: exit 0, finite numbers,
+total = sum of the models, and the same per-model loads whatever the other models are.
+
+Each model alone is validated elsewhere; this matrix finds what breaks in combination
+(a model subset with no aero and no SRP had no reference area and crashed `run` and `sweep`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from disturb import tables
+from disturb.analysis import MODELS
+from disturb.cli import main
+
+from .conftest import CONFIGS
+
+SUBSETS = [s for r in range(1, len(MODELS) + 1) for s in itertools.combinations(MODELS, r)]
+# Small but complete: the bundled CubeSat with few rays and a coarse Earth cap.
+FAST = ["--set", "visibility.samples=4", "--set", "visibility.max_edge=0", "--set", "environment.earth_elements=12"]
+
+
+def flags(models: tuple[str, ...]) -> list[str]:
+    out = list(FAST)
+    for m in MODELS:
+        out += ["--set", f"models.{m}={'true' if m in models else 'false'}"]
+    return out
+
+
+def cli(capsys, *argv) -> tuple[int, str, str]:
+    rc = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return rc, captured.out, captured.err
+
+
+@pytest.fixture(scope="module")
+def alone():
+    """Each model's loads when it runs alone, at the attitude the `run` cases use."""
+    return {}
+
+
+def run_json(capsys, models, *extra) -> dict:
+    rc, out, err = cli(capsys, "run", CONFIGS / "cubesat-3u.toml", "--aoa", 20, "--aos", 10, "--sun", "0.3,0.5,0.8",
+                       *flags(models), *extra, "--json")
+    assert rc == 0, err
+    assert "Traceback" not in err
+    return json.loads(out)
+
+
+@pytest.mark.parametrize("models", SUBSETS, ids=["+".join(s) for s in SUBSETS])
+def test_run_every_model_subset(models, capsys):
+    out = run_json(capsys, models)
+    assert set(out["by_model"]) == set(models)
+    force = np.sum([v["force"] for v in out["by_model"].values()], axis=0)
+    torque = np.sum([v["torque"] for v in out["by_model"].values()], axis=0)
+    assert np.all(np.isfinite(out["force"])) and np.all(np.isfinite(out["torque"]))
+    np.testing.assert_allclose(out["force"], force, rtol=1e-12, atol=1e-30)
+    np.testing.assert_allclose(out["torque"], torque, rtol=1e-12, atol=1e-30)
+    # Each model's loads do not depend on which others run beside it.
+    for m in models:
+        single = run_json(capsys, (m,))["by_model"][m]
+        np.testing.assert_allclose(out["by_model"][m]["force"], single["force"], rtol=1e-12, atol=1e-30)
+        np.testing.assert_allclose(out["by_model"][m]["torque"], single["torque"], rtol=1e-12, atol=1e-30)
+    # The human-readable table prints too.
+    rc, text, err = cli(capsys, "run", CONFIGS / "cubesat-3u.toml", "--aoa", 20, *flags(models))
+    assert rc == 0, err
+    assert "total torque" in text
+
+
+@pytest.mark.parametrize("models", SUBSETS, ids=["+".join(s) for s in SUBSETS])
+def test_sweep_every_model_subset(models, capsys, tmp_path):
+    out = tmp_path / "t.nc"
+    rc, _, err = cli(capsys, "sweep", CONFIGS / "cubesat-3u.toml", "--aoa", "0:40:20", "--aos", "0:10:10",
+                     "--sun", "0.3,0.5,0.8", *flags(models), "--out", out, "--quiet")
+    assert rc == 0, err
+    table = tables.open_table(out)
+    for m in models:
+        for kind in ("force", "torque"):
+            values = table[f"{kind}_{m}"].values
+            assert np.all(np.isfinite(values)), (m, kind)
+    # A grid point equals `run` there, model by model.
+    point = run_json(capsys, models)
+    at = table.sel(aoa=20.0, aos=10.0)
+    for m in models:
+        np.testing.assert_allclose(at[f"force_{m}"].values, point["by_model"][m]["force"], rtol=1e-9, atol=1e-25)
+        np.testing.assert_allclose(at[f"torque_{m}"].values, point["by_model"][m]["torque"], rtol=1e-9, atol=1e-25)
+
+
+@pytest.mark.parametrize("models", SUBSETS, ids=["+".join(s) for s in SUBSETS])
+def test_orbit_every_model_subset(models, capsys, tmp_path):
+    out = tmp_path / "o.nc"
+    rc, text, err = cli(capsys, "orbit", CONFIGS / "cubesat-3u.toml", "--duration", 60, "--step", 30, *flags(models),
+                        "--out", out, "--json")
+    assert rc == 0, err
+    summary = json.loads(text)
+    import xarray as xr
+
+    with xr.open_dataset(out) as ds:
+        assert list(ds["model"].values) == [*models, "total"]
+        for kind in ("force", "torque", "momentum_body"):
+            values = ds[kind].values
+            assert values.shape == (len(models) + 1, 3, 3) and np.all(np.isfinite(values)), kind
+            np.testing.assert_allclose(values[-1], values[:-1].sum(axis=0), rtol=1e-12, atol=1e-30)
+    assert set(summary["models"]) >= set(models)
+
+
+@pytest.mark.parametrize("models", SUBSETS[:: 3] + [SUBSETS[-1]], ids=lambda s: "+".join(s))
+def test_view_model_subsets(models, capsys, tmp_path):
+    rrd = tmp_path / "v.rrd"
+    rc, _, err = cli(capsys, "view", CONFIGS / "cubesat-3u.toml", "--aoa", "0:20:10", *flags(models), "--rrd", rrd)
+    assert rc == 0, err
+    assert rrd.stat().st_size > 0
