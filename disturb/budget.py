@@ -50,6 +50,7 @@ from .orbit import (
     Elements,
     altitude,
     geocentric_latitude_longitude,
+    geodetic,
     period,
     propagate,
     relative_velocity,
@@ -157,12 +158,17 @@ def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, tim
 
     speed = np.linalg.norm(relative_velocity(r, v, OMEGA_EARTH if o["corotating"] else 0.0), axis=1)
     heights = altitude(r)
-    lat, lon = geocentric_latitude_longitude(r, stamps)
+    # NRLMSIS takes geodetic coordinates; the seed and exponential models are spherical.
+    # (The height over the sphere and the geocentric latitude made the density 1.4x too
+    # high near the poles of a 400 km polar orbit.)
+    ellipsoid_height, geodetic_lat = geodetic(r)
+    _, lon = geocentric_latitude_longitude(r, stamps)
+    nrlmsis = env_cfg["atmosphere"] == "nrlmsis"
     base = from_config(config)
     envs = []
     for k in range(len(times)):
-        local = {**env_cfg, "date": stamps[k], "latitude_deg": float(lat[k]), "longitude_deg": float(lon[k])}
-        state = atmosphere_state(local, float(heights[k]))
+        local = {**env_cfg, "date": stamps[k], "latitude_deg": float(geodetic_lat[k]), "longitude_deg": float(lon[k])}
+        state = atmosphere_state(local, float(ellipsoid_height[k] if nrlmsis else heights[k]))
         envs.append(replace(
             base,
             altitude=float(heights[k]),

@@ -343,7 +343,12 @@ def altitude(r: ArrayLike) -> Float:
 
 
 def geodetic_altitude(r: ArrayLike) -> Float:
-    """Height (m) above the WGS84 ellipsoid, Heikkinen's closed form (exact, no iteration).
+    """Height (m) above the WGS84 ellipsoid of Earth-centred positions `r` (m); see `geodetic`."""
+    return geodetic(r)[0]
+
+
+def geodetic(r: ArrayLike) -> tuple[Float, Float]:
+    """Height (m) above the WGS84 ellipsoid and geodetic latitude (degrees), Heikkinen's closed form (exact, no iteration).
 
     Parameters
     ----------
@@ -353,8 +358,10 @@ def geodetic_altitude(r: ArrayLike) -> Float:
 
     Returns
     -------
-    ndarray or float, m
+    height : ndarray or float, m
         Ellipsoidal height; valid everywhere except within about 43 km of the Earth's centre.
+    latitude : ndarray or float, degrees
+        Geodetic latitude (the ellipsoid normal's), what NRLMSIS expects.
     """
     r = _vectors(r, "r")
     a = R_EARTH
@@ -374,7 +381,9 @@ def geodetic_altitude(r: ArrayLike) -> Float:
     )
     u = np.hypot(p - e2 * r0, z)
     w = np.sqrt((p - e2 * r0) ** 2 + (1.0 - e2) * z**2)
-    return u * (1.0 - b**2 / (a * w))
+    z0 = b**2 * z / (a * w)
+    latitude = np.degrees(np.arctan2(z + (a**2 - b**2) / b**2 * z0, p))
+    return u * (1.0 - b**2 / (a * w)), latitude
 
 
 def relative_velocity(r: ArrayLike, v: ArrayLike, omega: float = OMEGA_EARTH) -> NDArray[np.float64]:

@@ -240,3 +240,43 @@ def test_orbit_recording_has_colours_on_a_time_timeline(setup, tmp_path, capsys)
     colours = [v for b in rows for v in b.column("Mesh3D:vertex_colors").to_pylist()]
     assert len(times) == len(colours) == 11  # 0, 60, ..., 600 s
     assert [t.total_seconds() if hasattr(t, "total_seconds") else t / 1e9 for t in times] == [60.0 * k for k in range(11)]
+
+
+def test_nrlmsis_orbit_steps_use_geodetic_coordinates(setup):
+    """A 97 deg, 400 km orbit with NRLMSIS: each step's density equals a direct pymsis call at the
+    step's geodetic height and latitude (WGS84) to 1e-12. Fed the height over the sphere and the
+    geocentric latitude, as before, the density was up to 1.42x too high near the poles."""
+    import pymsis
+
+    from disturb import budget, laws
+    from disturb.config import load_config
+    from disturb.orbit import earth_rotation_angle
+
+    config, _, _ = setup
+    text = config.read_text().replace("density = 3e-12\ntemperature = 1000.0\nmolar_mass = 16.0\n",
+                                      'atmosphere = "nrlmsis"\nf107 = 150.0\nf107a = 150.0\nap = 15.0\n')
+    text = text.replace(f"i_deg = {ELEMENTS['i_deg']}", "i_deg = 97.0")
+    polar = config.with_name("polar.toml")
+    polar.write_text(text)
+    cfg = load_config(polar)
+    epoch = np.datetime64("2026-03-20T00:00:00", "ns")
+    times = np.linspace(0.0, PERIOD, 25)
+    steps = budget.orbit_steps(cfg, laws.Lvlh(), epoch, times)
+
+    # Geodetic coordinates by a fixed-point iteration of their definition, independent of
+    # the closed form in the code: r = (N + h) cos(lat) in the equator plane, (N (1 - e^2) + h) sin(lat) on the axis.
+    f = 1.0 / 298.257223563
+    e2 = f * (2.0 - f)
+    p, z = np.hypot(steps.r[:, 0], steps.r[:, 1]), steps.r[:, 2]
+    lat = np.arctan2(z, p * (1.0 - e2))
+    for _ in range(50):
+        n = R_EARTH / np.sqrt(1.0 - e2 * np.sin(lat) ** 2)
+        h = p / np.cos(lat) - n
+        lat = np.arctan2(z, p * (1.0 - e2 * n / (n + h)))
+    lon = np.degrees(np.arctan2(steps.r[:, 1], steps.r[:, 0]) - earth_rotation_angle(steps.stamps))
+    direct = pymsis.calculate(steps.stamps, (lon + 180.0) % 360.0 - 180.0, np.degrees(lat), h / 1000.0,
+                              np.full(len(times), 150.0), np.full(len(times), 150.0), np.full((len(times), 7), 15.0))
+    got = np.array([e.stream.density for e in steps.envs])
+    np.testing.assert_allclose(got, np.asarray(direct)[:, 0], rtol=1e-9)
+    # The poles are where the sphere and the ellipsoid differ by 21 km: the old inputs were far off there.
+    assert np.degrees(np.abs(lat)).max() > 80.0
