@@ -125,7 +125,7 @@ def _print_defaults(args: argparse.Namespace, config: Config, sc: Spacecraft, gu
     speed = env["speed"] or float(circular_speed(R_EARTH + env["altitude_km"] * 1000.0))
     speed_note = "circular orbit" if env["speed"] is None else "environment.speed"
     sun = "along the flow: +x body at aoa = aos = 0  [--sun X,Y,Z]" if env["sun"] is None else f"{env['sun']} (environment.sun)"
-    sheets = [name for name, group in config["groups"].items() if group["two_sided"]]
+    sheets = [name for name, (_, back) in sc.group_material.items() if back is not None]
     rows = [
         ("units", f"{units}  [--units]"),
         ("centre of mass", f"[{c[0]:.6g}, {c[1]:.6g}, {c[2]:.6g}] m, {com}  [--com X,Y,Z]"),

@@ -55,7 +55,7 @@ MATERIAL = {
 
 GROUP = {
     "material": Key("str", "default", "material of the group's front faces"),
-    "two_sided": Key("bool", False, "a single sheet exposed on both faces"),
+    "two_sided": Key("bool", None, "expose both faces of the group's open sheets; default: every part that is a single sheet, seen from behind, is two-sided, closed parts never are"),
     "back_material": Key("str", None, "material of the back faces of a two-sided group; default `material`"),
     "normal": Key("vec3", None, "select elements whose normal is within `within_deg` of this vector"),
     "within_deg": Key("float", 1.0, "angular tolerance of `normal`, degrees", 0, 180),
@@ -372,6 +372,8 @@ def guess_mesh_units(mesh_path: str | Path) -> UnitGuess:
     try:
         bounds = np.asarray(trimesh.load_scene(mesh_path, process=False).bounds, dtype=float)
     except Exception:  # trimesh raises many types for unreadable files
+        bounds = np.full((2, 3), np.nan)
+    if bounds.shape != (2, 3):  # no geometry at all (an empty or truncated file)
         bounds = np.full((2, 3), np.nan)
     diagonal = float(np.linalg.norm(bounds[1] - bounds[0]))
     if not (np.isfinite(diagonal) and diagonal > 0):

@@ -6,6 +6,7 @@ flat triangle with an outward unit normal (counter-clockwise winding seen from o
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -22,6 +23,9 @@ MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
 
 # Refining past this many elements is almost always a `max_edge` given in the wrong unit.
 MAX_REFINED_ELEMENTS = 3_000_000
+# Open pieces of one group tried for closed unions (pairwise: a CAD body of thousands of
+# loose pieces is left as it is).
+MAX_MERGED_PIECES = 64
 
 
 @dataclass
@@ -44,6 +48,7 @@ class Surface:
     group: np.ndarray
     group_names: list[str]
     group_materials: dict[str, str] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.triangles)
@@ -84,12 +89,24 @@ class Surface:
 
     def subset(self, mask: np.ndarray) -> "Surface":
         """The elements where `mask` is true, keeping the group table."""
-        return Surface(self.triangles[mask], self.group[mask], self.group_names, self.group_materials)
+        return Surface(self.triangles[mask], self.group[mask], self.group_names, self.group_materials, self.warnings)
 
     @cached_property
     def closed_parts(self) -> list[np.ndarray]:
-        """Element indices of each connected part of a group that encloses a volume."""
-        return [part for part in _parts(self) if as_trimesh(self.subset(part)).is_watertight]
+        """Element indices of each connected part of a group that encloses a volume.
+
+        Edges shared by three faces (a panel hinged on a bus edge, in one CAD body) do not
+        connect faces, which cuts a closed bus into open pieces: open pieces of a group that
+        share vertices and together are watertight are taken as one closed part.
+        """
+        closed, pieces = [], []
+        for part in _parts(self):
+            (closed if as_trimesh(self.subset(part)).is_watertight else pieces).append(part)
+        for g in np.unique(self.group):
+            group = [p for p in pieces if self.group[p[0]] == g]
+            if 1 < len(group) <= MAX_MERGED_PIECES:
+                closed += _watertight_unions(self, group)
+        return closed
 
     @cached_property
     def closed_mask(self) -> np.ndarray:
@@ -106,6 +123,24 @@ def as_trimesh(surface: Surface) -> trimesh.Trimesh:
     mesh = trimesh.Trimesh(surface.triangles.reshape(-1, 3), np.arange(3 * n).reshape(n, 3), process=False)
     mesh.merge_vertices()
     return mesh
+
+
+def _watertight_unions(surface: Surface, pieces: list[np.ndarray]) -> list[np.ndarray]:
+    """Pairs of touching open `pieces` that together enclose a volume."""
+    points = lambda p: {tuple(v) for v in np.round(surface.triangles[p].reshape(-1, 3), 12)}
+    left = [(p, points(p)) for p in pieces]
+    found = []
+    merged = True
+    while merged:
+        merged = False
+        for i, j in itertools.combinations(range(len(left)), 2):
+            (a, va), (b, vb) = left[i], left[j]
+            if not va.isdisjoint(vb) and as_trimesh(surface.subset(np.concatenate([a, b]))).is_watertight:
+                found.append(np.concatenate([a, b]))
+                del left[j], left[i]
+                merged = True
+                break
+    return found
 
 
 def _parts(surface: Surface) -> list[np.ndarray]:
@@ -176,9 +211,30 @@ def load_surface(path: str | Path, units: str = "m") -> Surface:
     keep = surface.areas > 1e-14 * surface.scale**2
     if not keep.any():
         raise DisturbError(f"{path}: every triangle of the mesh has zero area")
+    twins = _duplicates(surface)
+    if twins.any():
+        surface.warnings.append(f"{path}: {int(twins.sum()):,} faces repeat another face exactly and are removed "
+                                "(each would double the force on its area)")
+        keep &= ~twins
     if not keep.all():
         surface = surface.subset(keep)
     return orient_outwards(surface)
+
+
+def _duplicates(surface: Surface) -> np.ndarray:
+    """(n,) True for every face with the same vertices, in the same turning order, as an earlier one.
+
+    A face and its reverse (a sheet modelled as two faces back to back) are not duplicates.
+    """
+    mesh = as_trimesh(surface)
+    faces = mesh.faces
+    # Rotate each face so its smallest vertex comes first: same cyclic order, same key.
+    first = np.argmin(faces, axis=1)
+    key = np.take_along_axis(faces, (first[:, None] + np.arange(3)) % 3, axis=1)
+    _, index = np.unique(key, axis=0, return_index=True)
+    twins = np.ones(len(faces), bool)
+    twins[index] = False
+    return twins
 
 
 def _unique(names: list[str]) -> list[str]:
@@ -206,29 +262,52 @@ def orient_outwards(surface: Surface) -> Surface:
             triangles[part] = mesh.vertices[mesh.faces]
         if mesh.volume < 0:
             triangles[part] = triangles[part][:, ::-1]
-    return Surface(triangles, surface.group, surface.group_names, surface.group_materials)
+    return Surface(triangles, surface.group, surface.group_names, surface.group_materials, surface.warnings)
+
+
+def sheet_parts(surface: Surface, directions: int = 32) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Which open parts (edge-connected, per group) are single sheets, seen from behind.
+
+    A part qualifies when it is not closed and the back faces of (by area) 99 % of it are
+    seen from outside (one ray from each element's centroid) from at least one of
+    `directions` near-uniform directions. The second test keeps out an open part that
+    still wraps a volume (a bus welded to its panels is not watertight): its inner faces
+    are hidden from everywhere. Parts are classified one by one, so a CAD export with a
+    closed bus and open panels in one body gets its panels recognised.
+
+    Returns
+    -------
+    sheet : (n,) bool
+        True for the elements of sheet parts.
+    wrapping : list of (k,) int arrays
+        Element indices of the open parts that are not sheets.
+    """
+    closed = surface.closed_mask
+    sheet = np.zeros(len(surface), bool)
+    members = np.flatnonzero(~closed)
+    if not len(members):
+        return sheet, []
+    vis = Visibility(surface.triangles[members][:, ::-1], -surface.normals[members], blockers=surface.triangles, samples=1)
+    d = flow_direction(fibonacci_directions(directions).dcm)
+    seen = np.zeros(len(surface), bool)
+    seen[members] = (vis.lit(d).fraction > 0.0).any(axis=0)
+    wrapping = []
+    for part in _parts(surface):
+        if closed[part].all():
+            continue
+        area = surface.areas[part]
+        if area[seen[part]].sum() >= 0.99 * area.sum():
+            sheet[part] = True
+        else:
+            wrapping.append(part)
+    return sheet, wrapping
 
 
 def sheet_groups(surface: Surface, directions: int = 32) -> list[str]:
-    """Names of the groups that are single sheets: open, and seen from behind.
-
-    A group qualifies when it has no closed part and the back faces of (by area) 99 % of it
-    are seen from outside (one ray from each element's centroid) from at least one of
-    `directions` near-uniform directions. The second test keeps out an open group that
-    still wraps a volume (a bus welded to its panels in one STL solid is not watertight):
-    its inner faces are hidden from everywhere.
-    """
-    closed = surface.closed_mask
-    open_groups = [g for g in range(len(surface.group_names)) if not closed[surface.group == g].any()]
-    if not open_groups:
-        return []
-    members = np.flatnonzero(np.isin(surface.group, open_groups))
-    vis = Visibility(surface.triangles[members][:, ::-1], -surface.normals[members], blockers=surface.triangles, samples=1)
-    d = flow_direction(fibonacci_directions(directions).dcm)
-    seen = (vis.lit(d).fraction > 0.0).any(axis=0)
-    area = surface.areas[members]
-    group = surface.group[members]
-    return [surface.group_names[g] for g in open_groups if area[seen & (group == g)].sum() >= 0.99 * area[group == g].sum()]
+    """Names of the groups that are single sheets: no closed part, and every part a sheet (`sheet_parts`)."""
+    sheet, _ = sheet_parts(surface, directions)
+    return [name for g, name in enumerate(surface.group_names)
+            if (surface.group == g).any() and sheet[surface.group == g].all()]
 
 
 def default_max_edge(surface: Surface) -> float:

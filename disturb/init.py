@@ -123,7 +123,7 @@ def _groups(config: Config, sc: Spacecraft, mesh_path: Path, material: str) -> l
         front = (s.group == g) & ~sc.back
         if not front.any():
             continue
-        two_sided = group in config["groups"] and config["groups"][group]["two_sided"]
+        two_sided = bool(((s.group == g) & sc.back).any())
         if _unnamed(group, mesh_path) and not two_sided:
             unnamed.append(group)
             continue

@@ -26,7 +26,7 @@ import numpy as np
 
 from .config import Config, material_of
 from .errors import DisturbError
-from .geometry import Surface, buried, default_max_edge, load_surface, refine, sheet_groups
+from .geometry import Surface, buried, default_max_edge, load_surface, refine, sheet_parts
 from .loads import GroupSums, Loads, SurfaceLoads, total_surface
 from .mass import mass_properties
 from .materials import Material, MaterialArrays
@@ -118,8 +118,8 @@ def build_spacecraft(config: Config) -> Spacecraft:
     """Build the `Spacecraft` a validated configuration describes."""
     sc_cfg, vis_cfg = config["spacecraft"], config["visibility"]
     surface = load_surface(config.mesh_path, sc_cfg["units"])
+    warnings: list[str] = list(surface.warnings)
     surface = _select_groups(surface, config)
-    warnings: list[str] = []
 
     # Closed parts are found before refinement: refining splits neighbours differently,
     # and the T-junctions it leaves would make a closed bus look open.
@@ -129,43 +129,48 @@ def build_spacecraft(config: Config) -> Spacecraft:
     if max_edge == "auto":
         max_edge = default_max_edge(surface)
     coarse = surface
+    sheet, wrapping = sheet_parts(coarse)
     if max_edge > 0:
         surface, parent = refine(surface, max_edge)
-        closed = closed[parent]
+        closed, sheet = closed[parent], sheet[parent]
 
     materials: dict[str, Material] = {}
     front_index = np.zeros(len(surface), int)
     names: list[str] = []
     back_parts: list[tuple[np.ndarray, int]] = []
     group_material: dict[str, tuple[str, str | None]] = {}
-    sheets: list[str] | None = None  # found only if an open group is one-sided
     for g, group in enumerate(surface.group_names):
         members = surface.group == g
         if not members.any():
             continue
         settings = _group_settings(config, surface, group)
+        two_sided = settings["two_sided"]
+        # Back faces belong to sheets only: the back of a closed part's face is inside it.
+        if two_sided is None:
+            backs = members & sheet
+        elif two_sided:
+            backs = members & ~closed
+            if not backs.any():
+                raise DisturbError(f"{config.where(f'groups.{group}.two_sided')}: group {group!r} is a closed body; two_sided is for single sheets")
+        else:
+            backs = np.zeros(len(surface), bool)
         front = settings["material"]
-        back = (settings["back_material"] or front) if settings["two_sided"] else None
+        back = (settings["back_material"] or front) if backs.any() else None
         group_material[group] = (front, back)
         for name in (front, back):
             if name is not None and name not in materials:
                 materials[name] = material_of(config, name)
                 names.append(name)
         front_index[members] = names.index(front)
-        if settings["two_sided"]:
-            if closed[members].all():
-                raise DisturbError(f"{config.where(f'groups.{group}.two_sided')}: group {group!r} is a closed body; two_sided is for single sheets")
-            back_parts.append((np.flatnonzero(members), names.index(back)))
-        elif not closed[members].any():
-            if sheets is None:
-                sheets = sheet_groups(coarse)
-            if group in sheets:
-                warnings.append(f"group {group!r} is an open sheet: only its front face is exposed "
-                                f"(set groups.{group}.two_sided = true to expose both faces)")
-            else:
-                warnings.append(f"group {group!r} is open but wraps a volume whose inner faces no direction sees "
-                                f"(parts welded together?): only its front face is exposed; two_sided would load those "
-                                f"inner faces, so give its sheets groups of their own to make them two-sided")
+        if backs.any():
+            back_parts.append((np.flatnonzero(backs), names.index(back)))
+        unsure = [part for part in wrapping if coarse.group[part[0]] == g]
+        if unsure and two_sided is not False:
+            where = "; ".join(f"{len(p):,} elements around [{', '.join(f'{x:.3g}' for x in coarse.centroids[p].mean(axis=0))}] m"
+                              for p in unsure)
+            warnings.append(f"group {group!r} has open parts that wrap a volume whose inner faces no direction sees "
+                            f"(parts welded together?): {where}; they are {'two' if two_sided else 'one'}-sided: give them "
+                            f"groups of their own to choose (groups.NAME.two_sided)")
 
     blockers = surface.triangles
     back_elements = np.concatenate([idx for idx, _ in back_parts]) if back_parts else np.zeros(0, int)
@@ -281,7 +286,7 @@ def _group_settings(config: Config, surface: Surface, group: str) -> dict:
     material = surface.group_materials.get(group)
     if material in groups:
         return groups[material]
-    return {"material": "default", "two_sided": False, "back_material": None}
+    return {"material": "default", "two_sided": None, "back_material": None}
 
 
 def _select_groups(surface: Surface, config: Config) -> Surface:

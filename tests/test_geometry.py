@@ -91,9 +91,11 @@ max_edge = 0
     assert fronts.sum() == backs.sum() == 2
     np.testing.assert_allclose(sc.surface.normals[backs], -sc.surface.normals[fronts])
     assert np.all(sc.material.diffuse[fronts] == 0.1) and np.all(sc.material.diffuse[backs] == 0.2)
-    # The scene holds each sheet once; the not-two-sided `front` plate gets a warning.
+    # The scene holds each sheet once; the `front` plate, a sheet with no setting, is two-sided by default.
     assert len(sc.blockers) == 4
-    assert any("'front' is an open sheet" in w for w in sc.warnings)
+    assert (sc.surface.group_mask("front") & sc.back).sum() == 2 and not sc.warnings
+    one_sided = build_spacecraft(load_config(path, ["groups.front.two_sided=false"]))
+    assert not (one_sided.surface.group_mask("front") & one_sided.back).any()
     # From below, the back face of the two-sided sheet is lit (the other plate is above it).
     lit = sc.visibility.lit(np.array([0.0, 0.0, -1.0]))
     assert np.all(lit.fraction[0, backs] == 1.0) and np.all(lit.fraction[0, fronts] == 0.0)

@@ -117,14 +117,18 @@ def test_millimetre_cubesat_is_detected_and_gives_the_metre_cubesat_loads(capsys
     assert (guess.units, guess.ambiguous) == ("mm", False)
     mm, err = run_json(capsys, ["run", CUBESAT_MM, "--com", "0,0,0", "--aoa", "10", "--aos", "5", "--json"])
     assert "units           mm, guessed" in err and "warning: the mesh units" not in err
-    # The STL welds the panels to the bus in one open solid, which is not a sheet and so
-    # stays one-sided: the OBJ's panels (single sheets, two-sided by default) are made so too.
-    one_sided = [x for p in ("px", "mx", "py", "my") for x in ("--set", f"groups.panel_{p}.two_sided=false")]
-    assert "two-sided       " not in err and "open but wraps a volume" in err
-    m, _ = run_json(capsys, ["run", CUBESAT, "--com", "0,0,0", "--aoa", "10", "--aos", "5", "--json", *one_sided])
-    for key in ("force", "torque"):
-        np.testing.assert_allclose(mm[key], m[key], rtol=0, atol=1e-9 * np.abs(m[key]).max())
-    assert mm["reference_area"] == pytest.approx(m["reference_area"], rel=1e-9)
+    # The STL welds the panels to the bus in one solid (a CAD export): its parts are told apart
+    # one by one, the bus (cut in two by the edges it shares with the panels) is closed and the
+    # panels are sheets, two-sided as the OBJ's panel groups are. Before, the whole solid stayed
+    # one-sided and gave a tenth of the force at aoa = -60.
+    assert "two-sided       cubesat_3u" in err and "wrap a volume" not in err
+    for aoa in ("10", "-60"):
+        if aoa == "-60":
+            mm, _ = run_json(capsys, ["run", CUBESAT_MM, "--com", "0,0,0", "--aoa", aoa, "--aos", "5", "--json"])
+        m, _ = run_json(capsys, ["run", CUBESAT, "--com", "0,0,0", "--aoa", aoa, "--aos", "5", "--json"])
+        for key in ("force", "torque"):
+            np.testing.assert_allclose(mm[key], m[key], rtol=0, atol=1e-9 * np.abs(m[key]).max())
+        assert mm["reference_area"] == pytest.approx(m["reference_area"], rel=1e-9)
 
 
 @pytest.mark.parametrize("diagonal, units, ambiguous", [
