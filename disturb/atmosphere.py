@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import DisturbError
 from .files import atomic_path
 
 __all__ = [
@@ -266,13 +267,13 @@ def _validate_altitude(altitude_m: ArrayLike) -> NDArray[np.float64]:
     try:
         h = np.asarray(altitude_m, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(
+        raise DisturbError(
             f"altitude must be a number or array of numbers in metres, got {altitude_m!r}"
         ) from None
     bad = ~np.isfinite(h) | (h < 0.0) | (h > MAX_ALTITUDE_M)
     if np.any(bad):
         first = h[bad].flat[0]
-        raise ValueError(
+        raise DisturbError(
             f"altitude must be finite and within [0, {MAX_ALTITUDE_M:.0f}] m, got {float(first):g} m"
         )
     return h
@@ -283,10 +284,10 @@ def _positive(value: ArrayLike, name: str, unit: str) -> NDArray[np.float64]:
     try:
         x = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number in {unit}, got {value!r}") from None
+        raise DisturbError(f"{name} must be a positive number in {unit}, got {value!r}") from None
     bad = ~np.isfinite(x) | (x <= 0.0)
     if np.any(bad):
-        raise ValueError(
+        raise DisturbError(
             f"{name} must be finite and > 0 {unit}, got {float(x[bad].flat[0]):g}"
         )
     return x
@@ -554,18 +555,18 @@ def fit_exponential(
     """
     lo, hi = _validate_altitude([h_min, h_max])
     if not lo < hi:
-        raise ValueError(f"h_min must be below h_max, got h_min={lo!r} m, h_max={hi!r} m")
+        raise DisturbError(f"h_min must be below h_max, got h_min={lo!r} m, h_max={hi!r} m")
     if int(n) != n or n < 2:
-        raise ValueError(f"n must be an integer >= 2, got {n!r}")
+        raise DisturbError(f"n must be an integer >= 2, got {n!r}")
     h = np.linspace(lo, hi, int(n))
     rho = np.asarray(
         standard_atmosphere(h).density if density is None else density(h), dtype=float
     )
     if rho.shape != h.shape or np.any(~np.isfinite(rho) | (rho <= 0.0)):
-        raise ValueError("density must return finite, positive values, one per altitude")
+        raise DisturbError("density must return finite, positive values, one per altitude")
     slope, intercept = np.polyfit(h, np.log(rho), 1)
     if slope >= 0.0:
-        raise ValueError("density does not decrease with altitude over the range; no scale height")
+        raise DisturbError("density does not decrease with altitude over the range; no scale height")
     return float(np.exp(intercept)), float(-1.0 / slope)
 
 
@@ -602,9 +603,9 @@ def _to_datetime64(date: Any) -> NDArray[np.datetime64]:
             out = (np.vectorize(one, otypes=["datetime64[ms]"])(arr) if arr.ndim
                    else np.asarray(one(arr.item())))
     except (TypeError, ValueError):
-        raise ValueError(f"date must be a datetime, numpy datetime64 or ISO string, got {date!r}") from None
+        raise DisturbError(f"date must be a datetime, numpy datetime64 or ISO string, got {date!r}") from None
     if np.any(np.isnat(out)):
-        raise ValueError("date must not be NaT")
+        raise DisturbError("date must not be NaT")
     return out
 
 
@@ -660,25 +661,25 @@ def nrlmsis(
     """
     missing = [name for name, value in (("f107", f107), ("f107a", f107a), ("ap", ap)) if value is None]
     if missing:
-        raise ValueError(
+        raise DisturbError(
             f"nrlmsis needs {', '.join(missing)} given explicitly (F10.7, F10.7a and Ap have no "
             "defaults; pymsis would otherwise download space-weather files)"
         )
     for name, value in (("date", date), ("latitude_deg", latitude_deg), ("longitude_deg", longitude_deg)):
         if value is None:
-            raise ValueError(f"nrlmsis needs {name} given explicitly")
+            raise DisturbError(f"nrlmsis needs {name} given explicitly")
     h = _validate_altitude(altitude_m)
     lat = np.asarray(latitude_deg, dtype=float)
     lon = np.asarray(longitude_deg, dtype=float)
     if np.any(~np.isfinite(lat) | (np.abs(lat) > 90.0)):
-        raise ValueError("latitude_deg must be finite and within [-90, 90] deg")
+        raise DisturbError("latitude_deg must be finite and within [-90, 90] deg")
     if np.any(~np.isfinite(lon)):
-        raise ValueError("longitude_deg must be finite")
+        raise DisturbError("longitude_deg must be finite")
     f107 = _positive(f107, "f107", "sfu")
     f107a = _positive(f107a, "f107a", "sfu")
     ap_arr = np.asarray(ap, dtype=float)
     if np.any(~np.isfinite(ap_arr) | (ap_arr < 0.0)):
-        raise ValueError("ap must be finite and >= 0")
+        raise DisturbError("ap must be finite and >= 0")
     full_ap = ap_arr.ndim >= 1 and ap_arr.shape[-1] == 7
     dates = _to_datetime64(date)
 
@@ -746,7 +747,7 @@ def atmosphere(altitude_m: ArrayLike, model: str = "seed", **kwargs: Any) -> Atm
     try:
         func = MODELS[model]
     except (KeyError, TypeError):
-        raise ValueError(
+        raise DisturbError(
             f"model must be one of {', '.join(repr(k) for k in MODELS)}, got {model!r}"
         ) from None
     return func(altitude_m, **kwargs)
@@ -838,12 +839,12 @@ def plot_profile(
     """
     lo, hi = _validate_altitude([h_min_m, h_max_m])
     if not lo < hi:
-        raise ValueError(f"h_min_m must be below h_max_m, got {lo!r} m and {hi!r} m")
+        raise DisturbError(f"h_min_m must be below h_max_m, got {lo!r} m and {hi!r} m")
     if int(n) != n or n < 2:
-        raise ValueError(f"n must be an integer >= 2, got {n!r}")
+        raise DisturbError(f"n must be an integer >= 2, got {n!r}")
     target = Path(path)
     if not target.parent.is_dir():
-        raise ValueError(f"path folder does not exist: {target.parent}")
+        raise DisturbError(f"path folder does not exist: {target.parent}")
     h = np.linspace(lo, hi, int(n))
     state = atmosphere(h, model=model, **model_kwargs)
 

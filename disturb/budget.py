@@ -103,6 +103,10 @@ def parse_duration(text: str, orbit_period: float) -> float:
     return value * orbit_period if match.group(2) and match.group(2).startswith("orbit") else value
 
 
+# Steps of one orbit run: each keeps its loads and environment (~2 kB), and takes ~5 ms.
+MAX_STEPS = 1_000_000
+
+
 def time_grid(duration: float, step: float) -> NDArray[np.float64]:
     """Times 0, step, 2 step, ... up to `duration` (s), ending exactly at `duration`."""
     if not (np.isfinite(step) and step > 0.0):
@@ -110,6 +114,9 @@ def time_grid(duration: float, step: float) -> NDArray[np.float64]:
     if not step <= duration:
         raise DisturbError(f"--step {step:g} s is longer than the duration ({duration:g} s)")
     count = int(np.floor(duration / step + 1e-9))
+    if count + 1 > MAX_STEPS:
+        raise DisturbError(f"--duration {duration:g} s with --step {step:g} s is {count + 1:,} steps (limit {MAX_STEPS:,}); "
+                           "use a longer --step or a shorter --duration")
     times = np.arange(count + 1) * step
     return times if abs(times[-1] - duration) <= 1e-9 * duration else np.r_[times, duration]
 

@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
+import signal
 import sys
+import threading
 from dataclasses import asdict
 from pathlib import Path
 
@@ -21,6 +24,7 @@ from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config
                      load_config, material_of, unit_hint)
 from .environment import flow_regime, from_config, unit
 from .errors import DisturbError
+from .files import check_writable
 from .geometry import MESH_SUFFIXES, UNITS
 from .init import write_starter_config
 from .mass import principal_axes
@@ -201,8 +205,8 @@ def sun_from_args(args: argparse.Namespace, config: Config, flow: np.ndarray) ->
     return flow
 
 
-def cases_from_args(args: argparse.Namespace, config: Config) -> Cases:
-    dcm = attitude_from_args(args)
+def cases_from_args(args: argparse.Namespace, config: Config, dcm: np.ndarray | None = None) -> Cases:
+    dcm = attitude_from_args(args) if dcm is None else dcm
     flow = attitude.flow_direction(dcm)
     return Cases(flow[None], sun_from_args(args, config, flow)[None], attitude.nadir_direction(dcm)[None])
 
@@ -243,9 +247,12 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    dcm = attitude_from_args(args)  # flags are checked before the mesh is read
+    if args.sun:
+        unit(_vector(args.sun, 3, "--sun"), "--sun")
     config, sc = _load(args)
     env = from_config(config)
-    cases = cases_from_args(args, config)
+    cases = cases_from_args(args, config, dcm)
     models = enabled_models(config)
     result = evaluate(sc, env, cases, models, config["models"]["gas_surface"])
     out = result.to_dict(0)
@@ -341,6 +348,8 @@ def cmd_atmosphere(args: argparse.Namespace) -> int:
         raise DisturbError("give --altitude-km H (or START:STOP:STEP), or --plot FILE.png")
     if args.plot is not None and args.plot.suffix.lower() != ".png":
         raise DisturbError(f"--plot {args.plot}: expected a .png file name")
+    if args.plot is not None:
+        check_writable(args.plot, "--plot")
 
     h = altitudes_km(args.altitude_km) if args.altitude_km is not None else None
     if args.plot is not None:
@@ -391,6 +400,15 @@ def cmd_orbit(args: argparse.Namespace) -> int:
     from . import budget, laws
     from .orbit import period
 
+    for path in args.out or []:
+        if path.suffix not in (".nc", ".csv"):
+            raise DisturbError(f"--out {path}: expected a .nc or .csv file")
+        check_writable(path, "--out")
+    for flag, path, suffix in (("--plot", args.plot, ".png"), ("--rrd", args.rrd, ".rrd")):
+        if path is not None:
+            if path.suffix.lower() != suffix:
+                raise DisturbError(f"{flag} {path}: expected a {suffix} file name")
+            check_writable(path, flag)
     config = _load_config(args)
     epoch = budget.parse_epoch(args.epoch) if args.epoch else budget.parse_epoch(config["orbit"]["epoch"], config.where("orbit.epoch"))
     elements = budget.orbit_elements(config)
@@ -412,9 +430,6 @@ def cmd_orbit(args: argparse.Namespace) -> int:
     if args.align_to:
         sun_pointing["align_to"] = args.align_to if args.align_to in laws.REFERENCES else _vector(args.align_to, 3, "--align-to")
     law = laws.law(args.attitude, rotation, **sun_pointing)
-    for path in args.out or []:
-        if path.suffix not in (".nc", ".csv"):
-            raise DisturbError(f"--out {path}: expected a .nc or .csv file")
     sc = build_spacecraft(config)
     for w in sc.warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -457,8 +472,19 @@ def view_sweep(args: argparse.Namespace) -> attitude.Sweep:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    sweep = view_sweep(args)  # flags and outputs are checked before the mesh is read
+    if args.sun:
+        unit(_vector(args.sun, 3, "--sun"), "--sun")
+    path = None if args.spawn else (args.rrd or args.config.with_suffix(".rrd"))
+    if path is not None and path.suffix != ".rrd":
+        raise DisturbError(f"--rrd {path}: expected a .rrd file name")
+    if path is not None:
+        check_writable(path, "--rrd")
+    if args.plot:
+        check_writable(args.plot, "--plot")
+    if args.spawn:
+        viz.check_viewer()
     config, sc = _load(args)
-    sweep = view_sweep(args)
     if len(sweep) * len(sc) > MAX_VIEW_VALUES:
         raise DisturbError(f"{len(sweep):,} attitudes x {len(sc):,} elements is too much to view (limit {MAX_VIEW_VALUES:,} "
                            "element-steps); use a larger step, or `disturb sweep` for tables")
@@ -468,9 +494,6 @@ def cmd_view(args: argparse.Namespace) -> int:
     result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"], keep_elements=True)
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    path = None if args.spawn else (args.rrd or args.config.with_suffix(".rrd"))
-    if path is not None and path.suffix != ".rrd":
-        raise DisturbError(f"--rrd {path}: expected a .rrd file name")
     # The colouring is checked before anything is written or spawned.
     scale = viz.coloring(sc, result, args.color)
     if args.plot:
@@ -572,7 +595,7 @@ def cmd_lookup(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="disturb",
         description="Environmental disturbance forces and torques on a spacecraft from its surface mesh.",
         epilog=EXAMPLES,
@@ -705,20 +728,64 @@ def attach_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line naming the command, like every other user mistake."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
+def _interrupt(signum, frame) -> None:
+    """The first Ctrl-C stops the command; the rest are ignored while it unwinds."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else argv))
+    try:
+        args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else argv))
+    except SystemExit as exc:  # --help, --version and argparse's errors
+        return int(exc.code or 0)
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGINT, _interrupt)
     try:
         return args.func(args)
-    except (DisturbError, ValueError) as exc:
+    except DisturbError as exc:
         print(f"disturb: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError):  # output piped into `head`: not an error of ours
+            sys.stderr.close()
+            return 0
+        if exc.filename is None:
+            raise
+        print(f"disturb: error: {exc.filename}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("disturb: interrupted", file=sys.stderr)
+        sys.stderr.flush()
+        if argv is None:
+            # A command-line run ends here: worker threads and Dask processes would print
+            # their own shutdown tracebacks while the interpreter waits for them.
+            _end_children()
+            os._exit(130)
         return 130
-    except BrokenPipeError:  # output piped into `head`: not an error of ours
-        sys.stderr.close()
-        return 0
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, previous)
+
+
+def _end_children() -> None:
+    try:
+        import psutil
+    except ImportError:
+        return
+    for child in psutil.Process().children(recursive=True):
+        try:
+            child.kill()
+        except psutil.Error:
+            pass
 
 
 if __name__ == "__main__":

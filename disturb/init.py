@@ -21,7 +21,7 @@ from .config import (GROUP, MATERIAL, SCHEMA, UNIT_NAMES, Config, UnitGuess, def
                      material_of, toml_value)
 from .environment import from_config
 from .errors import DisturbError
-from .files import atomic_path
+from .files import atomic_path, check_writable
 from .geometry import UNITS
 from .materials import LIBRARY, LIBRARY_NOTES
 from .spacecraft import Spacecraft, build_spacecraft
@@ -86,8 +86,7 @@ def write_starter_config(mesh_path: str | Path, config_path: str | Path, force: 
         raise DisturbError(f"{config_path}: is a folder, expected a configuration file name")
     if config_path.exists() and not force:
         raise DisturbError(f"{config_path}: already exists; pass --force to overwrite it")
-    if not config_path.parent.is_dir():
-        raise DisturbError(f"{config_path.parent}: folder not found (for {config_path})")
+    check_writable(config_path)
     text, guess = starter_config(mesh_path, config_path, **settings)
     with atomic_path(config_path) as tmp:
         tmp.write_text(text, encoding="utf-8")

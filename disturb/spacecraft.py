@@ -193,6 +193,13 @@ def build_spacecraft(config: Config) -> Spacecraft:
     com, inertia, mass_model = sc_cfg["center_of_mass"], sc_cfg["inertia"], "configuration"
     if com is None or inertia is None:
         mesh_com, mesh_inertia, mass_model = _mass_properties(config, surface, closed, warnings)
+        if inertia is None and com is not None and config["models"]["gravity_gradient"] \
+                and np.linalg.norm(np.subtract(com, mesh_com)) > 1e-6 * surface.scale:
+            warnings.append(
+                f"the gravity gradient uses the mesh's inertia, which is about the mesh's centre of mass "
+                f"[{', '.join(f'{x:.4g}' for x in mesh_com)}] m, with spacecraft.center_of_mass "
+                f"[{', '.join(f'{x:.4g}' for x in com)}] m: give spacecraft.inertia about that point, or groups.NAME.mass "
+                "and no center_of_mass")
         com = mesh_com if com is None else com
         inertia = mesh_inertia if inertia is None else inertia
     com, inertia = np.array(com, dtype=float), np.array(inertia, dtype=float)

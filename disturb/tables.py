@@ -65,7 +65,7 @@ from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
 from .environment import SPEED_OF_LIGHT, Environment, from_config
 from .errors import DisturbError
-from .files import atomic_path
+from .files import atomic_path, check_writable
 from .spacecraft import Spacecraft, build_spacecraft
 
 FORMATS = {".nc": "NetCDF", ".csv": "long-format CSV", ".xml": "Basilisk SRP lookup XML"}
@@ -225,8 +225,7 @@ def check_output(path: str | Path, models: list[str], fixed_sun: bool, axes: dic
     if suffix not in FORMATS:
         supported = ", ".join(f"{k} ({v})" for k, v in FORMATS.items())
         raise DisturbError(f"{path}: unknown table format {path.suffix or '(no extension)'!r}; supported: {supported}")
-    if not path.parent.is_dir():
-        raise DisturbError(f"{path}: folder {path.parent} does not exist")
+    check_writable(path)
     if suffix == ".xml":
         if "srp" not in models:
             raise DisturbError(f"{path}: a Basilisk SRP lookup needs models.srp = true")

@@ -22,6 +22,9 @@ colour means the same number at every step.
 
 from __future__ import annotations
 
+import os
+import shutil
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -262,9 +265,22 @@ def record(
     if path is None:
         raise DisturbError("record: give a path to write or spawn=True")
     with atomic_path(path) as tmp:
+        tmp.touch()  # an unwritable place fails here as an OSError, not deep inside Rerun
         rec.save(tmp, default_blueprint=blueprint)
         log()
     return Path(path)
+
+
+def check_viewer() -> None:
+    """Fail at once, with what to do instead, where `--spawn` could not start a Rerun viewer.
+
+    Without a display the viewer dies and the SDK waits ~17 s before a gRPC traceback.
+    """
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise DisturbError("--spawn needs a display for the Rerun viewer (DISPLAY and WAYLAND_DISPLAY are unset): "
+                           "write a recording with --rrd FILE.rrd and open it where there is a screen")
+    if shutil.which("rerun") is None:
+        raise DisturbError("--spawn: the `rerun` viewer is not on PATH; write a recording with --rrd FILE.rrd instead")
 
 
 def _blueprint(result: Result):
