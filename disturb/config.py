@@ -55,12 +55,12 @@ MATERIAL = {
 
 GROUP = {
     "material": Key("str", "default", "material of the group's front faces"),
-    "two_sided": Key("bool", False, "a single sheet exposed on both faces"),
+    "two_sided": Key("bool", None, "expose both faces of the group's open sheets; default: every part that is a single sheet, seen from behind, is two-sided, closed parts never are"),
     "back_material": Key("str", None, "material of the back faces of a two-sided group; default `material`"),
     "normal": Key("vec3", None, "select elements whose normal is within `within_deg` of this vector"),
     "within_deg": Key("float", 1.0, "angular tolerance of `normal`, degrees", 0, 180),
     "box": Key("mat3", None, "select elements whose centroid is inside [[xmin,ymin,zmin],[xmax,ymax,zmax]], m"),
-    "mass": Key("float", None, "mass of the group, kg, for the inertia from the mesh; the rest of spacecraft.mass goes to the other groups", 0, None, open_lo=True),
+    "mass": Key("float", None, "mass of the group, kg, for the inertia from the mesh; the rest of spacecraft.mass goes to the other groups", 0, 1e7, open_lo=True),
 }
 
 SCHEMA: dict[str, dict[str, Key]] = {
@@ -68,32 +68,32 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "mesh": Key("str", None, "mesh file, relative to the configuration file"),
         "units": Key("str", "m", "length unit of the mesh", choices=("m", "cm", "mm", "in")),
         "center_of_mass": Key("vec3", None, "centre of mass, body frame, m; default the mesh's mass-properties centre of mass"),
-        "mass": Key("float", 1.0, "total mass, kg", 0, None, open_lo=True),
+        "mass": Key("float", 1.0, "total mass, kg", 0, 1e7, open_lo=True),
         "inertia": Key("mat3", None, "inertia matrix about the centre of mass, body axes, kg m^2; default from the mesh and the masses"),
-        "reference_area": Key("float", None, "reference area of the coefficients, m^2; default projected area", 0, None, True),
-        "reference_length": Key("float", None, "reference length of moment coefficients, m; default mesh diagonal", 0, None, True),
+        "reference_area": Key("float", None, "reference area of the coefficients, m^2; default projected area", 0, 1e6, True),
+        "reference_length": Key("float", None, "reference length of moment coefficients, m; default mesh diagonal", 0, 1e4, True),
     },
     "environment": {
         "altitude_km": Key("float", 400.0, "altitude above the spherical Earth, km", 0, 1e5),
         "atmosphere": Key("str", "seed", "atmosphere model", choices=("seed", "exponential", "nrlmsis")),
-        "speed": Key("float", None, "speed relative to the atmosphere, m/s; default circular orbit speed", 0, None, True),
-        "density": Key("float", None, "explicit free-stream density, kg/m^3 (overrides the atmosphere)", 0, None, True),
-        "temperature": Key("float", None, "explicit free-stream kinetic temperature, K", 0, None, True),
-        "molar_mass": Key("float", None, "explicit free-stream mean molar mass, g/mol", 0, None, True),
+        "speed": Key("float", None, "speed relative to the atmosphere, m/s; default circular orbit speed", 0, 1e5, True),
+        "density": Key("float", None, "explicit free-stream density, kg/m^3 (overrides the atmosphere)", 0, 1e2, True),
+        "temperature": Key("float", None, "explicit free-stream kinetic temperature, K", 0, 1e5, True),
+        "molar_mass": Key("float", None, "explicit free-stream mean molar mass, g/mol", 1, 1e3),
         "date": Key("str", "2026-01-01T00:00:00", "UTC date and time (ISO 8601), for NRLMSIS"),
         "latitude_deg": Key("float", 0.0, "geodetic latitude for NRLMSIS, degrees", -90, 90),
         "longitude_deg": Key("float", 0.0, "longitude for NRLMSIS, degrees", -360, 360),
-        "f107": Key("float", None, "daily F10.7 solar flux, sfu (required by NRLMSIS)", 0, None),
-        "f107a": Key("float", None, "81-day mean F10.7, sfu (required by NRLMSIS)", 0, None),
+        "f107": Key("float", None, "daily F10.7 solar flux, sfu (required by NRLMSIS)", 0, 1e3),
+        "f107a": Key("float", None, "81-day mean F10.7, sfu (required by NRLMSIS)", 0, 1e3),
         "ap": Key("float", None, "daily geomagnetic Ap index (required by NRLMSIS)", 0, 400),
         "sun": Key("vec3", None, "direction to the Sun, body frame; default the attitude's source direction"),
-        "solar_flux": Key("float", 1361.0, "solar flux at 1 AU, W/m^2 (the seed uses 1353)", 0, None, True),
-        "sun_distance_au": Key("float", 1.0, "Sun distance, AU", 0, None, True),
+        "solar_flux": Key("float", 1361.0, "solar flux at 1 AU, W/m^2 (the seed uses 1353)", 0, 1e5, True),
+        "sun_distance_au": Key("float", 1.0, "Sun distance, AU", 1e-3, 1e3),
         "eclipse": Key("str", "none", "Earth's shadow from each case's Sun and nadir directions and the altitude "
                        "(conical: umbra and penumbra); keep none when an orbit gives the shadow",
                        choices=("none", "cylindrical", "conical")),
         "albedo": Key("float", 0.34, "Earth's global albedo (seed 5.1)", 0, 1),
-        "earth_ir_flux": Key("float", None, "Earth's infrared exitance, W/m^2; default (1 - albedo) S/4 (seed 5.18)", 0, None),
+        "earth_ir_flux": Key("float", None, "Earth's infrared exitance, W/m^2; default (1 - albedo) S/4 (seed 5.18)", 0, 1e4),
         "earth_elements": Key("int", 192, "elements of the visible Earth cap for albedo and infrared (rounded to 3 k^2)", 1, 100_000),
     },
     "models": {
@@ -107,7 +107,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "orbit": {
         "epoch": Key("str", "2026-01-01T00:00:00", "UTC epoch of the elements (ISO 8601); `disturb orbit --epoch` overrides it"),
         "altitude_km": Key("float", None, "semi-major axis minus the Earth radius, km (a circular orbit's altitude); default environment.altitude_km", 0, 1e5),
-        "a_km": Key("float", None, "semi-major axis, km (instead of altitude_km)", 0, None, open_lo=True),
+        "a_km": Key("float", None, "semi-major axis, km (instead of altitude_km)", 0, 1e7, open_lo=True),
         "e": Key("float", 0.0, "eccentricity, 0 <= e < 1", 0, None),
         "i_deg": Key("float", 0.0, "inclination, degrees", 0, 180),
         "raan_deg": Key("float", 0.0, "right ascension of the ascending node, degrees", -360, 360),
@@ -372,6 +372,8 @@ def guess_mesh_units(mesh_path: str | Path) -> UnitGuess:
     try:
         bounds = np.asarray(trimesh.load_scene(mesh_path, process=False).bounds, dtype=float)
     except Exception:  # trimesh raises many types for unreadable files
+        bounds = np.full((2, 3), np.nan)
+    if bounds.shape != (2, 3):  # no geometry at all (an empty or truncated file)
         bounds = np.full((2, 3), np.nan)
     diagonal = float(np.linalg.norm(bounds[1] - bounds[0]))
     if not (np.isfinite(diagonal) and diagonal > 0):

@@ -59,6 +59,7 @@ from typing import Callable, Iterator
 import numpy as np
 import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
+from scipy.sparse.linalg import spsolve
 
 from . import __version__, attitude, table_files
 from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
@@ -66,7 +67,7 @@ from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
 from .environment import SPEED_OF_LIGHT, Environment, from_config
 from .errors import DisturbError
-from .files import atomic_path
+from .files import atomic_path, check_writable
 from .spacecraft import Spacecraft, build_spacecraft
 
 FORMATS = {".nc": "NetCDF (CF-1.10)", ".csv": "CSV with a JSON sidecar", ".xml": "Basilisk SRP lookup XML"}
@@ -236,8 +237,7 @@ def check_output(path: str | Path, models: list[str], fixed_sun: bool, axes: dic
     if suffix not in FORMATS:
         supported = ", ".join(f"{k} ({v})" for k, v in FORMATS.items())
         raise DisturbError(f"{path}: unknown table format {path.suffix or '(no extension)'!r}; supported: {supported}")
-    if not path.parent.is_dir():
-        raise DisturbError(f"{path}: folder {path.parent} does not exist")
+    check_writable(path)
     if suffix == ".xml":
         if "srp" not in models:
             raise DisturbError(f"{path}: a Basilisk SRP lookup needs models.srp = true")
@@ -659,7 +659,11 @@ class Interpolator:
             grid_x.append(x)
             self._use.append(k)
         self._values = values
-        self._rgi = RegularGridInterpolator(grid_x, values, method=method, bounds_error=False, fill_value=None) if grid_x else None
+        # Cubic splines solve for their coefficients; scipy's default solver is iterative with
+        # an absolute tolerance, which returned 0 for variables of 1e-8 (SRP torques). A
+        # direct solve is exact whatever the magnitude.
+        solver = {"solver": spsolve} if method == "cubic" else {}
+        self._rgi = RegularGridInterpolator(grid_x, values, method=method, bounds_error=False, fill_value=None, **solver) if grid_x else None
 
     def __call__(self, **at) -> dict[str, np.ndarray]:
         """Each interpolated variable at the coordinates `at` (numbers or 1-D arrays of one length).
