@@ -134,6 +134,36 @@ def reference_area(sc: Spacecraft, projected: dict[str, np.ndarray], m: int) -> 
     return np.full(m, np.nan), "none (no aero or SRP model)"
 
 
+def coefficient_values(by_model: dict, flow: np.ndarray, sun: np.ndarray, q, p_s, area, length: float) -> dict[str, np.ndarray]:
+    """CD, CL (3.169, 3.176), Cmx, Cmy, Cmz of the aero loads and CR (4.33) of the SRP loads.
+
+    Parameters
+    ----------
+    by_model : dict
+        Model name -> object with `force` and `torque` arrays (..., 3); "aero" and "srp" are used.
+    flow, sun : (..., 3)
+        Unit source directions (the flow moves along -flow, photons along -sun).
+    q, p_s, area : broadcast against (...)
+        Dynamic pressure (Pa), solar pressure (Pa), reference area (m^2).
+    length : float
+        Reference length of the moment coefficients, m.
+
+    NaN where a scale is zero (aero in a vacuum) or the reference area is undefined.
+    """
+    out: dict[str, np.ndarray] = {}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if "aero" in by_model:
+            f, t, u = by_model["aero"].force, by_model["aero"].torque, -np.asarray(flow)
+            scale = np.asarray(q * area, dtype=float)
+            out["CD"] = np.einsum("...k,...k->...", f, u) / scale
+            out["CL"] = np.linalg.norm(np.cross(f, u), axis=-1) / scale
+            for k, axis in enumerate("xyz"):
+                out[f"Cm{axis}"] = t[..., k] / (scale * length)
+        if "srp" in by_model:
+            out["CR"] = np.einsum("...k,...k->...", by_model["srp"].force, -np.asarray(sun)) / np.asarray(p_s * area, dtype=float)
+    return out
+
+
 def enabled_models(config: Config) -> list[str]:
     return [m for m in MODELS if config["models"][m]]
 
@@ -175,22 +205,11 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
     lit_fraction = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
 
     ref, ref_source = reference_area(sc, area, len(cases))
-    coefficients = {}
-    if "aero" in by_model:
-        q = env.stream.dynamic_pressure
-        u = -cases.flow
-        f, t = by_model["aero"].force, by_model["aero"].torque
-        with np.errstate(divide="ignore", invalid="ignore"):
-            coefficients["CD"] = np.einsum("mk,mk->m", f, u) / (q * ref)
-            coefficients["CL"] = np.linalg.norm(np.cross(f, u), axis=1) / (q * ref)
-            for k, axis in enumerate("xyz"):
-                coefficients[f"Cm{axis}"] = t[:, k] / (q * ref * sc.length)
-    if "srp" in by_model:
-        # (4.33) with the sunlight pressure of (4.4)-(4.5), eclipse not applied: in the
-        # penumbra CR carries the visible share of the Sun, in the umbra it is ~0.
-        p_s = env.sunlight_flux / SPEED_OF_LIGHT
-        with np.errstate(divide="ignore", invalid="ignore"):
-            coefficients["CR"] = np.einsum("mk,mk->m", by_model["srp"].force, -cases.sun) / (p_s * ref)
+    q = env.stream.dynamic_pressure
+    # (4.33) with the sunlight pressure of (4.4)-(4.5), eclipse not applied: in the
+    # penumbra CR carries the visible share of the Sun, in the umbra it is ~0.
+    p_s = env.sunlight_flux / SPEED_OF_LIGHT
+    coefficients = coefficient_values(by_model, cases.flow, cases.sun, q, p_s, ref, sc.length)
     if progress:
         progress(len(cases))
     return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, ref_source)

@@ -41,12 +41,17 @@ process. Finished chunks are kept in `OUT.partial/` so an interrupted sweep resu
 from __future__ import annotations
 
 import csv
+import fcntl
 import hashlib
 import itertools
 import json
+import logging
+import os
+import signal
 import tempfile
 import threading
 import xml.etree.ElementTree as ET
+import zipfile
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -60,7 +65,7 @@ from scipy.interpolate import RegularGridInterpolator
 from scipy.sparse.linalg import spsolve
 
 from . import __version__, attitude
-from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
+from .analysis import BATCH_ELEMENTS, Cases, coefficient_values, enabled_models, evaluate
 from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
 from .environment import SPEED_OF_LIGHT, Environment, from_config
@@ -90,6 +95,8 @@ SCALAR_UNITS = {
     "speed_ratio": ("1", "molecular speed ratio s = v / sqrt(2 k T / m)"),
     "gravity_gradient_scale": ("s-2", "3 mu / R^3"),
 }
+# The environment scale whose zero leaves a coefficient undefined, by its first two letters.
+COEFFICIENT_SCALES = {"CD": "dynamic_pressure", "CL": "dynamic_pressure", "Cm": "dynamic_pressure", "CR": "solar_pressure"}
 CONVENTIONS = (
     "Forces in N and torques in N m about the centre of mass, body frame (the mesh frame in metres). "
     "*_norm variables are divided by the variable named in their normalised_by attribute. "
@@ -113,6 +120,8 @@ class Source:
 
 # Chunks evaluated at once locally (each already casts its rays on every core).
 LOCAL_CHUNKS = 2
+# In OUT.partial/: held locked (and naming its process) while a sweep writes OUT.
+LOCK_FILE = "lock"
 # Spacecraft built in this process, by configuration key: a worker builds each once.
 _SPACECRAFT: dict[str, Spacecraft] = {}
 _LOCK = threading.Lock()
@@ -180,8 +189,8 @@ def cached_spacecraft(config: Config, digest: str) -> Spacecraft:
 def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, sun: np.ndarray, nadir: np.ndarray) -> dict[str, np.ndarray]:
     """Evaluate one chunk of attitudes: the task a local loop or a Dask worker runs.
 
-    Returns per-attitude arrays: `force_<model>`, `torque_<model>` (m, 3), the coefficients,
-    `projected_area_<source>` and `reference_area` (m,).
+    Returns per-attitude arrays: `force_<model>`, `torque_<model>` (m, 3) and
+    `projected_area_<source>` (m,); the coefficients are made from them for the whole table.
     """
     config = _materialise(source, data, Path(path) if path else None)
     sc = cached_spacecraft(config, source.digest)
@@ -191,10 +200,8 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     for name, loads in result.by_model.items():
         out[f"force_{name}"] = loads.force
         out[f"torque_{name}"] = loads.torque
-    out.update(result.coefficients)
     for name, area in result.projected_area.items():
         out[f"projected_area_{name}"] = area
-    out["reference_area"] = result.reference_area
     return out
 
 
@@ -246,6 +253,7 @@ def build_table(
     partial: str | Path | None = None,
     progress: bool = False,
     description: str = "",
+    out: str | Path | None = None,
 ) -> xr.Dataset:
     """Evaluate every attitude of `sweep` into a lookup table.
 
@@ -266,11 +274,15 @@ def build_table(
     client : dask.distributed.Client, optional
         Run the chunks on this cluster; default: locally, in this process.
     partial : path, optional
-        Folder for finished chunks, reused by a re-run of the same configuration and sweep.
+        Folder for finished chunks, reused by a re-run of the same configuration and sweep,
+        and locked while this sweep runs (a second sweep onto it is an error). A damaged
+        chunk file in it is computed again.
     progress : bool
         Show a progress bar on stderr.
     description : str
         How the sweep was asked for (stored in the attributes).
+    out : path, optional
+        Write the table there (`write_table`) before the lock is released, then remove `partial`.
     """
     axes = {k: list(v) for k, v in (axes or {}).items()}
     for key, values in axes.items():
@@ -305,37 +317,56 @@ def build_table(
     chunk = chunk or default_chunk(len(sc))
     if chunk < 1:
         raise DisturbError(f"--chunk {chunk}: expected a positive number of attitudes")
-    starts = list(range(0, len(dcm), chunk))
-    tasks = [(j, a) for j in range(len(jobs)) for a in starts]
+    m = len(dcm)
+    tasks = [(j, a) for j in range(len(jobs)) for a in range(0, m, chunk)]
+    rows = lambda a: min(chunk, m - a)
 
     key = hashlib.sha256(json.dumps([__version__, digest, chunk, [j.data for j in jobs]], sort_keys=True).encode())
     for array in (flow, sun_b, nadir):
         key.update(np.ascontiguousarray(array).tobytes())
     store = _ChunkStore(Path(partial), key.hexdigest()) if partial else None
-    done = {t: store.load(t) for t in tasks if store and store.has(t)}
-    results: dict[tuple[int, int], dict[str, np.ndarray]] = dict(done)
+    try:
+        results: dict[tuple[int, int], dict[str, np.ndarray]] = {}
+        damaged = 0
+        for t in tasks:
+            if store and store.has(t):
+                loaded = store.load(t, rows(t[1]))
+                if loaded is None:
+                    damaged += 1
+                else:
+                    results[t] = loaded
+        done = len(results)
 
-    def finish(task: tuple[int, int], out: dict[str, np.ndarray]) -> None:
-        results[task] = out
+        def finish(task: tuple[int, int], chunk_out: dict[str, np.ndarray]) -> None:
+            results[task] = chunk_out
+            if store:
+                store.save(task, chunk_out)
+            bar.advance(rows(task[1]))
+
+        todo = [t for t in tasks if t not in results]
+        with _progress(progress, m * len(jobs), sum(rows(a) for _, a in results)) as bar:
+            if done:
+                bar.note(f"resuming: {done} of {len(tasks)} chunks already in {partial}")
+            if damaged:
+                bar.note(f"{damaged} damaged chunk files in {partial} are computed again")
+            if client is None:
+                source = Source(digest)
+                run = lambda j, a: run_chunk(source, jobs[j].data, _str(jobs[j].path), flow[a : a + chunk], sun_b[a : a + chunk], nadir[a : a + chunk])
+                _run_locally(run, todo, finish)
+            else:
+                _run_on_cluster(client, Source(digest, files), jobs, todo, chunk, flow, sun_b, nadir, finish)
+
+        envs = [from_config(j) for j in jobs]
+        table = _assemble(sweep, axes, envs, tasks, results, m, flow, sun_b, nadir, sc)
+        table.attrs.update(_attributes(config, sweep, models, fixed_sun, sun_b, files, digest, description, sc))
+        if out is not None:
+            write_table(table, out)
+            if store:
+                store.discard()
+        return table
+    finally:
         if store:
-            store.save(task, out)
-        bar.advance(min(chunk, len(dcm) - task[1]))
-
-    todo = [t for t in tasks if t not in results]
-    with _progress(progress, len(dcm) * len(jobs), sum(min(chunk, len(dcm) - a) for _, a in done)) as bar:
-        if done:
-            bar.note(f"resuming: {len(done)} of {len(tasks)} chunks already in {partial}")
-        if client is None:
-            source = Source(digest)
-            run = lambda j, a: run_chunk(source, jobs[j].data, _str(jobs[j].path), flow[a : a + chunk], sun_b[a : a + chunk], nadir[a : a + chunk])
-            _run_locally(run, todo, finish)
-        else:
-            _run_on_cluster(client, Source(digest, files), jobs, todo, chunk, flow, sun_b, nadir, finish)
-
-    envs = [from_config(j) for j in jobs]
-    table = _assemble(sweep, axes, envs, tasks, results, len(dcm), flow, sun_b, nadir, sc)
-    table.attrs.update(_attributes(config, sweep, models, fixed_sun, sun_b, files, digest, description, sc))
-    return table
+            store.close()
 
 
 def partial_folder(out: str | Path) -> Path:
@@ -357,11 +388,7 @@ def sweep_to_file(
     fixed_sun = sun is not None or config["environment"]["sun"] is not None
     out = check_output(out, enabled_models(config), fixed_sun, axes)
     folder = partial_folder(out) if resume else None
-    table = build_table(config, sweep, sun=sun, axes=axes, partial=folder, **kwargs)
-    write_table(table, out)
-    if folder:
-        _ChunkStore.discard(folder)
-    return table
+    return build_table(config, sweep, sun=sun, axes=axes, partial=folder, out=out, **kwargs)
 
 
 def _run_locally(run: Callable, todo: list[tuple[int, int]], finish: Callable) -> None:
@@ -400,7 +427,7 @@ def _run_on_cluster(client, source: Source, jobs: list[Config], todo, chunk: int
 def _assemble(sweep, axes, envs, tasks, results, m, flow, sun, nadir, sc) -> xr.Dataset:
     env_dims = tuple(axes)
     env_shape = tuple(len(v) for v in axes.values())
-    names = list(results[tasks[0]])
+    names = [n for n in results[tasks[0]] if n.startswith(("force_", "torque_", "projected_area_"))]
     data_vars: dict[str, xr.Variable] = {}
     for name in names:
         trailing = results[tasks[0]][name].shape[1:]
@@ -426,6 +453,7 @@ def _assemble(sweep, axes, envs, tasks, results, m, flow, sun, nadir, sc) -> xr.
             with np.errstate(divide="ignore", invalid="ignore"):
                 data_vars[f"{kind}_{model}_norm"] = xr.Variable(raw.dims, raw.values / factor, attrs)
 
+    _add_coefficients(data_vars, scalars, env_shape, sweep, flow, sun, sc)
     vec = sweep.dims + ("axis",)
     for name, values, meaning in (("flow_B", flow, "velocity relative to the atmosphere"),
                                   ("sun_B", sun, "direction to the Sun"), ("nadir_B", nadir, "nadir")):
@@ -441,6 +469,47 @@ def _assemble(sweep, axes, envs, tasks, results, m, flow, sun, nadir, sc) -> xr.
         if dim not in coords:
             coords[dim] = xr.Variable((dim,), np.arange(sweep.shape[sweep.dims.index(dim)]), {"long_name": f"{dim} index"})
     return xr.Dataset(data_vars, coords)
+
+
+def table_reference_area(sc: Spacecraft, projected: dict[str, np.ndarray]) -> tuple[float, str]:
+    """One reference area for every attitude of a table, so its coefficients interpolate.
+
+    The configured `spacecraft.reference_area`, else the largest projected area along the
+    flow over the table's attitudes (towards the Sun without aero). NaN without either model.
+    """
+    if sc.reference_area:
+        return float(sc.reference_area), "spacecraft.reference_area"
+    for key in ("flow", "sun"):
+        if key in projected:
+            return float(np.max(projected[key])), f"largest projected area along the {key} over the table's attitudes"
+    return float("nan"), "none"
+
+
+def _add_coefficients(data_vars: dict, scalars: dict, env_shape: tuple, sweep: Sweep, flow, sun, sc: Spacecraft) -> None:
+    """The coefficients of the whole table with its one reference area (`table_reference_area`)."""
+    projected = {k[15:]: data_vars[k].values for k in data_vars if k.startswith("projected_area_")}
+    area, source = table_reference_area(sc, projected)
+    if not np.isfinite(area):
+        return
+    dims = tuple(data_vars[next(k for k in data_vars if k.startswith("force_"))].dims)
+    lead = (1,) * len(sweep.dims)
+    loads = {m: _Loads(data_vars[f"force_{m}"].values, data_vars[f"torque_{m}"].values)
+             for m in ("aero", "srp") if f"force_{m}" in data_vars}
+    shape = sweep.shape + (3,)
+    scale = lambda name: scalars[name].reshape(env_shape + lead)
+    values = coefficient_values(loads, flow.reshape(shape), sun.reshape(shape), scale("dynamic_pressure"),
+                                scale("solar_pressure"), area, sc.length)
+    for name, v in values.items():
+        attrs = _variable_attrs(name)
+        attrs["undefined_where"] = f"{COEFFICIENT_SCALES[name[:2]]} = 0"
+        data_vars[name] = xr.Variable(dims[:-1], v, attrs)
+    data_vars["reference_area"] = xr.Variable((), area, {**_variable_attrs("reference_area"), "source": source})
+
+
+@dataclass
+class _Loads:
+    force: np.ndarray
+    torque: np.ndarray
 
 
 def _variable_attrs(name: str, model: str | None = None, scale: str | None = None) -> dict[str, str]:
@@ -528,24 +597,51 @@ def open_table(path: str | Path) -> xr.Dataset:
     if not path.is_file():
         raise DisturbError(f"{path}: table not found")
     suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        check_output(path, [], False)
     try:
         if suffix == ".nc":
             with xr.open_dataset(path, engine="h5netcdf") as ds:
-                return ds.load()
-        if suffix == ".csv":
-            return _read_csv(path)
-        if suffix == ".xml":
-            return _read_basilisk(path)
-    except (OSError, ValueError, KeyError, ET.ParseError, json.JSONDecodeError) as exc:
-        if isinstance(exc, DisturbError):
-            raise
-        raise DisturbError(f"{path}: not a readable {FORMATS[suffix]} table ({exc})") from None
-    check_output(path, [], False)
-    raise AssertionError(suffix)
+                table = ds.load()
+        elif suffix == ".csv":
+            table = _read_csv(path)
+        else:
+            table = _read_basilisk(path)
+    except DisturbError:
+        raise
+    except (OSError, RuntimeError, ValueError, KeyError, TypeError, ET.ParseError, json.JSONDecodeError) as exc:
+        # HDF5 reports a damaged file as RuntimeError or OSError, with its own message.
+        raise DisturbError(f"{path}: not a readable {FORMATS[suffix]} table ({type(exc).__name__}: {exc})") from None
+    check_complete(table, path)
+    return table
+
+
+def check_complete(table: xr.Dataset, path: str | Path = "table") -> None:
+    """Refuse a table with a missing or non-finite value, naming the variable and where it is.
+
+    A coefficient or normalised load may be undefined where its scale is zero (aero in a
+    vacuum); nothing else may be.
+    """
+    for name, var in table.data_vars.items():
+        if not np.issubdtype(var.dtype, np.floating):
+            continue
+        bad = ~np.isfinite(var.values)
+        scale = var.attrs.get("normalised_by") or var.attrs.get("undefined_where", " ").split(" ")[0]
+        if bad.any() and scale in table:
+            zero = (table[scale] == 0).broadcast_like(var).transpose(*var.dims).values
+            bad &= ~zero
+        if bad.any():
+            first = np.argwhere(bad)[0]
+            where = ", ".join(f"{d} = {table[d].values[i]:g}" if d in table.coords and table[d].dtype.kind == "f" else f"{d} {i}"
+                              for d, i in zip(var.dims, first) if d != "axis")
+            raise DisturbError(f"{path}: {name} has {int(bad.sum()):,} missing or non-finite values, the first at {where or 'its only entry'}: "
+                               "the table is incomplete or damaged; make it again with disturb sweep")
 
 
 def _write_netcdf(table: xr.Dataset, path: Path) -> None:
-    table.to_netcdf(path, engine="h5netcdf")
+    # Fletcher-32 checksums: a damaged file fails to read instead of giving wrong numbers.
+    encoding = {name: {"fletcher32": True} for name, var in table.variables.items() if var.dtype.kind in "fiu" and var.ndim}
+    table.to_netcdf(path, engine="h5netcdf", encoding=encoding)
 
 
 def _write_csv(table: xr.Dataset, path: Path) -> None:
@@ -826,8 +922,28 @@ def dask_client(address: str | None):
     from distributed import Client, LocalCluster
 
     if address == "local":
-        with LocalCluster(threads_per_worker=1, dashboard_address=None) as cluster, Client(cluster) as client:
+        # The worker processes inherit an ignored SIGINT: Ctrl-C is the client's to handle,
+        # and workers dying of it would fill the terminal with the scheduler's complaints.
+        main_thread = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+        try:
+            cluster = LocalCluster(threads_per_worker=1, dashboard_address=None)
+        finally:
+            if main_thread:
+                signal.signal(signal.SIGINT, previous)
+        client = Client(cluster)
+        interrupted = False
+        try:
             yield client
+        except KeyboardInterrupt:
+            # The command ends the processes: a graceful close would only print their shutdown.
+            interrupted = True
+            logging.disable(logging.CRITICAL)
+            raise
+        finally:
+            if not interrupted:
+                client.close()
+                cluster.close()
         return
     try:
         client = Client(address, timeout="20s")
@@ -862,16 +978,36 @@ def _wrap(x: np.ndarray, values: np.ndarray, period: float, axis: int, pad: int 
 
 
 class _ChunkStore:
-    """Finished chunks of a sweep in a folder, valid for one configuration and sweep (`key`)."""
+    """Finished chunks of a sweep in a folder, valid for one configuration and sweep (`key`).
+
+    The store holds an exclusive lock on the folder while it is open: a second sweep onto
+    the same output (another configuration, say) would otherwise mix its chunks into this one's.
+    """
 
     def __init__(self, folder: Path, key: str) -> None:
         self.folder = folder
-        stamp = folder / "key"
-        if folder.is_dir() and (not stamp.is_file() or stamp.read_text() != key):
-            for old in folder.glob("chunk-*.npz"):
-                old.unlink()
         folder.mkdir(parents=True, exist_ok=True)
+        self._lock = open(folder / LOCK_FILE, "a+")
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock.seek(0)
+            holder = self._lock.read().strip() or "unknown"
+            self._lock.close()
+            out = folder.with_name(folder.name.removesuffix(".partial"))
+            raise DisturbError(f"{out}: another sweep (process {holder}) is writing this table; wait for it to finish "
+                               "or choose another --out") from None
+        self._lock.seek(0)
+        self._lock.truncate()
+        self._lock.write(str(os.getpid()))
+        self._lock.flush()
+        stamp = folder / "key"
+        if not stamp.is_file() or stamp.read_text() != key:
+            _remove_chunks(folder)
         stamp.write_text(key)
+
+    def close(self) -> None:
+        self._lock.close()
 
     def _path(self, task: tuple[int, int]) -> Path:
         return self.folder / f"chunk-{task[0]:05d}-{task[1]:09d}.npz"
@@ -879,27 +1015,39 @@ class _ChunkStore:
     def has(self, task: tuple[int, int]) -> bool:
         return self._path(task).is_file()
 
-    def load(self, task: tuple[int, int]) -> dict[str, np.ndarray]:
-        with np.load(self._path(task)) as f:
-            return {k: f[k] for k in f.files}
+    def load(self, task: tuple[int, int], rows: int) -> dict[str, np.ndarray] | None:
+        """The chunk's arrays, or None (and the file removed) if it is damaged or not `rows` long."""
+        try:
+            with np.load(self._path(task)) as f:
+                out = {k: f[k] for k in f.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError):
+            out = None
+        if out is None or not out or any(len(v) != rows for v in out.values()):
+            self._path(task).unlink(missing_ok=True)
+            return None
+        return out
 
     def save(self, task: tuple[int, int], out: dict[str, np.ndarray]) -> None:
         with atomic_path(self._path(task)) as tmp:
             with open(tmp, "wb") as f:
                 np.savez(f, **out)
 
-    @staticmethod
-    def discard(folder: Path) -> None:
-        """Remove the chunks and the folder (only the files a store writes)."""
-        for old in folder.glob("chunk-*.npz"):
-            old.unlink()
-        (folder / "key").unlink(missing_ok=True)
+    def discard(self) -> None:
+        """Remove the chunks and the folder (only the files a store writes), then unlock."""
+        _remove_chunks(self.folder)
+        (self.folder / "key").unlink(missing_ok=True)
+        (self.folder / LOCK_FILE).unlink(missing_ok=True)
+        self.close()
         try:
-            folder.rmdir()
+            self.folder.rmdir()
         except OSError:
             pass
 
 
+def _remove_chunks(folder: Path) -> None:
+    """Chunk files and the temporary files of chunks whose writing was cut off."""
+    for old in [*folder.glob("chunk-*.npz"), *folder.glob(".chunk-*.npz")]:
+        old.unlink(missing_ok=True)
 
 
 class _Bar:

@@ -118,3 +118,104 @@ def test_undefined_material(capsys, write_config):
 def test_bad_attitude_flags(capsys, write_config, flags, words):
     path = write_config("", mesh="sphere.obj")
     assert words in _error(capsys, ["run", str(path), *flags])
+
+
+# --- a campaign over every command: meshes, configurations, values, files -------------------
+
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import trimesh  # noqa: E402
+
+from .conftest import CONFIGS, MESHES  # noqa: E402
+
+CUBESAT = str(CONFIGS / "cubesat-3u.toml")
+
+
+def _files(folder: Path) -> dict[str, str]:
+    """Broken inputs of every kind, written once into `folder`."""
+    box = trimesh.creation.box()
+    paths = {}
+    (folder / "empty.stl").write_bytes(b"")
+    paths["empty"] = folder / "empty.stl"
+    paths["truncated"] = folder / "truncated.stl"
+    paths["truncated"].write_bytes((MESHES / "cubesat-3u-mm.stl").read_bytes()[:300])
+    paths["flat"] = folder / "flat.obj"
+    paths["flat"].write_text("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")  # every triangle degenerate
+    paths["nan"] = folder / "nan.obj"
+    paths["nan"].write_text("v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n")
+    box.export(folder / "box.stl")
+    paths["box"] = folder / "box.stl"
+    paths["bad_toml"] = folder / "bad.toml"
+    paths["bad_toml"].write_text("[spacecraft\n")
+    paths["junk_nc"] = folder / "junk.nc"
+    paths["junk_nc"].write_bytes(np.random.default_rng(1).bytes(4096))
+    paths["junk_csv"] = folder / "junk.csv"
+    paths["junk_csv"].write_text("a,b\n1,2\n")
+    (folder / "a-folder.nc").mkdir()
+    paths["folder_nc"] = folder / "a-folder.nc"
+    return {k: str(v) for k, v in paths.items()}
+
+
+CAMPAIGN = [
+    # meshes
+    (["run", "{empty}"], "no triangles"),
+    (["run", "{truncated}"], "no triangles"),
+    (["info", "{flat}"], "zero area"),
+    (["run", "{nan}"], "non-finite"),
+    (["run", "{tmp}/missing.stl"], "missing.stl"),
+    # configurations and keys
+    (["run", "{bad_toml}"], "not valid TOML"),
+    (["run", "{tmp}/missing.toml"], "configuration file not found"),
+    (["run", CUBESAT, "--set", "environment.speed=1e300"], "environment.speed = 1e+300 is out of range"),
+    (["run", CUBESAT, "--set", "environment.density=-1"], "environment.density"),
+    (["run", CUBESAT, "--set", "spacecraft.mass=1e12"], "spacecraft.mass"),
+    (["run", CUBESAT, "--set", "models.gas_surface=bogus"], "models.gas_surface"),
+    (["run", CUBESAT, "--set", "nonsense.key=1"], "nonsense"),
+    (["run", CUBESAT, "--set", "models.aero=false", "--set", "models.srp=false"], "no model is enabled"),
+    # values of flags, checked before the mesh is read
+    (["run", "{box}", "--quat", "1,0,0"], "--quat '1,0,0': expected 4"),
+    (["run", CUBESAT, "--euler", "XYZ"], "--euler"),
+    (["run", CUBESAT, "--sun", "0,0,0"], "--sun"),
+    (["run", CUBESAT, "--aoa", "abc"], "--aoa: invalid float value"),
+    (["run", CUBESAT, "--aoa", "10", "--quat", "1,0,0,0"], "give one attitude"),
+    (["frobnicate"], "invalid choice"),
+    (["sweep", CUBESAT, "--aoa", "0:10:0", "--out", "{tmp}/t.nc"], "--aoa"),
+    (["sweep", CUBESAT, "--aoa", "0:10:5", "--chunk", "0", "--out", "{tmp}/t.nc"], "--chunk"),
+    (["sweep", CUBESAT, "--aoa", "0:10:5", "--axis", "environment.altitude_km=", "--out", "{tmp}/t.nc"], "--axis"),
+    (["orbit", CUBESAT, "--step", "-1"], "--step"),
+    (["orbit", CUBESAT, "--duration", "1e12", "--step", "1"], "limit"),
+    (["orbit", CUBESAT, "--epoch", "yesterday"], "yesterday"),
+    (["lookup", "{junk_nc}", "--aoa", "0"], "not a readable NetCDF table"),
+    (["lookup", "{junk_csv}", "--aoa", "0"], "junk.csv"),
+    (["lookup", "{tmp}/none.nc", "--aoa", "0"], "table not found"),
+    (["view", CUBESAT, "--spawn"], "--spawn"),
+    # outputs that cannot be written, found before any work
+    (["sweep", CUBESAT, "--aoa", "0:10:5", "--out", "/proc/t.nc"], "/proc/t.nc: cannot write there"),
+    (["sweep", CUBESAT, "--aoa", "0:10:5", "--out", "{folder_nc}"], "is a folder"),
+    (["sweep", CUBESAT, "--aoa", "0:10:5", "--out", "{tmp}/no/such/t.nc"], "does not exist"),
+    (["orbit", CUBESAT, "--out", "/proc/o.nc"], "--out /proc/o.nc: cannot write there"),
+    (["orbit", CUBESAT, "--plot", "/proc/o.png"], "--plot /proc/o.png: cannot write there"),
+    (["orbit", CUBESAT, "--rrd", "/proc/o.rrd"], "--rrd /proc/o.rrd: cannot write there"),
+    (["view", CUBESAT, "--rrd", "/proc/v.rrd"], "--rrd /proc/v.rrd: cannot write there"),
+    (["view", CUBESAT, "--plot", "/proc/v.png"], "--plot /proc/v.png: cannot write there"),
+    (["atmosphere", "--plot", "/proc/a.png"], "--plot /proc/a.png: cannot write there"),
+    (["init", "{box}", "-o", "/proc/a.toml"], "/proc/a.toml: cannot write there"),
+]
+
+
+@pytest.mark.parametrize("argv, message", CAMPAIGN, ids=[" ".join(a[:2]) + f" #{i}" for i, (a, _) in enumerate(CAMPAIGN)])
+def test_bad_input_campaign(argv, message, capsys, tmp_path, monkeypatch):
+    """Each mistake: exit 2, one `disturb...: error:` line naming the culprit, no traceback, nothing written."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    paths = _files(tmp_path) | {"tmp": str(tmp_path)}
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = main([a.format(**paths) for a in argv])
+    captured = capsys.readouterr()
+    assert code == 2, captured.err
+    errors = [line for line in captured.err.splitlines() if ": error: " in line]
+    assert len(errors) == 1 and errors[0].startswith("disturb"), captured.err
+    assert message in errors[0], errors[0]
+    assert "Traceback" not in captured.err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before

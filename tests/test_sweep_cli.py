@@ -49,7 +49,8 @@ def assert_same_loads(looked_up: dict, run: dict, rtol=1e-12):
     for names in (["CD", "CL"], ["Cmx", "Cmy", "Cmz"], ["CR"]):
         names = [k for k in names if k in coefficients]
         floor = rtol * force_scale if names and names[0] == "Cmx" else 1e-300
-        got = [looked_up["coefficients"][k] for k in names]
+        # A table refers its coefficients to one area for all attitudes, `run` to the projected area.
+        got = [looked_up["coefficients"][k] * looked_up["reference_area"] / run["reference_area"] for k in names]
         assert close(got, [coefficients[k] for k in names], rtol, floor), names
 
 

@@ -176,8 +176,10 @@ def test_every_grid_point_equals_a_single_evaluation(cubesat):
             families = [["CD", "CL"], ["Cmx", "Cmy", "Cmz"], ["CR"]]
             assert sorted(sum(families, [])) == sorted(r.coefficients)
             force_scale = max(abs(r.coefficients["CD"][0]), abs(r.coefficients["CL"][0]))
+            # The table refers every coefficient to one area, a single run to its projected area.
+            ratio = float(table["reference_area"]) / r.reference_area[0]
             for names in families:
-                got = [float(point[k]) for k in names]
+                got = [float(point[k]) * ratio for k in names]
                 floor = 1e-12 * force_scale if names[0] == "Cmx" else 1e-300  # as for the torques
                 assert close(got, [r.coefficients[k][0] for k in names], atol=floor), (names, a, b)
             for k, v in r.projected_area.items():
@@ -307,6 +309,7 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
     from -180 to 150 closes the turn: the reference wraps by hand), and a call without
     every axis is an error naming them."""
     from scipy.interpolate import RegularGridInterpolator
+    from scipy.sparse.linalg import spsolve
 
     aoa, aos = np.arange(-180.0, 180.0, 30.0), np.arange(-60.0, 61.0, 30.0)
     table = tables.build_table(cubesat, attitude.angle_grid(aoa, aos))
@@ -320,7 +323,9 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
     for name in names:
         values = table[name].transpose("aoa", "aos", ...).values
         values = np.concatenate([values[-3:], values, values[:3]])
-        want = RegularGridInterpolator((wrapped, aos), values, method=method)(np.column_stack([a, b]))
+        # A direct spline solve: scipy's default iterative one misses variables of 1e-8 (SRP torques).
+        solver = {"solver": spsolve} if method == "cubic" else {}
+        want = RegularGridInterpolator((wrapped, aos), values, method=method, **solver)(np.column_stack([a, b]))
         scale = np.abs(values).max()
         np.testing.assert_allclose(got[name], want, rtol=0, atol=1e-12 * scale + 1e-300, err_msg=name)
     assert at(aoa=10.0, aos=5.0)["force_aero"].shape == (3,)

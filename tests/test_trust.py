@@ -1,0 +1,312 @@
+"""Numbers users can trust on every path: cross-path equalities, silent-error regressions,
+interruption and concurrency of sweeps.
+
+Each test here failed before the fix it guards: cubic lookups returned 0 for small
+variables, two sweeps on one output mixed their chunks, an edge-on plate had CD = 1e15,
+duplicate faces doubled the force, incomplete tables were looked up without complaint.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import trimesh
+import xarray as xr
+
+from disturb import tables
+from disturb.analysis import Cases, evaluate
+from disturb.cli import main
+from disturb.config import load_config
+from disturb.environment import from_config
+from disturb.spacecraft import build_spacecraft
+
+from .conftest import CONFIGS
+
+CUBESAT = CONFIGS / "cubesat-3u.toml"
+FAST = ["--set", "visibility.samples=4", "--set", "visibility.max_edge=0"]
+
+
+def cli(capsys, *argv) -> tuple[int, str, str]:
+    rc = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return rc, captured.out, captured.err
+
+
+@pytest.fixture(scope="module")
+def table_nc(tmp_path_factory):
+    """The issue's reproduction: the CubeSat over aoa -180..180 (periodic) x aos -60..60, aero + SRP."""
+    out = tmp_path_factory.mktemp("trust") / "t.nc"
+    assert main(["sweep", str(CUBESAT), "--aoa", "-180:180:30", "--aos", "-60:60:30", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("method", ["linear", "cubic"])
+def test_interpolation_reproduces_every_variable_at_the_grid_points(table_nc, method):
+    """To 1e-9 of each variable's largest value, whatever its magnitude (SRP torques are 1e-8 N m:
+    scipy's iterative spline solve returned 0 for them)."""
+    table = tables.open_table(table_nc)
+    at = tables.Interpolator(table, ["aoa", "aos"], method)
+    aoa, aos = np.meshgrid(table["aoa"].values, table["aos"].values, indexing="ij")
+    got = at(aoa=aoa.ravel(), aos=aos.ravel())
+    assert "torque_srp" in got and np.abs(table["torque_srp"].values).max() < 1e-6
+    for name, values in got.items():
+        expected = table[name].transpose("aoa", "aos", ...).values.reshape(values.shape)
+        scale = np.abs(expected).max()
+        np.testing.assert_allclose(values, expected, rtol=0, atol=1e-9 * scale, err_msg=name)
+
+
+@pytest.mark.parametrize("method", ["linear", "cubic"])
+def test_lookup_at_a_grid_point_equals_the_table_and_run(table_nc, method, capsys):
+    rc, out, err = cli(capsys, "lookup", table_nc, "--aoa", 30, "--aos", 30, "--method", method, "--json")
+    assert rc == 0, err
+    looked = json.loads(out)
+    rc, out, err = cli(capsys, "run", CUBESAT, "--aoa", 30, "--aos", 30, "--json")
+    run = json.loads(out)
+    for model in ("aero", "srp"):
+        for key in ("force", "torque"):
+            expected = np.array(run["by_model"][model][key])
+            np.testing.assert_allclose(looked["by_model"][model][key], expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    # The table's coefficients use one reference area for every attitude; `run` uses the
+    # projected area there: the products are the same force.
+    table = tables.open_table(table_nc)
+    area = float(table["reference_area"])
+    assert looked["reference_area"] == pytest.approx(area) and table["reference_area"].attrs["source"].startswith("largest")
+    assert area == pytest.approx(float(table["projected_area_flow"].max()))
+    for name in ("CD", "CL", "CR"):
+        assert looked["coefficients"][name] * area == pytest.approx(run["coefficients"][name] * run["reference_area"], rel=1e-9)
+
+
+def test_table_points_equal_run_with_environment_axes(tmp_path, capsys):
+    out = tmp_path / "env.nc"
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:60:30", "--aos", "0", "--axis", "environment.altitude_km=300,500",
+                     "--out", out, "--quiet", *FAST)
+    assert rc == 0, err
+    table = tables.open_table(out)
+    for h in (300.0, 500.0):
+        rc, text, _ = cli(capsys, "run", CUBESAT, "--aoa", 60, "--aos", 0, "--set", f"environment.altitude_km={h}", *FAST, "--json")
+        run = json.loads(text)
+        point = table.sel({"environment.altitude_km": h, "aoa": 60.0, "aos": 0.0})
+        for model in ("aero", "srp"):
+            np.testing.assert_allclose(point[f"force_{model}"].values, run["by_model"][model]["force"], rtol=1e-12)
+
+
+def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp_path, capsys):
+    """A lit step of a corotating seed-atmosphere orbit, evaluated alone through the API with the
+    step's altitude, speed, Sun distance and body-frame directions: the same loads to 1e-12."""
+    out = tmp_path / "o.nc"
+    rc, _, err = cli(capsys, "orbit", CUBESAT, "--duration", 600, "--step", 60, "--set", "orbit.i_deg=51.6", *FAST, "--out", out)
+    assert rc == 0, err
+    with xr.open_dataset(out) as ds:
+        lit = np.flatnonzero(ds["shadow"].values == 1.0)
+        assert len(lit)
+        k = int(lit[len(lit) // 2])
+        step = {name: ds[name].values[k].tolist() for name in ("altitude", "speed", "sun_distance", "flow_body", "sun_body", "nadir_body")}
+        models = list(ds["model"].values[:-1])
+        force, torque = ds["force"].values[:, k], ds["torque"].values[:, k]
+    config = load_config(CUBESAT, [*(FAST[1::2]), f"environment.altitude_km={step['altitude'] / 1000.0!r}",
+                                   f"environment.speed={step['speed']!r}", f"environment.sun_distance_au={step['sun_distance']!r}"])
+    sc = build_spacecraft(config)
+    cases = Cases(*(np.array([step[name]]) for name in ("flow_body", "sun_body", "nadir_body")))
+    alone = evaluate(sc, from_config(config), cases, models)
+    for i, m in enumerate(models):
+        np.testing.assert_allclose(force[i], alone.by_model[m].force[0], rtol=1e-12, atol=1e-30)
+        np.testing.assert_allclose(torque[i], alone.by_model[m].torque[0], rtol=1e-12, atol=1e-30)
+
+
+def plate(path):
+    """A single 1 m x 1 m plate in the x-y plane (normal +z), one group."""
+    trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]], process=False).export(path)
+    return path
+
+
+@pytest.mark.parametrize("attitude", [["--aoa", "0"], ["--euler", "ZYX:0,0,0"], ["--quat", "1,0,0,0"]])
+def test_edge_on_plate_has_undefined_coefficients_by_every_attitude_flag(tmp_path, capsys, attitude):
+    """Seen edge-on (flow along +x, in its plane) the plate has no projected area: the coefficients
+    are null, not 1e15 (which --aoa, --euler and --quat gave differently by round-off)."""
+    mesh = plate(tmp_path / "plate.stl")
+    rc, out, err = cli(capsys, "run", mesh, *attitude, "--com", "0.5,0.5,0", "--json")
+    assert rc == 0, err
+    data = json.loads(out)
+    assert data["reference_area"] is None
+    assert all(v is None for v in data["coefficients"].values()), data["coefficients"]
+    assert np.all(np.isfinite(data["force"]))
+    rc, out, err = cli(capsys, "run", mesh, *attitude, "--com", "0.5,0.5,0")
+    assert "reference area undefined" in out
+
+
+def test_edge_on_attitudes_in_a_table_have_finite_coefficients(tmp_path, capsys):
+    mesh = plate(tmp_path / "plate.stl")
+    out = tmp_path / "p.nc"
+    rc, _, err = cli(capsys, "sweep", mesh, "--aoa", "0:90:15", "--aos", "0", "--com", "0.5,0.5,0", "--out", out, "--quiet")
+    assert rc == 0, err
+    table = tables.open_table(out)
+    assert float(table["reference_area"]) == pytest.approx(1.0, rel=1e-9)  # the plate face-on
+    assert np.all(np.isfinite(table["CD"].values))
+    # Two-sided plate, diffuse, at 90 deg (face-on): CD from the force and the fixed area.
+    cd = table["CD"].sel(aoa=90.0, aos=0.0).item()
+    force = table["force_aero"].sel(aoa=90.0, aos=0.0).values
+    q = float(table["dynamic_pressure"])
+    assert cd == pytest.approx(-force[2] / (q * 1.0), rel=1e-12)
+
+
+def test_duplicate_faces_are_removed_with_a_warning(tmp_path, capsys):
+    box = trimesh.creation.box()
+    single, double = tmp_path / "box.stl", tmp_path / "twice.stl"
+    box.export(single)
+    trimesh.Trimesh(box.vertices, np.vstack([box.faces, box.faces]), process=False).export(double)
+    rc, one, _ = cli(capsys, "run", single, "--aoa", 20, "--aos", 10, "--json")
+    rc, two, err = cli(capsys, "run", double, "--aoa", 20, "--aos", 10, "--json")
+    assert rc == 0
+    assert "12 faces repeat another face exactly and are removed" in err
+    one, two = json.loads(one), json.loads(two)
+    np.testing.assert_allclose(two["force"], one["force"], rtol=1e-12)
+    assert two["reference_area"] == pytest.approx(one["reference_area"], rel=1e-12)
+
+
+def test_mesh_inertia_with_a_configured_centre_of_mass_is_warned_about(capsys):
+    rc, _, err = cli(capsys, "run", CUBESAT, "--set", "models.gravity_gradient=true", *FAST)
+    assert rc == 0
+    assert "the gravity gradient uses the mesh's inertia" in err
+    rc, _, err = cli(capsys, "run", CUBESAT, "--set", "models.gravity_gradient=true", "--set", "spacecraft.inertia=[[1,0,0],[0,2,0],[0,0,3]]", *FAST)
+    assert "mesh's inertia" not in err
+
+
+# --- damaged and incomplete tables -------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def table_csv(tmp_path_factory):
+    out = tmp_path_factory.mktemp("csv") / "t.csv"
+    assert main(["sweep", str(CUBESAT), "--aoa", "-90:90:30", "--aos", "0:20:10", "--out", str(out), "--quiet", *FAST]) == 0
+    return out
+
+
+def test_csv_cut_at_a_line_is_refused_naming_the_variable_and_attitude(table_csv, tmp_path, capsys):
+    lines = table_csv.read_text().splitlines(keepends=True)
+    cut = tmp_path / "cut.csv"
+    cut.write_text("".join(lines[: len(lines) // 2]))
+    rc, _, err = cli(capsys, "lookup", cut, "--aoa", 0, "--aos", 10)
+    assert rc == 2
+    assert err.count("\n") == 1 and "missing or non-finite values, the first at" in err and "incomplete" in err
+
+
+def test_csv_with_a_nan_is_refused(table_csv, tmp_path, capsys):
+    text = table_csv.read_text().splitlines(keepends=True)
+    row = next(i for i, line in enumerate(text) if ",torque_srp," in line)
+    cells = text[row].rstrip("\n").split(",")
+    cells[-2] = "nan"
+    text[row] = ",".join(cells) + "\n"
+    bad = tmp_path / "nan.csv"
+    bad.write_text("".join(text))
+    with pytest.raises(Exception, match="torque_srp has 1 missing or non-finite values, the first at aoa = -90"):
+        tables.open_table(bad)
+
+
+def test_damaged_netcdf_is_one_line_error(table_nc, tmp_path, capsys):
+    data = bytearray(table_nc.read_bytes())
+    for offset, length in ((0, 8), (len(data) // 2, 4000)):
+        damaged = tmp_path / f"damaged-{offset}.nc"
+        copy = bytearray(data)
+        copy[offset : offset + length] = os.urandom(length)
+        damaged.write_bytes(bytes(copy))
+        rc, out, err = cli(capsys, "lookup", damaged, "--aoa", 30, "--aos", 30)
+        assert rc == 2, out
+        assert err.startswith("disturb: error: ") and err.count("\n") == 1 and "Traceback" not in err
+
+
+# --- concurrency, interruption, resume -----------------------------------------------------
+
+
+def test_second_sweep_on_the_same_output_is_refused_while_the_first_runs(tmp_path, capsys):
+    out = tmp_path / "r.nc"
+    holder = tables._ChunkStore(tables.partial_folder(out), "another configuration")
+    try:
+        rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:30:10", "--out", out, "--quiet", *FAST)
+    finally:
+        holder.close()
+    assert rc == 2
+    assert f"another sweep (process {os.getpid()}) is writing this table" in err
+    assert not out.exists()
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:30:10", "--out", out, "--quiet", *FAST)
+    assert rc == 0, err
+
+
+SWEEP = [sys.executable, "-m", "disturb.cli", "sweep", str(CUBESAT), "--aoa", "-180:180:5", "--aos", "-30:30:10",
+         "--chunk", "8", "--quiet", *FAST]
+
+
+def test_killed_sweeps_resume_to_the_identical_table(tmp_path):
+    """SIGKILL at three moments, then resume: the same numbers as one uninterrupted sweep, no
+    temporary or partial files left."""
+    clean = tmp_path / "clean.nc"
+    subprocess.run([*SWEEP, "--out", str(clean), "--no-resume"], check=True, capture_output=True)
+    out = tmp_path / "r.nc"
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        proc = subprocess.Popen([*SWEEP, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(1.5 + rng.uniform(0.0, 1.0))
+        proc.kill()
+        proc.wait()
+    done = subprocess.run([*SWEEP, "--out", str(out)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    a, b = tables.open_table(clean), tables.open_table(out)
+    for name in a.data_vars:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clean.nc", "r.nc"]
+
+
+def test_damaged_chunk_is_computed_again(tmp_path):
+    out = tmp_path / "r.nc"
+    proc = subprocess.Popen([*SWEEP, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    folder = tables.partial_folder(out)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list(folder.glob("chunk-*.npz"))) < 2:
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    chunks = sorted(folder.glob("chunk-*.npz"))
+    assert chunks
+    chunks[0].write_bytes(chunks[0].read_bytes()[:100])  # a chunk cut short by the kill
+    done = subprocess.run([*SWEEP, "--out", str(out)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert not folder.exists()
+    clean = tmp_path / "clean.nc"
+    subprocess.run([*SWEEP, "--out", str(clean), "--no-resume"], check=True, capture_output=True)
+    np.testing.assert_array_equal(tables.open_table(out)["force_aero"].values, tables.open_table(clean)["force_aero"].values)
+
+
+def test_stale_temporary_files_of_a_killed_writer_are_removed(tmp_path, capsys):
+    out = tmp_path / "t.nc"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".t.{dead.pid}-0123456789ab.nc"
+    stale.write_bytes(b"half a file")
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:30:10", "--out", out, "--quiet", *FAST)
+    assert rc == 0, err
+    assert not stale.exists() and out.exists()
+
+
+@pytest.mark.parametrize("dask", [False, True], ids=["local", "dask-local"])
+def test_repeated_ctrl_c_prints_only_interrupted(tmp_path, dask):
+    """Three SIGINTs 50 ms apart: one line, exit 130, no traceback from threads or Dask workers."""
+    argv = [*SWEEP, "--out", str(tmp_path / "i.nc"), *(["--dask", "local"] if dask else [])]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Once the sweep runs (its chunk folder is there; with Dask, once the workers have started too).
+    folder = tables.partial_folder(tmp_path / "i.nc")
+    deadline = time.time() + 60
+    while time.time() < deadline and not folder.exists():
+        time.sleep(0.05)
+    time.sleep(3.0 if dask else 0.5)
+    for _ in range(3):
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.05)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["disturb: interrupted"], err
