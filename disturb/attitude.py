@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import DisturbError
 
@@ -52,12 +51,16 @@ def from_quaternion(q: np.ndarray) -> np.ndarray:
     norm = np.linalg.norm(q, axis=-1)
     if q.shape[-1] != 4 or not np.all(np.abs(norm - 1.0) < 1e-6):
         raise DisturbError(f"quaternion {q.tolist()} must have 4 components and unit norm (|q| = {np.round(norm, 6).tolist()})")
+    from scipy.spatial.transform import Rotation  # deferred: scipy.spatial costs `disturb --help` a third of a second
+
     rot = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True)
     return np.swapaxes(rot.as_matrix(), -1, -2).reshape(q.shape[:-1] + (3, 3))
 
 
 def from_euler(sequence: str, angles_deg: np.ndarray) -> np.ndarray:
     """DCMs (..., 3, 3) from Euler angles in degrees about `sequence` (scipy notation)."""
+    from scipy.spatial.transform import Rotation  # deferred, as in from_quaternion
+
     angles = np.asarray(angles_deg, dtype=float)
     try:
         rot = Rotation.from_euler(sequence, angles.reshape(-1, 3), degrees=True)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, atmosphere, attitude, viz
+from . import __version__, atmosphere, attitude
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
@@ -454,6 +454,8 @@ def view_sweep(args: argparse.Namespace) -> attitude.Sweep:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from . import viz
+
     config, sc = _load(args)
     sweep = view_sweep(args)
     if len(sweep) * len(sc) > MAX_VIEW_VALUES:

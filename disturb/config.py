@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import trimesh
 
 from .errors import DisturbError
 from .geometry import UNITS, load_surface, sheet_groups
@@ -369,6 +368,8 @@ def guess_mesh_units(mesh_path: str | Path) -> UnitGuess:
     """`guess_units` for a mesh file."""
     # The bounding box alone is read ~20 times faster than a full load_surface, which is
     # left to name the problem with a file trimesh cannot read.
+    import trimesh  # deferred: trimesh costs `disturb --help` ~0.4 s
+
     try:
         bounds = np.asarray(trimesh.load_scene(mesh_path, process=False).bounds, dtype=float)
     except Exception:  # trimesh raises many types for unreadable files

@@ -9,13 +9,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from .attitude import fibonacci_directions, flow_direction
 from .errors import DisturbError
 from .visibility import Visibility
+
+if TYPE_CHECKING:
+    import trimesh
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
@@ -102,6 +105,8 @@ class Surface:
 
 def as_trimesh(surface: Surface) -> trimesh.Trimesh:
     """A trimesh with merged vertices and the same faces in the same order."""
+    import trimesh  # deferred in every function: trimesh pulls in scipy and networkx (~0.4 s), not needed by `disturb --help`
+
     n = len(surface)
     mesh = trimesh.Trimesh(surface.triangles.reshape(-1, 3), np.arange(3 * n).reshape(n, 3), process=False)
     mesh.merge_vertices()
@@ -114,6 +119,8 @@ def _parts(surface: Surface) -> list[np.ndarray]:
     Parts are taken within a group because panels hinged on a bus share its edges: over the
     whole mesh the bus would not look closed.
     """
+    import trimesh
+
     parts = []
     for g in np.unique(surface.group):
         members = np.flatnonzero(surface.group == g)
@@ -142,6 +149,8 @@ def load_surface(path: str | Path, units: str = "m") -> Surface:
         raise DisturbError(f"{path}: mesh file not found")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise DisturbError(f"{path}: not a mesh file (expected one of {' '.join(MESH_SUFFIXES)})")
+    import trimesh
+
     try:
         scene = trimesh.load_scene(path, split_objects=True, group_material=False, process=False)
     except Exception as exc:  # trimesh raises many types for unreadable files
@@ -196,6 +205,8 @@ def orient_outwards(surface: Surface) -> Surface:
 
     A closed part with inconsistent winding (some faces in, some out) is rewound first.
     """
+    import trimesh
+
     triangles = surface.triangles.copy()
     for part in _parts(surface):
         mesh = as_trimesh(surface.subset(part))
@@ -297,6 +308,8 @@ def buried(surface: Surface, bodies: list[np.ndarray]) -> np.ndarray:
     bodies : list of (k, 3, 3) arrays
         Triangles of each closed part, outward normals.
     """
+    import trimesh
+
     probe = surface.centroids + 1e-4 * surface.scale * surface.normals
     out = np.zeros(len(surface), bool)
     for tri in bodies:

@@ -18,8 +18,6 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import cache, cached_property
 
 import numpy as np
-from embreex import rtcore_scene
-from embreex.mesh_construction import TriangleMesh
 from threadpoolctl import ThreadpoolController
 
 from .errors import DisturbError
@@ -144,6 +142,9 @@ class Visibility:
         samples: int = 16,
         threads: int | None = None,
     ) -> None:
+        from embreex import rtcore_scene  # deferred: the parser of `disturb --help` needs no ray tracer
+        from embreex.mesh_construction import TriangleMesh
+
         blockers = triangles if blockers is None else blockers
         flat = blockers.reshape(-1, 3)
         self.origin = 0.5 * (flat.min(axis=0) + flat.max(axis=0))

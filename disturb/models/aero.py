@@ -19,7 +19,6 @@ from functools import cache
 from typing import Protocol
 
 import numpy as np
-from scipy.special import erf
 
 from ..loads import ElementLoads, SurfaceLoads
 from ..materials import MaterialArrays
@@ -85,6 +84,8 @@ def schaaf_chambre(c: np.ndarray, s: float, t: np.ndarray, sigma_n: np.ndarray, 
 
     `t = sqrt(T_w / T_i)`. Valid for every element, lee side (`c < 0`) included.
     """
+    from scipy.special import erf  # deferred: scipy.special is not needed to start the command line
+
     sc = s * c
     e = np.exp(-(sc**2))
     f = 1.0 + erf(sc)

@@ -1,0 +1,84 @@
+"""Benchmark the command line's start-up: whole `disturb` processes, median of N runs.
+
+Times, as the shell sees them (interpreter start, imports, work, exit),
+
+- `disturb --help` (the parser alone: no mesh, no model),
+- `disturb run configs/cubesat-3u.toml` (one attitude of the bundled 3U CubeSat),
+
+each run as `python -m disturb.cli` in a source tree (so it imports that tree's package), so this tree and a
+baseline checkout (`--baseline DIR`, e.g. an export of an older commit) are measured in the
+same run, interleaved, under the same load. The machine is shared: compare the two columns,
+not figures from different runs. Goals (issue 12): `--help` <= 0.25 s, `run` <= 0.45 s.
+
+Usage: python scripts/bench_startup.py [--repeat 5] [--baseline DIR]
+See also `python -X importtime -m disturb.cli --help` for where the import time goes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMANDS = {
+    "disturb --help": ["--help"],
+    "disturb run configs/cubesat-3u.toml": ["run", str(ROOT / "configs" / "cubesat-3u.toml")],
+}
+GOALS = {"disturb --help": 0.25, "disturb run configs/cubesat-3u.toml": 0.45}
+# Floors, timed alongside: what `--help` (argparse and numpy) and `run` (trimesh reads the
+# mesh and imports scipy with it at once; Embree) cannot go below.
+FLOORS = {"python -c 'import numpy'": "import argparse, numpy",
+          "python -c 'import trimesh, embreex'": "import trimesh, embreex.rtcore_scene, scipy.special"}
+
+
+def once(tree: Path, args: list[str]) -> float:
+    """Wall-clock seconds of one `python -m disturb.cli ARGS` run on `tree`'s package."""
+    # `-m` puts the working directory first on sys.path: run in the tree, not in ROOT.
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "disturb.cli", *args], cwd=tree, env=env, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def floor(code: str) -> float:
+    """Wall-clock seconds of one `python -c CODE`."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5, help="runs per command and tree (median reported)")
+    parser.add_argument("--baseline", type=Path, help="another source tree to time in the same run")
+    args = parser.parse_args()
+    trees = {"this tree": ROOT, **({"baseline": args.baseline.resolve()} if args.baseline else {})}
+    for tree in trees.values():  # compile the .pyc files before timing
+        for command in COMMANDS.values():
+            once(tree, command)
+    times: dict[tuple[str, str], list[float]] = {(c, t): [] for c in COMMANDS for t in trees}
+    floors: dict[str, list[float]] = {name: [] for name in FLOORS}
+    for _ in range(args.repeat):
+        for name, command in COMMANDS.items():
+            for label, tree in trees.items():
+                times[name, label].append(once(tree, command))
+        for name, code in FLOORS.items():
+            floors[name].append(floor(code))
+    header = f"{'command':<40}" + "".join(f"{label:>14}" for label in trees) + f"{'goal':>8}"
+    print(f"median of {args.repeat} runs, s ({os.cpu_count()} cores, load {os.getloadavg()[0]:.2f})")
+    print(header)
+    for name in COMMANDS:
+        row = "".join(f"{statistics.median(times[name, label]):>14.3f}" for label in trees)
+        print(f"{name:<40}{row}{GOALS[name]:>8.2f}")
+    for name in FLOORS:
+        print(f"{name:<40}{statistics.median(floors[name]):>14.3f}   (floor)")
+
+
+if __name__ == "__main__":
+    main()

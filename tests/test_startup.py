@@ -1,0 +1,42 @@
+"""The command line starts at once: each command imports only the packages it uses.
+
+Checked in a fresh interpreter (this one has imported everything already), by what lands in
+`sys.modules`; `scripts/bench_startup.py` measures the time it saves.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+from .conftest import CONFIGS, ROOT
+
+# Optional heavy packages: the viewer, the cluster, tables, plots, NRLMSIS.
+OPTIONAL = ["rerun", "dask", "distributed", "xarray", "pandas", "matplotlib", "pymsis"]
+# What a mesh and its models need; the parser of `disturb --help` needs none of it.
+MESH_AND_MODELS = ["scipy", "trimesh", "networkx", "embreex"]
+
+
+def imported(code: str, names: list[str]) -> list[str]:
+    """The packages of `names` that `code` imports, run in a fresh interpreter on this tree."""
+    probe = f"{code}\nimport json, sys\nprint(json.dumps([n for n in {names!r} if n in sys.modules]))"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def test_help_imports_no_heavy_package():
+    """`import disturb.cli` and building the whole parser (what `--help` prints) import none of
+    the optional packages, nor scipy, trimesh or Embree."""
+    code = "import disturb.cli\nhelp = disturb.cli.build_parser().format_help()\nassert 'sweep' in help"
+    assert imported(code, OPTIONAL + MESH_AND_MODELS) == []
+
+
+def test_run_imports_no_optional_package():
+    """`disturb run` on the CubeSat loads the mesh and the models but no viewer, cluster, table or plot
+    package (the seed atmosphere needs no NRLMSIS); the check itself can fail: the mesh packages are there."""
+    code = ("import contextlib, io\nfrom disturb.cli import main\n"
+            f"with contextlib.redirect_stdout(io.StringIO()):\n    assert main(['run', {str(CONFIGS / 'cubesat-3u.toml')!r}]) == 0")
+    assert imported(code, OPTIONAL + MESH_AND_MODELS) == MESH_AND_MODELS
