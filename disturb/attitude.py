@@ -6,7 +6,7 @@ An attitude is the direction-cosine matrix `C` that maps reference-frame compone
 body-frame components, `v_B = C v_R` (Basilisk's [BN]). So the flow source direction in
 body frame is `C e_x` and the nadir is `C e_z`.
 
-- Angles of attack and sideslip (PHYSICS.md 1): `C e_x = (cos a cos b, sin b, sin a cos b)`,
+- Angles of attack and sideslip (docs/theory.md, Frames and conventions): `C e_x = (cos a cos b, sin b, sin a cos b)`,
   `C` the wind-to-body matrix of flight mechanics.
 - Quaternion (scalar first) or Euler angles (scipy sequence, e.g. "ZYX" yaw-pitch-roll):
   the rotation that carries the reference axes onto the body axes; `C` is its transpose.

@@ -289,7 +289,7 @@ def orbital_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     ``y^o`` orbit normal, along the angular momentum ``r x v``; ``z^o = x^o x y^o``, which
     points against the along-track direction (``-v`` for a circular orbit).
 
-    This is the frame the seed's text defines and PHYSICS.md adopts. The seed's matrix
+    This is the frame the seed's text defines and docs/theory.md adopts. The seed's matrix
     (1.12), ``R^z(argp + nu) R^x(i) R^z(raan)``, instead puts the normal on z (axes radial,
     transverse, normal, as its remark that the frame turns about z^o once per orbit); the
     two are related by ``orbital_frame = rot_x(pi/2) @ (1.12)``.
@@ -391,7 +391,7 @@ def relative_velocity(r: ArrayLike, v: ArrayLike, omega: float = OMEGA_EARTH) ->
     -------
     ndarray, shape (..., 3), m/s
         ECI components of the velocity of the spacecraft relative to the local air; its
-        direction is the aerodynamic source direction ``d`` (PHYSICS.md section 1).
+        direction is the aerodynamic source direction ``d`` (docs/theory.md, Frames and conventions).
     """
     r = _vectors(r, "r")
     v = _vectors(v, "v")

@@ -1,4 +1,4 @@
-"""Free-molecular aerodynamics against the closed forms of seed 001, ch. 3 (PHYSICS.md section 3).
+"""Free-molecular aerodynamics against the closed forms of Carrara 2013, ch. 3 (docs/theory.md, Free-molecular aerodynamics).
 
 Every body is a mesh run through the same path as `disturb run`: `Visibility.lit` for the lit
 fraction and lit centroid, `aero.element_loads` per element, `loads.total` for the sums.
@@ -121,14 +121,14 @@ def square(z, normal_up=True, size=1.0):
 
 
 def flow(alpha_deg, beta_deg=0.0):
-    """d(alpha, beta) = (cos a cos b, sin b, sin a cos b) (PHYSICS.md section 1)."""
+    """d(alpha, beta) = (cos a cos b, sin b, sin a cos b) (docs/theory.md, Frames and conventions)."""
     a, b = np.radians(alpha_deg), np.radians(beta_deg)
     return np.column_stack([np.cos(a) * np.cos(b), np.sin(b) * np.ones_like(a), np.sin(a) * np.cos(b)])
 
 
 # --- sphere (3.201) --------------------------------------------------------------------------
 
-SPHERE_CASES = [  # s, sigma_n, sigma_t, sqrt(T_w/T_i), PHYSICS.md value
+SPHERE_CASES = [  # s, sigma_n, sigma_t, sqrt(T_w/T_i), value of (3.201)
     (2.0, 1.0, 1.0, 1.0, 3.0596450),
     (7.5, 1.0, 1.0, np.sqrt(0.3), 2.1216920),
     (5.0, 0.6, 0.8, 0.5, 2.3580182),

@@ -94,7 +94,7 @@ def test_consistent_pairing_is_used_not_the_table_r_column(ussa):
         state.density, state.pressure * state.molar_mass / (atm.R_UNIVERSAL * state.temperature), rtol=1e-12
     )
     # The naive pairing (table R with T_M) is ~1.9x denser at 400 km and ~7x at
-    # 700 km (PHYSICS.md: "2-7x"); ours is 2.3-3.0x the USSA 1976 at 400 km,
+    # 700 km (docs/theory.md, Atmosphere); ours is 2.3-3.0x the USSA 1976 at 400 km,
     # the naive one more than 4.5x.
     _, _, naive = atm._seed_profile(h, atm.TABLE_GAS_CONSTANT)
     ratio = naive / state.density

@@ -35,7 +35,7 @@ def test_lvlh_without_offset_is_the_attitude_reference_frame():
 
 
 def test_lvlh_offset_follows_the_angle_of_attack_convention():
-    """An aoa/aos offset puts the flow at d(alpha, beta) = (cos a cos b, sin b, sin a cos b) (PHYSICS.md 1)."""
+    """An aoa/aos offset puts the flow at d(alpha, beta) = (cos a cos b, sin b, sin a cos b) (docs/theory.md, Frames and conventions)."""
     a, b = np.radians(12.0), np.radians(-7.0)
     t, r, v, r_sun = state()
     cases = directions(Lvlh(attitude.from_angles(12.0, -7.0)).dcm(t, r, v, r_sun), r, v, r_sun, corotating=False)

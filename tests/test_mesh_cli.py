@@ -166,7 +166,7 @@ def test_config_with_wrong_units_suggests_the_fix(capsys, write_config):
 
 
 def test_material_flag_reaches_the_radiation_pressure(capsys, tmp_path):
-    """A 1 m^2 sheet facing the Sun: F = -p_s A (1 + e + 2 delta / 3) n (PHYSICS 4.24-4.25)."""
+    """A 1 m^2 sheet facing the Sun: F = -p_s A (1 + e + 2 delta / 3) n (Carrara 2013, eqs. 4.24-4.25; docs/theory.md)."""
     sheet = tmp_path / "sheet.obj"
     sheet.write_text("o sheet\nv 0 -0.5 -0.5\nv 0 0.5 -0.5\nv 0 0.5 0.5\nv 0 -0.5 0.5\nf 1 2 3\nf 1 3 4\n")
     p_s = 1361.0 / SPEED_OF_LIGHT
