@@ -7,8 +7,9 @@ Times, as the shell sees them (interpreter start, imports, work, exit),
 
 each run as `python -m disturb.cli` in a source tree (so it imports that tree's package), so this tree and a
 baseline checkout (`--baseline DIR`, e.g. an export of an older commit) are measured in the
-same run, interleaved, under the same load. The machine is shared: compare the two columns,
-not figures from different runs. Goals (issue 12): `--help` <= 0.25 s, `run` <= 0.45 s.
+same run, interleaved, under the same load. The machine is shared: compare the columns of
+one run, not figures from different runs; the CPU seconds (user + system of the process)
+are the steadier figure under load. Goals (issue 12): `--help` <= 0.25 s, `run` <= 0.45 s.
 
 Usage: python scripts/bench_startup.py [--repeat 5] [--baseline DIR]
 See also `python -X importtime -m disturb.cli --help` for where the import time goes.
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -36,21 +38,27 @@ FLOORS = {"python -c 'import numpy'": "import argparse, numpy",
           "python -c 'import trimesh, embreex'": "import trimesh, embreex.rtcore_scene, scipy.special"}
 
 
-def once(tree: Path, args: list[str]) -> float:
-    """Wall-clock seconds of one `python -m disturb.cli ARGS` run on `tree`'s package."""
+def children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def once(tree: Path, args: list[str]) -> tuple[float, float]:
+    """Wall-clock and CPU seconds of one `python -m disturb.cli ARGS` run on `tree`'s package."""
     # `-m` puts the working directory first on sys.path: run in the tree, not in ROOT.
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    start = time.perf_counter()
+    cpu, start = children_cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "disturb.cli", *args], cwd=tree, env=env, check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, children_cpu() - cpu
 
 
-def floor(code: str) -> float:
-    """Wall-clock seconds of one `python -c CODE`."""
-    start = time.perf_counter()
+def floor(code: str) -> tuple[float, float]:
+    """Wall-clock and CPU seconds of one `python -c CODE`."""
+    cpu, start = children_cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-c", code], check=True)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, children_cpu() - cpu
 
 
 def main() -> None:
@@ -62,22 +70,21 @@ def main() -> None:
     for tree in trees.values():  # compile the .pyc files before timing
         for command in COMMANDS.values():
             once(tree, command)
-    times: dict[tuple[str, str], list[float]] = {(c, t): [] for c in COMMANDS for t in trees}
-    floors: dict[str, list[float]] = {name: [] for name in FLOORS}
+    times: dict[tuple[str, str], list[tuple[float, float]]] = {(c, t): [] for c in COMMANDS for t in trees}
+    floors: dict[str, list[tuple[float, float]]] = {name: [] for name in FLOORS}
     for _ in range(args.repeat):
         for name, command in COMMANDS.items():
             for label, tree in trees.items():
                 times[name, label].append(once(tree, command))
         for name, code in FLOORS.items():
             floors[name].append(floor(code))
-    header = f"{'command':<40}" + "".join(f"{label:>14}" for label in trees) + f"{'goal':>8}"
-    print(f"median of {args.repeat} runs, s ({os.cpu_count()} cores, load {os.getloadavg()[0]:.2f})")
-    print(header)
+    median = lambda runs: "  ".join(f"{statistics.median(r[k] for r in runs):>6.3f}" for k in (0, 1))
+    print(f"median of {args.repeat} runs, wall and CPU s ({os.cpu_count()} cores, load {os.getloadavg()[0]:.2f})")
+    print(f"{'command':<40}" + "".join(f"{label + ' wall  cpu':>20}" for label in trees) + f"{'goal':>8}")
     for name in COMMANDS:
-        row = "".join(f"{statistics.median(times[name, label]):>14.3f}" for label in trees)
-        print(f"{name:<40}{row}{GOALS[name]:>8.2f}")
+        print(f"{name:<40}" + "".join(f"{median(times[name, label]):>20}" for label in trees) + f"{GOALS[name]:>8.2f}")
     for name in FLOORS:
-        print(f"{name:<40}{statistics.median(floors[name]):>14.3f}   (floor)")
+        print(f"{name:<40}{median(floors[name]):>20}   (floor)")
 
 
 if __name__ == "__main__":
