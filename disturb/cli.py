@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, atmosphere, attitude, viz
+from . import __version__, atmosphere, attitude
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
@@ -472,6 +472,8 @@ def view_sweep(args: argparse.Namespace) -> attitude.Sweep:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from . import viz
+
     sweep = view_sweep(args)  # flags and outputs are checked before the mesh is read
     if args.sun:
         unit(_vector(args.sun, 3, "--sun"), "--sun")

@@ -10,13 +10,16 @@ import itertools
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from .attitude import fibonacci_directions, flow_direction
 from .errors import DisturbError
 from .visibility import Visibility
+
+if TYPE_CHECKING:
+    import trimesh
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
@@ -119,6 +122,8 @@ class Surface:
 
 def as_trimesh(surface: Surface) -> trimesh.Trimesh:
     """A trimesh with merged vertices and the same faces in the same order."""
+    import trimesh  # deferred in every function: trimesh pulls in scipy and networkx (~0.4 s), not needed by `disturb --help`
+
     n = len(surface)
     mesh = trimesh.Trimesh(surface.triangles.reshape(-1, 3), np.arange(3 * n).reshape(n, 3), process=False)
     mesh.merge_vertices()
@@ -149,6 +154,8 @@ def _parts(surface: Surface) -> list[np.ndarray]:
     Parts are taken within a group because panels hinged on a bus share its edges: over the
     whole mesh the bus would not look closed.
     """
+    import trimesh
+
     parts = []
     for g in np.unique(surface.group):
         members = np.flatnonzero(surface.group == g)
@@ -177,6 +184,8 @@ def load_surface(path: str | Path, units: str = "m") -> Surface:
         raise DisturbError(f"{path}: mesh file not found")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise DisturbError(f"{path}: not a mesh file (expected one of {' '.join(MESH_SUFFIXES)})")
+    import trimesh
+
     try:
         scene = trimesh.load_scene(path, split_objects=True, group_material=False, process=False)
     except Exception as exc:  # trimesh raises many types for unreadable files
@@ -252,6 +261,8 @@ def orient_outwards(surface: Surface) -> Surface:
 
     A closed part with inconsistent winding (some faces in, some out) is rewound first.
     """
+    import trimesh
+
     triangles = surface.triangles.copy()
     for part in _parts(surface):
         mesh = as_trimesh(surface.subset(part))
@@ -376,6 +387,8 @@ def buried(surface: Surface, bodies: list[np.ndarray]) -> np.ndarray:
     bodies : list of (k, 3, 3) arrays
         Triangles of each closed part, outward normals.
     """
+    import trimesh
+
     probe = surface.centroids + 1e-4 * surface.scale * surface.normals
     out = np.zeros(len(surface), bool)
     for tri in bodies:
