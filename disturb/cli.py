@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, atmosphere, attitude, plots, progress, viz
+from . import __version__, atmosphere, attitude
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
@@ -413,7 +413,7 @@ def _atmosphere_table(out: dict, single: bool) -> str:
 
 
 def cmd_orbit(args: argparse.Namespace) -> int:
-    from . import budget, laws
+    from . import budget, laws, progress
     from .orbit import period
 
     for path in args.out or []:
@@ -487,6 +487,8 @@ def view_sweep(args: argparse.Namespace) -> attitude.Sweep:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from . import plots, progress, viz
+
     sweep = view_sweep(args)  # flags and outputs are checked before the mesh is read
     if args.sun:
         unit(_vector(args.sun, 3, "--sun"), "--sun")

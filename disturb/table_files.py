@@ -62,7 +62,11 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> None:
     for name, var in cf.variables.items():
         if name in STANDARD_NAMES:
             var.attrs.setdefault("standard_name", STANDARD_NAMES[name])
-    encoding = {name: {"_FillValue": None} for name in cf.coords}
+    # No fill value on coordinates (CF); Fletcher-32 checksums, so a damaged file fails to read
+    # instead of giving wrong numbers.
+    encoding = {name: {"fletcher32": True} for name, var in cf.variables.items() if var.dtype.kind in "fiu" and var.ndim}
+    for name in cf.coords:
+        encoding.setdefault(name, {})["_FillValue"] = None
     cf.attrs["Conventions"] = CONVENTIONS
     cf.to_netcdf(path, engine="h5netcdf", encoding=encoding)
 
