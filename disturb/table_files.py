@@ -174,27 +174,31 @@ def read_csv(path: str | Path) -> xr.Dataset:
     coords = {c: xr.Variable(s["dims"], np.asarray(s["values"], s["dtype"]), s["attrs"])
               for c, s in meta["coords"].items()}
     shape = tuple(coords[d].size for d in rows)
-    if len(cells) != int(np.prod(shape)):
-        raise DisturbError(f"{path}: {len(cells)} rows where {meta_path.name} says {int(np.prod(shape))}")
+    present = len(cells)
+    if present > int(np.prod(shape)) or any(len(r) != len(header) for r in cells[:-1]):
+        raise DisturbError(f"{path}: {present} rows of {len(header)} cells where {meta_path.name} says {int(np.prod(shape))}")
+    # A file cut short keeps its first rows; the rest are missing (NaN), for the caller's
+    # completeness check to name.
+    cells = [r + ["nan"] * (len(header) - len(r)) for r in cells] + [["nan"] * len(header)] * (int(np.prod(shape)) - present)
     arrays = {v: np.full([coords[d].size for d in s["dims"]], np.nan) for v, s in specs.items()}
     for k, (head, name, select) in enumerate(meta["columns"]):
         column = [r[k] for r in cells]
         if name in coords:  # the coordinates in the CSV repeat the sidecar's: check, do not read
             expected = np.broadcast_to(coords[name].values.reshape(
                 [shape[i] if d in coords[name].dims else 1 for i, d in enumerate(rows)]), shape).ravel()
-            if [_text(x) for x in expected] != column:
+            if [_text(x) for x in expected[:present]] != column[:present]:
                 raise DisturbError(f"{path}: column {head!r} is not the grid {meta_path.name} lists (rows reordered?)")
             continue
         dims = specs[name]["dims"]
-        present = [d for d in rows if d in dims]
+        along = [d for d in rows if d in dims]
         try:
             values = np.array(column, float).reshape(shape)
         except ValueError:
             raise DisturbError(f"{path}: column {head!r} holds a value that is not a number") from None
-        values = values[tuple(slice(None) if d in present else 0 for d in rows)]
+        values = values[tuple(slice(None) if d in along else 0 for d in rows)]
         order = [d for d in dims if d not in select]
         arrays[name][tuple(select.get(d, slice(None)) for d in dims)] = np.moveaxis(
-            values, range(len(present)), [order.index(d) for d in present])
+            values, range(len(along)), [order.index(d) for d in along])
     ds = xr.Dataset({v: xr.Variable(s["dims"], arrays[v], s["attrs"]) for v, s in specs.items()}, coords)
     ds.attrs.update(meta["attrs"])
     return ds

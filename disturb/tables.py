@@ -75,7 +75,7 @@ from .errors import DisturbError
 from .files import atomic_path, check_writable
 from .spacecraft import Spacecraft, build_spacecraft
 
-FORMATS = {".nc": "NetCDF (CF-1.10)", ".csv": "CSV with a JSON sidecar", ".xml": "Basilisk SRP lookup XML"}
+FORMATS = {".nc": "NetCDF", ".csv": "CSV (with its PATH.json sidecar)", ".xml": "Basilisk SRP lookup XML"}
 # "deg" in tables written before the UDUNITS spelling "degree".
 ANGLE_UNITS = ("degree", "deg")
 AXIS = ("x", "y", "z")

@@ -13,14 +13,14 @@ import os
 import signal
 import subprocess
 import sys
+import shutil
 import time
 
 import numpy as np
 import pytest
 import trimesh
-import xarray as xr
 
-from disturb import tables
+from disturb import table_files, tables
 from disturb.analysis import Cases, evaluate
 from disturb.cli import main
 from disturb.config import load_config
@@ -103,13 +103,13 @@ def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp
     out = tmp_path / "o.nc"
     rc, _, err = cli(capsys, "orbit", CUBESAT, "--duration", 600, "--step", 60, "--set", "orbit.i_deg=51.6", *FAST, "--out", out)
     assert rc == 0, err
-    with xr.open_dataset(out) as ds:
-        lit = np.flatnonzero(ds["shadow"].values == 1.0)
-        assert len(lit)
-        k = int(lit[len(lit) // 2])
-        step = {name: ds[name].values[k].tolist() for name in ("altitude", "speed", "sun_distance", "flow_body", "sun_body", "nadir_body")}
-        models = list(ds["model"].values[:-1])
-        force, torque = ds["force"].values[:, k], ds["torque"].values[:, k]
+    ds = table_files.read_netcdf(out)
+    lit = np.flatnonzero(ds["sunlit_fraction"].values == 1.0)
+    assert len(lit)
+    k = int(lit[len(lit) // 2])
+    step = {name: ds[name].values[k].tolist() for name in ("altitude", "speed", "sun_distance", "flow_body", "sun_body", "nadir_body")}
+    models = list(ds["model"].values[:-1])
+    force, torque = ds["force"].values[:, k], ds["torque"].values[:, k]
     config = load_config(CUBESAT, [*(FAST[1::2]), f"environment.altitude_km={step['altitude'] / 1000.0!r}",
                                    f"environment.speed={step['speed']!r}", f"environment.sun_distance_au={step['sun_distance']!r}"])
     sc = build_spacecraft(config)
@@ -192,6 +192,7 @@ def test_csv_cut_at_a_line_is_refused_naming_the_variable_and_attitude(table_csv
     lines = table_csv.read_text().splitlines(keepends=True)
     cut = tmp_path / "cut.csv"
     cut.write_text("".join(lines[: len(lines) // 2]))
+    shutil.copy(table_files.sidecar(table_csv), table_files.sidecar(cut))
     rc, _, err = cli(capsys, "lookup", cut, "--aoa", 0, "--aos", 10)
     assert rc == 2
     assert err.count("\n") == 1 and "missing or non-finite values, the first at" in err and "incomplete" in err
@@ -199,12 +200,13 @@ def test_csv_cut_at_a_line_is_refused_naming_the_variable_and_attitude(table_csv
 
 def test_csv_with_a_nan_is_refused(table_csv, tmp_path, capsys):
     text = table_csv.read_text().splitlines(keepends=True)
-    row = next(i for i, line in enumerate(text) if ",torque_srp," in line)
-    cells = text[row].rstrip("\n").split(",")
-    cells[-2] = "nan"
-    text[row] = ",".join(cells) + "\n"
+    column = text[0].split(",").index("torque_srp_y [N m]")
+    cells = text[1].rstrip("\n").split(",")  # the first attitude: aoa -90, aos 0
+    cells[column] = "nan"
+    text[1] = ",".join(cells) + "\n"
     bad = tmp_path / "nan.csv"
     bad.write_text("".join(text))
+    shutil.copy(table_files.sidecar(table_csv), table_files.sidecar(bad))
     with pytest.raises(Exception, match="torque_srp has 1 missing or non-finite values, the first at aoa = -90"):
         tables.open_table(bad)
 
