@@ -19,6 +19,7 @@ from .environment import SPEED_OF_LIGHT, Environment
 from .errors import DisturbError
 from .loads import ElementLoads, Loads, SurfaceLoads, zero
 from .models import aero, earth, radiation
+from .models.gas_surface import gas_surface_model
 from .models.gravity import gravity_gradient_torque
 from .spacecraft import Spacecraft
 from .visibility import single_threaded_blas
@@ -219,7 +220,7 @@ def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str],
         if keep:
             fractions["flow"] = lit.fraction
         add("aero", aero.surface_loads(
-            s.normals, s.areas, s.centroids, sc.material, lit, cases.flow, env.stream, aero.GAS_SURFACE_MODELS[gas_surface],
+            s.normals, s.areas, s.centroids, sc.material, lit, cases.flow, env.stream, gas_surface_model(gas_surface),
         ))
     if "srp" in models:
         # The default Sun direction is the flow's: reuse its rays rather than cast them again.

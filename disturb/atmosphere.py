@@ -43,7 +43,7 @@ from __future__ import annotations
 import datetime as _dt
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -191,6 +191,9 @@ class AtmosphereState:
         Mean free path (45) [m].
     model : str
         Which model produced the state: ``"seed"``, ``"exponential"`` or ``"nrlmsis"``.
+    species_density : dict or None
+        Number density [1/m^3] of each species of ``SPECIES_MOLAR_MASS`` (NRLMSIS only;
+        None for the one mean gas of the other models).
 
     Notes
     -----
@@ -212,6 +215,8 @@ class AtmosphereState:
     prandtl: NDArray[np.float64]
     mean_free_path: NDArray[np.float64]
     model: str = "seed"
+    # Left out of equality and hashing: the totals above already tell states apart.
+    species_density: dict[str, NDArray[np.float64]] | None = field(default=None, compare=False)
 
     @property
     def molecule_mass(self) -> NDArray[np.float64]:
@@ -569,17 +574,18 @@ def fit_exponential(
     return float(np.exp(intercept)), float(-1.0 / slope)
 
 
-# Molar masses [kg/kmol] of the species pymsis returns, by output column.
-_MSIS_SPECIES_MOLAR_MASS = {
-    1: 28.0134,   # N2
-    2: 31.9988,   # O2
-    3: 15.9994,   # O
-    4: 4.002602,  # He
-    5: 1.00794,   # H
-    6: 39.948,    # Ar
-    7: 14.0067,   # N
-    8: 15.9994,   # anomalous O
+# Molar masses [kg/kmol] of the species pymsis returns, in its output column order (1-8).
+SPECIES_MOLAR_MASS = {
+    "N2": 28.0134,
+    "O2": 31.9988,
+    "O": 15.9994,
+    "He": 4.002602,
+    "H": 1.00794,
+    "Ar": 39.948,
+    "N": 14.0067,
+    "anomalous_O": 15.9994,
 }
+_MSIS_SPECIES_MOLAR_MASS = dict(enumerate(SPECIES_MOLAR_MASS.values(), start=1))
 # Column 9 (NO) is left out on purpose: MSIS's total mass density does not
 # count it, and mixing it in would break rho = n m.  It is < 0.04 % by mass.
 
@@ -705,10 +711,14 @@ def nrlmsis(
     t = out[:, 10]
     molar_mass = rho / n_total * AVOGADRO * 1000.0
     pressure = n_total * BOLTZMANN * t
-    return _build_state(
+    state = _build_state(
         h, pressure.reshape(shape), rho.reshape(shape), t.reshape(shape),
         molar_mass.reshape(shape), model="nrlmsis",
     )
+    # MSIS gives NaN for a species it does not model at that height: none of it there.
+    species = {name: _scalarise(np.nan_to_num(out[:, column]).reshape(shape))
+               for column, name in enumerate(SPECIES_MOLAR_MASS, start=1)}
+    return replace(state, species_density=species)
 
 
 MODELS: dict[str, Callable[..., AtmosphereState]] = {

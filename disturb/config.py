@@ -21,6 +21,9 @@ import trimesh
 from .errors import DisturbError
 from .geometry import UNITS, load_surface, sheet_groups
 from .materials import REEMISSION, Material, library_material
+from .models.accommodation import ACCOMMODATION, Accommodation
+from .models.gas_surface import MODELS as GAS_SURFACE_MODELS
+from .models.mixture import mean_molar_mass, parse_composition
 
 
 @dataclass(frozen=True)
@@ -28,7 +31,7 @@ class Key:
     """One configuration key: its type, default and allowed values.
 
     `kind` is one of "float", "int", "bool", "str", "vec3", "mat3", "length" (a float or
-    the string "auto"). `lo`/`hi` bound numbers (`open_lo` makes the lower bound strict);
+    the string "auto"), "composition" (a table of species fractions, `mixture.parse_composition`). `lo`/`hi` bound numbers (`open_lo` makes the lower bound strict);
     `choices` lists allowed strings.
     """
 
@@ -48,7 +51,10 @@ MATERIAL = {
     "emissivity": Key("float", Material.emissivity, "infrared hemispherical emissivity", 0, 1),
     "sigma_n": Key("float", Material.sigma_n, "normal momentum accommodation (Schaaf-Chambre)", 0, 1),
     "sigma_t": Key("float", Material.sigma_t, "tangential momentum accommodation (Schaaf-Chambre)", 0, 1),
-    "accommodation": Key("float", Material.accommodation, "energy accommodation (Sentman)", 0, 1),
+    "accommodation": Key("float", Material.accommodation, "energy accommodation (Sentman, DRIA, Cook)", 0, 1),
+    "alpha_n": Key("float", Material.alpha_n, "normal energy accommodation (CLL; its tangential one is sigma_t)", 0, 1),
+    "gas_specular": Key("float", Material.gas_specular, "specularly reflected fraction of the molecules (Maxwell)", 0, 1),
+    "surface_mass": Key("float", Material.surface_mass, "mean atomic mass of the surface, g/mol (Goodman accommodation)", 0, None, open_lo=True),
     "wall_temperature": Key("float", Material.wall_temperature, "surface temperature, K", 0, 1e4, open_lo=True),
     "reemission": Key("str", Material.reemission, "thermal re-emission of absorbed sunlight", choices=REEMISSION),
 }
@@ -79,7 +85,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "speed": Key("float", None, "speed relative to the atmosphere, m/s; default circular orbit speed", 0, None, True),
         "density": Key("float", None, "explicit free-stream density, kg/m^3 (overrides the atmosphere)", 0, None, True),
         "temperature": Key("float", None, "explicit free-stream kinetic temperature, K", 0, None, True),
-        "molar_mass": Key("float", None, "explicit free-stream mean molar mass, g/mol", 0, None, True),
+        "molar_mass": Key("float", None, "explicit free-stream mean molar mass, g/mol; default from composition", 0, None, True),
+        "composition": Key("composition", None, "[environment.composition]: mass (basis = \"mass\") or number (basis = \"number\") "
+                           "fractions by species (N2, O2, O, He, H, Ar, N, anomalous_O); default NRLMSIS's species, one mean gas otherwise"),
+        "accommodation": Key("str", "fixed", "energy accommodation of the gas-surface model: the materials' own (fixed), "
+                             "Goodman's, or Langmuir atomic-oxygen coverage over Goodman's", choices=ACCOMMODATION),
+        "goodman_ks": Key("float", Accommodation.goodman_ks, "Goodman's K_s (2.4 ADBSat, 3.6 Walker 2014)", 2.4, 3.6),
+        "langmuir_k": Key("float", Accommodation.langmuir_k, "Langmuir constant of atomic-oxygen adsorption, 1/Torr", 0, None, True),
         "date": Key("str", "2026-01-01T00:00:00", "UTC date and time (ISO 8601), for NRLMSIS"),
         "latitude_deg": Key("float", 0.0, "geodetic latitude for NRLMSIS, degrees", -90, 90),
         "longitude_deg": Key("float", 0.0, "longitude for NRLMSIS, degrees", -360, 360),
@@ -102,7 +114,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "albedo": Key("bool", False, "Earth albedo radiation pressure"),
         "earth_ir": Key("bool", False, "Earth infrared radiation pressure"),
         "gravity_gradient": Key("bool", False, "gravity-gradient torque"),
-        "gas_surface": Key("str", "schaaf-chambre", "gas-surface interaction model", choices=("schaaf-chambre", "sentman")),
+        "gas_surface": Key("str", "schaaf-chambre", "gas-surface interaction model", choices=tuple(GAS_SURFACE_MODELS)),
     },
     "orbit": {
         "epoch": Key("str", "2026-01-01T00:00:00", "UTC epoch of the elements (ISO 8601); `disturb orbit --epoch` overrides it"),
@@ -218,10 +230,22 @@ def from_dict(raw: dict[str, Any], path: Path | None = None) -> Config:
     if data["spacecraft"]["mesh"] is None:
         raise DisturbError(f"{where('spacecraft.mesh')}: missing (the mesh file of the spacecraft)")
     env = data["environment"]
+    model = data["models"]["gas_surface"]
+    if env["accommodation"] != "fixed" and not GAS_SURFACE_MODELS[model].uses_accommodation:
+        raise DisturbError(f"{where('environment.accommodation')} = {env['accommodation']!r}: models.gas_surface = {model!r} "
+                           "has no energy accommodation; use fixed, or one of "
+                           + ", ".join(k for k, m in GAS_SURFACE_MODELS.items() if m.uses_accommodation))
+    if env["composition"] and env["density"] is not None:
+        mean = mean_molar_mass(env["composition"])
+        if env["molar_mass"] is not None and abs(env["molar_mass"] / mean - 1.0) > 1e-3:
+            raise DisturbError(f"{where('environment.molar_mass')} = {env['molar_mass']:g}: the composition's mean molar mass "
+                               f"is {mean:.6g} g/mol; give one of the two, or both consistent")
+        env["molar_mass"] = mean
     explicit = [k for k in ("density", "temperature", "molar_mass") if env[k] is not None]
     if explicit and len(explicit) < 3:
         missing = sorted({"density", "temperature", "molar_mass"} - set(explicit))
-        raise DisturbError(f"{where('environment')}: an explicit free stream needs density, temperature and molar_mass (missing {', '.join(missing)})")
+        raise DisturbError(f"{where('environment')}: an explicit free stream needs density, temperature and molar_mass "
+                           f"or a composition (missing {', '.join(missing)})")
     return Config(data, path)
 
 
@@ -263,6 +287,8 @@ def _value(value: Any, spec: Key, name: str, where) -> Any:
         if spec.choices and value not in spec.choices:
             raise DisturbError(f"{where(name)} = {value!r}: expected one of {', '.join(spec.choices)}")
         return value
+    if kind == "composition":
+        return parse_composition(value, name, where)
     if kind == "vec3":
         return _numbers(value, (3,), name, where)
     if kind == "mat3":

@@ -7,14 +7,16 @@ free stream (density, temperature, molar mass, speed).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import atmosphere
 from .config import SCHEMA, Config
 from .errors import DisturbError
+from .models.accommodation import Accommodation
 from .models.aero import FreeStream
+from .models.mixture import from_number_densities
 from .orbit import AU, MU_EARTH, R_EARTH, circular_speed, shadow_fraction
 
 SPEED_OF_LIGHT = 299_792_458.0
@@ -204,19 +206,34 @@ def free_stream(
 ) -> FreeStream:
     """Free stream at `altitude_m` from the `[environment]` settings.
 
-    `state` is `atmosphere_state(env_cfg, altitude_m)` where the caller has it already.
+    `state` is `atmosphere_state(env_cfg, altitude_m)` where the caller has it already. The
+    gas is `environment.composition` where given, else NRLMSIS's species, else one mean gas.
     """
     speed = speed or env_cfg["speed"] or float(circular_speed(R_EARTH + altitude_m))
     if env_cfg["density"] is not None:
-        return FreeStream(env_cfg["density"], env_cfg["temperature"], env_cfg["molar_mass"], speed)
+        return _with_gas(FreeStream(env_cfg["density"], env_cfg["temperature"], env_cfg["molar_mass"], speed), env_cfg, None)
     if state is None:
         state = atmosphere_state(env_cfg, altitude_m)
     if state is None:
         # Above the atmosphere models: no gas (the density at their top, 2,000 km, is ~1e-15
         # kg/m^3). The top's temperature and molar mass keep the speed ratio defined.
         top = atmosphere_state(env_cfg, atmosphere.MAX_ALTITUDE_M)
-        return FreeStream(0.0, float(top.temperature), float(top.molar_mass), speed)
-    return FreeStream(float(state.density), float(state.temperature), float(state.molar_mass), speed)
+        return _with_gas(FreeStream(0.0, float(top.temperature), float(top.molar_mass), speed), env_cfg, top)
+    return _with_gas(FreeStream(float(state.density), float(state.temperature), float(state.molar_mass), speed), env_cfg, state)
+
+
+def _with_gas(stream: FreeStream, env_cfg: dict, state: atmosphere.AtmosphereState | None) -> FreeStream:
+    """`stream` with its composition and the accommodation settings of `env_cfg`."""
+    composition = env_cfg["composition"] or ()
+    if not composition and state is not None and state.species_density is not None:
+        composition = from_number_densities({k: float(n) for k, n in state.species_density.items()})
+    accommodation = Accommodation(env_cfg["accommodation"], env_cfg["goodman_ks"], env_cfg["langmuir_k"])
+    if accommodation.kind == "langmuir" and not composition:
+        raise DisturbError(
+            'environment.accommodation = "langmuir" needs the atomic-oxygen density: use environment.atmosphere = "nrlmsis" '
+            "or give [environment.composition]"
+        )
+    return replace(stream, composition=tuple(composition), accommodation=accommodation)
 
 
 def from_config(config: Config, shadow: float = 1.0) -> Environment:

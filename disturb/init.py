@@ -29,7 +29,8 @@ from .spacecraft import Spacecraft, build_spacecraft
 # Face selections carve new groups; a mesh group's table does not use them.
 SELECTION_KEYS = ("normal", "within_deg", "box")
 PLACEHOLDER = {"float": "<number>", "int": "<whole number>", "str": '"<text>"',
-               "vec3": "[<x>, <y>, <z>]", "mat3": "[[<xx>, <xy>, <xz>], [<yx>, <yy>, <yz>], [<zx>, <zy>, <zz>]]"}
+               "vec3": "[<x>, <y>, <z>]", "mat3": "[[<xx>, <xy>, <xz>], [<yx>, <yy>, <yz>], [<zx>, <zy>, <zz>]]",
+               "composition": "{basis = \"mass\", O = <fraction>, N2 = <fraction>}"}
 NOTE_COLUMN = 44
 
 

@@ -37,7 +37,14 @@ class Material:
         Thermal re-emission of absorbed sunlight: "none" (nu = 0), "insulated" (nu = 1),
         "temperature" (from `wall_temperature` and `emissivity`), "isothermal".
     accommodation : float
-        Energy accommodation coefficient for Sentman-type diffuse models.
+        Energy accommodation coefficient of the diffuse models (Sentman, DRIA, Cook).
+    alpha_n : float
+        Normal energy accommodation of the CLL model (its tangential momentum
+        accommodation is `sigma_t`).
+    gas_specular : float
+        Fraction of the molecules reflected specularly in Maxwell's model.
+    surface_mass : float
+        Mean atomic mass of the surface, g/mol, for Goodman's accommodation.
     """
 
     specular: float = 0.1
@@ -49,6 +56,9 @@ class Material:
     wall_temperature: float = 300.0
     reemission: str = "none"
     accommodation: float = 1.0
+    alpha_n: float = 1.0
+    gas_specular: float = 0.0
+    surface_mass: float = 65.0
 
 
 # Built-in materials for `--material NAME` and `disturb init`, beginning-of-life values.
@@ -99,6 +109,9 @@ class MaterialArrays:
     wall_temperature: np.ndarray
     reemission: np.ndarray
     accommodation: np.ndarray
+    alpha_n: np.ndarray
+    gas_specular: np.ndarray
+    surface_mass: np.ndarray
 
     @classmethod
     def from_materials(cls, materials: list[Material], index: np.ndarray) -> "MaterialArrays":

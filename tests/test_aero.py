@@ -26,6 +26,7 @@ from disturb.environment import flow_regime, from_config
 from disturb.geometry import Surface
 from disturb.materials import Material, MaterialArrays
 from disturb.models import aero
+from disturb.models import gas_surface as gs
 from disturb.spacecraft import build_spacecraft
 from disturb.visibility import Visibility
 
@@ -88,7 +89,7 @@ def material(n, sn=1.0, st=1.0, wall_temperature=300.0, accommodation=1.0):
     return MaterialArrays.from_materials([m], np.zeros(n, int))
 
 
-def aero_loads(triangles, direction, fs, mat, model=aero.SchaafChambre(), blockers=None):
+def aero_loads(triangles, direction, fs, mat, model=gs.SchaafChambre(), blockers=None):
     """Element loads and totals about the origin for one or many directions (m, 3)."""
     surface = Surface(triangles, np.zeros(len(triangles), int), ["body"])
     lit = Visibility(triangles, surface.normals, blockers, samples=1, threads=1).lit(direction)
@@ -261,8 +262,8 @@ def test_sentman_with_full_accommodation_is_schaaf_chambre_diffuse():
     c = np.linspace(-1.0, 1.0, 41)
     mat = material(len(c), 1.0, 1.0, wall_temperature=400.0, accommodation=1.0)
     for s in (0.5, 3.0, 9.0):
-        sen = aero.Sentman().pressures(c, s, 900.0, 7000.0, mat)
-        sc = aero.SchaafChambre().pressures(c, s, 900.0, 7000.0, mat)
+        sen = gs.Sentman().pressures(c, s, 16.0, 900.0, mat)
+        sc = gs.SchaafChambre().pressures(c, s, 16.0, 900.0, mat)
         np.testing.assert_allclose(sen, sc, rtol=1e-14, atol=0)
 
 
@@ -274,7 +275,7 @@ def test_sentman_matches_adbsat_formula(alpha):
     tri = square(0.0)[:1]
     n = np.array([0.0, 0.0, 1.0])
     d = np.column_stack([np.sin(delta), np.zeros_like(delta), np.cos(delta)])
-    _, el, _ = aero_loads(tri, d, fs, material(1, wall_temperature=tw, accommodation=alpha), aero.Sentman())
+    _, el, _ = aero_loads(tri, d, fs, material(1, wall_temperature=tw, accommodation=alpha), gs.Sentman())
     force = el.force[:, 0] / (fs.dynamic_pressure * 0.5)  # per unit q and area (the triangle is 0.5 m^2)
     cp, ctau = adbsat_sentman(delta, fs.speed_ratio, alpha, tw, temperature)
     tangent = np.column_stack([-np.ones_like(delta), np.zeros_like(delta), np.zeros_like(delta)])  # u along the plate
@@ -314,7 +315,7 @@ def test_l_shape_floor_force_is_the_lit_area_result(alpha_deg, samples, tol):
     q, s, u = env.stream.dynamic_pressure, env.stream.speed_ratio, -d[0]
 
     def face(c, n, area, point):
-        p_n, p_u = aero.schaaf_chambre(np.array([c]), s, np.sqrt(300.0 / 1000.0), mat.sigma_n, mat.sigma_t)
+        p_n, p_u = gs.schaaf_chambre(np.array([c]), s, np.sqrt(300.0 / 1000.0), mat.sigma_n, mat.sigma_t)
         f = q * area * (p_n[0] * np.asarray(n, float) + p_u[0] * u)
         return f, np.cross(point, f)
 

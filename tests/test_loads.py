@@ -43,7 +43,7 @@ def test_surface_totals_equal_element_sums_with_partial_shadows():
 def test_aero_moment_puts_lit_and_hidden_parts_at_their_own_centroids():
     """Independent of `SurfaceLoads`: for every element, the lit part's force acts at the lit
     centroid and the hidden part's (the lee-side value at -c) at the centroid of the rest."""
-    from disturb.models import aero
+    from disturb.models import gas_surface
 
     config = load_config(CONFIGS / "cubesat-3u.toml", ["models.srp=false"])
     sc, env = build_spacecraft(config), from_config(config)
@@ -55,9 +55,9 @@ def test_aero_moment_puts_lit_and_hidden_parts_at_their_own_centroids():
 
     q, u = env.stream.dynamic_pressure, -d[0]
     c, f = lit.cos[0], lit.fraction[0]
-    model = aero.SchaafChambre()
-    p_n, p_u = model.pressures(c, env.stream.speed_ratio, env.stream.temperature, env.stream.speed, sc.material)
-    h_n, h_u = model.pressures(-c, env.stream.speed_ratio, env.stream.temperature, env.stream.speed, sc.material)
+    model = gas_surface.SchaafChambre()
+    p_n, p_u = model.pressures(c, env.stream.speed_ratio, env.stream.molar_mass, env.stream.temperature, sc.material)
+    h_n, h_u = model.pressures(-c, env.stream.speed_ratio, env.stream.molar_mass, env.stream.temperature, sc.material)
     front = c > 0
     lit_area = np.where(front, f, 1.0) * s.areas
     hidden_area = np.where(front, 1.0 - f, 0.0) * s.areas

@@ -1,13 +1,11 @@
-"""Free-molecular aerodynamics: gas-surface models and per-element forces (seed 001, ch. 3).
+"""Free-molecular aerodynamics: the free stream and per-element forces (seed 001, ch. 3).
 
 Frame and signs: `d` is the spacecraft's velocity relative to the atmosphere (body frame,
 unit), the flow moves along `u = -d`, and an element's incidence is `c = cos(theta) = d . n`.
-A model gives, per unit dynamic pressure `q = rho v^2 / 2`, the pressure `p_n` along the
-outward normal (negative: pushing into the surface) and the shear `p_u` along `u`, so the
-element force is `dF = q (p_n n + p_u u) dA` (3.163).
-
-Every gas-surface model follows one protocol (`GasSurfaceModel`); adding one (CLL, DRIA)
-is one small class with a `name` and `pressures`.
+A gas-surface model (`gas_surface`) gives, per unit dynamic pressure `q = rho v^2 / 2`, the
+pressure `p_n` along the outward normal (negative: pushing into the surface) and the shear
+`p_u` along `u`, so the element force is `dF = q (p_n n + p_u u) dA` (3.163); a mixture sums
+its species by mass (`mixture`).
 """
 
 from __future__ import annotations
@@ -16,16 +14,17 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
-from typing import Protocol
 
 import numpy as np
-from scipy.special import erf
 
+from ..atmosphere import SPECIES_MOLAR_MASS
 from ..loads import ElementLoads, SurfaceLoads
 from ..materials import MaterialArrays
 from ..visibility import Lit
+from .accommodation import Accommodation
+from .gas_surface import GasSurfaceModel
+from .mixture import Composition, Pressures, number_density
 
-SQRT_PI = np.sqrt(np.pi)
 R_UNIVERSAL = 8314.32  # J/(kmol K), the seeds' value
 # Element-direction pairs per block of `element_loads`: a block's temporaries stay small
 # enough to be reused from the heap (and cache) instead of being mapped afresh on every
@@ -47,12 +46,19 @@ class FreeStream:
         Mean molar mass, g/mol (= kg/kmol).
     speed : float
         Speed relative to the atmosphere, m/s.
+    composition : tuple of (str, float)
+        Mass fraction by species (`atmosphere.SPECIES_MOLAR_MASS`); empty for one mean gas of
+        `molar_mass`.
+    accommodation : Accommodation
+        Where the gas-surface models' energy accommodation comes from.
     """
 
     density: float
     temperature: float
     molar_mass: float
     speed: float
+    composition: Composition = ()
+    accommodation: Accommodation = Accommodation()
 
     @property
     def dynamic_pressure(self) -> float:
@@ -61,73 +67,37 @@ class FreeStream:
 
     @property
     def speed_ratio(self) -> float:
-        """s = v / sqrt(2 k T / m) (3.76)."""
+        """s = v / sqrt(2 k T / m) (3.76) of the mean molecule."""
         return self.speed / np.sqrt(2.0 * R_UNIVERSAL / self.molar_mass * self.temperature)
 
+    @property
+    def species(self) -> tuple[str, ...]:
+        """Species names; ("mean",) for one mean gas."""
+        return tuple(k for k, _ in self.composition) or ("mean",)
 
-class GasSurfaceModel(Protocol):
-    """Pressure and shear per unit dynamic pressure on a flat element."""
+    @property
+    def species_molar_mass(self) -> np.ndarray:
+        """(J,) molar mass of each species, g/mol."""
+        if not self.composition:
+            return np.array([self.molar_mass])
+        return np.array([SPECIES_MOLAR_MASS[k] for k, _ in self.composition])
 
-    name: str
+    @property
+    def mass_fractions(self) -> np.ndarray:
+        """(J,) mass fraction of each species."""
+        return np.array([w for _, w in self.composition]) if self.composition else np.ones(1)
 
-    def pressures(
-        self, c: np.ndarray, s: float, temperature: float, speed: float, material: MaterialArrays
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(p_n, p_u) per unit q for incidence cosines `c` (..., n) of elements with `material`.
+    @property
+    def oxygen_density(self) -> float | None:
+        """Atomic-oxygen number density, 1/m^3; None for a mean gas (not known)."""
+        if not self.composition:
+            return None
+        return number_density(self.composition, self.density, "O") or 0.0
 
-        `temperature` is the incident gas's kinetic temperature (K), `speed` the flow speed (m/s).
-        """
-        ...
-
-
-def schaaf_chambre(c: np.ndarray, s: float, t: np.ndarray, sigma_n: np.ndarray, sigma_t: np.ndarray):
-    """Schaaf and Chambre's normal pressure and shear per unit q, (3.164)-(3.165).
-
-    `t = sqrt(T_w / T_i)`. Valid for every element, lee side (`c < 0`) included.
-    """
-    sc = s * c
-    e = np.exp(-(sc**2))
-    f = 1.0 + erf(sc)
-    a = 2.0 - sigma_n - sigma_t
-    p_n = -((a / SQRT_PI * sc + 0.5 * sigma_n * t) * e + (a * sc**2 + 1.0 - 0.5 * sigma_n + 0.5 * sigma_n * SQRT_PI * t * sc) * f) / s**2
-    p_u = sigma_t / (s * SQRT_PI) * (e + SQRT_PI * sc * f)
-    return p_n, p_u
-
-
-@dataclass(frozen=True)
-class SchaafChambre:
-    """Schaaf and Chambre's accommodation model with each material's `sigma_n`, `sigma_t`, `wall_temperature`."""
-
-    name: str = "schaaf-chambre"
-
-    def pressures(self, c, s, temperature, speed, material):
-        t = np.sqrt(material.wall_temperature / temperature)
-        return schaaf_chambre(c, s, t, material.sigma_n, material.sigma_t)
-
-
-@dataclass(frozen=True)
-class Sentman:
-    """Sentman's diffuse model with energy accommodation `accommodation` (alpha) per material.
-
-    Molecules leave diffusely (full momentum accommodation) at the speed ratio ADBSat uses
-    (Sentman 1961, Schamberg's accommodation, Moe's sqrt(2/3) factor):
-    `v_r / v = sqrt((2/3) (1 + alpha (T_w / T_k - 1)))`, with `T_k = m v^2 / (3 k) = (2/3) s^2 T_i`
-    the temperature of the incident molecules' kinetic energy. With full accommodation
-    (`alpha = 1`) this is Schaaf and Chambre's `sigma_n = sigma_t = 1`.
-    """
-
-    name: str = "sentman"
-
-    def pressures(self, c, s, temperature, speed, material):
-        alpha = material.accommodation
-        # (3.164)'s re-emission terms scale with t/s = v_r/v: Sentman is (3.164) at
-        # sigma_n = sigma_t = 1 with t = s v_r/v, i.e. t^2 = alpha T_w/T_i + (2/3)(1 - alpha) s^2.
-        t2 = alpha * material.wall_temperature / temperature + (2.0 / 3.0) * (1.0 - alpha) * s**2
-        one = np.ones_like(alpha)
-        return schaaf_chambre(c, s, np.sqrt(t2), one, one)
-
-
-GAS_SURFACE_MODELS: dict[str, GasSurfaceModel] = {m.name: m for m in (SchaafChambre(), Sentman())}
+    def energy_accommodation(self, surface_mass: np.ndarray) -> np.ndarray | None:
+        """The environment's energy accommodation on surfaces of atomic mass `surface_mass`
+        (g/mol); None where the materials' own values hold (`accommodation.kind == "fixed"`)."""
+        return self.accommodation.energy(surface_mass, self.molar_mass, self.oxygen_density, self.temperature)
 
 
 def surface_loads(
@@ -155,7 +125,7 @@ def surface_loads(
     stream : FreeStream
         Density, temperature, molar mass and speed.
     model : GasSurfaceModel
-        Gas-surface interaction.
+        Gas-surface interaction, summed over the stream's species (`mixture.Pressures`).
 
     Notes
     -----
@@ -165,12 +135,12 @@ def surface_loads(
     exp(-s^2 c^2) smaller), so the force is continuous at grazing incidence. Lee-side
     elements keep the thermal terms over their whole area, at their centroid.
     """
-    s, q = stream.speed_ratio, stream.dynamic_pressure
+    q = stream.dynamic_pressure
+    pressures = Pressures(model, stream, material)
     cos, fraction = lit.cos, lit.fraction
     a, b = np.empty_like(cos), np.empty_like(cos)
     n = cos.shape[-1]
     step = max(1, BLOCK_PAIRS * n // max(cos.size, 1))
-    pressures = lambda c, e: model.pressures(c, s, stream.temperature, stream.speed, material.take(e))
 
     def block(start: int) -> None:
         e = slice(start, start + step)

@@ -1,0 +1,150 @@
+"""Gas mixtures: composition by species, and a model's pressures summed over species by mass.
+
+A mixture's element force is `dF = sum_j q_j (p_n,j n + p_u,j u) dA` with `q_j = rho_j v^2 / 2`:
+per unit of the total `q` the species' pressures weigh by their mass fractions `rho_j / rho`,
+each at its own speed ratio `s_j = v sqrt(m_j / (2 k T_i))`. A composition is a tuple of
+(species, mass fraction) pairs; the empty tuple is one mean gas of the free stream's molar mass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..atmosphere import AVOGADRO, R_UNIVERSAL, SPECIES_MOLAR_MASS
+from ..errors import DisturbError
+from ..materials import MaterialArrays
+from .gas_surface import GasSurfaceModel
+
+if TYPE_CHECKING:
+    from .aero import FreeStream
+
+Composition = tuple[tuple[str, float], ...]
+BASES = ("mass", "number")
+# Grid step in `x = s c` of the tables mixtures interpolate from: four-point Lagrange
+# interpolation errs by about 0.05 (h s)^4 |f''''| / s^4, below 1e-11 of the pressures here.
+TABLE_STEP_X = 2.5e-3
+TABLE_POINTS = (1025, 65_537)
+
+
+def parse_composition(table: object, name: str, where) -> Composition:
+    """`[environment.composition]` as mass fractions: species names with fractions, and
+    `basis = "mass"` (default) or `"number"`; the fractions must sum to 1 within 1e-3
+    (they are then scaled to sum to 1 exactly).
+    """
+    if not isinstance(table, dict):
+        raise DisturbError(f"{where(name)} = {table!r}: expected a table of species fractions, e.g. {{O = 0.7, N2 = 0.3}}")
+    basis = table.get("basis", "mass")
+    if basis not in BASES:
+        raise DisturbError(f"{where(name + '.basis')} = {basis!r}: expected one of {', '.join(BASES)}")
+    fractions = {}
+    for species, value in table.items():
+        if species == "basis":
+            continue
+        if species not in SPECIES_MOLAR_MASS:
+            raise DisturbError(f"{where(f'{name}.{species}')}: unknown species (expected some of {', '.join(SPECIES_MOLAR_MASS)}, or basis)")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+            raise DisturbError(f"{where(f'{name}.{species}')} = {value!r}: expected a fraction in [0, 1]")
+        fractions[species] = float(value)
+    total = sum(fractions.values())
+    if abs(total - 1.0) > 1e-3:
+        raise DisturbError(f"{where(name)}: the {basis} fractions sum to {total:.6g}; they must sum to 1")
+    if basis == "number":
+        fractions = {k: v * SPECIES_MOLAR_MASS[k] for k, v in fractions.items()}
+    total = sum(fractions.values())
+    return tuple((k, v / total) for k, v in fractions.items() if v > 0.0)
+
+
+def from_number_densities(densities: dict[str, float]) -> Composition:
+    """Mass fractions from number densities (1/m^3) by species, e.g. NRLMSIS's."""
+    mass = {k: float(n) * SPECIES_MOLAR_MASS[k] for k, n in densities.items()}
+    total = sum(mass.values())
+    return tuple((k, m / total) for k, m in mass.items() if m > 0.0)
+
+
+def mean_molar_mass(composition: Composition) -> float:
+    """Number-mean molar mass `1 / sum_j (w_j / M_j)`, g/mol."""
+    return 1.0 / sum(w / SPECIES_MOLAR_MASS[k] for k, w in composition)
+
+
+def number_density(composition: Composition, density: float, species: str) -> float | None:
+    """Number density (1/m^3) of `species` in a gas of `density` (kg/m^3); None when not given."""
+    w = dict(composition).get(species)
+    if w is None:
+        return None
+    return density * w * 1000.0 * AVOGADRO / SPECIES_MOLAR_MASS[species]
+
+
+class Pressures:
+    """`(p_n, p_u)` per unit total `q` of a free stream's gas on chosen elements.
+
+    With one species, or a model with a kink at grazing incidence (`smooth` False), every
+    species is evaluated directly; otherwise the mass-weighted sum is tabulated once per
+    distinct material over `c` in [-1, 1] and interpolated (four-point Lagrange), so nine
+    species cost what one does.
+
+    Parameters
+    ----------
+    model : GasSurfaceModel
+        The gas-surface interaction.
+    stream : FreeStream
+        Free stream with its composition and accommodation settings.
+    material : MaterialArrays
+        Per-element material; the environment's accommodation, if any, replaces the model's
+        parameter in it (`accommodated`).
+    """
+
+    def __init__(self, model: GasSurfaceModel, stream: "FreeStream", material: MaterialArrays):
+        self.model, self.temperature = model, stream.temperature
+        molar_mass, self.weights = stream.species_molar_mass, stream.mass_fractions
+        self.molar_mass = molar_mass
+        self.speed_ratio = stream.speed / np.sqrt(2.0 * R_UNIVERSAL / molar_mass * stream.temperature)
+        alpha = stream.energy_accommodation(material.surface_mass)
+        self.accommodated = material if alpha is None or not model.uses_accommodation else model.accommodate(material, alpha)
+        self._table = None
+        if len(self.weights) > 1 and model.smooth:
+            self._table = self._tabulate()
+
+    def __call__(self, c: np.ndarray, elements) -> tuple[np.ndarray, np.ndarray]:
+        """Pressures at cosines `c` of the elements `elements` (a slice or indices broadcasting with `c`)."""
+        if self._table is not None:
+            return self._interpolate(c, elements)
+        material = self.accommodated.take(elements)
+        if len(self.weights) == 1:
+            return self.model.pressures(c, self.speed_ratio[0], self.molar_mass[0], self.temperature, material)
+        p_n = p_u = 0.0
+        for w, s, m in zip(self.weights, self.speed_ratio, self.molar_mass):
+            n_j, u_j = self.model.pressures(c, s, m, self.temperature, material)
+            p_n, p_u = p_n + w * n_j, p_u + w * u_j
+        return p_n, p_u
+
+    def _tabulate(self) -> np.ndarray:
+        material = self.accommodated
+        columns = [f.name for f in fields(material)]
+        stacked = np.column_stack([np.asarray(getattr(material, k), dtype=float) for k in columns])
+        rows, inverse = np.unique(stacked, axis=0, return_inverse=True)
+        self._row = inverse.ravel()
+        distinct = MaterialArrays(**{k: rows[:, i, None] for i, k in enumerate(columns)})
+        points = int(np.clip(np.ceil(2.0 * self.speed_ratio.max() / TABLE_STEP_X) + 1, *TABLE_POINTS))
+        self._points, self._step = points, 2.0 / (points - 1)
+        c = np.linspace(-1.0, 1.0, points)
+        shape = (-1, 1, 1)
+        p_n, p_u = self.model.pressures(c, self.speed_ratio.reshape(shape), self.molar_mass.reshape(shape),
+                                        self.temperature, distinct)
+        w = self.weights.reshape(shape)
+        p_n, p_u = (np.broadcast_to(w * p, (len(w), len(rows), points)).sum(axis=0) for p in (p_n, p_u))
+        # Row k of a material holds the four nodes k..k+3 of p_n then of p_u: one gather per point.
+        window = lambda p: np.lib.stride_tricks.sliding_window_view(p, 4, axis=-1)  # noqa: E731
+        return np.ascontiguousarray(np.concatenate([window(p_n), window(p_u)], axis=-1).reshape(-1, 8))
+
+    def _interpolate(self, c, elements):
+        u = (np.clip(c, -1.0, 1.0) + 1.0) / self._step
+        k = np.clip(np.floor(u).astype(np.intp) - 1, 0, self._points - 4)
+        x = u - k
+        x1, x2, x3 = x - 1.0, x - 2.0, x - 3.0
+        weights = np.stack([-x1 * x2 * x3 / 6.0, x * x2 * x3 / 2.0, -x * x1 * x3 / 2.0, x * x1 * x2 / 6.0], axis=-1)
+        nodes = self._table[self._row[elements] * (self._points - 3) + k].reshape(c.shape + (2, 4))
+        p = np.einsum("...ij,...j->...i", nodes, weights)
+        return p[..., 0], p[..., 1]
