@@ -118,3 +118,35 @@ def test_undefined_material(capsys, write_config):
 def test_bad_attitude_flags(capsys, write_config, flags, words):
     path = write_config("", mesh="sphere.obj")
     assert words in _error(capsys, ["run", str(path), *flags])
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ('[models]\ngas_surface = "dsmc"\n', ["models.gas_surface = 'dsmc'", "dria", "cll"]),
+        ("[materials.default]\nalpha_n = 1.5\n", ["materials.default.alpha_n = 1.5 is out of range [0, 1]"]),
+        ("[materials.default]\ngas_specular = -0.1\n", ["materials.default.gas_specular = -0.1 is out of range"]),
+        ("[materials.default]\nsurface_mass = 0\n", ["materials.default.surface_mass = 0 is out of range (0, inf]"]),
+        ('[models]\ngas_surface = "dria"\n[environment]\naccommodation = "goodman"\ngoodman_ks = 5\n',
+         ["environment.goodman_ks = 5 is out of range [2.4, 3.6]"]),
+        ('[environment]\naccommodation = "sesam"\n', ["environment.accommodation = 'sesam'", "langmuir"]),
+        ('[environment]\naccommodation = "goodman"\n', ["environment.accommodation = 'goodman'", "schaaf-chambre", "dria"]),
+        ("[environment.composition]\nO = 0.5\nXe = 0.5\n", ["environment.composition.Xe: unknown species", "anomalous_O"]),
+        ("[environment.composition]\nO = 0.5\nN2 = 0.4\n", ["environment.composition", "sum to 0.9", "must sum to 1"]),
+        ('[environment.composition]\nbasis = "volume"\nO = 1.0\n', ["environment.composition.basis = 'volume'", "number"]),
+        ("[environment.composition]\nO = 1.5\n", ["environment.composition.O = 1.5", "fraction in [0, 1]"]),
+        ("[environment]\ndensity = 1e-12\ntemperature = 900.0\nmolar_mass = 28.0\n[environment.composition]\nO = 1.0\n",
+         ["environment.molar_mass = 28", "15.9994"]),
+    ],
+)
+def test_bad_gas_surface_settings(capsys, write_config, text, words):
+    msg = _error(capsys, ["run", str(write_config(text, mesh="sphere.obj"))])
+    for w in words:
+        assert w in msg, msg
+
+
+def test_langmuir_without_an_oxygen_density(capsys, write_config):
+    # The seed atmosphere is one mean gas: no atomic-oxygen density for the coverage.
+    path = write_config('[models]\ngas_surface = "dria"\n[environment]\naccommodation = "langmuir"\n', mesh="sphere.obj")
+    msg = _error(capsys, ["run", str(path)])
+    assert 'environment.accommodation = "langmuir" needs the atomic-oxygen density' in msg and "nrlmsis" in msg
