@@ -41,7 +41,7 @@ from scipy.spatial.transform import Rotation
 from . import laws
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
-from .environment import Environment, atmosphere_state, free_stream, from_config
+from .environment import Environment, atmosphere_state, free_stream, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import atomic_path
 from .orbit import (
@@ -57,6 +57,7 @@ from .orbit import (
     sun_distance_au,
     sun_position,
 )
+from .models.gas_surface import gas_surface_model
 from .spacecraft import Spacecraft
 
 AXES = ("x", "y", "z")
@@ -256,6 +257,10 @@ def simulate(
         "momentum_body": (per_model, h_body, "N m s", "integral of the body-frame torque components (not C H_I)"),
         "momentum_inertial": (per_model, h_inertial, "N m s", "integral of the torque in ECI axes, int C^T T dt"),
     }
+    gas_coords = {}
+    if "aero" in result.by_model:
+        gas, gas_coords = _gas_surface_variables(config, sc, envs)
+        data.update(gas)
     ds = xr.Dataset(
         {k: (dims, values, {"units": units, "long_name": doc}) for k, (dims, values, units, doc) in data.items()},
         coords={
@@ -264,6 +269,7 @@ def simulate(
             "model": names,
             "axis": list(AXES),
             "component": ["w", "x", "y", "z"],
+            **gas_coords,
         },
     )
     ds.attrs = {
@@ -275,12 +281,30 @@ def simulate(
         "period_s": float(period(el.a)),
         "corotating_atmosphere": int(o["corotating"]),
         "atmosphere": "explicit free stream" if env_cfg["density"] is not None else env_cfg["atmosphere"],
+        "gas_surface": config["models"]["gas_surface"],
+        "accommodation": env_cfg["accommodation"],
         "mass_kg": sc.mass,
         "center_of_mass_m": sc.center_of_mass,
         "inertia_kg_m2": sc.inertia.ravel(),
         "config": str(config.path or ""),
     }
     return ds
+
+
+def _gas_surface_variables(config: Config, sc: Spacecraft, envs: list[Environment]) -> tuple[dict, dict]:
+    """Per-step gas-surface parameters per material and mass fractions per species (they change
+    along an orbit with the gas and the accommodation), as `data` entries and their coordinates."""
+    reports = [gas_surface_report(config, e, sc.materials) for e in envs]
+    materials = list(sc.materials)
+    data = {}
+    for key in gas_surface_model(config["models"]["gas_surface"]).parameters:
+        values = np.array([[r["accommodation"]["by_material"][m][key] for m in materials] for r in reports])
+        data[f"gas_surface_{key}"] = (("time", "material"), values, "K" if key == "wall_temperature" else "1",
+                                      f"gas-surface parameter {key} used on each material ({reports[0]['accommodation']['kind']})")
+    species = list(dict.fromkeys(k for r in reports for k in r["composition"]))
+    fractions = np.array([[r["composition"].get(k, 0.0) for k in species] for r in reports])
+    data["mass_fraction"] = (("time", "species"), fractions, "1", f"mass fraction of each gas species ({reports[0]['composition_source']})")
+    return data, {"material": materials, "species": species}
 
 
 def summarise(ds: xr.Dataset) -> dict:
@@ -361,7 +385,7 @@ def _write_csv(ds: xr.Dataset, path: Path) -> None:
             columns.append(da.values)
             continue
         labels = ds["model"].values if "model" in da.dims else [None]
-        inner = "component" if "component" in da.dims else "axis"
+        inner = next(d for d in da.dims if d not in ("time", "model"))  # axis, component, material, species
         for m in labels:
             sub = da.sel(model=m) if m is not None else da
             for c in ds[inner].values:

@@ -19,7 +19,8 @@ from . import __version__, atmosphere, attitude, viz
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
-from .environment import flow_regime, from_config, unit
+from .environment import flow_regime, from_config, gas_surface_report, unit
+from .models.mixture import summary as gas_summary
 from .errors import DisturbError
 from .geometry import MESH_SUFFIXES, UNITS
 from .init import write_starter_config
@@ -261,6 +262,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         "dynamic_pressure": env.stream.dynamic_pressure,
         "solar_pressure": env.solar_pressure,
     }
+    if "aero" in models:
+        out["gas_surface"] = gas_surface_report(config, env, sc.materials)
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if "aero" in models and not regime.free_molecular:
@@ -290,6 +293,8 @@ def _table(out: dict) -> str:
     f = out["flow"]
     lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"
                  f"  (length {f['length']:.4g} m)")
+    if "gas_surface" in out:
+        lines.append(f"{'gas-surface':<{w}}{gas_summary(out['gas_surface'])}")
     lines.append("by panel:")
     p = max((len(name) for name in out["by_panel"]), default=0) + 2
     for name, loads in out["by_panel"].items():

@@ -16,7 +16,9 @@ from .config import SCHEMA, Config
 from .errors import DisturbError
 from .models.accommodation import Accommodation
 from .models.aero import FreeStream
-from .models.mixture import from_number_densities
+from .materials import Material
+from .models.gas_surface import gas_surface_model
+from .models.mixture import describe, from_number_densities
 from .orbit import AU, MU_EARTH, R_EARTH, circular_speed, shadow_fraction
 
 SPEED_OF_LIGHT = 299_792_458.0
@@ -234,6 +236,20 @@ def _with_gas(stream: FreeStream, env_cfg: dict, state: atmosphere.AtmosphereSta
             "or give [environment.composition]"
         )
     return replace(stream, composition=tuple(composition), accommodation=accommodation)
+
+
+def gas_surface_report(config: Config, env: Environment, materials: dict[str, Material]) -> dict:
+    """`mixture.describe` of the configured gas-surface model in `env` for `materials`, with
+    where the composition came from."""
+    env_cfg, stream = config["environment"], env.stream
+    if env_cfg["composition"]:
+        source = "environment.composition"
+    elif stream.composition:
+        source = "NRLMSIS species"
+    else:
+        where = "explicit free stream" if env_cfg["density"] is not None else f"{env_cfg['atmosphere']} atmosphere"
+        source = f"one mean gas of {stream.molar_mass:.5g} g/mol ({where})"
+    return describe(gas_surface_model(config["models"]["gas_surface"]), stream, materials, source)
 
 
 def from_config(config: Config, shadow: float = 1.0) -> Environment:

@@ -62,7 +62,7 @@ from . import __version__, attitude
 from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
 from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
-from .environment import SPEED_OF_LIGHT, Environment, from_config
+from .environment import SPEED_OF_LIGHT, Environment, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import atomic_path
 from .spacecraft import Spacecraft, build_spacecraft
@@ -485,6 +485,7 @@ def _attributes(config, sweep, models, fixed_sun, sun, files, digest, descriptio
         "config_json": json.dumps(config.data, sort_keys=True),
         "models": ",".join(models),
         "gas_surface": config["models"]["gas_surface"],
+        **({"gas_surface_json": json.dumps(gas_surface_report(config, from_config(config), sc.materials))} if "aero" in models else {}),
         "sweep_kind": sweep.kind,
         "sweep_dims": json.dumps(list(sweep.dims)),
         "sweep": description,

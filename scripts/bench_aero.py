@@ -8,6 +8,11 @@ and `disturb sweep`; the time inside `Visibility.lit` (Embree rays, lit fraction
 centroids) is reported apart from the physics (`aero.surface_loads` and `loads.total_surface`).
 
     python scripts/bench_aero.py [--attitudes 1000] [--max-edge 0.035] [--samples 16] [--threads 0]
+                                 [--gas-surface NAME] [--species]
+
+`--gas-surface` picks the model (`models.gas_surface`); `--species` takes the free stream from
+NRLMSIS at 400 km (F10.7 = 150, Ap = 15), the eight species it gives summed by mass, instead of
+the seed atmosphere's one mean gas.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from disturb.analysis import Cases, evaluate
 from disturb.config import from_dict
 from disturb.environment import from_config
 from disturb.models import aero
+from disturb.models.gas_surface import MODELS
 from disturb.spacecraft import build_spacecraft
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,13 +59,13 @@ def directions(n: int) -> np.ndarray:
     return np.column_stack([np.cos(a) * np.cos(b), np.sin(b), np.sin(a) * np.cos(b)])
 
 
-def run(sc, env, d: np.ndarray, table: dict[str, float], progress: Progress | None = None) -> float:
+def run(sc, env, d: np.ndarray, table: dict[str, float], progress: Progress | None = None, model: str = "schaaf-chambre") -> float:
     """Evaluate the aerodynamics at every direction of `d`; return the wall time."""
     task = progress.add_task("sweep", total=len(d)) if progress else None
     t0 = time.perf_counter()
     for a in range(0, len(d), CHUNK):
         part = d[a : a + CHUNK]
-        evaluate(sc, env, Cases(part, part, -part), ["aero"])
+        evaluate(sc, env, Cases(part, part, -part), ["aero"], model)
         if progress:
             progress.advance(task, len(part))
     return time.perf_counter() - t0
@@ -80,13 +86,15 @@ def main() -> None:
     parser.add_argument("--max-edge", type=float, default=0.035, help="refinement edge, m (default 0.035: 86,050 elements)")
     parser.add_argument("--samples", type=int, default=16, help="rays per element (default 16)")
     parser.add_argument("--threads", type=int, default=0, help="threads calling Embree (default all cores)")
+    parser.add_argument("--gas-surface", default="schaaf-chambre", choices=list(MODELS), help="gas-surface model (default schaaf-chambre)")
+    parser.add_argument("--species", action="store_true", help="NRLMSIS's eight species instead of one mean gas")
     args = parser.parse_args()
 
     config = from_dict({
         "spacecraft": {"mesh": str(ROOT / "meshes" / "box-wing.obj")},
         "groups": {"array": {"two_sided": True}, "array2": {"two_sided": True}},
-        "environment": {"altitude_km": 400.0},
-        "models": {"aero": True, "srp": False},
+        "environment": {"altitude_km": 400.0, **({"atmosphere": "nrlmsis", "f107": 150.0, "f107a": 150.0, "ap": 15.0} if args.species else {})},
+        "models": {"aero": True, "srp": False, "gas_surface": args.gas_surface},
         "visibility": {"samples": args.samples, "max_edge": args.max_edge, "threads": args.threads},
     })
     t0 = time.perf_counter()
@@ -97,6 +105,7 @@ def main() -> None:
     t2 = time.perf_counter()
     print(f"box-wing: {len(sc):,} exposed elements ({int(sc.back.sum()):,} back faces), {len(sc.blockers):,} in the scene, "
           f"{sc.samples} rays per element, {vis.threads} Embree threads")
+    print(f"gas-surface {args.gas_surface}, {len(env.stream.species)} species ({', '.join(env.stream.species)})")
     print(f"build: spacecraft {t1 - t0:.2f} s, Embree scene and sample points {t2 - t1:.2f} s")
 
     table: dict[str, float] = defaultdict(float)
@@ -106,14 +115,14 @@ def main() -> None:
 
     front = lambda d: int((d @ sc.surface.normals.T > 0).sum()) * sc.samples  # rays cast for directions d
     one = directions(7)[3:4]
-    run(sc, env, one, defaultdict(float))  # warm-up: thread pool, first-touch allocations
+    run(sc, env, one, defaultdict(float), model=args.gas_surface)  # warm-up: thread pool, first-touch allocations
     table.clear()
-    report("1 attitude", run(sc, env, one, table), table, front(one))
+    report("1 attitude", run(sc, env, one, table, model=args.gas_surface), table, front(one))
 
     d = directions(args.attitudes)
     table.clear()
     with Progress(transient=True) as progress:
-        wall = run(sc, env, d, table, progress)
+        wall = run(sc, env, d, table, progress, args.gas_surface)
     report(f"{len(d):,} attitudes", wall, table, front(d))
     pairs = len(d) * len(sc)
     print(f"  per attitude {wall / len(d) * 1e3:.1f} ms; per element-attitude: visibility {table['visibility'] / pairs * 1e9:.0f} ns,"

@@ -42,7 +42,12 @@ def test_starter_config_reproduces_the_bare_mesh_run_exactly(capsys, tmp_path, m
     load_config(path)  # valid
     attitude = ["--aoa", "10", "--aos", "-5", "--json"]
     bare = run_json(capsys, ["run", str(MESHES / mesh), *flags, *attitude])
-    assert run_json(capsys, ["run", str(path), *attitude]) == bare
+    started = run_json(capsys, ["run", str(path), *attitude])
+    # The starter file names the --material table after the built-in material; the bare run calls it default.
+    for out in (bare, started):
+        acc = out["gas_surface"]["accommodation"]
+        acc["by_material"] = sorted(acc["by_material"].values(), key=str)
+    assert started == bare
 
 
 def test_every_schema_key_is_listed_with_its_default(capsys, tmp_path):

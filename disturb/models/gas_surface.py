@@ -36,6 +36,8 @@ class GasSurfaceModel(Protocol):
     # Whether `accommodate` gives the model an energy accommodation from the environment
     # (`environment.accommodation = "goodman"` or `"langmuir"`).
     uses_accommodation: bool
+    # Material keys the model reads (reported with the values used).
+    parameters: tuple[str, ...]
     # Whether the pressures are smooth in `c` (no kink at grazing incidence): mixtures of
     # such a model are interpolated from a table in `c` (`aero.Pressures`).
     smooth: bool
@@ -79,6 +81,7 @@ class SchaafChambre:
 
     name: str = "schaaf-chambre"
     uses_accommodation: bool = False
+    parameters: tuple[str, ...] = ("sigma_n", "sigma_t", "wall_temperature")
     smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
@@ -113,6 +116,7 @@ class Sentman:
 
     name: str = "sentman"
     uses_accommodation: bool = True
+    parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
     smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
@@ -134,6 +138,7 @@ class DRIA:
 
     name: str = "dria"
     uses_accommodation: bool = True
+    parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
     smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
@@ -186,6 +191,7 @@ class CLL:
 
     name: str = "cll"
     uses_accommodation: bool = True
+    parameters: tuple[str, ...] = ("alpha_n", "sigma_t", "wall_temperature")
     smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
@@ -220,6 +226,7 @@ class Newton:
 
     name: str = "newton"
     uses_accommodation: bool = False
+    parameters: tuple[str, ...] = ()
     smooth: bool = False
 
     def pressures(self, c, s, molar_mass, temperature, material):
@@ -242,6 +249,7 @@ class Cook:
 
     name: str = "cook"
     uses_accommodation: bool = True
+    parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
     smooth: bool = False
 
     def pressures(self, c, s, molar_mass, temperature, material):
@@ -265,6 +273,7 @@ class Maxwell:
 
     name: str = "maxwell"
     uses_accommodation: bool = True
+    parameters: tuple[str, ...] = ("gas_specular", "wall_temperature")
     smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):

@@ -15,8 +15,8 @@ import numpy as np
 
 from ..atmosphere import AVOGADRO, R_UNIVERSAL, SPECIES_MOLAR_MASS
 from ..errors import DisturbError
-from ..materials import MaterialArrays
-from .gas_surface import GasSurfaceModel
+from ..materials import Material, MaterialArrays
+from .gas_surface import CLL, CLL_FIT_SPECIES, GasSurfaceModel, cll_fit_species
 
 if TYPE_CHECKING:
     from .aero import FreeStream
@@ -77,6 +77,12 @@ def number_density(composition: Composition, density: float, species: str) -> fl
     return density * w * 1000.0 * AVOGADRO / SPECIES_MOLAR_MASS[species]
 
 
+def accommodated(model: GasSurfaceModel, stream: "FreeStream", material: MaterialArrays) -> MaterialArrays:
+    """`material` with the stream's energy accommodation, if any, in the model's parameter."""
+    alpha = stream.energy_accommodation(material.surface_mass) if model.uses_accommodation else None
+    return material if alpha is None else model.accommodate(material, alpha)
+
+
 class Pressures:
     """`(p_n, p_u)` per unit total `q` of a free stream's gas on chosen elements.
 
@@ -101,8 +107,7 @@ class Pressures:
         molar_mass, self.weights = stream.species_molar_mass, stream.mass_fractions
         self.molar_mass = molar_mass
         self.speed_ratio = stream.speed / np.sqrt(2.0 * R_UNIVERSAL / molar_mass * stream.temperature)
-        alpha = stream.energy_accommodation(material.surface_mass)
-        self.accommodated = material if alpha is None or not model.uses_accommodation else model.accommodate(material, alpha)
+        self.accommodated = accommodated(model, stream, material)
         self._table = None
         if len(self.weights) > 1 and model.smooth:
             self._table = self._tabulate()
@@ -148,3 +153,39 @@ class Pressures:
         nodes = self._table[self._row[elements] * (self._points - 3) + k].reshape(c.shape + (2, 4))
         p = np.einsum("...ij,...j->...i", nodes, weights)
         return p[..., 0], p[..., 1]
+
+
+def describe(model: GasSurfaceModel, stream: "FreeStream", materials: dict[str, Material], source: str) -> dict:
+    """What a run used: the model, the accommodation and the parameters per material, the gas.
+
+    JSON-ready: `{"model", "accommodation": {"kind", ..., "by_material": {name: {key: value}}},
+    "composition": {species: mass fraction}, "composition_source", "cll_fit"}`; `source` says where
+    the composition came from. `cll_fit` (CLL only) names the fitted species each species uses.
+    """
+    names = list(materials)
+    arrays = MaterialArrays.from_materials([materials[k] for k in names], np.arange(len(names)))
+    used = accommodated(model, stream, arrays)
+    acc = stream.accommodation
+    accommodation: dict = {"kind": acc.kind if model.uses_accommodation else "fixed"}
+    if accommodation["kind"] != "fixed":
+        accommodation["goodman_ks"] = acc.goodman_ks
+        if acc.kind == "langmuir":
+            accommodation.update(langmuir_k=acc.langmuir_k, oxygen_density=stream.oxygen_density)
+    accommodation["by_material"] = {k: {p: float(getattr(used, p)[i]) for p in model.parameters} for i, k in enumerate(names)}
+    out = {"model": model.name, "accommodation": accommodation,
+           "composition": dict(stream.composition) or {"mean": 1.0},
+           "composition_source": source}
+    if isinstance(model, CLL):
+        out["cll_fit"] = {k: CLL_FIT_SPECIES[i] for k, i in zip(stream.species, cll_fit_species(stream.species_molar_mass))}
+    return out
+
+
+def summary(report: dict) -> str:
+    """One line of `describe`'s report for the terminal."""
+    acc = report["accommodation"]
+    params = "; ".join(f"{name} " + ", ".join(f"{k} {v:.4g}" for k, v in values.items())
+                       for name, values in acc["by_material"].items() if values)
+    gas = ", ".join(f"{k} {w:.3g}" for k, w in report["composition"].items())
+    fits = report.get("cll_fit")
+    fit = f"; CLL fits {', '.join(f'{k}->{v}' for k, v in fits.items() if k != v)}" if fits and any(k != v for k, v in fits.items()) else ""
+    return f"{report['model']}, accommodation {acc['kind']}{': ' + params if params else ''}; gas by mass {gas} ({report['composition_source']}){fit}"
