@@ -282,14 +282,22 @@ def test_dria_sphere_with_full_accommodation_is_3_201():
 
 # --- mixtures ------------------------------------------------------------------------------
 
+def flow_directions(count):
+    """`count` directions spread over the sphere (a Fibonacci lattice)."""
+    k = np.arange(count) + 0.5
+    z, phi = 1 - 2 * k / count, np.pi * (1 + 5**0.5) * k
+    return np.column_stack([np.sqrt(1 - z**2) * np.cos(phi), np.sqrt(1 - z**2) * np.sin(phi), z])
+
+
 MIX_MODELS = ["dria", "cll", "maxwell", "cook", "schaaf-chambre"]
 
 
 @pytest.mark.parametrize("name", MIX_MODELS)
-def test_two_species_mixture_is_the_mass_weighted_sum(name):
+@pytest.mark.parametrize("count", [2, 16])  # 2,560 element-directions: summed directly; 20,480: from the table
+def test_two_species_mixture_is_the_mass_weighted_sum(name, count):
     model = gs.MODELS[name]
     tri = icosphere(3)
-    d = np.array([[0.6, 0.0, 0.8], [0.0, 1.0, 0.0]])
+    d = flow_directions(count)
     mat = material(len(tri), accommodation=0.85, alpha_n=0.7, sigma_t=0.9, sigma_n=0.8, gas_specular=0.3)
     v = 7600.0
     run = lambda comp: aero_loads(tri, d, aero.FreeStream(1e-11, T_I, mean_molar_mass(comp), v, comp), mat, model)[2].force  # noqa: E731

@@ -136,7 +136,7 @@ def surface_loads(
     elements keep the thermal terms over their whole area, at their centroid.
     """
     q = stream.dynamic_pressure
-    pressures = Pressures(model, stream, material)
+    pressures = Pressures(model, stream, material, lit.cos.size)
     cos, fraction = lit.cos, lit.fraction
     a, b = np.empty_like(cos), np.empty_like(cos)
     n = cos.shape[-1]

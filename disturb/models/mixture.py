@@ -8,7 +8,7 @@ each at its own speed ratio `s_j = v sqrt(m_j / (2 k T_i))`. A composition is a 
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -27,6 +27,13 @@ BASES = ("mass", "number")
 # interpolation errs by about 0.05 (h s)^4 |f''''| / s^4, below 1e-11 of the pressures here.
 TABLE_STEP_X = 2.5e-3
 TABLE_POINTS = (1025, 65_537)
+# Four-point Lagrange basis on nodes -1, 0, 1, 2 in powers of t: row k is the polynomial of node k - 1.
+_PROJECTION = np.sqrt(np.array([2.0, 3.0, 5.0, 7.0, 11.0, 13.0]))
+# Tables of recent (model, stream, materials): the batches of a sweep share one.
+_TABLES: dict = {}
+CACHED_TABLES = 8
+LAGRANGE = np.array([np.polynomial.polynomial.polyfromroots(r) * w for r, w in
+                     (((0, 1, 2), -1 / 6), ((-1, 1, 2), 1 / 2), ((-1, 0, 2), -1 / 2), ((-1, 0, 1), 1 / 6))])
 
 
 def parse_composition(table: object, name: str, where) -> Composition:
@@ -83,6 +90,18 @@ def accommodated(model: GasSurfaceModel, stream: "FreeStream", material: Materia
     return material if alpha is None else model.accommodate(material, alpha)
 
 
+def _distinct(material: MaterialArrays, columns: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct rows of the material `columns`, and each element's row."""
+    stacked = np.column_stack([np.asarray(getattr(material, k), dtype=float) for k in columns])
+    # One sort of a projection of the rows instead of a sort of the rows (np.unique(axis=0)
+    # is ~100x slower on 100k elements); a collision of two projections is caught below.
+    _, first, inverse = np.unique(stacked @ _PROJECTION[: len(columns)], return_index=True, return_inverse=True)
+    rows = stacked[first]
+    if not np.array_equal(rows[inverse], stacked):
+        rows, inverse = np.unique(stacked, axis=0, return_inverse=True)
+    return rows, inverse.ravel()
+
+
 class Pressures:
     """`(p_n, p_u)` per unit total `q` of a free stream's gas on chosen elements.
 
@@ -102,15 +121,30 @@ class Pressures:
         parameter in it (`accommodated`).
     """
 
-    def __init__(self, model: GasSurfaceModel, stream: "FreeStream", material: MaterialArrays):
+    def __init__(self, model: GasSurfaceModel, stream: "FreeStream", material: MaterialArrays, pairs: int | None = None):
         self.model, self.temperature = model, stream.temperature
         molar_mass, self.weights = stream.species_molar_mass, stream.mass_fractions
         self.molar_mass = molar_mass
         self.speed_ratio = stream.speed / np.sqrt(2.0 * R_UNIVERSAL / molar_mass * stream.temperature)
         self.accommodated = accommodated(model, stream, material)
         self._table = None
-        if len(self.weights) > 1 and model.smooth:
-            self._table = self._tabulate()
+        if len(self.weights) == 1 or not model.smooth:
+            return
+        points = int(np.clip(np.ceil(2.0 * self.speed_ratio.max() / TABLE_STEP_X) + 1, *TABLE_POINTS))
+        # A table costs about what `points` cosines per material cost directly: worth it only
+        # for more element-direction `pairs` than that (a sweep, not one orbit step).
+        if pairs is not None and pairs < 2 * points:
+            return
+        rows, self._row = _distinct(self.accommodated, model.parameters)
+        if pairs is not None and pairs < 2 * points * len(rows):
+            return
+        self._points, self._step = points, 2.0 / (points - 1)
+        key = (model, stream, rows.tobytes(), points)
+        if key not in _TABLES:
+            while len(_TABLES) >= CACHED_TABLES:
+                _TABLES.pop(next(iter(_TABLES)))
+            _TABLES[key] = self._tabulate(rows)
+        self._table = _TABLES[key]
 
     def __call__(self, c: np.ndarray, elements) -> tuple[np.ndarray, np.ndarray]:
         """Pressures at cosines `c` of the elements `elements` (a slice or indices broadcasting with `c`)."""
@@ -125,34 +159,31 @@ class Pressures:
             p_n, p_u = p_n + w * n_j, p_u + w * u_j
         return p_n, p_u
 
-    def _tabulate(self) -> np.ndarray:
-        material = self.accommodated
-        columns = [f.name for f in fields(material)]
-        stacked = np.column_stack([np.asarray(getattr(material, k), dtype=float) for k in columns])
-        rows, inverse = np.unique(stacked, axis=0, return_inverse=True)
-        self._row = inverse.ravel()
-        distinct = MaterialArrays(**{k: rows[:, i, None] for i, k in enumerate(columns)})
-        points = int(np.clip(np.ceil(2.0 * self.speed_ratio.max() / TABLE_STEP_X) + 1, *TABLE_POINTS))
-        self._points, self._step = points, 2.0 / (points - 1)
-        c = np.linspace(-1.0, 1.0, points)
+    def _tabulate(self, rows: np.ndarray) -> np.ndarray:
+        """(2, 4, materials x intervals) cubic coefficients of p_n and p_u per interval of the grid."""
+        points, columns = self._points, self.model.parameters
+        distinct = replace(self.accommodated.take(np.zeros(len(rows), int)), **{k: rows[:, i, None] for i, k in enumerate(columns)})
+        # A margin node either side of [-1, 1] gives every interval its four-point stencil.
+        c = np.linspace(-1.0 - self._step, 1.0 + self._step, points + 2)
         shape = (-1, 1, 1)
         p_n, p_u = self.model.pressures(c, self.speed_ratio.reshape(shape), self.molar_mass.reshape(shape),
                                         self.temperature, distinct)
         w = self.weights.reshape(shape)
-        p_n, p_u = (np.broadcast_to(w * p, (len(w), len(rows), points)).sum(axis=0) for p in (p_n, p_u))
-        # Row k of a material holds the four nodes k..k+3 of p_n then of p_u: one gather per point.
-        window = lambda p: np.lib.stride_tricks.sliding_window_view(p, 4, axis=-1)  # noqa: E731
-        return np.ascontiguousarray(np.concatenate([window(p_n), window(p_u)], axis=-1).reshape(-1, 8))
+        summed = [np.broadcast_to(w * p, (len(w), len(rows), points + 2)).sum(axis=0) for p in (p_n, p_u)]
+        # Per interval [c_i, c_i+1] the Lagrange cubic through nodes i-1..i+2 in powers of t in [0, 1].
+        window = lambda p: np.lib.stride_tricks.sliding_window_view(p, 4, axis=-1)[:, : points - 1]  # noqa: E731
+        return np.stack([np.moveaxis(window(p) @ LAGRANGE, -1, 0).reshape(4, -1) for p in summed])
 
     def _interpolate(self, c, elements):
-        u = (np.clip(c, -1.0, 1.0) + 1.0) / self._step
-        k = np.clip(np.floor(u).astype(np.intp) - 1, 0, self._points - 4)
-        x = u - k
-        x1, x2, x3 = x - 1.0, x - 2.0, x - 3.0
-        weights = np.stack([-x1 * x2 * x3 / 6.0, x * x2 * x3 / 2.0, -x * x1 * x3 / 2.0, x * x1 * x2 / 6.0], axis=-1)
-        nodes = self._table[self._row[elements] * (self._points - 3) + k].reshape(c.shape + (2, 4))
-        p = np.einsum("...ij,...j->...i", nodes, weights)
-        return p[..., 0], p[..., 1]
+        u = (c + 1.0) / self._step
+        i = np.minimum(u.astype(np.intp), self._points - 2)  # c in [-1, 1]: u >= 0, truncation is floor
+        t = u - i
+        if len(self._table[0, 0]) > self._points - 1:  # several materials
+            i = i + self._row[elements] * (self._points - 1)
+        out = []
+        for a0, a1, a2, a3 in self._table:
+            out.append(((np.take(a3, i) * t + np.take(a2, i)) * t + np.take(a1, i)) * t + np.take(a0, i))
+        return out[0], out[1]
 
 
 def describe(model: GasSurfaceModel, stream: "FreeStream", materials: dict[str, Material], source: str) -> dict:
