@@ -114,7 +114,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "albedo": Key("bool", False, "Earth albedo radiation pressure"),
         "earth_ir": Key("bool", False, "Earth infrared radiation pressure"),
         "gravity_gradient": Key("bool", False, "gravity-gradient torque"),
-        "gas_surface": Key("str", "schaaf-chambre", "gas-surface interaction model", choices=tuple(GAS_SURFACE_MODELS)),
+        "gas_surface": Key("str", "schaaf-chambre", "gas-surface interaction model (docs/theory.md); sentman and dria differ in "
+                           "the re-emission speed only: Moe's sqrt(2/3 ...) and Doornbos's sqrt(1/2 ...)", choices=tuple(GAS_SURFACE_MODELS)),
     },
     "orbit": {
         "epoch": Key("str", "2026-01-01T00:00:00", "UTC epoch of the elements (ISO 8601); `disturb orbit --epoch` overrides it"),

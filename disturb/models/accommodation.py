@@ -5,8 +5,8 @@ models that use one (`GasSurfaceModel.uses_accommodation`) comes from:
 
 - "fixed": each material's own value (`accommodation`, `alpha_n`, `gas_specular`);
 - "goodman": Goodman's clean-surface value `alpha = K_s mu / (1 + mu)^2`, `mu = m_gas / m_s`,
-  the mixture's mean molecular mass over the material's `surface_mass` (Goodman 1967 as used
-  by ADBSat's accom_goodman and Walker, Mehta & Koller 2014);
+  the mixture's mean molecular mass over the material's `surface_mass` (Goodman's lattice
+  formula as used by ADBSat's accom_goodman and Walker, Mehta & Koller 2014);
 - "langmuir": the surface partly covered by adsorbed atomic oxygen, fully accommodating:
   `theta = K P_O / (1 + K P_O)`, `P_O = n_O k T_i` (Torr), `alpha = theta + (1 - theta) alpha_goodman`,
   with Walker 2014's `K = 1.44e6 /Torr` for DRIA (Pilinski, Argrow & Palo 2010 form); not
