@@ -50,6 +50,7 @@ from .orbit import (
     Elements,
     altitude,
     geocentric_latitude_longitude,
+    geodetic,
     period,
     propagate,
     relative_velocity,
@@ -103,6 +104,10 @@ def parse_duration(text: str, orbit_period: float) -> float:
     return value * orbit_period if match.group(2) and match.group(2).startswith("orbit") else value
 
 
+# Steps of one orbit run: each keeps its loads and environment (~2 kB), and takes ~5 ms.
+MAX_STEPS = 1_000_000
+
+
 def time_grid(duration: float, step: float) -> NDArray[np.float64]:
     """Times 0, step, 2 step, ... up to `duration` (s), ending exactly at `duration`."""
     if not (np.isfinite(step) and step > 0.0):
@@ -110,6 +115,9 @@ def time_grid(duration: float, step: float) -> NDArray[np.float64]:
     if not step <= duration:
         raise DisturbError(f"--step {step:g} s is longer than the duration ({duration:g} s)")
     count = int(np.floor(duration / step + 1e-9))
+    if count + 1 > MAX_STEPS:
+        raise DisturbError(f"--duration {duration:g} s with --step {step:g} s is {count + 1:,} steps (limit {MAX_STEPS:,}); "
+                           "use a longer --step or a shorter --duration")
     times = np.arange(count + 1) * step
     return times if abs(times[-1] - duration) <= 1e-9 * duration else np.r_[times, duration]
 
@@ -158,12 +166,17 @@ def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, tim
 
     speed = np.linalg.norm(relative_velocity(r, v, OMEGA_EARTH if o["corotating"] else 0.0), axis=1)
     heights = altitude(r)
-    lat, lon = geocentric_latitude_longitude(r, stamps)
+    # NRLMSIS takes geodetic coordinates; the seed and exponential models are spherical.
+    # (The height over the sphere and the geocentric latitude made the density 1.4x too
+    # high near the poles of a 400 km polar orbit.)
+    ellipsoid_height, geodetic_lat = geodetic(r)
+    _, lon = geocentric_latitude_longitude(r, stamps)
+    nrlmsis = env_cfg["atmosphere"] == "nrlmsis"
     base = from_config(config)
     envs = []
     for k in range(len(times)):
-        local = {**env_cfg, "date": stamps[k], "latitude_deg": float(lat[k]), "longitude_deg": float(lon[k])}
-        state = atmosphere_state(local, float(heights[k]))
+        local = {**env_cfg, "date": stamps[k], "latitude_deg": float(geodetic_lat[k]), "longitude_deg": float(lon[k])}
+        state = atmosphere_state(local, float(ellipsoid_height[k] if nrlmsis else heights[k]))
         envs.append(replace(
             base,
             altitude=float(heights[k]),

@@ -126,7 +126,7 @@ def test_bad_attitude_flags(capsys, write_config, flags, words):
         ('[models]\ngas_surface = "dsmc"\n', ["models.gas_surface = 'dsmc'", "dria", "cll"]),
         ("[materials.default]\nalpha_n = 1.5\n", ["materials.default.alpha_n = 1.5 is out of range [0, 1]"]),
         ("[materials.default]\ngas_specular = -0.1\n", ["materials.default.gas_specular = -0.1 is out of range"]),
-        ("[materials.default]\nsurface_mass = 0\n", ["materials.default.surface_mass = 0 is out of range (0, inf]"]),
+        ("[materials.default]\nsurface_mass = 0\n", ["materials.default.surface_mass = 0 is out of range (0, 1000]"]),
         ('[models]\ngas_surface = "dria"\n[environment]\naccommodation = "goodman"\ngoodman_ks = 5\n',
          ["environment.goodman_ks = 5 is out of range [2.4, 3.6]"]),
         ('[environment]\naccommodation = "sesam"\n', ["environment.accommodation = 'sesam'", "langmuir"]),
