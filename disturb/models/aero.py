@@ -17,7 +17,7 @@ from functools import cache
 
 import numpy as np
 
-from ..atmosphere import SPECIES_MOLAR_MASS
+from ..atmosphere import R_UNIVERSAL, SPECIES_MOLAR_MASS
 from ..loads import ElementLoads, SurfaceLoads
 from ..materials import MaterialArrays
 from ..visibility import Lit
@@ -25,7 +25,6 @@ from .accommodation import Accommodation
 from .gas_surface import GasSurfaceModel
 from .mixture import Composition, Pressures, number_density
 
-R_UNIVERSAL = 8314.32  # J/(kmol K), the seeds' value
 # Element-direction pairs per block of `element_loads`: a block's temporaries stay small
 # enough to be reused from the heap (and cache) instead of being mapped afresh on every
 # operation, which made the unblocked version 2-3x slower on 100k-element sweeps.

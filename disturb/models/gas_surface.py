@@ -39,7 +39,7 @@ class GasSurfaceModel(Protocol):
     # Material keys the model reads (reported with the values used).
     parameters: tuple[str, ...]
     # Whether the pressures are smooth in `c` (no kink at grazing incidence): mixtures of
-    # such a model are interpolated from a table in `c` (`aero.Pressures`).
+    # such a model are interpolated from a table in `c` (`mixture.Pressures`).
     smooth: bool
 
     def pressures(self, c: np.ndarray, s: np.ndarray, molar_mass: np.ndarray, temperature: float,

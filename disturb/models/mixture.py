@@ -8,6 +8,7 @@ each at its own speed ratio `s_j = v sqrt(m_j / (2 k T_i))`. A composition is a 
 
 from __future__ import annotations
 
+import threading
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -31,6 +32,7 @@ TABLE_POINTS = (1025, 65_537)
 _PROJECTION = np.sqrt(np.array([2.0, 3.0, 5.0, 7.0, 11.0, 13.0]))
 # Tables of recent (model, stream, materials): the batches of a sweep share one.
 _TABLES: dict = {}
+_TABLES_LOCK = threading.Lock()
 CACHED_TABLES = 8
 LAGRANGE = np.array([np.polynomial.polynomial.polyfromroots(r) * w for r, w in
                      (((0, 1, 2), -1 / 6), ((-1, 1, 2), 1 / 2), ((-1, 0, 2), -1 / 2), ((-1, 0, 1), 1 / 6))])
@@ -140,11 +142,12 @@ class Pressures:
             return
         self._points, self._step = points, 2.0 / (points - 1)
         key = (model, stream, rows.tobytes(), points)
-        if key not in _TABLES:
-            while len(_TABLES) >= CACHED_TABLES:
-                _TABLES.pop(next(iter(_TABLES)))
-            _TABLES[key] = self._tabulate(rows)
-        self._table = _TABLES[key]
+        with _TABLES_LOCK:  # sweeps evaluate chunks from several threads
+            if key not in _TABLES:
+                while len(_TABLES) >= CACHED_TABLES:
+                    _TABLES.pop(next(iter(_TABLES)))
+                _TABLES[key] = self._tabulate(rows)
+            self._table = _TABLES[key]
 
     def __call__(self, c: np.ndarray, elements) -> tuple[np.ndarray, np.ndarray]:
         """Pressures at cosines `c` of the elements `elements` (a slice or indices broadcasting with `c`)."""
