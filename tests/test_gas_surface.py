@@ -270,7 +270,7 @@ def test_sphere_drag_per_model_matches_quadrature(name):
     drag = np.einsum("mk,mk->m", total.force, -d) / fs.dynamic_pressure / (surface.areas.sum() / 4)
     # Smooth integrands converge like the plain SC sphere (1e-5 at 20,480 facets); the kink at
     # grazing incidence of the hyperthermal models costs a little more.
-    np.testing.assert_allclose(drag, exact, rtol=1e-5 if model.smooth else 1e-4)
+    np.testing.assert_allclose(drag, exact, rtol=1e-4 if name == "cook" else 1e-5)
 
 
 def test_dria_sphere_with_full_accommodation_is_3_201():
@@ -289,7 +289,7 @@ def flow_directions(count):
     return np.column_stack([np.sqrt(1 - z**2) * np.cos(phi), np.sqrt(1 - z**2) * np.sin(phi), z])
 
 
-MIX_MODELS = ["dria", "cll", "maxwell", "cook", "schaaf-chambre"]
+MIX_MODELS = ["dria", "cll", "maxwell", "cook", "newton", "schaaf-chambre", "sentman"]
 
 
 @pytest.mark.parametrize("name", MIX_MODELS)
@@ -313,7 +313,7 @@ def test_nine_species_table_matches_direct_sum():
     fs = aero.FreeStream(1e-11, 800.0, mean_molar_mass(comp), 7700.0, comp)
     c = np.linspace(-1.0, 1.0, 20_001)[None, :]
     mat = material(c.shape[1], accommodation=0.9, wall_temperature=350.0)
-    for model in (gs.DRIA(), gs.CLL()):
+    for model in gs.MODELS.values():
         table = Pressures(model, fs, mat)
         assert table._table is not None
         got = table(c, slice(None))

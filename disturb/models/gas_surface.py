@@ -38,9 +38,6 @@ class GasSurfaceModel(Protocol):
     uses_accommodation: bool
     # Material keys the model reads (reported with the values used).
     parameters: tuple[str, ...]
-    # Whether the pressures are smooth in `c` (no kink at grazing incidence): mixtures of
-    # such a model are interpolated from a table in `c` (`mixture.Pressures`).
-    smooth: bool
 
     def pressures(self, c: np.ndarray, s: np.ndarray, molar_mass: np.ndarray, temperature: float,
                   material: MaterialArrays) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +79,6 @@ class SchaafChambre:
     name: str = "schaaf-chambre"
     uses_accommodation: bool = False
     parameters: tuple[str, ...] = ("sigma_n", "sigma_t", "wall_temperature")
-    smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
         t = np.sqrt(material.wall_temperature / temperature)
@@ -117,7 +113,6 @@ class Sentman:
     name: str = "sentman"
     uses_accommodation: bool = True
     parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
-    smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha = material.accommodation
@@ -139,7 +134,6 @@ class DRIA:
     name: str = "dria"
     uses_accommodation: bool = True
     parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
-    smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha = material.accommodation
@@ -192,7 +186,6 @@ class CLL:
     name: str = "cll"
     uses_accommodation: bool = True
     parameters: tuple[str, ...] = ("alpha_n", "sigma_t", "wall_temperature")
-    smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha_n, sigma_t = material.alpha_n, material.sigma_t
@@ -227,7 +220,6 @@ class Newton:
     name: str = "newton"
     uses_accommodation: bool = False
     parameters: tuple[str, ...] = ()
-    smooth: bool = False
 
     def pressures(self, c, s, molar_mass, temperature, material):
         front = np.maximum(c, 0.0)
@@ -250,7 +242,6 @@ class Cook:
     name: str = "cook"
     uses_accommodation: bool = True
     parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
-    smooth: bool = False
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha = material.accommodation
@@ -274,7 +265,6 @@ class Maxwell:
     name: str = "maxwell"
     uses_accommodation: bool = True
     parameters: tuple[str, ...] = ("gas_specular", "wall_temperature")
-    smooth: bool = True
 
     def pressures(self, c, s, molar_mass, temperature, material):
         diffuse = 1.0 - material.gas_specular

@@ -24,18 +24,29 @@ if TYPE_CHECKING:
 
 Composition = tuple[tuple[str, float], ...]
 BASES = ("mass", "number")
-# Grid step in `x = s c` of the tables mixtures interpolate from: four-point Lagrange
-# interpolation errs by about 0.05 (h s)^4 |f''''| / s^4, below 1e-11 of the pressures here.
+# Grid step in `x = s c` of the tables mixtures interpolate from: cubic interpolation through
+# four nodes errs by about 0.05 (h s)^4 |f^(4)| / s^4, below 1e-11 of the pressures here.
 TABLE_STEP_X = 2.5e-3
-TABLE_POINTS = (1025, 65_537)
-# Four-point Lagrange basis on nodes -1, 0, 1, 2 in powers of t: row k is the polynomial of node k - 1.
+TABLE_INTERVALS = (512, 32_768)  # on each side of c = 0
+# One sort of a projection of the material rows finds the distinct materials (`_distinct`).
 _PROJECTION = np.sqrt(np.array([2.0, 3.0, 5.0, 7.0, 11.0, 13.0]))
 # Tables of recent (model, stream, materials): the batches of a sweep share one.
 _TABLES: dict = {}
 _TABLES_LOCK = threading.Lock()
 CACHED_TABLES = 8
-LAGRANGE = np.array([np.polynomial.polynomial.polyfromroots(r) * w for r, w in
-                     (((0, 1, 2), -1 / 6), ((-1, 1, 2), 1 / 2), ((-1, 0, 2), -1 / 2), ((-1, 0, 1), 1 / 6))])
+
+
+def lagrange(nodes: tuple[int, ...]) -> np.ndarray:
+    """(4, 4) matrix taking values at the integer `nodes` to the coefficients, in powers of
+    t, of the cubic through them (row k: the basis polynomial of node k)."""
+    poly = np.polynomial.polynomial
+    return np.array([poly.polyfromroots([m for m in nodes if m != k]) / np.prod([k - m for m in nodes if m != k])
+                     for k in nodes])
+
+
+# Interval [c_i, c_i+1] uses nodes i-1..i+2, except on either side of c = 0, whose stencils
+# stay on their side: i-2..i+1 just below, i..i+3 just above.
+LAGRANGE = {offset: lagrange(tuple(range(offset, offset + 4))) for offset in (-2, -1, 0)}
 
 
 def parse_composition(table: object, name: str, where) -> Composition:
@@ -94,6 +105,8 @@ def accommodated(model: GasSurfaceModel, stream: "FreeStream", material: Materia
 
 def _distinct(material: MaterialArrays, columns: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Distinct rows of the material `columns`, and each element's row."""
+    if not columns:  # a model without material parameters: one row for every element
+        return np.zeros((1, 0)), np.zeros(len(material.sigma_n), np.intp)
     stacked = np.column_stack([np.asarray(getattr(material, k), dtype=float) for k in columns])
     # One sort of a projection of the rows instead of a sort of the rows (np.unique(axis=0)
     # is ~100x slower on 100k elements); a collision of two projections is caught below.
@@ -107,10 +120,11 @@ def _distinct(material: MaterialArrays, columns: tuple[str, ...]) -> tuple[np.nd
 class Pressures:
     """`(p_n, p_u)` per unit total `q` of a free stream's gas on chosen elements.
 
-    With one species, or a model with a kink at grazing incidence (`smooth` False), every
-    species is evaluated directly; otherwise the mass-weighted sum is tabulated once per
-    distinct material over `c` in [-1, 1] and interpolated (four-point Lagrange), so nine
-    species cost what one does.
+    With one species, or fewer element-directions than a table has nodes, every species is
+    evaluated directly; otherwise the mass-weighted sum is tabulated once per distinct
+    material over `c` in [-1, 1] and interpolated by cubics through four nodes, so nine
+    species cost what one does. `c = 0` is a node and no stencil crosses it: the
+    hyperthermal models' kink at grazing incidence is reproduced exactly.
 
     Parameters
     ----------
@@ -130,9 +144,9 @@ class Pressures:
         self.speed_ratio = stream.speed / np.sqrt(2.0 * R_UNIVERSAL / molar_mass * stream.temperature)
         self.accommodated = accommodated(model, stream, material)
         self._table = None
-        if len(self.weights) == 1 or not model.smooth:
+        if len(self.weights) == 1:
             return
-        points = int(np.clip(np.ceil(2.0 * self.speed_ratio.max() / TABLE_STEP_X) + 1, *TABLE_POINTS))
+        points = 2 * int(np.clip(np.ceil(self.speed_ratio.max() / TABLE_STEP_X), *TABLE_INTERVALS)) + 1  # odd: c = 0 a node
         # A table costs about what `points` cosines per material cost directly: worth it only
         # for more element-direction `pairs` than that (a sweep, not one orbit step).
         if pairs is not None and pairs < 2 * points:
@@ -173,9 +187,17 @@ class Pressures:
                                         self.temperature, distinct)
         w = self.weights.reshape(shape)
         summed = [np.broadcast_to(w * p, (len(w), len(rows), points + 2)).sum(axis=0) for p in (p_n, p_u)]
-        # Per interval [c_i, c_i+1] the Lagrange cubic through nodes i-1..i+2 in powers of t in [0, 1].
-        window = lambda p: np.lib.stride_tricks.sliding_window_view(p, 4, axis=-1)[:, : points - 1]  # noqa: E731
-        return np.stack([np.moveaxis(window(p) @ LAGRANGE, -1, 0).reshape(4, -1) for p in summed])
+        # Per interval [c_i, c_i+1], t in [0, 1]: the cubic through its stencil (node k of the
+        # grid is k + 1 of the margined one).
+        zero = (points - 1) // 2
+        tables = []
+        for p in summed:
+            nodes = np.lib.stride_tricks.sliding_window_view(p, 4, axis=-1)
+            coefficients = nodes[:, : points - 1] @ LAGRANGE[-1]
+            coefficients[:, zero - 1] = nodes[:, zero - 2] @ LAGRANGE[-2]
+            coefficients[:, zero] = nodes[:, zero + 1] @ LAGRANGE[0]
+            tables.append(np.moveaxis(coefficients, -1, 0).reshape(4, -1))
+        return np.stack(tables)
 
     def _interpolate(self, c, elements):
         u = (c + 1.0) / self._step
