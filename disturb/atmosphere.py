@@ -224,11 +224,6 @@ class AtmosphereState:
         """Specific gas constant of the local mixture ``8314.32/M`` [J/(kg K)]."""
         return R_UNIVERSAL / self.molar_mass
 
-    @property
-    def number_density(self) -> NDArray[np.float64]:
-        """Total number density ``rho/m`` [1/m^3]."""
-        return self.density / self.molecule_mass
-
 
 @dataclass(frozen=True)
 class FlowParameters:

@@ -28,11 +28,6 @@ class ElementLoads:
     force: np.ndarray
     moment: np.ndarray
 
-    @classmethod
-    def at(cls, force: np.ndarray, points: np.ndarray) -> "ElementLoads":
-        """Forces applied at `points` (body frame, m)."""
-        return cls(force, np.cross(points, force))
-
     def __add__(self, other: "ElementLoads") -> "ElementLoads":
         return ElementLoads(self.force + other.force, self.moment + other.moment)
 

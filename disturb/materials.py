@@ -114,14 +114,3 @@ class MaterialArrays:
 
     def take(self, index: np.ndarray) -> "MaterialArrays":
         return MaterialArrays(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
-
-    @property
-    def gamma(self) -> np.ndarray:
-        """Reflected fraction (seed's gamma)."""
-        return self.specular + self.diffuse
-
-    @property
-    def rho(self) -> np.ndarray:
-        """Specular share of the reflected light (seed's rho); 0 where nothing is reflected."""
-        gamma = self.gamma
-        return np.divide(self.specular, gamma, out=np.zeros_like(gamma), where=gamma > 0)

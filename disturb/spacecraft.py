@@ -189,6 +189,9 @@ def build_spacecraft(config: Config) -> Spacecraft:
         warnings.append(f"{int((~keep).sum()):,} elements lie against another closed part (touching bodies) and are not exposed")
         exposed, index, back, exposed_closed = exposed.subset(keep), index[keep], back[keep], exposed_closed[keep]
     material = MaterialArrays.from_materials([materials[n] for n in names], index)
+    if len(exposed) > LARGE_MESH:
+        warnings.append(f"{len(exposed):,} elements: expect about {len(exposed) * BYTES_PER_ELEMENT / 1e9:.1f} GB of memory "
+                        "(a larger visibility.max_edge, or 0 for no refinement, makes fewer)")
 
     com, inertia, mass_model = sc_cfg["center_of_mass"], sc_cfg["inertia"], "configuration"
     if com is None or inertia is None:
@@ -227,6 +230,10 @@ def build_spacecraft(config: Config) -> Spacecraft:
 
 
 _REST = "(other groups)"
+# Above this many elements a run says how much memory it takes: 1.3M elements peaked at
+# 4.8 GB in `disturb run` with aero and SRP (3.7 kB each).
+LARGE_MESH = 500_000
+BYTES_PER_ELEMENT = 3_700
 
 
 def _mass_properties(config: Config, surface: Surface, closed: np.ndarray, warnings: list[str]) -> tuple[np.ndarray, np.ndarray, str]:

@@ -80,22 +80,6 @@ class Lit:
         out[self.partial] = self.partial_centroid
         return out
 
-    def moment(self, force: np.ndarray) -> np.ndarray:
-        """Moment about the body origin of per-element forces (m, n, 3) applied at the lit centroids.
-
-        Computed as `centroid x F` with a correction on the partly lit elements only,
-        which avoids building the dense `centroid` array.
-        """
-        moment = np.cross(self.centroids, force)
-        if len(self.partial[0]):
-            moment[self.partial] = np.cross(self.partial_centroid, force[self.partial])
-        return moment
-
-    def __getitem__(self, i: int) -> "Lit":
-        rows = self.partial[0] == i
-        partial = (np.zeros(rows.sum(), int), self.partial[1][rows])
-        return Lit(self.cos[i : i + 1], self.fraction[i : i + 1], partial, self.partial_centroid[rows], self.centroids)
-
     def projected_area(self, areas: np.ndarray) -> np.ndarray:
         """(m,) area of the surface seen from each direction, m^2 (hidden parts excluded)."""
         return np.einsum("mn,mn,n->m", self.fraction, np.clip(self.cos, 0.0, None), areas)
