@@ -211,35 +211,44 @@ def parse_euler_grid(text: str) -> Sweep:
     return euler_grid(seq, [parse_range(r, f"--euler angle {k + 1}") for k, r in enumerate(ranges)])
 
 
-def read_quaternions(path: str | Path) -> Sweep:
-    """Attitudes from a CSV of scalar-first quaternions "w,x,y,z", one per line, axis ("attitude",).
+def read_quaternion_csv(path: str | Path, columns: str = "w,x,y,z", what: str = "quaternion file") -> np.ndarray:
+    """The rows of a CSV of scalar-first unit quaternions, (k, len(columns)).
 
-    A first line that is not numbers is a header; blank lines and lines starting with "#"
-    are skipped. Each quaternion must have unit norm within 1e-6: anything else is a
-    `DisturbError` naming the file and line.
+    `columns` names the columns, the quaternion last: "w,x,y,z" for attitudes, "t,qw,qx,qy,qz"
+    for an attitude history. A first line that is not numbers is a header; blank lines and
+    lines starting with "#" are skipped. Each quaternion must have unit norm within 1e-6:
+    anything else is a `DisturbError` naming the file and line.
     """
     path = Path(path)
     if not path.is_file():
-        raise DisturbError(f"{path}: quaternion file not found")
+        raise DisturbError(f"{path}: {what} not found")
+    n = len(columns.split(","))
     rows: list[list[float]] = []
+    header = False
     for number, line in enumerate(path.read_text().splitlines(), start=1):
         line = line.strip()
-        if not line or line.startswith("#"):
+        if not line or line.startswith("#") or not line.strip(", "):
             continue
         try:
-            q = [float(x) for x in line.split(",")]
+            values = [float(x) for x in line.split(",")]
         except ValueError:
-            if not rows and number == 1:
+            if not rows and not header:
+                header = True  # one header line before the data
                 continue
-            raise DisturbError(f"{path}:{number}: {line!r}: expected four numbers w,x,y,z") from None
-        if len(q) != 4 or not np.all(np.isfinite(q)):
-            raise DisturbError(f"{path}:{number}: {line!r}: expected four numbers w,x,y,z")
-        norm = float(np.linalg.norm(q))
+            raise DisturbError(f"{path}:{number}: expected {n} numbers {columns}, got {line!r}") from None
+        if len(values) != n or not np.all(np.isfinite(values)):
+            raise DisturbError(f"{path}:{number}: expected {n} finite numbers {columns}, got {line!r}")
+        norm = float(np.linalg.norm(values[-4:]))
         if abs(norm - 1.0) > UNIT_TOLERANCE:
             raise DisturbError(f"{path}:{number}: quaternion {line!r} has norm {norm:.9g}; expected a unit quaternion (within {UNIT_TOLERANCE:g})")
-        rows.append(q)
+        rows.append(values)
     if not rows:
-        raise DisturbError(f"{path}: no quaternions (expected lines w,x,y,z)")
-    q = np.array(rows)
+        raise DisturbError(f"{path}: no quaternions (expected lines {columns})")
+    return np.array(rows)
+
+
+def read_quaternions(path: str | Path) -> Sweep:
+    """Attitudes from a CSV of scalar-first quaternions "w,x,y,z" (`read_quaternion_csv`), axis ("attitude",)."""
+    q = read_quaternion_csv(path)
     coords = {f"q{c}": (("attitude",), q[:, k]) for k, c in enumerate("wxyz")}
     return Sweep("quaternions", ("attitude",), coords, from_quaternion(q), {"quaternion_file": str(path)})

@@ -19,7 +19,6 @@ directions `analysis.evaluate` takes.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -29,6 +28,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from .analysis import Cases
+from .attitude import read_quaternion_csv
 from .errors import DisturbError
 from .orbit import OMEGA_EARTH, lvlh_frame, relative_velocity
 
@@ -144,31 +144,9 @@ class Tabulated:
 
         Quaternions must be unit to 1e-6; they are normalised. Errors name the file and line.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise DisturbError(f"{path}: attitude file not found")
-        rows: list[list[float]] = []
-        header = False
-        with path.open(newline="") as f:
-            for line, row in enumerate(csv.reader(f), start=1):
-                if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
-                    continue
-                try:
-                    values = [float(x) for x in row]
-                except ValueError:
-                    if not rows and not header:
-                        header = True  # one header line before the data
-                        continue
-                    raise DisturbError(f"{path}:{line}: expected 5 numbers t,qw,qx,qy,qz, got {','.join(row)!r}") from None
-                if len(values) != 5 or not np.all(np.isfinite(values)):
-                    raise DisturbError(f"{path}:{line}: expected 5 finite numbers t,qw,qx,qy,qz, got {','.join(row)!r}")
-                norm = np.linalg.norm(values[1:])
-                if abs(norm - 1.0) > 1e-6:
-                    raise DisturbError(f"{path}:{line}: quaternion norm {norm:.9g}, expected a unit quaternion")
-                rows.append(values)
-        if len(rows) < 2:
-            raise DisturbError(f"{path}: expected at least 2 rows t,qw,qx,qy,qz, found {len(rows)}")
-        data = np.array(rows)
+        data = read_quaternion_csv(path, "t,qw,qx,qy,qz", "attitude file")
+        if len(data) < 2:
+            raise DisturbError(f"{path}: expected at least 2 rows t,qw,qx,qy,qz, found {len(data)}")
         bad = np.flatnonzero(np.diff(data[:, 0]) <= 0.0)
         if bad.size:
             raise DisturbError(f"{path}: times must increase strictly (t = {data[bad[0] + 1, 0]:g} s after {data[bad[0], 0]:g} s)")

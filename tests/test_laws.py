@@ -111,7 +111,7 @@ def test_tabulated_slerp_recovers_a_uniform_rotation(tmp_path):
     [
         ("t,qw,qx,qy,qz\n0,1,0,0,0\nten,1,0,0,0\n", ":3: expected 5 numbers"),
         ("0,1,0,0,0\n10,1,0,0\n", ":2: expected 5 finite numbers"),
-        ("0,1,0,0,0\n10,0.9,0,0,0\n", ":2: quaternion norm 0.9"),
+        ("0,1,0,0,0\n10,0.9,0,0,0\n", ":2: quaternion '10,0.9,0,0,0' has norm 0.9"),
         ("0,1,0,0,0\n10,1,0,0,0\n5,1,0,0,0\n", "times must increase strictly"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n", "at least 2 rows"),
     ],
