@@ -22,7 +22,7 @@ from . import __version__, atmosphere, attitude
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
-from .environment import flow_regime, from_config, unit
+from .environment import flow_regime, from_config
 from .errors import DisturbError
 from .files import check_writable
 from .geometry import MESH_SUFFIXES, UNITS
@@ -31,6 +31,7 @@ from .mass import principal_axes
 from .materials import LIBRARY, library_material
 from .orbit import R_EARTH, circular_speed
 from .spacecraft import Spacecraft, build_spacecraft
+from .vectors import unit
 
 EXAMPLES = """examples:
   disturb run meshes/cubesat-3u.obj --aoa 10 --aos 0      a bare mesh: the defaults it takes go to stderr

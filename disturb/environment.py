@@ -240,12 +240,3 @@ def from_config(config: Config, shadow: float = 1.0) -> Environment:
         earth_elements=env["earth_elements"],
         state=state,
     )
-
-
-def unit(vector, name: str) -> np.ndarray:
-    """`vector` normalised; a zero or non-finite vector is an error naming `name`."""
-    v = np.asarray(vector, dtype=float)
-    n = np.linalg.norm(v)
-    if not np.isfinite(n) or n == 0:
-        raise DisturbError(f"{name} = {v.tolist()} must be a finite, non-zero vector")
-    return v / n

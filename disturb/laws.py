@@ -31,6 +31,7 @@ from .analysis import Cases
 from .attitude import read_quaternion_csv
 from .errors import DisturbError
 from .orbit import OMEGA_EARTH, lvlh_frame, relative_velocity
+from .vectors import unit
 
 REFERENCES = ("north", "nadir", "zenith", "velocity", "orbit-normal")
 
@@ -44,21 +45,14 @@ class AttitudeLaw(Protocol):
         ...
 
 
-def _unit(a: NDArray, name: str) -> NDArray:
-    n = np.linalg.norm(a, axis=-1, keepdims=True)
-    if not np.all(np.isfinite(n)) or np.any(n == 0.0):
-        raise DisturbError(f"{name}: expected finite, non-zero vectors")
-    return a / n
-
-
 def _triad(first: NDArray, second: NDArray, name: str) -> NDArray:
     """Orthonormal frames (..., 3, 3) whose columns are `first`, the part of `second` normal to it, and their cross product."""
-    e1 = _unit(first, name)
+    e1 = unit(first, name)
     normal = second - np.sum(second * e1, axis=-1, keepdims=True) * e1
     # Parallel to within 1e-6 rad would leave the second axis to rounding.
     if np.any(np.linalg.norm(normal, axis=-1) <= 1e-6 * np.linalg.norm(second, axis=-1)):
         raise DisturbError(f"{name}: the two directions are parallel; the second one cannot fix the rotation about the first")
-    e2 = _unit(normal, name)
+    e2 = unit(normal, name)
     return np.stack([e1, e2, np.cross(e1, e2)], axis=-1)
 
 
@@ -204,7 +198,7 @@ def directions(dcm: NDArray, r: NDArray, v: NDArray, r_sun: NDArray, corotating:
     v_rel = relative_velocity(r, v, OMEGA_EARTH if corotating else 0.0)
     to_body = lambda a: np.einsum("mij,mj->mi", dcm, a)
     return Cases(
-        to_body(_unit(v_rel, "relative velocity")),
-        to_body(_unit(r_sun - r, "Sun direction")),
-        to_body(_unit(-r, "nadir")),
+        to_body(unit(v_rel, "relative velocity")),
+        to_body(unit(r_sun - r, "Sun direction")),
+        to_body(unit(-r, "nadir")),
     )

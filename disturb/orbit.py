@@ -28,7 +28,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from disturb.errors import DisturbError
+from .errors import DisturbError
+from .vectors import unit
 
 MU_EARTH = 3.986004418e14
 """Earth's gravitational parameter, m^3/s^2 (EGM96/WGS84)."""
@@ -54,13 +55,6 @@ def _vectors(x: ArrayLike, name: str) -> NDArray[np.float64]:
     if not np.all(np.isfinite(a)):
         raise DisturbError(f"{name}: expected finite values")
     return a
-
-
-def _unit(a: NDArray[np.float64], name: str) -> NDArray[np.float64]:
-    n = np.linalg.norm(a, axis=-1, keepdims=True)
-    if np.any(n == 0.0):
-        raise DisturbError(f"{name}: expected non-zero vectors")
-    return a / n
 
 
 # --------------------------------------------------------------------------- rotations
@@ -306,8 +300,8 @@ def orbital_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     """
     r = _vectors(r, "r")
     v = _vectors(v, "v")
-    x = _unit(r, "r")
-    y = _unit(np.cross(r, v), "r x v (angular momentum)")
+    x = unit(r, "r")
+    y = unit(np.cross(r, v), "r x v (angular momentum)")
     return np.stack([x, y, np.cross(x, y)], axis=-2)
 
 
@@ -329,8 +323,8 @@ def lvlh_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     """
     r = _vectors(r, "r")
     v = _vectors(v, "v")
-    z = -_unit(r, "r")
-    y = -_unit(np.cross(r, v), "r x v (angular momentum)")
+    z = -unit(r, "r")
+    y = -unit(np.cross(r, v), "r x v (angular momentum)")
     return np.stack([np.cross(y, z), y, z], axis=-2)
 
 

@@ -72,6 +72,7 @@ from .environment import SPEED_OF_LIGHT, Environment, from_config
 from .errors import DisturbError
 from .files import atomic_path, check_writable
 from .spacecraft import Spacecraft, build_spacecraft
+from .vectors import unit
 
 FORMATS = {".nc": "NetCDF", ".csv": "long-format CSV", ".xml": "Basilisk SRP lookup XML"}
 AXIS = ("x", "y", "z")
@@ -308,7 +309,7 @@ def build_table(
     if sun is None and config["environment"]["sun"] is not None:
         sun = config["environment"]["sun"]
     fixed_sun = sun is not None
-    sun_b = np.broadcast_to(_unit(sun), flow.shape).copy() if fixed_sun else flow.copy()
+    sun_b = np.broadcast_to(unit(sun, "the Sun direction"), flow.shape).copy() if fixed_sun else flow.copy()
 
     files = mesh_files(config)
     digest = files_digest(files)
@@ -1080,14 +1081,6 @@ def _progress(show: bool, total: int, completed: int) -> Iterator[_Bar]:
                TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
     with Progress(*columns, console=Console(stderr=True)) as progress:
         yield _Bar(progress, progress.add_task("sweep", total=total, completed=completed))
-
-
-def _unit(v) -> np.ndarray:
-    v = np.asarray(v, dtype=float)
-    n = np.linalg.norm(v)
-    if v.shape != (3,) or not np.isfinite(n) or n == 0:
-        raise DisturbError(f"Sun direction {v.tolist()}: expected a finite, non-zero 3-vector")
-    return v / n
 
 
 def _toml(value) -> str:
