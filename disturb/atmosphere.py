@@ -581,27 +581,10 @@ _MSIS_SPECIES_MOLAR_MASS = {
 
 
 def _to_datetime64(date: Any) -> NDArray[np.datetime64]:
-    """Dates (datetime, datetime64, ISO strings, or arrays of them) as UTC datetime64[ms]."""
-    def one(d: Any) -> np.datetime64:
-        if isinstance(d, _dt.datetime) and d.tzinfo is not None:
-            # NumPy has no time zones; convert aware datetimes to naive UTC.
-            d = d.astimezone(_dt.timezone.utc).replace(tzinfo=None)
-        return np.datetime64(d, "ms")
+    """Dates as UTC datetime64[ms] for pymsis (`orbit.utc_datetime64`)."""
+    from .orbit import utc_datetime64
 
-    try:
-        if np.asarray(date).dtype.kind == "M":
-            # Already datetime64 (any unit): an object round trip would turn
-            # nanosecond values into plain integers.
-            out = np.asarray(date).astype("datetime64[ms]")
-        else:
-            arr = np.asarray(date, dtype=object)
-            out = (np.vectorize(one, otypes=["datetime64[ms]"])(arr) if arr.ndim
-                   else np.asarray(one(arr.item())))
-    except (TypeError, ValueError):
-        raise DisturbError(f"date must be a datetime, numpy datetime64 or ISO string, got {date!r}") from None
-    if np.any(np.isnat(out)):
-        raise DisturbError("date must not be NaT")
-    return out
+    return utc_datetime64(date, "ms")
 
 
 def nrlmsis(

@@ -29,7 +29,6 @@ import csv
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +56,7 @@ from .orbit import (
     shadow_fraction,
     sun_distance_au,
     sun_position,
+    utc_datetime64,
 )
 from .spacecraft import Spacecraft
 
@@ -64,14 +64,11 @@ AXES = ("x", "y", "z")
 
 
 def parse_epoch(text: str, name: str = "--epoch") -> np.datetime64:
-    """UTC instant from an ISO 8601 string (naive = UTC; an offset or Z is converted)."""
+    """UTC instant from an ISO 8601 string (naive = UTC; an offset or Z is converted), naming `name` if it is not one."""
     try:
-        d = datetime.fromisoformat(str(text).strip())
-    except ValueError:
+        return utc_datetime64(str(text))[()]
+    except DisturbError:
         raise DisturbError(f"{name} {text!r}: expected an ISO 8601 UTC date and time, e.g. 2026-06-21T12:00:00") from None
-    if d.tzinfo is not None:
-        d = d.astimezone(timezone.utc).replace(tzinfo=None)
-    return np.datetime64(d, "ns")
 
 
 def orbit_elements(config: Config) -> Elements:
