@@ -6,7 +6,7 @@ An attitude is the direction-cosine matrix `C` that maps reference-frame compone
 body-frame components, `v_B = C v_R` (Basilisk's [BN]). So the flow source direction in
 body frame is `C e_x` and the nadir is `C e_z`.
 
-- Angles of attack and sideslip (PHYSICS.md 1): `C e_x = (cos a cos b, sin b, sin a cos b)`,
+- Angles of attack and sideslip (docs/theory.md, Frames and conventions): `C e_x = (cos a cos b, sin b, sin a cos b)`,
   `C` the wind-to-body matrix of flight mechanics.
 - Quaternion (scalar first) or Euler angles (scipy sequence, e.g. "ZYX" yaw-pitch-roll):
   the rotation that carries the reference axes onto the body axes; `C` is its transpose.
@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import DisturbError
 
@@ -52,12 +51,16 @@ def from_quaternion(q: np.ndarray) -> np.ndarray:
     norm = np.linalg.norm(q, axis=-1)
     if q.shape[-1] != 4 or not np.all(np.abs(norm - 1.0) < 1e-6):
         raise DisturbError(f"quaternion {q.tolist()} must have 4 components and unit norm (|q| = {np.round(norm, 6).tolist()})")
+    from scipy.spatial.transform import Rotation  # deferred: scipy.spatial costs `disturb --help` a third of a second
+
     rot = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True)
     return np.swapaxes(rot.as_matrix(), -1, -2).reshape(q.shape[:-1] + (3, 3))
 
 
 def from_euler(sequence: str, angles_deg: np.ndarray) -> np.ndarray:
     """DCMs (..., 3, 3) from Euler angles in degrees about `sequence` (scipy notation)."""
+    from scipy.spatial.transform import Rotation  # deferred, as in from_quaternion
+
     angles = np.asarray(angles_deg, dtype=float)
     try:
         rot = Rotation.from_euler(sequence, angles.reshape(-1, 3), degrees=True)
@@ -208,35 +211,44 @@ def parse_euler_grid(text: str) -> Sweep:
     return euler_grid(seq, [parse_range(r, f"--euler angle {k + 1}") for k, r in enumerate(ranges)])
 
 
-def read_quaternions(path: str | Path) -> Sweep:
-    """Attitudes from a CSV of scalar-first quaternions "w,x,y,z", one per line, axis ("attitude",).
+def read_quaternion_csv(path: str | Path, columns: str = "w,x,y,z", what: str = "quaternion file") -> np.ndarray:
+    """The rows of a CSV of scalar-first unit quaternions, (k, len(columns)).
 
-    A first line that is not numbers is a header; blank lines and lines starting with "#"
-    are skipped. Each quaternion must have unit norm within 1e-6: anything else is a
-    `DisturbError` naming the file and line.
+    `columns` names the columns, the quaternion last: "w,x,y,z" for attitudes, "t,qw,qx,qy,qz"
+    for an attitude history. A first line that is not numbers is a header; blank lines and
+    lines starting with "#" are skipped. Each quaternion must have unit norm within 1e-6:
+    anything else is a `DisturbError` naming the file and line.
     """
     path = Path(path)
     if not path.is_file():
-        raise DisturbError(f"{path}: quaternion file not found")
+        raise DisturbError(f"{path}: {what} not found")
+    n = len(columns.split(","))
     rows: list[list[float]] = []
+    header = False
     for number, line in enumerate(path.read_text().splitlines(), start=1):
         line = line.strip()
-        if not line or line.startswith("#"):
+        if not line or line.startswith("#") or not line.strip(", "):
             continue
         try:
-            q = [float(x) for x in line.split(",")]
+            values = [float(x) for x in line.split(",")]
         except ValueError:
-            if not rows and number == 1:
+            if not rows and not header:
+                header = True  # one header line before the data
                 continue
-            raise DisturbError(f"{path}:{number}: {line!r}: expected four numbers w,x,y,z") from None
-        if len(q) != 4 or not np.all(np.isfinite(q)):
-            raise DisturbError(f"{path}:{number}: {line!r}: expected four numbers w,x,y,z")
-        norm = float(np.linalg.norm(q))
+            raise DisturbError(f"{path}:{number}: expected {n} numbers {columns}, got {line!r}") from None
+        if len(values) != n or not np.all(np.isfinite(values)):
+            raise DisturbError(f"{path}:{number}: expected {n} finite numbers {columns}, got {line!r}")
+        norm = float(np.linalg.norm(values[-4:]))
         if abs(norm - 1.0) > UNIT_TOLERANCE:
             raise DisturbError(f"{path}:{number}: quaternion {line!r} has norm {norm:.9g}; expected a unit quaternion (within {UNIT_TOLERANCE:g})")
-        rows.append(q)
+        rows.append(values)
     if not rows:
-        raise DisturbError(f"{path}: no quaternions (expected lines w,x,y,z)")
-    q = np.array(rows)
+        raise DisturbError(f"{path}: no quaternions (expected lines {columns})")
+    return np.array(rows)
+
+
+def read_quaternions(path: str | Path) -> Sweep:
+    """Attitudes from a CSV of scalar-first quaternions "w,x,y,z" (`read_quaternion_csv`), axis ("attitude",)."""
+    q = read_quaternion_csv(path)
     coords = {f"q{c}": (("attitude",), q[:, k]) for k, c in enumerate("wxyz")}
     return Sweep("quaternions", ("attitude",), coords, from_quaternion(q), {"quaternion_file": str(path)})

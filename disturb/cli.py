@@ -18,20 +18,21 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, atmosphere, attitude, viz
+from . import __version__, atmosphere, attitude
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
-from .environment import flow_regime, from_config, gas_surface_report, unit
-from .models.mixture import summary as gas_summary
+from .environment import flow_regime, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import check_writable
 from .geometry import MESH_SUFFIXES, UNITS
 from .init import write_starter_config
 from .mass import principal_axes
 from .materials import LIBRARY, library_material
+from .models.mixture import summary as gas_summary
 from .orbit import R_EARTH, circular_speed
 from .spacecraft import Spacecraft, build_spacecraft
+from .vectors import unit
 
 EXAMPLES = """examples:
   disturb run meshes/cubesat-3u.obj --aoa 10 --aos 0      a bare mesh: the defaults it takes go to stderr
@@ -477,6 +478,8 @@ def view_sweep(args: argparse.Namespace) -> attitude.Sweep:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from . import viz
+
     sweep = view_sweep(args)  # flags and outputs are checked before the mesh is read
     if args.sun:
         unit(_vector(args.sun, 3, "--sun"), "--sun")

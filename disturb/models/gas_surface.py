@@ -21,8 +21,6 @@ from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
-from scipy.special import erf
-
 from ..errors import DisturbError
 from ..materials import MaterialArrays
 
@@ -59,6 +57,8 @@ def schaaf_chambre(c, s, t, sigma_n, sigma_t):
 
     `t = sqrt(T_w / T_i)`. Valid for every element, lee side (`c < 0`) included.
     """
+    from scipy.special import erf  # deferred: scipy.special is not needed to start the command line
+
     sc = s * c
     e = np.exp(-(sc**2))
     f = 1.0 + erf(sc)
@@ -188,6 +188,8 @@ class CLL:
     parameters: tuple[str, ...] = ("alpha_n", "sigma_t", "wall_temperature")
 
     def pressures(self, c, s, molar_mass, temperature, material):
+        from scipy.special import erf  # deferred, as in schaaf_chambre
+
         alpha_n, sigma_t = material.alpha_n, material.sigma_t
         ratio = material.wall_temperature / temperature
         x = s * c
