@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 from . import __version__, laws, table_files
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
-from .environment import Environment, atmosphere_state, free_stream, from_config
+from .environment import Environment, atmosphere_state, free_stream, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import atomic_path
 from .orbit import (
@@ -56,7 +56,9 @@ from .orbit import (
     shadow_fraction,
     sun_distance_au,
     sun_position,
+    utc_datetime64,
 )
+from .models.gas_surface import gas_surface_model
 from .spacecraft import Spacecraft
 
 AXES = ("x", "y", "z")
@@ -65,14 +67,11 @@ LOG_FLOOR = 1e-8
 
 
 def parse_epoch(text: str, name: str = "--epoch") -> np.datetime64:
-    """UTC instant from an ISO 8601 string (naive = UTC; an offset or Z is converted)."""
+    """UTC instant from an ISO 8601 string (naive = UTC; an offset or Z is converted), naming `name` if it is not one."""
     try:
-        d = datetime.fromisoformat(str(text).strip())
-    except ValueError:
+        return utc_datetime64(str(text))[()]
+    except DisturbError:
         raise DisturbError(f"{name} {text!r}: expected an ISO 8601 UTC date and time, e.g. 2026-06-21T12:00:00") from None
-    if d.tzinfo is not None:
-        d = d.astimezone(timezone.utc).replace(tzinfo=None)
-    return np.datetime64(d, "ns")
 
 
 def orbit_elements(config: Config) -> Elements:
@@ -270,6 +269,10 @@ def simulate(
         "momentum_body": (per_model, h_body, "N m s", "integral of the body-frame torque components (not C H_I)"),
         "momentum_inertial": (per_model, h_inertial, "N m s", "integral of the torque in ECI axes, int C^T T dt"),
     }
+    gas_coords = {}
+    if "aero" in result.by_model:
+        gas, gas_coords = _gas_surface_variables(config, sc, envs)
+        data.update(gas)
     ds = xr.Dataset(
         {k: (dims, values, {"units": units, "long_name": doc}) for k, (dims, values, units, doc) in data.items()},
         coords={
@@ -278,6 +281,7 @@ def simulate(
             "model": names,
             "axis": list(AXES),
             "component": ["w", "x", "y", "z"],
+            **gas_coords,
         },
     )
     ds.attrs = {
@@ -291,12 +295,30 @@ def simulate(
         "period_s": float(period(el.a)),
         "corotating_atmosphere": int(o["corotating"]),
         "atmosphere": "explicit free stream" if env_cfg["density"] is not None else env_cfg["atmosphere"],
+        "gas_surface": config["models"]["gas_surface"],
+        "accommodation": env_cfg["accommodation"],
         "mass_kg": sc.mass,
         "center_of_mass_m": sc.center_of_mass,
         "inertia_kg_m2": sc.inertia.ravel(),
         "config": str(config.path or ""),
     }
     return ds
+
+
+def _gas_surface_variables(config: Config, sc: Spacecraft, envs: list[Environment]) -> tuple[dict, dict]:
+    """Per-step gas-surface parameters per material and mass fractions per species (they change
+    along an orbit with the gas and the accommodation), as `data` entries and their coordinates."""
+    reports = [gas_surface_report(config, e, sc.materials) for e in envs]
+    materials = list(sc.materials)
+    data = {}
+    for key in gas_surface_model(config["models"]["gas_surface"]).parameters:
+        values = np.array([[r["accommodation"]["by_material"][m][key] for m in materials] for r in reports])
+        data[f"gas_surface_{key}"] = (("time", "material"), values, "K" if key == "wall_temperature" else "1",
+                                      f"gas-surface parameter {key} used on each material ({reports[0]['accommodation']['kind']})")
+    species = list(dict.fromkeys(k for r in reports for k in r["composition"]))
+    fractions = np.array([[r["composition"].get(k, 0.0) for k in species] for r in reports])
+    data["mass_fraction"] = (("time", "species"), fractions, "1", f"mass fraction of each gas species ({reports[0]['composition_source']})")
+    return data, {"material": materials, "species": species}
 
 
 def summarise(ds: xr.Dataset) -> dict:

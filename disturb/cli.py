@@ -22,15 +22,17 @@ from . import __version__, atmosphere, attitude
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
-from .environment import flow_regime, from_config, unit
+from .environment import flow_regime, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import check_writable
 from .geometry import MESH_SUFFIXES, UNITS
 from .init import write_starter_config
 from .mass import principal_axes
 from .materials import LIBRARY, library_material
+from .models.mixture import summary as gas_summary
 from .orbit import R_EARTH, circular_speed
 from .spacecraft import Spacecraft, build_spacecraft
+from .vectors import unit
 
 EXAMPLES = """examples:
   disturb run meshes/cubesat-3u.obj --aoa 10 --aos 0      a bare mesh: the defaults it takes go to stderr
@@ -268,6 +270,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         "dynamic_pressure": env.stream.dynamic_pressure,
         "solar_pressure": env.solar_pressure,
     }
+    if "aero" in models:
+        out["gas_surface"] = gas_surface_report(config, env, sc.materials)
     out["units"] = RUN_UNITS
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -319,6 +323,8 @@ def _table(out: dict) -> str:
     f = out["flow"]
     gas = "" if f["regime"] == "vacuum" else f"  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"  # no gas: no Mach number
     lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}{gas}  (length {f['length']:.4g} m)")
+    if "gas_surface" in out:
+        lines.append(f"{'gas-surface':<{w}}{gas_summary(out['gas_surface'])}")
     lines.append("by panel (torque about the centre of mass):")
     p = max((len(name) for name in out["by_panel"]), default=0) + 2
     for name, loads in out["by_panel"].items():

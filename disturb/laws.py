@@ -19,7 +19,6 @@ directions `analysis.evaluate` takes.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -29,8 +28,10 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from .analysis import Cases
+from .attitude import read_quaternion_csv
 from .errors import DisturbError
 from .orbit import OMEGA_EARTH, lvlh_frame, relative_velocity
+from .vectors import unit
 
 REFERENCES = ("north", "nadir", "zenith", "velocity", "orbit-normal")
 
@@ -44,21 +45,14 @@ class AttitudeLaw(Protocol):
         ...
 
 
-def _unit(a: NDArray, name: str) -> NDArray:
-    n = np.linalg.norm(a, axis=-1, keepdims=True)
-    if not np.all(np.isfinite(n)) or np.any(n == 0.0):
-        raise DisturbError(f"{name}: expected finite, non-zero vectors")
-    return a / n
-
-
 def _triad(first: NDArray, second: NDArray, name: str) -> NDArray:
     """Orthonormal frames (..., 3, 3) whose columns are `first`, the part of `second` normal to it, and their cross product."""
-    e1 = _unit(first, name)
+    e1 = unit(first, name)
     normal = second - np.sum(second * e1, axis=-1, keepdims=True) * e1
     # Parallel to within 1e-6 rad would leave the second axis to rounding.
     if np.any(np.linalg.norm(normal, axis=-1) <= 1e-6 * np.linalg.norm(second, axis=-1)):
         raise DisturbError(f"{name}: the two directions are parallel; the second one cannot fix the rotation about the first")
-    e2 = _unit(normal, name)
+    e2 = unit(normal, name)
     return np.stack([e1, e2, np.cross(e1, e2)], axis=-1)
 
 
@@ -144,31 +138,9 @@ class Tabulated:
 
         Quaternions must be unit to 1e-6; they are normalised. Errors name the file and line.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise DisturbError(f"{path}: attitude file not found")
-        rows: list[list[float]] = []
-        header = False
-        with path.open(newline="") as f:
-            for line, row in enumerate(csv.reader(f), start=1):
-                if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
-                    continue
-                try:
-                    values = [float(x) for x in row]
-                except ValueError:
-                    if not rows and not header:
-                        header = True  # one header line before the data
-                        continue
-                    raise DisturbError(f"{path}:{line}: expected 5 numbers t,qw,qx,qy,qz, got {','.join(row)!r}") from None
-                if len(values) != 5 or not np.all(np.isfinite(values)):
-                    raise DisturbError(f"{path}:{line}: expected 5 finite numbers t,qw,qx,qy,qz, got {','.join(row)!r}")
-                norm = np.linalg.norm(values[1:])
-                if abs(norm - 1.0) > 1e-6:
-                    raise DisturbError(f"{path}:{line}: quaternion norm {norm:.9g}, expected a unit quaternion")
-                rows.append(values)
-        if len(rows) < 2:
-            raise DisturbError(f"{path}: expected at least 2 rows t,qw,qx,qy,qz, found {len(rows)}")
-        data = np.array(rows)
+        data = read_quaternion_csv(path, "t,qw,qx,qy,qz", "attitude file")
+        if len(data) < 2:
+            raise DisturbError(f"{path}: expected at least 2 rows t,qw,qx,qy,qz, found {len(data)}")
         bad = np.flatnonzero(np.diff(data[:, 0]) <= 0.0)
         if bad.size:
             raise DisturbError(f"{path}: times must increase strictly (t = {data[bad[0] + 1, 0]:g} s after {data[bad[0], 0]:g} s)")
@@ -226,7 +198,7 @@ def directions(dcm: NDArray, r: NDArray, v: NDArray, r_sun: NDArray, corotating:
     v_rel = relative_velocity(r, v, OMEGA_EARTH if corotating else 0.0)
     to_body = lambda a: np.einsum("mij,mj->mi", dcm, a)
     return Cases(
-        to_body(_unit(v_rel, "relative velocity")),
-        to_body(_unit(r_sun - r, "Sun direction")),
-        to_body(_unit(-r, "nadir")),
+        to_body(unit(v_rel, "relative velocity")),
+        to_body(unit(r_sun - r, "Sun direction")),
+        to_body(unit(-r, "nadir")),
     )

@@ -28,7 +28,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from disturb.errors import DisturbError
+from .errors import DisturbError
+from .vectors import unit
 
 MU_EARTH = 3.986004418e14
 """Earth's gravitational parameter, m^3/s^2 (EGM96/WGS84)."""
@@ -54,13 +55,6 @@ def _vectors(x: ArrayLike, name: str) -> NDArray[np.float64]:
     if not np.all(np.isfinite(a)):
         raise DisturbError(f"{name}: expected finite values")
     return a
-
-
-def _unit(a: NDArray[np.float64], name: str) -> NDArray[np.float64]:
-    n = np.linalg.norm(a, axis=-1, keepdims=True)
-    if np.any(n == 0.0):
-        raise DisturbError(f"{name}: expected non-zero vectors")
-    return a / n
 
 
 # --------------------------------------------------------------------------- rotations
@@ -306,8 +300,8 @@ def orbital_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     """
     r = _vectors(r, "r")
     v = _vectors(v, "v")
-    x = _unit(r, "r")
-    y = _unit(np.cross(r, v), "r x v (angular momentum)")
+    x = unit(r, "r")
+    y = unit(np.cross(r, v), "r x v (angular momentum)")
     return np.stack([x, y, np.cross(x, y)], axis=-2)
 
 
@@ -329,8 +323,8 @@ def lvlh_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     """
     r = _vectors(r, "r")
     v = _vectors(v, "v")
-    z = -_unit(r, "r")
-    y = -_unit(np.cross(r, v), "r x v (angular momentum)")
+    z = -unit(r, "r")
+    y = -unit(np.cross(r, v), "r x v (angular momentum)")
     return np.stack([np.cross(y, z), y, z], axis=-2)
 
 
@@ -411,26 +405,39 @@ def relative_velocity(r: ArrayLike, v: ArrayLike, omega: float = OMEGA_EARTH) ->
 # --------------------------------------------------------------------------- Sun
 
 
-def _datetime64(d: object) -> np.datetime64:
-    """UTC instant as datetime64[ns]: naive datetimes are UTC, aware ones are converted."""
-    if isinstance(d, datetime) and d.tzinfo is not None:
-        d = d.astimezone(timezone.utc).replace(tzinfo=None)
-    return np.datetime64(d, "ns")
+def utc_datetime64(date: object, unit: str = "ns") -> NDArray[np.datetime64]:
+    """UTC instants as datetime64: datetimes, datetime64 values, ISO 8601 strings, or arrays of them.
+
+    The one parser of dates: naive datetimes and strings are UTC, aware ones and strings
+    with an offset (or Z) are converted. Anything else, or NaT, is a `DisturbError`.
+    """
+    def one(d: object) -> np.datetime64:
+        if isinstance(d, str):
+            d = datetime.fromisoformat(d.strip())
+        if isinstance(d, datetime) and d.tzinfo is not None:
+            d = d.astimezone(timezone.utc).replace(tzinfo=None)
+        return np.datetime64(d, unit)
+
+    try:
+        if np.asarray(date).dtype.kind == "M":
+            # Already datetime64 (any unit): an object round trip would turn
+            # nanosecond values into plain integers.
+            out = np.asarray(date).astype(f"datetime64[{unit}]")
+        else:
+            arr = np.asarray(date, dtype=object)
+            out = np.vectorize(one, otypes=[f"datetime64[{unit}]"])(arr) if arr.ndim else np.asarray(one(arr.item()))
+    except (TypeError, ValueError):
+        raise DisturbError(f"date {date!r}: expected an ISO 8601 UTC date and time (e.g. 2026-06-21T12:00:00), a datetime or a datetime64") from None
+    if np.any(np.isnat(out)):
+        raise DisturbError("date must not be NaT")
+    return out
 
 
 def _julian_centuries(epoch: datetime | np.datetime64 | ArrayLike) -> NDArray[np.float64]:
     """Julian centuries of UTC from J2000.0 (2000-01-01 12:00, JD 2451545.0)."""
     try:
-        if isinstance(epoch, datetime):
-            stamps = np.asarray(_datetime64(epoch))
-        else:
-            arr = np.asarray(epoch)
-            stamps = (
-                np.vectorize(_datetime64, otypes=["datetime64[ns]"])(arr)
-                if arr.dtype == object
-                else arr.astype("datetime64[ns]")
-            )
-    except (TypeError, ValueError):
+        stamps = np.asarray(utc_datetime64(epoch))
+    except DisturbError:
         stamps = np.asarray(np.datetime64("NaT"))
     if stamps.size == 0 or np.any(np.isnat(stamps)):
         raise DisturbError(f"epoch: expected UTC datetime(s), numpy datetime64 or ISO strings, got {epoch!r}")

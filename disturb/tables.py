@@ -70,10 +70,11 @@ from . import __version__, attitude, table_files
 from .analysis import BATCH_ELEMENTS, Cases, coefficient_values, enabled_models, evaluate
 from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
-from .environment import SPEED_OF_LIGHT, Environment, from_config
+from .environment import SPEED_OF_LIGHT, Environment, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import atomic_path, check_writable
 from .spacecraft import Spacecraft, build_spacecraft
+from .vectors import unit
 
 FORMATS = {".nc": "NetCDF", ".csv": "CSV (with its PATH.json sidecar)", ".xml": "Basilisk SRP lookup XML"}
 # "deg" in tables written before the UDUNITS spelling "degree".
@@ -320,7 +321,7 @@ def build_table(
     if sun is None and config["environment"]["sun"] is not None:
         sun = config["environment"]["sun"]
     fixed_sun = sun is not None
-    sun_b = np.broadcast_to(_unit(sun), flow.shape).copy() if fixed_sun else flow.copy()
+    sun_b = np.broadcast_to(unit(sun, "the Sun direction"), flow.shape).copy() if fixed_sun else flow.copy()
 
     files = mesh_files(config)
     digest = files_digest(files)
@@ -567,6 +568,7 @@ def _attributes(config, sweep, models, fixed_sun, sun, files, digest, descriptio
         "config_json": json.dumps(config.data, sort_keys=True),
         "models": ",".join(models),
         "gas_surface": config["models"]["gas_surface"],
+        **({"gas_surface_json": json.dumps(gas_surface_report(config, from_config(config), sc.materials))} if "aero" in models else {}),
         "sweep_kind": sweep.kind,
         "sweep_dims": json.dumps(list(sweep.dims)),
         "sweep": description,
@@ -1026,14 +1028,6 @@ def _progress(show: bool, total: int, completed: int) -> Iterator[_Bar]:
     # A log file or pipe gets no bar (only its last frame would land there).
     with Progress(*columns, console=console, disable=not console.is_terminal) as progress:
         yield _Bar(progress, progress.add_task("sweep", total=total, completed=completed))
-
-
-def _unit(v) -> np.ndarray:
-    v = np.asarray(v, dtype=float)
-    n = np.linalg.norm(v)
-    if v.shape != (3,) or not np.isfinite(n) or n == 0:
-        raise DisturbError(f"Sun direction {v.tolist()}: expected a finite, non-zero 3-vector")
-    return v / n
 
 
 def _toml(value) -> str:
