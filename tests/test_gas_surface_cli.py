@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from disturb import table_files
 from disturb.atmosphere import AVOGADRO, SPECIES_MOLAR_MASS
 from disturb.cli import main
 from disturb.models.accommodation import goodman, langmuir
@@ -79,7 +80,7 @@ def test_orbit_records_accommodation_and_composition_per_step(capsys, write_conf
                         "[orbit]\ni_deg = 60.0\ne = 0.05\n", mesh="sphere.obj")
     out = tmp_path / "orbit.nc"
     assert main(["orbit", str(path), "--duration", "2400", "--step", "600", "--out", str(out)]) == 0
-    ds = xr.load_dataset(out)
+    ds = table_files.read_netcdf(out)  # string labels (material, species) are CF label coordinates in the file
     alpha = ds["gas_surface_accommodation"].sel(material="default").values
     o = ds["mass_fraction"].sel(species="O").values
     assert ds.attrs["accommodation"] == "langmuir" and ds.attrs["gas_surface"] == "dria"
