@@ -4,7 +4,9 @@
 casts the visibility rays for all of them through the one Embree scene, runs each enabled
 model vectorised over elements and returns per-model totals, coefficients and projected
 areas for every attitude of the batch. Given one environment per attitude (an orbit), it
-evaluates each group of attitudes that share an environment as one batch.
+evaluates each group of attitudes that share an environment as one batch; on a spacecraft
+with hinges (`disturb.articulation`), each group of attitudes that share the hinge angles
+is one batch on the moved geometry.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import articulation
 from .config import Config
 from .environment import SPEED_OF_LIGHT, Environment
 from .errors import DisturbError
@@ -37,17 +40,19 @@ class Cases:
     flow : velocity relative to the atmosphere (the aerodynamic source direction).
     sun : from the spacecraft towards the Sun.
     nadir : towards the Earth's centre.
+    time : (m,) s since the orbit epoch, where the cases are the steps of an orbit (hinge laws).
     """
 
     flow: np.ndarray
     sun: np.ndarray
     nadir: np.ndarray
+    time: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.flow)
 
     def __getitem__(self, s: slice) -> "Cases":
-        return Cases(self.flow[s], self.sun[s], self.nadir[s])
+        return Cases(self.flow[s], self.sun[s], self.nadir[s], None if self.time is None else self.time[s])
 
 
 @dataclass
@@ -75,6 +80,8 @@ class Result:
         `evaluate(..., keep_elements=True)`.
     lit_fraction : dict of (m, n) float
         Lit fraction of every element towards the flow ("flow") and the Sun ("sun"), with `keep_elements`.
+    hinge_angles : dict of (m,) float
+        Angle of each hinge (by its group's name) in each case, degrees; empty without hinges.
     """
 
     by_model: dict[str, Loads]
@@ -86,6 +93,7 @@ class Result:
     warnings: list[str] = field(default_factory=list)
     elements: dict[str, ElementLoads] = field(default_factory=dict)
     lit_fraction: dict[str, np.ndarray] = field(default_factory=dict)
+    hinge_angles: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def total(self) -> Loads:
@@ -109,6 +117,7 @@ class Result:
             "projected_area": {k: float(v[i]) for k, v in self.projected_area.items()},
             "by_panel": t.by_panel((i,)),
             "directions": {"flow": self.cases.flow[i].tolist(), "sun": self.cases.sun[i].tolist(), "nadir": self.cases.nadir[i].tolist()},
+            **({"hinge_angles": {k: float(v[i]) for k, v in self.hinge_angles.items()}} if self.hinge_angles else {}),
         }
 
 
@@ -136,6 +145,8 @@ def evaluate(
     if not models:
         raise DisturbError("no model is enabled: set at least one of models.aero, models.srp, ...")
     with single_threaded_blas():
+        if sc.articulation is not None:
+            return _evaluate_per_pose(sc, env, cases, models, gas_surface, keep_elements, progress)
         if not isinstance(env, Environment):
             return _evaluate_per_environment(sc, list(env), cases, models, gas_surface, keep_elements, progress)
         return _evaluate_batches(sc, env, cases, models, gas_surface, keep_elements, progress)
@@ -187,6 +198,28 @@ def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models,
         groups.setdefault(key, (e, []))[1].append(i)
     index = [np.array(idx) for _, idx in groups.values()]
     results = [evaluate(sc, e, cases[idx], models, gas_surface, keep, progress) for (e, _), idx in zip(groups.values(), index)]
+    return _merge(results, index, cases)
+
+
+def _evaluate_per_pose(sc, env, cases: Cases, models, gas_surface, keep, progress) -> Result:
+    """`evaluate` of a spacecraft with hinges: each set of cases sharing the hinge angles is
+    evaluated on the geometry moved to them (`articulation.posed`)."""
+    angles = sc.articulation.angles(cases)
+    poses, inverse = np.unique(angles, axis=0, return_inverse=True)
+    index = [np.flatnonzero(inverse.ravel() == k) for k in range(len(poses))]
+    pick = (lambda idx: env) if isinstance(env, Environment) else (lambda idx, envs=list(env): [envs[i] for i in idx])
+    results = [evaluate(articulation.posed(sc, pose), pick(idx), cases[idx], models, gas_surface, keep, progress)
+               for pose, idx in zip(poses, index)]
+    result = _merge(results, index, cases)
+    result.hinge_angles = {name: angles[:, k] for k, name in enumerate(sc.articulation.names)}
+    return result
+
+
+def _merge(results: list[Result], index: list[np.ndarray], cases: Cases) -> Result:
+    """One `Result` of `cases` from results of the subsets `index` of them."""
+    if len(results) == 1:
+        results[0].cases = cases
+        return results[0]
     order = np.argsort(np.concatenate(index))
     join = lambda arrays: np.concatenate(arrays)[order]
     first = results[0]

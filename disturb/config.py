@@ -27,8 +27,9 @@ from .materials import REEMISSION, Material, library_material
 class Key:
     """One configuration key: its type, default and allowed values.
 
-    `kind` is one of "float", "int", "bool", "str", "vec3", "mat3", "length" (a float or
-    the string "auto"). `lo`/`hi` bound numbers (`open_lo` makes the lower bound strict);
+    `kind` is one of "float", "int", "bool", "str", "vec2", "vec3", "mat3", "length" (a float or
+    the string "auto"), "table" (validated against `SUBTABLES[key]`). `lo`/`hi` bound
+    numbers (`open_lo` makes the lower bound strict);
     `choices` lists allowed strings.
     """
 
@@ -61,7 +62,22 @@ GROUP = {
     "within_deg": Key("float", 1.0, "angular tolerance of `normal`, degrees", 0, 180),
     "box": Key("mat3", None, "select elements whose centroid is inside [[xmin,ymin,zmin],[xmax,ymax,zmax]], m"),
     "mass": Key("float", None, "mass of the group, kg, for the inertia from the mesh; the rest of spacecraft.mass goes to the other groups", 0, None, open_lo=True),
+    "hinge": Key("table", None, "[groups.NAME.hinge]: the group turns about a hinge (disturb.articulation)"),
 }
+
+# A hinge: the group's vertices turn by `angle` about `axis` through `point` (docs/theory.md).
+HINGE = {
+    "axis": Key("vec3", None, "hinge axis, body frame (any length but zero)"),
+    "point": Key("vec3", None, "a point on the hinge axis, body frame, m"),
+    "angle": Key("float", 0.0, "angle, degrees, right hand about axis, 0 = as meshed (with track: the angle when the target is along the axis)", -360, 360),
+    "track": Key("str", None, "turn the reference normal, each case, towards the Sun or the flow (away from it: anti-flow)",
+                 choices=("sun", "flow", "anti-flow")),
+    "limits": Key("vec2", None, "with track: [min, max] angle, degrees"),
+    "normal": Key("vec3", None, "reference normal that track turns, body frame as meshed; default the group's (flat) face normal"),
+    "law": Key("str", None, "CSV of t (s since the orbit epoch), angle (degrees), interpolated linearly (disturb orbit)"),
+    "follow": Key("str", None, "turn with the hinge of this group (same axis, point and angle); no other key"),
+}
+SUBTABLES = {"hinge": HINGE}
 
 SCHEMA: dict[str, dict[str, Key]] = {
     "spacecraft": {
@@ -72,6 +88,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "inertia": Key("mat3", None, "inertia matrix about the centre of mass, body axes, kg m^2; default from the mesh and the masses"),
         "reference_area": Key("float", None, "reference area of the coefficients, m^2; default projected area", 0, None, True),
         "reference_length": Key("float", None, "reference length of moment coefficients, m; default mesh diagonal", 0, None, True),
+        "com_follows_parts": Key("bool", False, "recompute the centre of mass and inertia for each hinge angle from the "
+                                 "hinged groups' groups.NAME.mass (default: held fixed as configured, at the meshed angles)"),
     },
     "environment": {
         "altitude_km": Key("float", 400.0, "altitude above the spherical Earth, km", 0, 1e5),
@@ -265,6 +283,10 @@ def _value(value: Any, spec: Key, name: str, where) -> Any:
         return value
     if kind == "vec3":
         return _numbers(value, (3,), name, where)
+    if kind == "vec2":
+        return _numbers(value, (2,), name, where)
+    if kind == "table":
+        return _table(value, SUBTABLES[name.rsplit(".", 1)[-1]], name, where)
     if kind == "mat3":
         return _numbers(value, (2, 3) if name.endswith(".box") else (3, 3), name, where)
     raise AssertionError(kind)

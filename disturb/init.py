@@ -136,7 +136,7 @@ def _groups(config: Config, sc: Spacecraft, mesh_path: Path, material: str) -> l
         notes = {"material": "a name from [materials.*] below"}
         if open_sheet:
             notes["two_sided"] = "an open sheet: both faces exposed (a solar panel, say); false for its front face only"
-        keys = {k: v for k, v in GROUP.items() if k not in SELECTION_KEYS}
+        keys = {k: v for k, v in GROUP.items() if k not in SELECTION_KEYS and v.kind != "table"}
         lines += [f"# {group}: {about}"]
         lines += _table(header, keys, values, notes, {"back_material": material}, {})
     if unnamed:

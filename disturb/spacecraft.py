@@ -24,6 +24,8 @@ from functools import cached_property
 
 import numpy as np
 
+from . import articulation
+from .articulation import Articulation
 from .config import Config, material_of
 from .errors import DisturbError
 from .geometry import Surface, buried, default_max_edge, load_surface, refine, sheet_groups
@@ -68,6 +70,8 @@ class Spacecraft:
     earth_cache : dict
         Albedo and infrared loads per Earth element at unit pressure, by nadir and altitude
         (`models.earth.unit_cap_loads`).
+    articulation : Articulation or None
+        Hinged groups (`disturb.articulation`); `evaluate` moves them case by case.
     """
 
     surface: Surface
@@ -88,6 +92,7 @@ class Spacecraft:
     mass_model: str = "configuration"
     warnings: list[str] = field(default_factory=list)
     earth_cache: dict = field(default_factory=dict, repr=False, compare=False)
+    articulation: Articulation | None = None
 
     def __len__(self) -> int:
         return len(self.surface)
@@ -96,7 +101,8 @@ class Spacecraft:
     def visibility(self) -> Visibility:
         """The Embree scene and sample rays, built on first use."""
         s = self.surface
-        return Visibility(s.triangles, s.normals, self.blockers, samples=self.samples, threads=self.threads)
+        parts = self.articulation.blockers if self.articulation else ()
+        return Visibility(s.triangles, s.normals, self.blockers, samples=self.samples, threads=self.threads, parts=parts)
 
     @cached_property
     def group_sums(self) -> GroupSums:
@@ -193,6 +199,8 @@ def build_spacecraft(config: Config) -> Spacecraft:
     com, inertia = np.array(com, dtype=float), np.array(inertia, dtype=float)
     if sc_cfg["inertia"] is not None and not (np.allclose(inertia, inertia.T) and np.all(np.linalg.eigvalsh(inertia) > 0)):
         raise DisturbError(f"{config.where('spacecraft.inertia')}: must be symmetric positive definite")
+    tables = [_table_name(config, surface, g) for g in surface.group_names]
+    hinges = articulation.from_config(config, surface, tables, closed, exposed, back, com, inertia, sc_cfg["mass"])
     return Spacecraft(
         surface=exposed,
         material=material,
@@ -211,6 +219,7 @@ def build_spacecraft(config: Config) -> Spacecraft:
         group_material=group_material,
         mass_model=mass_model,
         warnings=warnings,
+        articulation=hinges,
     )
 
 

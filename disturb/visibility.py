@@ -9,11 +9,18 @@ spacecraft unblocked, its lit centroid the mean of those rays' points.
 The Embree scene is built once per surface; only directions change. Coordinates are
 recentred in float64 before the conversion to float32, so a spacecraft placed far from
 the origin keeps millimetre accuracy.
+
+Moving parts (hinged groups, `disturb.articulation`) get a scene each, built once as
+meshed; `posed` moves the elements, and a ray is tested against a part turned by `R`
+about `p` by turning the ray the other way, `x' = R^T (x - p) + p`, `d' = R^T d`: the
+occlusion of the moved geometry without rebuilding any scene.
 """
 
 from __future__ import annotations
 
+import copy
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache, cached_property
 
@@ -103,6 +110,13 @@ class Lit:
         return np.einsum("mn,mn,n->m", self.fraction, np.clip(self.cos, 0.0, None), areas)
 
 
+def _scene(triangles: np.ndarray) -> rtcore_scene.EmbreeScene:
+    """An Embree scene of triangles (k, 3, 3) already recentred."""
+    scene = rtcore_scene.EmbreeScene()
+    TriangleMesh(scene=scene, vertices=triangles.astype(np.float32))
+    return scene
+
+
 def sample_weights(samples: int) -> np.ndarray:
     """Barycentric coordinates (samples, 3) of the centroids of k^2 equal-area sub-triangles."""
     k = int(round(np.sqrt(samples)))
@@ -134,6 +148,8 @@ class Visibility:
         Rays per element, a square number.
     threads : int, optional
         Threads calling Embree; default all cores.
+    parts : sequence of (k,) bool arrays, optional
+        Blockers of each moving part: each gets a scene of its own, the rest share one.
     """
 
     def __init__(
@@ -143,6 +159,7 @@ class Visibility:
         blockers: np.ndarray | None = None,
         samples: int = 16,
         threads: int | None = None,
+        parts: Sequence[np.ndarray] = (),
     ) -> None:
         blockers = triangles if blockers is None else blockers
         flat = blockers.reshape(-1, 3)
@@ -151,14 +168,51 @@ class Visibility:
         self.normals = np.ascontiguousarray(normals, dtype=float)
         self.samples = samples
         self.threads = threads or os.cpu_count() or 1
-        self._scene = rtcore_scene.EmbreeScene()
-        TriangleMesh(scene=self._scene, vertices=(blockers - self.origin).astype(np.float32))
+        rigid = np.ones(len(blockers), bool)
+        for part in parts:
+            rigid &= ~part
+        self._scene = _scene(blockers[rigid] - self.origin) if rigid.any() else None
+        # (scene, origin) of each moving part, in its own (meshed) coordinates.
+        self._parts = []
+        for part in parts:
+            part_flat = blockers[part].reshape(-1, 3)
+            origin = 0.5 * (part_flat.min(axis=0) + part_flat.max(axis=0))
+            self._parts.append((_scene(blockers[part] - origin), origin))
+        self._poses: list[tuple[np.ndarray, np.ndarray] | None] = [None] * len(self._parts)
         self._triangles = np.ascontiguousarray(triangles, dtype=float)
         self._centroids = self._triangles.mean(axis=1)
         self._offset = ORIGIN_OFFSET * scale
         self._sample_sets: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         sample_weights(samples)  # a bad count fails here, not at the first query
+
+    def posed(self, triangles: np.ndarray, normals: np.ndarray, poses: Sequence[tuple[np.ndarray, np.ndarray] | None]) -> "Visibility":
+        """The same scenes with the elements at `triangles` and each moving part turned.
+
+        `poses` holds, per part, `(R, p)`: the rotation (3, 3) about the point `p` (3,) that
+        carries the part from as meshed to where it is, or None where it is as meshed.
+        """
+        out = copy.copy(self)
+        out._triangles = np.ascontiguousarray(triangles, dtype=float)
+        out._centroids = out._triangles.mean(axis=1)
+        out.normals = np.ascontiguousarray(normals, dtype=float)
+        out._poses = list(poses)
+        out._sample_sets = {}
+        return out
+
+    def _run(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """Embree's occlusion result over every scene: -1 where the ray is free, else 0."""
+        hit = self._scene.run(origins, directions, query="OCCLUDED") if self._scene else np.full(len(origins), -1, np.int32)
+        for (scene, origin), pose in zip(self._parts, self._poses):
+            if pose is None:
+                o, d = (origins + (self.origin - origin)).astype(np.float32), directions
+            else:
+                # Row vectors: x @ R is R^T x, the ray carried back to the part as meshed.
+                rotation, point = pose
+                o = ((origins + (self.origin - point)) @ rotation + (point - origin)).astype(np.float32)
+                d = (directions @ rotation).astype(np.float32)
+            np.maximum(hit, scene.run(o, d, query="OCCLUDED"), out=hit)
+        return hit
 
     def _samples(self, samples: int) -> tuple[np.ndarray, np.ndarray]:
         """Barycentric weights (s, 3) and float32 ray origins (n, s, 3) of `samples` rays per element."""
@@ -179,7 +233,7 @@ class Visibility:
         recentred coordinates (subtract `origin`).
         """
         bounds = range(0, len(origins), CHUNK)
-        run = lambda a: self._scene.run(origins[a : a + CHUNK], directions[a : a + CHUNK], query="OCCLUDED")
+        run = lambda a: self._run(origins[a : a + CHUNK], directions[a : a + CHUNK])
         with single_threaded_blas():
             parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
         return np.concatenate(parts) != -1 if parts else np.zeros(0, bool)
@@ -211,7 +265,7 @@ class Visibility:
         origins, dirs = self._ray_arrays(elements, d, samples)
         # Embree writes -1 for rays that reach the source, 0 for blocked ones; as float32
         # the free-ray count is a BLAS product, several times faster than count_nonzero.
-        free = self._scene.run(origins, dirs, query="OCCLUDED").reshape(len(elements), samples).astype(np.float32)
+        free = self._run(origins, dirs).reshape(len(elements), samples).astype(np.float32)
         count = (free @ np.full(samples, -1.0, np.float32)).astype(np.int64)
         partial = np.flatnonzero((count > 0) & (count < samples))
         # The sum of the free sample points is (free @ weights) applied to the vertices:

@@ -1,0 +1,409 @@
+"""Moving parts: groups turned about hinges, fixed or tracking the Sun or the flow.
+
+A `[groups.NAME.hinge]` turns the group's elements by `R(a, phi)` about the unit axis `a`
+through the point `p` (body frame): `x -> p + R (x - p)`, normals `n -> R n`, with `phi`
+right-handed about `a` and 0 as meshed (docs/theory.md, "Articulated parts"). The angle
+of each case is
+
+- fixed: `angle`;
+- `track = "sun"`: the one-axis tracking of a solar-array drive, the `phi` that brings the
+  reference normal `n0` closest to the Sun, i.e. onto the Sun's projection on the plane
+  normal to `a`: `phi* = atan2(a . (n0p x sp), n0p . sp)` with `n0p`, `sp` the projections
+  of `n0` and the Sun direction `s`; `"flow"` / `"anti-flow"` turn `n0` towards / away from
+  the flow's source direction the same way. Within `limits = [lo, hi]` the nearest limit
+  is taken when `phi*` lies outside (the cosine falls off with the angular distance).
+  With the target along the axis the angle is `angle`;
+- `law = "FILE.csv"`: t (s since the orbit epoch), angle (degrees), linear in time.
+
+Groups with `follow = "OTHER"` turn with OTHER's hinge. Cases that share every hinge angle
+are evaluated together on one moved geometry (`posed`): the moved elements' triangles,
+normals, centroids and per-group sums are recomputed, the Embree scenes are not (a moving
+part's scene is built once as meshed and its rays are turned instead, `visibility`).
+
+Centre of mass and inertia are held fixed (as configured or from the mesh at the meshed
+angles) unless `spacecraft.com_follows_parts = true`: then each hinged group's mass
+(`groups.NAME.mass`, a uniform solid or thin shell as in `spacecraft`) moves with it and
+the whole is recombined by the parallel-axis theorem for each case.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .config import HINGE, Config
+from .errors import DisturbError
+from .geometry import Surface
+from .mass import mass_properties
+
+# Faces of a group within this angle (radians) of each other count as one flat face.
+FLAT = 1e-6
+# Posed spacecraft kept per base spacecraft: enough for a sweep's hinge axis.
+POSES_KEPT = 16
+
+
+@dataclass(frozen=True)
+class Hinge:
+    """One hinge and the groups it turns.
+
+    Attributes
+    ----------
+    name : str
+        The `[groups.NAME]` table that defines it.
+    groups : tuple of str
+        Mesh groups it turns (its own and its followers').
+    axis, point : (3,) float64
+        Unit axis and a point on it, body frame (m).
+    angle : float
+        Degrees: the angle, or with `track` the angle when the target lies along the axis.
+    track : str or None
+        "sun", "flow", "anti-flow", or None (fixed, or `law`).
+    limits : (lo, hi) degrees or None
+    normal : (3,) float64 or None
+        Unit reference normal turned by `track`, as meshed.
+    law : ((k,) s, (k,) degrees) or None
+        Angle against time since the orbit epoch.
+    """
+
+    name: str
+    groups: tuple[str, ...]
+    axis: np.ndarray
+    point: np.ndarray
+    angle: float = 0.0
+    track: str | None = None
+    limits: tuple[float, float] | None = None
+    normal: np.ndarray | None = None
+    law: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+
+    def describe(self) -> str:
+        """How the angle is chosen, in words."""
+        where = f"axis [{', '.join(f'{x:.4g}' for x in self.axis)}] through [{', '.join(f'{x:.4g}' for x in self.point)}] m"
+        if self.track:
+            limits = f" within [{self.limits[0]:g}, {self.limits[1]:g}] deg" if self.limits else ""
+            how = f"tracks the {'Sun' if self.track == 'sun' else 'flow'}{' (away)' if self.track == 'anti-flow' else ''}{limits}"
+        elif self.law is not None:
+            how = f"angle from a time law ({len(self.law[0])} points)"
+        else:
+            how = f"fixed at {self.angle:g} deg"
+        return f"{'+'.join(self.groups)}: {how}, {where}"
+
+
+@dataclass
+class Articulation:
+    """The hinges of a spacecraft and what moving its parts needs.
+
+    Attributes
+    ----------
+    hinges : list of Hinge
+    elements : list of (n,) bool
+        Exposed elements each hinge turns.
+    blockers : list of (k,) bool
+        Shadow-casting triangles each hinge turns.
+    parts_mass : list of (mass, centroid (3,), inertia about it (3, 3)) or None
+        Each hinge's mass properties as meshed, with `com_follows_parts`; else None.
+    rest_mass : (mass, first moment (3,), second moment about the origin (3, 3)) or None
+        What stays put: the whole minus the hinged parts.
+    poses : dict
+        Posed spacecraft by angles, shared by copies (`with_angles`).
+    """
+
+    hinges: list[Hinge]
+    elements: list[np.ndarray]
+    blockers: list[np.ndarray]
+    parts_mass: list | None = None
+    rest_mass: tuple | None = None
+    poses: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def names(self) -> list[str]:
+        return [h.name for h in self.hinges]
+
+    def angles(self, cases) -> np.ndarray:
+        """(m, h) angle of each hinge for each case, degrees."""
+        m = len(cases)
+        out = np.empty((m, len(self.hinges)))
+        for k, h in enumerate(self.hinges):
+            if h.track:
+                target = {"sun": cases.sun, "flow": cases.flow, "anti-flow": -np.asarray(cases.flow)}[h.track]
+                out[:, k] = tracking_angle(h, target)
+            elif h.law is not None:
+                time = getattr(cases, "time", None)
+                if time is None:
+                    raise DisturbError(f"groups.{h.name}.hinge.law: an angle against time needs `disturb orbit`; "
+                                       "give `angle` for run, sweep and view")
+                out[:, k] = np.interp(time, *h.law)
+            else:
+                out[:, k] = h.angle
+        return out
+
+    def poses_of(self, angles: Sequence[float]) -> list[tuple[np.ndarray, np.ndarray] | None]:
+        """(R, p) of each hinge at `angles` (degrees); None where the angle is 0."""
+        return [None if a == 0.0 else (rotation(h.axis, np.radians(a)), h.point) for h, a in zip(self.hinges, angles)]
+
+    def moved(self, triangles: np.ndarray, masks: list[np.ndarray], angles: Sequence[float]) -> np.ndarray:
+        """`triangles` (n, 3, 3) with each hinge's `masks` rows turned to `angles` (degrees)."""
+        out = triangles.copy()
+        for mask, pose in zip(masks, self.poses_of(angles)):
+            if pose is not None:
+                r, p = pose
+                out[mask] = (triangles[mask] - p) @ r.T + p
+        return out
+
+    def mass_at(self, angles: Sequence[float]) -> tuple[np.ndarray, np.ndarray] | None:
+        """Centre of mass and inertia about it with the hinged masses moved; None if held fixed."""
+        if self.parts_mass is None:
+            return None
+        total, first, second = self.rest_mass
+        for (m, c, j), pose in zip(self.parts_mass, self.poses_of(angles)):
+            if pose is not None:
+                r, p = pose
+                c, j = p + r @ (c - p), r @ j @ r.T
+            total, first, second = total + m, first + m * c, second + j + _shift(m, c)
+        com = first / total
+        return com, second - _shift(total, com)
+
+
+def rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix (3, 3) by `angle` radians, right hand about the unit `axis` (Rodrigues)."""
+    x, y, z = axis
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def tracking_angle(hinge: Hinge, target: np.ndarray) -> np.ndarray:
+    """(m,) angle, degrees, bringing the reference normal closest to each target direction (m, 3)."""
+    a = hinge.axis
+    target = np.atleast_2d(np.asarray(target, float))
+    sp = target - np.outer(target @ a, a)
+    n0 = hinge.normal - (hinge.normal @ a) * a
+    n0 = n0 / np.linalg.norm(n0)
+    best = np.degrees(np.arctan2(np.cross(n0, sp) @ a, sp @ n0))
+    along = np.linalg.norm(sp, axis=1) <= 1e-12 * np.linalg.norm(target, axis=1)
+    best = np.where(along, hinge.angle, best)
+    if hinge.limits is None:
+        return best
+    lo, hi = hinge.limits
+    inside = lo + np.mod(best - lo, 360.0)
+    nearer = np.where(np.cos(np.radians(lo - best)) >= np.cos(np.radians(hi - best)), lo, hi)
+    return np.where(along, np.clip(hinge.angle, lo, hi), np.where(inside <= hi, inside, nearer))
+
+
+def _shift(mass: float, c: np.ndarray) -> np.ndarray:
+    """Parallel-axis term m (|c|^2 I - c c^T)."""
+    return mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+
+
+def from_config(config: Config, surface: Surface, tables: list[str | None], closed: np.ndarray, exposed: Surface,
+                back: np.ndarray, center_of_mass: np.ndarray, inertia: np.ndarray | None, mass: float) -> Articulation | None:
+    """The hinges of a configuration, checked against the mesh; None without any.
+
+    Parameters
+    ----------
+    surface, closed
+        Shadow-casting triangles (the refined mesh) and which of them are closed parts.
+    tables
+        The `[groups.NAME]` table that applies to each mesh group (None: none).
+    exposed, back
+        Exposed elements and which of them are back faces.
+    center_of_mass, inertia, mass
+        The spacecraft's, at the meshed angles.
+    """
+    specs = {name: g["hinge"] for name, g in config["groups"].items() if g["hinge"] is not None}
+    if not specs:
+        return None
+    members = lambda names: [g for g, table in enumerate(tables) if table in names]
+    own = {name: t for name, t in specs.items() if t["follow"] is None}
+    followers: dict[str, list[str]] = {name: [] for name in own}
+    for name, t in specs.items():
+        if t["follow"] is None:
+            continue
+        others = [k for k, v in t.items() if k != "follow" and v != HINGE[k].default]
+        if others:
+            raise DisturbError(f"{config.where(f'groups.{name}.hinge')}: follow = {t['follow']!r} takes no other key (got {', '.join(others)})")
+        if t["follow"] not in own:
+            raise DisturbError(f"{config.where(f'groups.{name}.hinge.follow')} = {t['follow']!r}: no group of that name "
+                               f"has a hinge of its own (hinges: {', '.join(own) or 'none'})")
+        followers[t["follow"]].append(name)
+    hinges, elements, blockers = [], [], []
+    taken = np.zeros(len(surface), bool)
+    for name, t in own.items():
+        where = lambda key: config.where(f"groups.{name}.hinge.{key}")
+        names = [name, *followers[name]]
+        index = members(names)
+        in_exposed, in_blockers = np.isin(exposed.group, index), np.isin(surface.group, index)
+        if not in_blockers.any():
+            raise DisturbError(f"{config.where(f'groups.{name}.hinge')}: group {name!r} has no element to turn")
+        if (taken & in_blockers).any():
+            raise DisturbError(f"{config.where(f'groups.{name}.hinge')}: its elements already turn with another hinge")
+        taken |= in_blockers
+        groups = tuple(surface.group_names[g] for g in index)
+        hinges.append(_hinge(t, name, groups, exposed, in_exposed & ~back, where, config.base_dir))
+        elements.append(in_exposed)
+        blockers.append(in_blockers)
+    art = Articulation(hinges, elements, blockers)
+    if config["spacecraft"]["com_follows_parts"]:
+        _add_masses(art, config, surface, tables, closed, center_of_mass, inertia, mass)
+    return art
+
+
+def _hinge(t: dict, name: str, groups: tuple[str, ...], exposed: Surface, front: np.ndarray, where, base: Path) -> Hinge:
+    for key in ("axis", "point"):
+        if t[key] is None:
+            raise DisturbError(f"{where(key)}: missing (the hinge {'axis' if key == 'axis' else 'point'}, body frame)")
+    axis = np.array(t["axis"])
+    if not np.linalg.norm(axis) > 0.0:
+        raise DisturbError(f"{where('axis')} = {t['axis']}: a hinge axis needs a non-zero length")
+    axis = axis / np.linalg.norm(axis)
+    if t["track"] is not None and t["law"] is not None:
+        raise DisturbError(f"{where('law')}: give track or law, not both")
+    if t["limits"] is not None:
+        lo, hi = t["limits"]
+        if t["track"] is None:
+            raise DisturbError(f"{where('limits')}: limits go with track")
+        if not lo < hi:
+            raise DisturbError(f"{where('limits')} = [{lo:g}, {hi:g}]: expected [min, max] with min < max")
+        if hi - lo > 360.0:
+            raise DisturbError(f"{where('limits')} = [{lo:g}, {hi:g}]: spans more than 360 degrees")
+    normal = None
+    if t["track"] is not None:
+        normal = _reference_normal(t, name, exposed, front, where)
+        if np.linalg.norm(np.cross(axis, normal)) < 1e-9:
+            raise DisturbError(f"{where('normal')}: the reference normal lies along the hinge axis; turning cannot move it")
+    elif t["normal"] is not None:
+        raise DisturbError(f"{where('normal')}: the reference normal goes with track")
+    law = _read_law(base / t["law"], t["law"], where("law")) if t["law"] is not None else None
+    return Hinge(name, groups, axis, np.array(t["point"]), t["angle"], t["track"],
+                 None if t["limits"] is None else tuple(t["limits"]), normal, law)
+
+
+def _reference_normal(t: dict, name: str, exposed: Surface, front: np.ndarray, where) -> np.ndarray:
+    if t["normal"] is not None:
+        n = np.array(t["normal"])
+        if not np.linalg.norm(n) > 0.0:
+            raise DisturbError(f"{where('normal')} = {t['normal']}: expected a non-zero vector")
+        return n / np.linalg.norm(n)
+    normals = exposed.normals[front]
+    mean = (exposed.areas[front] @ normals) if len(normals) else np.zeros(3)
+    if not np.linalg.norm(mean) > 0.0 or np.min(normals @ (mean / np.linalg.norm(mean))) < np.cos(FLAT):
+        raise DisturbError(f"{where('normal')}: group {name!r} has faces of several orientations; "
+                           "give the reference normal that tracking turns, body frame as meshed")
+    return mean / np.linalg.norm(mean)
+
+
+def _read_law(path: Path, path_text: str, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and angles (degrees) of a CSV law; lines that do not start with a number are skipped."""
+    try:
+        rows = [r for r in csv.reader(path.read_text().splitlines()) if r and not r[0].lstrip().startswith("#")]
+    except OSError:
+        raise DisturbError(f"{name} = {path_text!r}: cannot read {path}") from None
+    try:
+        values = np.array([[float(x) for x in r] for r in rows if _numeric(r[0])], dtype=float)
+    except ValueError:
+        values = np.zeros((0, 0))
+    if values.ndim != 2 or values.shape[1] != 2 or len(values) < 1 or not np.all(np.isfinite(values)) or np.any(np.diff(values[:, 0]) <= 0):
+        raise DisturbError(f"{name} = {path_text!r}: expected rows of t (s, increasing), angle (degrees)")
+    return values[:, 0].copy(), values[:, 1].copy()
+
+
+def _numeric(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _add_masses(art: Articulation, config: Config, surface: Surface, tables: list[str | None], closed: np.ndarray,
+                com: np.ndarray, inertia: np.ndarray | None, mass: float) -> None:
+    """Each hinge's mass properties and the fixed rest's, for `Articulation.mass_at`."""
+    if inertia is None:
+        raise DisturbError(f"{config.where('spacecraft.com_follows_parts')}: needs the inertia (spacecraft.inertia or the mesh's)")
+    parts = []
+    moved = 0.0
+    for h, mask in zip(art.hinges, art.blockers):
+        names = sorted({tables[surface.group_names.index(g)] for g in h.groups})
+        masses = {t: config["groups"][t]["mass"] for t in names}
+        missing = [t for t, m in masses.items() if m is None]
+        if missing:
+            raise DisturbError(f"{config.where('spacecraft.com_follows_parts')}: give groups.{missing[0]}.mass, "
+                               "the mass that turns with the hinge")
+        label = np.array(tables, dtype=object)[surface.group[mask]]
+        flags = {t: bool(closed[mask][label == t].all()) for t in names}
+        c, j = mass_properties(surface.triangles[mask], None, flags, label, masses)
+        parts.append((sum(masses.values()), c, j))
+        moved += sum(masses.values())
+    rest = mass - moved
+    if rest <= 0.0:
+        raise DisturbError(f"{config.where('spacecraft.mass')} = {mass:g} kg: the hinged groups' masses ({moved:g} kg) leave nothing fixed")
+    first, second = mass * com, inertia + _shift(mass, com)
+    for m, c, j in parts:
+        first, second = first - m * c, second - j - _shift(m, c)
+    art.parts_mass, art.rest_mass = parts, (rest, first, second)
+
+
+def with_angles(sc, config: Config):
+    """`sc` (built for another fixed `angle` of some hinges) with the angles of `config`.
+
+    The copy shares the Embree scenes and the posed geometry already made.
+    """
+    art = sc.articulation
+    if art is None:
+        return sc
+    hinges = [replace(h, angle=config["groups"][h.name]["hinge"]["angle"]) for h in art.hinges]
+    if all(a.angle == b.angle for a, b in zip(hinges, art.hinges)):
+        return sc
+    out = copy.copy(sc)
+    out.articulation = replace(art, hinges=hinges)
+    out.articulation.poses = art.poses
+    return out
+
+
+def geometry_key(groups: dict) -> dict:
+    """The `[groups]` settings without the hinge angles: what the built spacecraft depends on."""
+    return {name: {**g, "hinge": {**g["hinge"], "angle": None}} if g.get("hinge") else g for name, g in groups.items()}
+
+
+def posed(sc, angles: Sequence[float]):
+    """The spacecraft with its hinges at `angles` (degrees): a rigid copy on the moved geometry."""
+    art = sc.articulation
+    key = tuple(float(a) for a in angles)
+    if key in art.poses:
+        return art.poses[key]
+    s = sc.surface
+    triangles = art.moved(s.triangles, art.elements, key)
+    surface = Surface(triangles, s.group, s.group_names, s.group_materials)
+    out = copy.copy(sc)
+    for cached in ("visibility", "group_sums"):
+        out.__dict__.pop(cached, None)
+    out.surface = surface
+    out.blockers = art.moved(sc.blockers, art.blockers, key)
+    out.__dict__["visibility"] = sc.visibility.posed(surface.triangles, surface.normals, art.poses_of(key))
+    out.earth_cache = {}
+    out.articulation = None
+    out.reference_length = sc.length  # coefficients keep the meshed reference
+    moved_mass = art.mass_at(key)
+    if moved_mass is not None:
+        out.center_of_mass, out.inertia = moved_mass
+    while len(art.poses) >= POSES_KEPT:
+        art.poses.pop(next(iter(art.poses)))
+    art.poses[key] = out
+    return out
+
+
+def report(sc, angles: dict[str, np.ndarray], i: int = 0) -> dict:
+    """The hinges of case `i` for `disturb run --json`: angle, how chosen, mass model."""
+    art = sc.articulation
+    key = [float(angles[h.name][i]) for h in art.hinges]
+    moved = art.mass_at(key)
+    return {
+        "angles_deg": {h.name: a for h, a in zip(art.hinges, key)},
+        "how": {h.name: h.describe() for h in art.hinges},
+        "mass_properties": "follow the parts (spacecraft.com_follows_parts)" if moved is not None else
+                           "held fixed at the meshed angles (spacecraft.com_follows_parts = false)",
+        "center_of_mass": (moved[0] if moved is not None else sc.center_of_mass).tolist(),
+    }
