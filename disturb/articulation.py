@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -39,12 +40,15 @@ import numpy as np
 from .config import HINGE, Config
 from .errors import DisturbError
 from .geometry import Surface
+from .loads import GroupSums
 from .mass import mass_properties
 
 # Faces of a group within this angle (radians) of each other count as one flat face.
 FLAT = 1e-6
 # Posed spacecraft kept per base spacecraft: enough for a sweep's hinge axis.
 POSES_KEPT = 16
+# Sweeps evaluate chunks in threads that share a spacecraft and its poses.
+_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -151,7 +155,9 @@ class Articulation:
         for mask, pose in zip(masks, self.poses_of(angles)):
             if pose is not None:
                 r, p = pose
-                out[mask] = (triangles[mask] - p) @ r.T + p
+                rows = np.flatnonzero(mask)
+                # One (3k, 3) @ (3, 3) product: much faster than k stacked 3 x 3 ones.
+                out[rows] = ((triangles[rows].reshape(-1, 3) - p) @ r.T + p).reshape(-1, 3, 3)
         return out
 
     def mass_at(self, angles: Sequence[float]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -259,25 +265,26 @@ def _hinge(t: dict, name: str, groups: tuple[str, ...], exposed: Surface, front:
     if not np.linalg.norm(axis) > 0.0:
         raise DisturbError(f"{where('axis')} = {t['axis']}: a hinge axis needs a non-zero length")
     axis = axis / np.linalg.norm(axis)
-    if t["track"] is not None and t["law"] is not None:
+    track = None if t["track"] == "none" else t["track"]
+    if track is not None and t["law"] is not None:
         raise DisturbError(f"{where('law')}: give track or law, not both")
     if t["limits"] is not None:
         lo, hi = t["limits"]
-        if t["track"] is None:
+        if track is None:
             raise DisturbError(f"{where('limits')}: limits go with track")
         if not lo < hi:
             raise DisturbError(f"{where('limits')} = [{lo:g}, {hi:g}]: expected [min, max] with min < max")
         if hi - lo > 360.0:
             raise DisturbError(f"{where('limits')} = [{lo:g}, {hi:g}]: spans more than 360 degrees")
     normal = None
-    if t["track"] is not None:
+    if track is not None:
         normal = _reference_normal(t, name, exposed, front, where)
         if np.linalg.norm(np.cross(axis, normal)) < 1e-9:
             raise DisturbError(f"{where('normal')}: the reference normal lies along the hinge axis; turning cannot move it")
     elif t["normal"] is not None:
         raise DisturbError(f"{where('normal')}: the reference normal goes with track")
     law = _read_law(base / t["law"], t["law"], where("law")) if t["law"] is not None else None
-    return Hinge(name, groups, axis, np.array(t["point"]), t["angle"], t["track"],
+    return Hinge(name, groups, axis, np.array(t["point"]), t["angle"], track,
                  None if t["limits"] is None else tuple(t["limits"]), normal, law)
 
 
@@ -363,6 +370,18 @@ def with_angles(sc, config: Config):
     return out
 
 
+def check_axis(config: Config, key: str) -> None:
+    """Fail for a table axis of a hinge angle that the hinge does not use (it tracks or follows)."""
+    parts = key.split(".")
+    if len(parts) != 4 or parts[0] != "groups" or parts[2:] != ["hinge", "angle"]:
+        return
+    hinge = config["groups"].get(parts[1], {}).get("hinge")
+    if hinge and (hinge["track"] != "none" or hinge["follow"] is not None or hinge["law"] is not None):
+        how = "follows another hinge" if hinge["follow"] else "tracks" if hinge["track"] != "none" else "has a law"
+        raise DisturbError(f"axis {key}: the hinge {how}, so its angle is not a free setting "
+                           f"(--set groups.{parts[1]}.hinge.track=none for a fixed angle)")
+
+
 def geometry_key(groups: dict) -> dict:
     """The `[groups]` settings without the hinge angles: what the built spacecraft depends on."""
     return {name: {**g, "hinge": {**g["hinge"], "angle": None}} if g.get("hinge") else g for name, g in groups.items()}
@@ -372,26 +391,51 @@ def posed(sc, angles: Sequence[float]):
     """The spacecraft with its hinges at `angles` (degrees): a rigid copy on the moved geometry."""
     art = sc.articulation
     key = tuple(float(a) for a in angles)
-    if key in art.poses:
+    with _LOCK:
+        if key not in art.poses:
+            while len(art.poses) >= POSES_KEPT:
+                art.poses.pop(next(iter(art.poses)))
+            art.poses[key] = _posed(sc, art, key)
         return art.poses[key]
+
+
+def _posed(sc, art: Articulation, key: tuple[float, ...]):
     s = sc.surface
-    triangles = art.moved(s.triangles, art.elements, key)
-    surface = Surface(triangles, s.group, s.group_names, s.group_materials)
+    moved = np.flatnonzero(np.any([m for m, a in zip(art.elements, key) if a != 0.0], axis=0)) if any(key) else np.zeros(0, int)
+    surface = _moved_surface(s, art.moved(s.triangles, art.elements, key), moved)
     out = copy.copy(sc)
-    for cached in ("visibility", "group_sums"):
-        out.__dict__.pop(cached, None)
     out.surface = surface
     out.blockers = art.moved(sc.blockers, art.blockers, key)
-    out.__dict__["visibility"] = sc.visibility.posed(surface.triangles, surface.normals, art.poses_of(key))
+    out.__dict__["visibility"] = sc.visibility.posed(surface.triangles, surface.normals, moved, art.poses_of(key))
+    out.__dict__["group_sums"] = _moved_sums(sc.group_sums, surface, moved)
     out.earth_cache = {}
     out.articulation = None
     out.reference_length = sc.length  # coefficients keep the meshed reference
     moved_mass = art.mass_at(key)
     if moved_mass is not None:
         out.center_of_mass, out.inertia = moved_mass
-    while len(art.poses) >= POSES_KEPT:
-        art.poses.pop(next(iter(art.poses)))
-    art.poses[key] = out
+    return out
+
+
+def _moved_surface(surface: Surface, triangles: np.ndarray, moved: np.ndarray) -> Surface:
+    """`surface` with its elements at `triangles`, the element arrays made anew for the `moved` rows only."""
+    out = Surface(triangles, surface.group, surface.group_names, surface.group_materials)
+    part = Surface(triangles[moved], surface.group[moved], surface.group_names)
+    for name in ("areas", "normals", "centroids"):
+        out.__dict__[name] = _replace_rows(getattr(surface, name), moved, getattr(part, name))
+    return out
+
+
+def _moved_sums(sums: GroupSums, surface: Surface, moved: np.ndarray) -> GroupSums:
+    """`sums` with the rows of the `moved` elements of `surface` made anew."""
+    part = GroupSums.of(surface.normals[moved], surface.centroids[moved], surface.group[moved], sums.groups)
+    rows = lambda name: _replace_rows(getattr(sums, name), moved, getattr(part, name))
+    return GroupSums(sums.one_hot, rows("normal"), rows("moment_arm"), rows("centroid"), surface.normals, sums.group, sums.groups)
+
+
+def _replace_rows(array: np.ndarray, rows: np.ndarray, values: np.ndarray) -> np.ndarray:
+    out = array.copy()
+    out[rows] = values
     return out
 
 

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from scipy.integrate import cumulative_trapezoid
 from scipy.spatial.transform import Rotation
 
-from . import laws
+from . import articulation, laws
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
 from .environment import Environment, atmosphere_state, free_stream, from_config
@@ -154,6 +154,7 @@ def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, tim
     shadow = np.ones(len(times)) if o["eclipse"] == "none" else shadow_fraction(r, r_sun, o["eclipse"])
     dcm = law.dcm(times, r, v, r_sun)
     cases = laws.directions(dcm, r, v, r_sun, o["corotating"])
+    cases.time = times  # for hinge angle laws
 
     speed = np.linalg.norm(relative_velocity(r, v, OMEGA_EARTH if o["corotating"] else 0.0), axis=1)
     heights = altitude(r)
@@ -255,6 +256,8 @@ def simulate(
         "torque": (per_model, torque, "N m", "torque about the centre of mass, body frame"),
         "momentum_body": (per_model, h_body, "N m s", "integral of the body-frame torque components (not C H_I)"),
         "momentum_inertial": (per_model, h_inertial, "N m s", "integral of the torque in ECI axes, int C^T T dt"),
+        **{f"hinge_angle_{name}": ("time", angles, "deg", f"angle of the hinge of group {name}, right hand about its axis, 0 = as meshed")
+           for name, angles in result.hinge_angles.items()},
     }
     ds = xr.Dataset(
         {k: (dims, values, {"units": units, "long_name": doc}) for k, (dims, values, units, doc) in data.items()},
@@ -280,6 +283,9 @@ def simulate(
         "inertia_kg_m2": sc.inertia.ravel(),
         "config": str(config.path or ""),
     }
+    if sc.articulation:
+        ds.attrs["hinges"] = "; ".join(h.describe() for h in sc.articulation.hinges)
+        ds.attrs["mass_properties"] = articulation.report(sc, result.hinge_angles)["mass_properties"]
     return ds
 
 
@@ -322,8 +328,12 @@ def format_summary(summary: dict, ds: xr.Dataset) -> str:
         f"orbit      a = {a['a_m'] / 1e3:.3f} km, e = {a['e']:g}, i = {a['i_deg']:g} deg, period {a['period_s']:.1f} s; "
         f"{summary['orbits']:.3g} orbits in {summary['steps']} steps; epoch {a['epoch']} UTC",
         f"attitude   {a['attitude']}; {100 * summary['eclipse_fraction']:.1f} % of the steps in shadow or penumbra",
-        f"{'torque (body, about CoM)':<26}{'peak |T| N m':>14}{'RMS |T| N m':>14}",
     ]
+    for name in (v for v in ds.data_vars if v.startswith("hinge_angle_")):
+        angles = ds[name].values
+        lines.append(f"hinge      {name[12:]}: {angles.min():.4g} to {angles.max():.4g} deg over the steps "
+                     f"({a['hinges']}); centre of mass and inertia {a['mass_properties']}")
+    lines.append(f"{'torque (body, about CoM)':<26}{'peak |T| N m':>14}{'RMS |T| N m':>14}")
     for m, e in summary["models"].items():
         lines.append(f"  {m:<24}{e['peak_torque']:>14.4e}{e['rms_torque']:>14.4e}")
     when = "after one orbit" if summary["orbits"] >= 1 - 1e-9 else f"at the end ({summary['duration_s']:.0f} s)"

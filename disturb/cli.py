@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, atmosphere, attitude, viz
+from . import __version__, articulation, atmosphere, attitude, viz
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
@@ -237,6 +237,11 @@ def cmd_info(args: argparse.Namespace) -> int:
         front, back = sc.group_material.get(name, ("default", None))
         faces = f"front {front}, back {back}" if back else front
         print(f"  {name:<20} {int(members.sum()):>8,} elements {s.areas[members].sum():>10.4g} m^2   {faces}")
+    if sc.articulation:
+        print("hinges:")
+        for h in sc.articulation.hinges:
+            print(f"  {h.describe()}")
+        print(f"  mass properties: {articulation.report(sc, {h.name: [h.angle] for h in sc.articulation.hinges})['mass_properties']}")
     for w in sc.warnings:
         print(f"warning: {w}", file=sys.stderr)
     return 0
@@ -261,6 +266,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         "dynamic_pressure": env.stream.dynamic_pressure,
         "solar_pressure": env.solar_pressure,
     }
+    if sc.articulation:
+        out["hinges"] = articulation.report(sc, result.hinge_angles)
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if "aero" in models and not regime.free_molecular:
@@ -290,6 +297,9 @@ def _table(out: dict) -> str:
     f = out["flow"]
     lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"
                  f"  (length {f['length']:.4g} m)")
+    if "hinges" in out:
+        h = out["hinges"]
+        lines.append("hinges:  " + "  ".join(f"{k} {v:.6g} deg" for k, v in h["angles_deg"].items()) + f"  (mass properties {h['mass_properties']})")
     lines.append("by panel:")
     p = max((len(name) for name in out["by_panel"]), default=0) + 2
     for name, loads in out["by_panel"].items():
@@ -507,12 +517,15 @@ def sweep_from_args(args: argparse.Namespace) -> tuple[attitude.Sweep, str]:
 
 def _axis(text: str) -> tuple[str, list[float]]:
     key, sep, values = text.partition("=")
+    if sep and key.strip() and ":" in values:
+        return key.strip(), attitude.parse_range(values, f"--axis {key.strip()}=", unit="the key's unit", example="0:90:15").tolist()
     try:
         numbers = [float(v) for v in values.split(",")] if sep and key.strip() else []
     except ValueError:
         numbers = []
     if not numbers:
-        raise DisturbError(f"--axis {text!r}: expected dotted.key=V1,V2,... with numbers, e.g. environment.altitude_km=300,400,500")
+        raise DisturbError(f"--axis {text!r}: expected dotted.key=V1,V2,... or START:STOP:STEP with numbers, "
+                           "e.g. environment.altitude_km=300,400,500 or groups.array.hinge.angle=0:90:15")
     return key.strip(), numbers
 
 
@@ -673,7 +686,8 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument("--euler", metavar="SEQ:R1,R2,R3", help="Euler-angle grid, e.g. ZYX:-180:180:30,0,-90:90:30")
     group.add_argument("--quat-csv", type=Path, metavar="FILE", help="CSV of unit quaternions w,x,y,z (reference to body)")
     p.add_argument("--sun", metavar="X,Y,Z", help="fix the Sun direction, body frame")
-    p.add_argument("--axis", action="append", metavar="KEY=V1,V2,...", help="an environment axis, e.g. environment.altitude_km=300,400,500")
+    p.add_argument("--axis", action="append", metavar="KEY=V1,V2,...", help="a configuration axis, e.g. environment.altitude_km=300,400,500 "
+                   "or groups.array.hinge.angle=0:90:15")
     p.add_argument("--out", required=True, type=Path, metavar="FILE", help="output: .nc (NetCDF), .csv (long format) or .xml (Basilisk SRP lookup)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler at ADDRESS, or on a new local cluster")
     p.add_argument("--chunk", type=int, metavar="N", help="attitudes per task (default: by mesh size)")

@@ -70,8 +70,8 @@ HINGE = {
     "axis": Key("vec3", None, "hinge axis, body frame (any length but zero)"),
     "point": Key("vec3", None, "a point on the hinge axis, body frame, m"),
     "angle": Key("float", 0.0, "angle, degrees, right hand about axis, 0 = as meshed (with track: the angle when the target is along the axis)", -360, 360),
-    "track": Key("str", None, "turn the reference normal, each case, towards the Sun or the flow (away from it: anti-flow)",
-                 choices=("sun", "flow", "anti-flow")),
+    "track": Key("str", "none", "turn the reference normal, each case, towards the Sun or the flow (away from it: anti-flow); "
+                 "none: fixed at angle", choices=("none", "sun", "flow", "anti-flow")),
     "limits": Key("vec2", None, "with track: [min, max] angle, degrees"),
     "normal": Key("vec3", None, "reference normal that track turns, body frame as meshed; default the group's (flat) face normal"),
     "law": Key("str", None, "CSV of t (s since the orbit epoch), angle (degrees), interpolated linearly (disturb orbit)"),

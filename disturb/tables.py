@@ -58,7 +58,7 @@ import numpy as np
 import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
 
-from . import __version__, attitude
+from . import __version__, articulation, attitude
 from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
 from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
@@ -145,6 +145,8 @@ def files_digest(files: dict[str, bytes]) -> str:
 def _spacecraft_key(data: dict, digest: str) -> str:
     relevant = {k: data[k] for k in ("spacecraft", "materials", "groups", "visibility")}
     relevant["spacecraft"] = {**relevant["spacecraft"], "mesh": digest}
+    # A hinge angle axis moves parts of one spacecraft rather than making new ones.
+    relevant["groups"] = articulation.geometry_key(relevant["groups"])
     return hashlib.sha256(json.dumps(relevant, sort_keys=True).encode()).hexdigest()
 
 
@@ -180,10 +182,10 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     """Evaluate one chunk of attitudes: the task a local loop or a Dask worker runs.
 
     Returns per-attitude arrays: `force_<model>`, `torque_<model>` (m, 3), the coefficients,
-    `projected_area_<source>` and `reference_area` (m,).
+    `projected_area_<source>`, `reference_area` and `hinge_angle_<group>` (m,).
     """
     config = _materialise(source, data, Path(path) if path else None)
-    sc = cached_spacecraft(config, source.digest)
+    sc = articulation.with_angles(cached_spacecraft(config, source.digest), config)
     env = from_config(config)
     result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"])
     out: dict[str, np.ndarray] = {}
@@ -194,6 +196,8 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     for name, area in result.projected_area.items():
         out[f"projected_area_{name}"] = area
     out["reference_area"] = result.reference_area
+    for name, angles in result.hinge_angles.items():
+        out[f"hinge_angle_{name}"] = angles
     return out
 
 
@@ -280,6 +284,7 @@ def build_table(
             raise DisturbError(f"environment axis {key}: clashes with a sweep axis")
         if key.startswith("models."):
             raise DisturbError(f"environment axis {key}: the models cannot vary within one table")
+        articulation.check_axis(config, key)
     jobs = [
         from_dict(apply_overrides(config.data, [f"{k}={_toml(v)}" for k, v in zip(axes, combo)]), config.path)
         for combo in itertools.product(*axes.values())
@@ -457,6 +462,8 @@ def _variable_attrs(name: str, model: str | None = None, scale: str | None = Non
         return {"units": "m2", "long_name": f"area seen from the {name[15:]} direction, hidden parts excluded"}
     if name == "reference_area":
         return {"units": "m2", "long_name": "reference area of the coefficients"}
+    if name.startswith("hinge_angle_"):
+        return {"units": "deg", "long_name": f"angle of the hinge of group {name[12:]}, right hand about its axis, 0 = as meshed"}
     return {"units": "1", "long_name": f"coefficient {name}"}
 
 

@@ -183,14 +183,17 @@ class Visibility:
         self._centroids = self._triangles.mean(axis=1)
         self._offset = ORIGIN_OFFSET * scale
         self._sample_sets: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._unposed: tuple[Visibility, np.ndarray] | None = None  # (as meshed, moved elements) of a posed copy
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         sample_weights(samples)  # a bad count fails here, not at the first query
 
-    def posed(self, triangles: np.ndarray, normals: np.ndarray, poses: Sequence[tuple[np.ndarray, np.ndarray] | None]) -> "Visibility":
+    def posed(self, triangles: np.ndarray, normals: np.ndarray, moved: np.ndarray,
+              poses: Sequence[tuple[np.ndarray, np.ndarray] | None]) -> "Visibility":
         """The same scenes with the elements at `triangles` and each moving part turned.
 
-        `poses` holds, per part, `(R, p)`: the rotation (3, 3) about the point `p` (3,) that
-        carries the part from as meshed to where it is, or None where it is as meshed.
+        `moved` indexes the elements that differ from this object's; `poses` holds, per
+        part, `(R, p)`: the rotation (3, 3) about the point `p` (3,) that carries the part
+        from as meshed to where it is, or None where it is as meshed.
         """
         out = copy.copy(self)
         out._triangles = np.ascontiguousarray(triangles, dtype=float)
@@ -198,6 +201,7 @@ class Visibility:
         out.normals = np.ascontiguousarray(normals, dtype=float)
         out._poses = list(poses)
         out._sample_sets = {}
+        out._unposed = (self, moved)
         return out
 
     def _run(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -218,10 +222,19 @@ class Visibility:
         """Barycentric weights (s, 3) and float32 ray origins (n, s, 3) of `samples` rays per element."""
         if samples not in self._sample_sets:
             weights = sample_weights(samples)
-            points = np.einsum("sv,nvk->nsk", weights, self._triangles - self.origin)
-            origins = (points + self._offset * self.normals[:, None, :]).astype(np.float32)
+            if self._unposed is None:
+                origins = self._origins(weights, slice(None))
+            else:  # only the moved elements' rays start elsewhere
+                base, moved = self._unposed
+                origins = base._samples(samples)[1].copy()
+                origins[moved] = self._origins(weights, moved)
             self._sample_sets[samples] = weights, origins
         return self._sample_sets[samples]
+
+    def _origins(self, weights: np.ndarray, elements) -> np.ndarray:
+        """float32 ray origins (k, s, 3) of `elements`, recentred, at barycentric `weights` (s, 3)."""
+        points = np.matmul(weights, self._triangles[elements] - self.origin)  # (s, 3) @ (k, 3, 3): ~20x einsum's speed
+        return (points + self._offset * self.normals[elements][:, None, :]).astype(np.float32)
 
     def __len__(self) -> int:
         return len(self.normals)

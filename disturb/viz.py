@@ -201,12 +201,22 @@ def attitude_matrices(result: Result) -> np.ndarray:
     return np.stack([x, np.cross(z, x), z], axis=-1)
 
 
-def _one_sided_backs(sc: Spacecraft) -> np.ndarray:
-    """Reversed triangles (k, 3, 3) of open sheets exposed on their front only, to draw their backs."""
+def _one_sided_backs(sc: Spacecraft, triangles: np.ndarray | None = None) -> np.ndarray:
+    """Reversed triangles (k, 3, 3) of open sheets exposed on their front only, to draw their backs
+    (of the elements at `triangles`, default where they are meshed)."""
     s = sc.surface
     two_sided = np.isin(s.group, np.unique(s.group[sc.back]))
     closed = sc.closed if sc.closed is not None else np.zeros(len(s), bool)
-    return s.triangles[~closed & ~two_sided & ~sc.back][:, ::-1]
+    return (s.triangles if triangles is None else triangles)[~closed & ~two_sided & ~sc.back][:, ::-1]
+
+
+def _moved_triangles(sc: Spacecraft, result: Result):
+    """Triangles (n, 3, 3) of step i, as a function of i, where hinges move them; else None."""
+    art = sc.articulation
+    if art is None or not result.hinge_angles:
+        return None
+    angles = np.column_stack([result.hinge_angles[name] for name in art.names])
+    return lambda i: art.moved(sc.surface.triangles, art.elements, angles[i])
 
 
 def record(
@@ -244,6 +254,7 @@ def record(
     rgba = col.colors(cmap)
     steps = {k: np.broadcast_to(np.asarray(v, float), (m,)) for k, v in (steps or {}).items()}
     dcm = attitude_matrices(result) if attitudes is None else np.asarray(attitudes, float)
+    steps |= {f"hinge_{name}_deg": angles for name, angles in result.hinge_angles.items()}
 
     rec = rr.RecordingStream(name)
     rec.set_log_time_enabled(False)  # wall-clock time of logging is noise here
@@ -331,11 +342,22 @@ def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Color
     peak = {k: max(float(np.linalg.norm(v, axis=-1).max()), np.finfo(float).tiny) for k, (v, _) in loads.items()}
     vertex_rgba = np.repeat(rgba, 3, axis=1)
     groups = total.groups
+    moved = _moved_triangles(sc, result)
     for i in range(len(result.cases)):
         rec.set_time("step", sequence=i)
         if times is not None:
             rec.set_time("time", duration=float(times[i]))
-        rec.log(MESH, rr.Mesh3D.from_fields(vertex_colors=vertex_rgba[i]))
+        if moved is None:
+            rec.log(MESH, rr.Mesh3D.from_fields(vertex_colors=vertex_rgba[i]))
+        else:  # hinged parts move: the vertices of every step
+            t = moved(i)
+            normals = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+            normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+            rec.log(MESH, rr.Mesh3D.from_fields(vertex_positions=t.reshape(-1, 3).astype(np.float32), vertex_colors=vertex_rgba[i],
+                                                vertex_normals=np.repeat(normals, 3, axis=0).astype(np.float32)))
+            backs = _one_sided_backs(sc, t)
+            if len(backs):
+                rec.log(MESH_BACK, rr.Mesh3D.from_fields(vertex_positions=backs.reshape(-1, 3).astype(np.float32)))
         if col.categories is None:
             rec.log(SCALE_MAX, rr.Scalars(float(col.values[i].max(initial=0.0))))
         for kind, (vec, unit) in loads.items():
