@@ -406,7 +406,7 @@ def _posed(sc, art: Articulation, key: tuple[float, ...]):
     out = copy.copy(sc)
     out.surface = surface
     out.blockers = art.moved(sc.blockers, art.blockers, key)
-    out.__dict__["visibility"] = sc.visibility.posed(surface.triangles, surface.normals, moved, art.poses_of(key))
+    out.__dict__["visibility"] = sc.visibility.posed(surface, moved, art.poses_of(key))
     out.__dict__["group_sums"] = _moved_sums(sc.group_sums, surface, moved)
     out.earth_cache = {}
     out.articulation = None
@@ -427,10 +427,21 @@ def _moved_surface(surface: Surface, triangles: np.ndarray, moved: np.ndarray) -
 
 
 def _moved_sums(sums: GroupSums, surface: Surface, moved: np.ndarray) -> GroupSums:
-    """`sums` with the rows of the `moved` elements of `surface` made anew."""
-    part = GroupSums.of(surface.normals[moved], surface.centroids[moved], surface.group[moved], sums.groups)
-    rows = lambda name: _replace_rows(getattr(sums, name), moved, getattr(part, name))
-    return GroupSums(sums.one_hot, rows("normal"), rows("moment_arm"), rows("centroid"), surface.normals, sums.group, sums.groups)
+    """`sums` with the rows of the `moved` elements of `surface` made anew.
+
+    A row of `GroupSums` holds its element's vector in its group's block of 3 columns and
+    zeros elsewhere; an element keeps its group, so only that block changes.
+    """
+    n, g = len(surface), len(sums.groups)
+    normals, centroids = surface.normals[moved], surface.centroids[moved]
+
+    def block(array: np.ndarray, values: np.ndarray) -> np.ndarray:
+        out = array.copy()
+        out.reshape(n, g, 3)[moved, sums.group[moved]] = values
+        return out
+
+    return GroupSums(sums.one_hot, block(sums.normal, normals), block(sums.moment_arm, np.cross(centroids, normals)),
+                     block(sums.centroid, centroids), surface.normals, sums.group, sums.groups)
 
 
 def _replace_rows(array: np.ndarray, rows: np.ndarray, values: np.ndarray) -> np.ndarray:

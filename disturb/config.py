@@ -62,7 +62,7 @@ GROUP = {
     "within_deg": Key("float", 1.0, "angular tolerance of `normal`, degrees", 0, 180),
     "box": Key("mat3", None, "select elements whose centroid is inside [[xmin,ymin,zmin],[xmax,ymax,zmax]], m"),
     "mass": Key("float", None, "mass of the group, kg, for the inertia from the mesh; the rest of spacecraft.mass goes to the other groups", 0, None, open_lo=True),
-    "hinge": Key("table", None, "[groups.NAME.hinge]: the group turns about a hinge (disturb.articulation)"),
+    "hinge": Key("table", None, "the group turns about a hinge, by angle or track = \"sun\" (README, Moving parts)"),
 }
 
 # A hinge: the group's vertices turn by `angle` about `axis` through `point` (docs/theory.md).

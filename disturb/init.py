@@ -29,7 +29,8 @@ from .spacecraft import Spacecraft, build_spacecraft
 # Face selections carve new groups; a mesh group's table does not use them.
 SELECTION_KEYS = ("normal", "within_deg", "box")
 PLACEHOLDER = {"float": "<number>", "int": "<whole number>", "str": '"<text>"',
-               "vec3": "[<x>, <y>, <z>]", "mat3": "[[<xx>, <xy>, <xz>], [<yx>, <yy>, <yz>], [<zx>, <zy>, <zz>]]"}
+               "vec3": "[<x>, <y>, <z>]", "mat3": "[[<xx>, <xy>, <xz>], [<yx>, <yy>, <yz>], [<zx>, <zy>, <zz>]]",
+               "table": '{axis = [<x>, <y>, <z>], point = [<x>, <y>, <z>], angle = <degrees>}'}
 NOTE_COLUMN = 44
 
 
@@ -136,7 +137,7 @@ def _groups(config: Config, sc: Spacecraft, mesh_path: Path, material: str) -> l
         notes = {"material": "a name from [materials.*] below"}
         if open_sheet:
             notes["two_sided"] = "an open sheet: both faces exposed (a solar panel, say); false for its front face only"
-        keys = {k: v for k, v in GROUP.items() if k not in SELECTION_KEYS and v.kind != "table"}
+        keys = {k: v for k, v in GROUP.items() if k not in SELECTION_KEYS}
         lines += [f"# {group}: {about}"]
         lines += _table(header, keys, values, notes, {"back_material": material}, {})
     if unnamed:

@@ -187,18 +187,18 @@ class Visibility:
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         sample_weights(samples)  # a bad count fails here, not at the first query
 
-    def posed(self, triangles: np.ndarray, normals: np.ndarray, moved: np.ndarray,
-              poses: Sequence[tuple[np.ndarray, np.ndarray] | None]) -> "Visibility":
-        """The same scenes with the elements at `triangles` and each moving part turned.
+    def posed(self, surface, moved: np.ndarray, poses: Sequence[tuple[np.ndarray, np.ndarray] | None]) -> "Visibility":
+        """The same scenes with the elements where `surface` (a `geometry.Surface`) has them
+        and each moving part turned.
 
         `moved` indexes the elements that differ from this object's; `poses` holds, per
         part, `(R, p)`: the rotation (3, 3) about the point `p` (3,) that carries the part
         from as meshed to where it is, or None where it is as meshed.
         """
         out = copy.copy(self)
-        out._triangles = np.ascontiguousarray(triangles, dtype=float)
-        out._centroids = out._triangles.mean(axis=1)
-        out.normals = np.ascontiguousarray(normals, dtype=float)
+        out._triangles = np.ascontiguousarray(surface.triangles, dtype=float)
+        out._centroids = surface.centroids
+        out.normals = np.ascontiguousarray(surface.normals, dtype=float)
         out._poses = list(poses)
         out._sample_sets = {}
         out._unposed = (self, moved)

@@ -1,7 +1,9 @@
 """Benchmark moving parts: the box-wing with Sun-tracking arrays against the same spacecraft rigid.
 
 Times, each against the same number of cases on the rigid mesh (the configuration without
-its `[groups.*.hinge]` tables), best of `--repeat` runs:
+its `[groups.*.hinge]` tables), best of `--repeat` runs, rigid and hinged runs alternating
+so that both see the same load on a shared machine; wall-clock and process CPU time (all
+threads), the second less sensitive to other work on the machine:
 
 - an orbit (`budget.simulate`, LVLH, 557 steps over one orbit): every step has its own
   tracking angle, so every step moves the arrays;
@@ -48,13 +50,21 @@ def configs():
     return tracking, from_dict(fixed_raw, CONFIG), from_dict(rigid_raw, CONFIG)
 
 
-def best(run, repeat: int) -> float:
-    times = []
+def best(runs, repeat: int) -> list[tuple[float, float]]:
+    """Best (wall, CPU) seconds of each of `runs`, run in turn `repeat` times."""
+    wall, cpu = [[] for _ in runs], [[] for _ in runs]
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for k, run in enumerate(runs):
+            t0, c0 = time.perf_counter(), time.process_time()
+            run()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return [(min(w), min(c)) for w, c in zip(wall, cpu)]
+
+
+def line(label: str, rigid: tuple[float, float], hinged: tuple[float, float]) -> str:
+    return (f"{label:<40}{rigid[0]:>8.2f} s rigid {hinged[0]:>8.2f} s hinged  ratio {hinged[0] / rigid[0]:.2f} wall, "
+            f"{hinged[1] / rigid[1]:.2f} CPU ({rigid[1]:.2f} / {hinged[1]:.2f} s)")
 
 
 def main() -> None:
@@ -77,16 +87,14 @@ def main() -> None:
     build_track = time.perf_counter() - t0
     print(f"box-wing-tracking: {len(sc_rigid):,} elements ({int(sc_track.articulation.elements[0].sum()):,} on the arrays), "
           f"{sc_rigid.samples} rays each; {os.cpu_count()} cores (shared: timings are noisy); best of {args.repeat}")
-    print(f"{'spacecraft + Embree scenes':<44}{build_rigid:>9.3f} s rigid {build_track:>9.3f} s hinged")
+    print(f"{'spacecraft + Embree scenes':<40}{build_rigid:>8.2f} s rigid {build_track:>8.2f} s hinged")
 
     def orbit(cfg, sc):
         sc.articulation and sc.articulation.poses.clear()  # every repeat moves the arrays anew
         return budget.simulate(cfg, sc, law, epoch, times)
 
-    t_rigid = best(lambda: orbit(rigid, sc_rigid), args.repeat)
-    t_track = best(lambda: orbit(tracking, sc_track), args.repeat)
-    print(f"{f'orbit, {len(times)} steps (LVLH, tracking)':<44}{t_rigid:>9.3f} s rigid {t_track:>9.3f} s hinged  "
-          f"ratio {t_track / t_rigid:.2f}")
+    t_rigid, t_track = best([lambda: orbit(rigid, sc_rigid), lambda: orbit(tracking, sc_track)], args.repeat)
+    print(line(f"orbit, {len(times)} steps (LVLH, tracking)", t_rigid, t_track))
 
     # Where the orbit's extra time goes.
     steps = budget.orbit_steps(tracking, law, epoch, times)
@@ -96,24 +104,21 @@ def main() -> None:
         sc_track.articulation.poses.clear()
         return [articulation._posed(sc_track, sc_track.articulation, (float(a),)) for a in angles[:, 0]]
 
-    t_pose = best(pose_all, args.repeat)
+    (t_pose,) = best([pose_all], args.repeat)
     posed = articulation.posed(sc_track, (float(angles[0, 0]),))
     sun = steps.cases.sun
-    t_rays_rigid = best(lambda: [sc_rigid.visibility.lit(sun[i]) for i in range(len(sun))], args.repeat)
-    t_rays_posed = best(lambda: [posed.visibility.lit(sun[i]) for i in range(len(sun))], args.repeat)
-    print(f"{'  moving the arrays, 557 angles':<44}{t_pose:>9.3f} s ({1e3 * t_pose / len(angles):.2f} ms per angle)")
-    print(f"{'  Sun rays per step, 557 steps':<44}{t_rays_rigid:>9.3f} s rigid {t_rays_posed:>9.3f} s posed "
-          f"(the moving parts' own scene)")
+    t_rays_rigid, t_rays_posed = best([lambda: [sc_rigid.visibility.lit(sun[i]) for i in range(len(sun))],
+                                       lambda: [posed.visibility.lit(sun[i]) for i in range(len(sun))]], args.repeat)
+    print(f"{f'  moving the arrays, {len(angles)} angles':<40}{t_pose[0]:>8.2f} s ({1e3 * t_pose[0] / len(angles):.2f} ms per angle)")
+    print(line(f"  Sun rays alone, {len(sun)} steps", t_rays_rigid, t_rays_posed) + "  (+ the moving parts' scene)")
 
     sweep = attitude.angle_grid(attitude.parse_range("-180:170:10", "--aoa"), attitude.parse_range("-60:60:30", "--aos"))
     hinge_axis = {"groups.array.hinge.angle": list(np.arange(0.0, 91.0, 15.0))}
     env_axis = {"environment.altitude_km": list(np.linspace(400.0, 700.0, 7))}
     tables._SPACECRAFT.clear()
-    t_sweep_rigid = best(lambda: tables.build_table(rigid, sweep, axes=env_axis), args.repeat)
-    t_sweep_hinge = best(lambda: tables.build_table(fixed, sweep, axes=hinge_axis), args.repeat)
-    cases = len(sweep) * 7
-    print(f"{f'sweep, {cases:,} cases (7-value axis)':<44}{t_sweep_rigid:>9.3f} s rigid {t_sweep_hinge:>9.3f} s hinged  "
-          f"ratio {t_sweep_hinge / t_sweep_rigid:.2f}")
+    t_sweep_rigid, t_sweep_hinge = best([lambda: tables.build_table(rigid, sweep, axes=env_axis),
+                                         lambda: tables.build_table(fixed, sweep, axes=hinge_axis)], args.repeat)
+    print(line(f"sweep, {len(sweep) * 7:,} cases (7-value axis)", t_sweep_rigid, t_sweep_hinge))
 
 
 if __name__ == "__main__":
