@@ -127,6 +127,13 @@ class Articulation:
     def names(self) -> list[str]:
         return [h.name for h in self.hinges]
 
+    @property
+    def mass_note(self) -> str:
+        """Whether the centre of mass and inertia follow the parts, in words."""
+        if self.parts_mass is not None:
+            return "follow the parts (spacecraft.com_follows_parts)"
+        return "held fixed at the meshed angles (spacecraft.com_follows_parts = false)"
+
     def angles(self, cases) -> np.ndarray:
         """(m, h) angle of each hinge for each case, degrees."""
         m = len(cases)
@@ -418,10 +425,12 @@ def _posed(sc, art: Articulation, key: tuple[float, ...]):
 
 
 def _moved_surface(surface: Surface, triangles: np.ndarray, moved: np.ndarray) -> Surface:
-    """`surface` with its elements at `triangles`, the element arrays made anew for the `moved` rows only."""
+    """`surface` with its elements at `triangles`, normals and centroids made anew for the `moved`
+    rows only; the areas are the same (a rotation keeps them)."""
     out = Surface(triangles, surface.group, surface.group_names, surface.group_materials)
     part = Surface(triangles[moved], surface.group[moved], surface.group_names)
-    for name in ("areas", "normals", "centroids"):
+    out.__dict__["areas"] = surface.areas
+    for name in ("normals", "centroids"):
         out.__dict__[name] = _replace_rows(getattr(surface, name), moved, getattr(part, name))
     return out
 
@@ -458,7 +467,6 @@ def report(sc, angles: dict[str, np.ndarray], i: int = 0) -> dict:
     return {
         "angles_deg": {h.name: a for h, a in zip(art.hinges, key)},
         "how": {h.name: h.describe() for h in art.hinges},
-        "mass_properties": "follow the parts (spacecraft.com_follows_parts)" if moved is not None else
-                           "held fixed at the meshed angles (spacecraft.com_follows_parts = false)",
+        "mass_properties": art.mass_note,
         "center_of_mass": (moved[0] if moved is not None else sc.center_of_mass).tolist(),
     }

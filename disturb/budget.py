@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from scipy.integrate import cumulative_trapezoid
 from scipy.spatial.transform import Rotation
 
-from . import articulation, laws
+from . import laws
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
 from .environment import Environment, atmosphere_state, free_stream, from_config
@@ -285,7 +285,7 @@ def simulate(
     }
     if sc.articulation:
         ds.attrs["hinges"] = "; ".join(h.describe() for h in sc.articulation.hinges)
-        ds.attrs["mass_properties"] = articulation.report(sc, result.hinge_angles)["mass_properties"]
+        ds.attrs["mass_properties"] = sc.articulation.mass_note
     return ds
 
 

@@ -241,7 +241,7 @@ def cmd_info(args: argparse.Namespace) -> int:
         print("hinges:")
         for h in sc.articulation.hinges:
             print(f"  {h.describe()}")
-        print(f"  mass properties: {articulation.report(sc, {h.name: [h.angle] for h in sc.articulation.hinges})['mass_properties']}")
+        print(f"  centre of mass and inertia {sc.articulation.mass_note}")
     for w in sc.warnings:
         print(f"warning: {w}", file=sys.stderr)
     return 0

@@ -209,12 +209,14 @@ class Visibility:
         hit = self._scene.run(origins, directions, query="OCCLUDED") if self._scene else np.full(len(origins), -1, np.int32)
         for (scene, origin), pose in zip(self._parts, self._poses):
             if pose is None:
-                o, d = (origins + (self.origin - origin)).astype(np.float32), directions
+                o, d = origins + (self.origin - origin).astype(np.float32), directions
             else:
-                # Row vectors: x @ R is R^T x, the ray carried back to the part as meshed.
+                # Row vectors: x @ R is R^T x, the ray carried back to the part as meshed. In
+                # float32 (the precision of the origins already) it is 4x faster than in float64.
                 rotation, point = pose
-                o = ((origins + (self.origin - point)) @ rotation + (point - origin)).astype(np.float32)
-                d = (directions @ rotation).astype(np.float32)
+                r32 = rotation.astype(np.float32)
+                o = origins @ r32 + ((self.origin - point) @ rotation + (point - origin)).astype(np.float32)
+                d = directions @ r32
             np.maximum(hit, scene.run(o, d, query="OCCLUDED"), out=hit)
         return hit
 

@@ -109,7 +109,7 @@ def main() -> None:
     sun = steps.cases.sun
     t_rays_rigid, t_rays_posed = best([lambda: [sc_rigid.visibility.lit(sun[i]) for i in range(len(sun))],
                                        lambda: [posed.visibility.lit(sun[i]) for i in range(len(sun))]], args.repeat)
-    print(f"{f'  moving the arrays, {len(angles)} angles':<40}{t_pose[0]:>8.2f} s ({1e3 * t_pose[0] / len(angles):.2f} ms per angle)")
+    print(f"{f'  moving the arrays, {len(angles)} angles':<40}{t_pose[0]:>8.2f} s ({1e3 * t_pose[0] / len(angles):.2f} ms per angle, {1e3 * t_pose[1] / len(angles):.2f} ms CPU)")
     print(line(f"  Sun rays alone, {len(sun)} steps", t_rays_rigid, t_rays_posed) + "  (+ the moving parts' scene)")
 
     sweep = attitude.angle_grid(attitude.parse_range("-180:170:10", "--aoa"), attitude.parse_range("-60:60:30", "--aos"))
