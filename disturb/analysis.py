@@ -29,6 +29,8 @@ from .visibility import single_threaded_blas
 MODELS = ("aero", "srp", "albedo", "earth_ir", "gravity_gradient")
 # Element-direction pairs per batch: bounds the (m, n, 3) lit-centroid arrays to ~100 MB.
 BATCH_ELEMENTS = 4_000_000
+# Projected areas below this fraction of the surface are round-off of an edge-on view.
+EDGE_ON = 1e-9
 
 
 @dataclass
@@ -65,7 +67,7 @@ class Result:
         Each enabled model's force and torque about the centre of mass, batched (m, ...).
     reference_area : (m,) float
         Area of the coefficients, m^2 (configured, else projected area along the flow,
-        else along the Sun).
+        else along the Sun; NaN where there is none, e.g. a plate edge-on).
     reference_length : float
         Length of the moment coefficients, m.
     projected_area : dict of (m,) float
@@ -80,6 +82,8 @@ class Result:
         `evaluate(..., keep_elements=True)`.
     lit_fraction : dict of (m, n) float
         Lit fraction of every element towards the flow ("flow") and the Sun ("sun"), with `keep_elements`.
+    reference_area_source : str
+        Where `reference_area` comes from (see `reference_area`).
     hinge_angles : dict of (m,) float
         Angle of each hinge (by its group's name) in each case, degrees; empty without hinges.
     """
@@ -93,6 +97,7 @@ class Result:
     warnings: list[str] = field(default_factory=list)
     elements: dict[str, ElementLoads] = field(default_factory=dict)
     lit_fraction: dict[str, np.ndarray] = field(default_factory=dict)
+    reference_area_source: str = "spacecraft.reference_area"
     hinge_angles: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
@@ -112,13 +117,60 @@ class Result:
             "by_model": {k: {"force": v.force[i].tolist(), "torque": v.torque[i].tolist()} for k, v in self.by_model.items()},
             # Undefined coefficients (aero in a vacuum: q = 0) are null, not NaN, in JSON.
             "coefficients": {k: float(v[i]) if np.isfinite(v[i]) else None for k, v in self.coefficients.items()},
-            "reference_area": float(self.reference_area[i]),
+            "reference_area": float(self.reference_area[i]) if np.isfinite(self.reference_area[i]) else None,
+            "reference_area_source": self.reference_area_source,
             "reference_length": self.reference_length,
             "projected_area": {k: float(v[i]) for k, v in self.projected_area.items()},
             "by_panel": t.by_panel((i,)),
             "directions": {"flow": self.cases.flow[i].tolist(), "sun": self.cases.sun[i].tolist(), "nadir": self.cases.nadir[i].tolist()},
             **({"hinge_angles": {k: float(v[i]) for k, v in self.hinge_angles.items()}} if self.hinge_angles else {}),
         }
+
+
+def reference_area(sc: Spacecraft, projected: dict[str, np.ndarray], m: int) -> tuple[np.ndarray, str]:
+    """The (m,) reference area of the coefficients and where it comes from.
+
+    The configured `spacecraft.reference_area`, else the projected area along the flow, else
+    towards the Sun. A projected area of round-off size (a plate edge-on: 1e-17 m^2) is no
+    area: it is NaN there, so the coefficients are undefined (NaN, null in JSON) instead of 1e15.
+    """
+    if sc.reference_area:
+        return np.full(m, float(sc.reference_area)), "spacecraft.reference_area"
+    for key, source in (("flow", "projected area along the flow"), ("sun", "projected area towards the Sun")):
+        if key in projected:
+            area = projected[key]
+            return np.where(area > EDGE_ON * sc.surface.areas.sum(), area, np.nan), source
+    return np.full(m, np.nan), "none (no aero or SRP model)"
+
+
+def coefficient_values(by_model: dict, flow: np.ndarray, sun: np.ndarray, q, p_s, area, length: float) -> dict[str, np.ndarray]:
+    """CD, CL (3.169, 3.176), Cmx, Cmy, Cmz of the aero loads and CR (4.33) of the SRP loads.
+
+    Parameters
+    ----------
+    by_model : dict
+        Model name -> object with `force` and `torque` arrays (..., 3); "aero" and "srp" are used.
+    flow, sun : (..., 3)
+        Unit source directions (the flow moves along -flow, photons along -sun).
+    q, p_s, area : broadcast against (...)
+        Dynamic pressure (Pa), solar pressure (Pa), reference area (m^2).
+    length : float
+        Reference length of the moment coefficients, m.
+
+    NaN where a scale is zero (aero in a vacuum) or the reference area is undefined.
+    """
+    out: dict[str, np.ndarray] = {}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if "aero" in by_model:
+            f, t, u = by_model["aero"].force, by_model["aero"].torque, -np.asarray(flow)
+            scale = np.asarray(q * area, dtype=float)
+            out["CD"] = np.einsum("...k,...k->...", f, u) / scale
+            out["CL"] = np.linalg.norm(np.cross(f, u), axis=-1) / scale
+            for k, axis in enumerate("xyz"):
+                out[f"Cm{axis}"] = t[..., k] / (scale * length)
+        if "srp" in by_model:
+            out["CR"] = np.einsum("...k,...k->...", by_model["srp"].force, -np.asarray(sun)) / np.asarray(p_s * area, dtype=float)
+    return out
 
 
 def enabled_models(config: Config) -> list[str]:
@@ -163,26 +215,15 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
     }
     lit_fraction = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
 
-    ref = np.full(len(cases), sc.reference_area) if sc.reference_area else area.get("flow", area.get("sun"))
-    coefficients = {}
-    if "aero" in by_model:
-        q = env.stream.dynamic_pressure
-        u = -cases.flow
-        f, t = by_model["aero"].force, by_model["aero"].torque
-        with np.errstate(divide="ignore", invalid="ignore"):
-            coefficients["CD"] = np.einsum("mk,mk->m", f, u) / (q * ref)
-            coefficients["CL"] = np.linalg.norm(np.cross(f, u), axis=1) / (q * ref)
-            for k, axis in enumerate("xyz"):
-                coefficients[f"Cm{axis}"] = t[:, k] / (q * ref * sc.length)
-    if "srp" in by_model:
-        # (4.33) with the sunlight pressure of (4.4)-(4.5), eclipse not applied: in the
-        # penumbra CR carries the visible share of the Sun, in the umbra it is ~0.
-        p_s = env.sunlight_flux / SPEED_OF_LIGHT
-        with np.errstate(divide="ignore", invalid="ignore"):
-            coefficients["CR"] = np.einsum("mk,mk->m", by_model["srp"].force, -cases.sun) / (p_s * ref)
+    ref, ref_source = reference_area(sc, area, len(cases))
+    q = env.stream.dynamic_pressure
+    # (4.33) with the sunlight pressure of (4.4)-(4.5), eclipse not applied: in the
+    # penumbra CR carries the visible share of the Sun, in the umbra it is ~0.
+    p_s = env.sunlight_flux / SPEED_OF_LIGHT
+    coefficients = coefficient_values(by_model, cases.flow, cases.sun, q, p_s, ref, sc.length)
     if progress:
         progress(len(cases))
-    return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction)
+    return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, ref_source)
 
 
 def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models, gas_surface, keep, progress) -> Result:
@@ -229,9 +270,9 @@ def _merge(results: list[Result], index: list[np.ndarray], cases: Cases) -> Resu
     }
     pick = lambda name: {k: join([getattr(r, name)[k] for r in results]) for k in getattr(first, name)}
     elements = {k: ElementLoads(join([r.elements[k].force for r in results]), join([r.elements[k].moment for r in results])) for k in first.elements}
-    ref = None if first.reference_area is None else join([r.reference_area for r in results])  # None: no flow or Sun area
+    ref = join([r.reference_area for r in results])
     return Result(by_model, ref, first.reference_length, pick("projected_area"),
-                  pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"))
+                  pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"), first.reference_area_source)
 
 
 def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str], gas_surface: str, keep: bool):

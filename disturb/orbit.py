@@ -28,7 +28,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from disturb.errors import DisturbError
+from .errors import DisturbError
+from .vectors import unit
 
 MU_EARTH = 3.986004418e14
 """Earth's gravitational parameter, m^3/s^2 (EGM96/WGS84)."""
@@ -54,13 +55,6 @@ def _vectors(x: ArrayLike, name: str) -> NDArray[np.float64]:
     if not np.all(np.isfinite(a)):
         raise DisturbError(f"{name}: expected finite values")
     return a
-
-
-def _unit(a: NDArray[np.float64], name: str) -> NDArray[np.float64]:
-    n = np.linalg.norm(a, axis=-1, keepdims=True)
-    if np.any(n == 0.0):
-        raise DisturbError(f"{name}: expected non-zero vectors")
-    return a / n
 
 
 # --------------------------------------------------------------------------- rotations
@@ -289,7 +283,7 @@ def orbital_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     ``y^o`` orbit normal, along the angular momentum ``r x v``; ``z^o = x^o x y^o``, which
     points against the along-track direction (``-v`` for a circular orbit).
 
-    This is the frame the seed's text defines and PHYSICS.md adopts. The seed's matrix
+    This is the frame the seed's text defines and docs/theory.md adopts. The seed's matrix
     (1.12), ``R^z(argp + nu) R^x(i) R^z(raan)``, instead puts the normal on z (axes radial,
     transverse, normal, as its remark that the frame turns about z^o once per orbit); the
     two are related by ``orbital_frame = rot_x(pi/2) @ (1.12)``.
@@ -306,8 +300,8 @@ def orbital_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     """
     r = _vectors(r, "r")
     v = _vectors(v, "v")
-    x = _unit(r, "r")
-    y = _unit(np.cross(r, v), "r x v (angular momentum)")
+    x = unit(r, "r")
+    y = unit(np.cross(r, v), "r x v (angular momentum)")
     return np.stack([x, y, np.cross(x, y)], axis=-2)
 
 
@@ -329,8 +323,8 @@ def lvlh_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     """
     r = _vectors(r, "r")
     v = _vectors(v, "v")
-    z = -_unit(r, "r")
-    y = -_unit(np.cross(r, v), "r x v (angular momentum)")
+    z = -unit(r, "r")
+    y = -unit(np.cross(r, v), "r x v (angular momentum)")
     return np.stack([np.cross(y, z), y, z], axis=-2)
 
 
@@ -343,7 +337,12 @@ def altitude(r: ArrayLike) -> Float:
 
 
 def geodetic_altitude(r: ArrayLike) -> Float:
-    """Height (m) above the WGS84 ellipsoid, Heikkinen's closed form (exact, no iteration).
+    """Height (m) above the WGS84 ellipsoid of Earth-centred positions `r` (m); see `geodetic`."""
+    return geodetic(r)[0]
+
+
+def geodetic(r: ArrayLike) -> tuple[Float, Float]:
+    """Height (m) above the WGS84 ellipsoid and geodetic latitude (degrees), Heikkinen's closed form (exact, no iteration).
 
     Parameters
     ----------
@@ -353,8 +352,10 @@ def geodetic_altitude(r: ArrayLike) -> Float:
 
     Returns
     -------
-    ndarray or float, m
+    height : ndarray or float, m
         Ellipsoidal height; valid everywhere except within about 43 km of the Earth's centre.
+    latitude : ndarray or float, degrees
+        Geodetic latitude (the ellipsoid normal's), what NRLMSIS expects.
     """
     r = _vectors(r, "r")
     a = R_EARTH
@@ -374,7 +375,9 @@ def geodetic_altitude(r: ArrayLike) -> Float:
     )
     u = np.hypot(p - e2 * r0, z)
     w = np.sqrt((p - e2 * r0) ** 2 + (1.0 - e2) * z**2)
-    return u * (1.0 - b**2 / (a * w))
+    z0 = b**2 * z / (a * w)
+    latitude = np.degrees(np.arctan2(z + (a**2 - b**2) / b**2 * z0, p))
+    return u * (1.0 - b**2 / (a * w)), latitude
 
 
 def relative_velocity(r: ArrayLike, v: ArrayLike, omega: float = OMEGA_EARTH) -> NDArray[np.float64]:
@@ -391,7 +394,7 @@ def relative_velocity(r: ArrayLike, v: ArrayLike, omega: float = OMEGA_EARTH) ->
     -------
     ndarray, shape (..., 3), m/s
         ECI components of the velocity of the spacecraft relative to the local air; its
-        direction is the aerodynamic source direction ``d`` (PHYSICS.md section 1).
+        direction is the aerodynamic source direction ``d`` (docs/theory.md, Frames and conventions).
     """
     r = _vectors(r, "r")
     v = _vectors(v, "v")
