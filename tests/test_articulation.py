@@ -8,7 +8,6 @@ import shutil
 
 import numpy as np
 import pytest
-import xarray as xr
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
