@@ -30,7 +30,8 @@ from .spacecraft import Spacecraft, build_spacecraft
 SELECTION_KEYS = ("normal", "within_deg", "box")
 PLACEHOLDER = {"float": "<number>", "int": "<whole number>", "str": '"<text>"',
                "vec3": "[<x>, <y>, <z>]", "mat3": "[[<xx>, <xy>, <xz>], [<yx>, <yy>, <yz>], [<zx>, <zy>, <zz>]]",
-               "composition": "{basis = \"mass\", O = <fraction>, N2 = <fraction>}"}
+               "composition": "{basis = \"mass\", O = <fraction>, N2 = <fraction>}",
+               "table": '{axis = [<x>, <y>, <z>], point = [<x>, <y>, <z>], angle = <degrees>}'}
 NOTE_COLUMN = 44
 
 

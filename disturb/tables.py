@@ -66,7 +66,7 @@ import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
 from scipy.sparse.linalg import spsolve
 
-from . import __version__, attitude, table_files
+from . import __version__, articulation, attitude, table_files
 from .analysis import BATCH_ELEMENTS, Cases, coefficient_values, enabled_models, evaluate
 from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
@@ -168,6 +168,8 @@ def files_digest(files: dict[str, bytes]) -> str:
 def _spacecraft_key(data: dict, digest: str) -> str:
     relevant = {k: data[k] for k in ("spacecraft", "materials", "groups", "visibility")}
     relevant["spacecraft"] = {**relevant["spacecraft"], "mesh": digest}
+    # A hinge angle axis moves parts of one spacecraft rather than making new ones.
+    relevant["groups"] = articulation.geometry_key(relevant["groups"])
     return hashlib.sha256(json.dumps(relevant, sort_keys=True).encode()).hexdigest()
 
 
@@ -202,11 +204,12 @@ def cached_spacecraft(config: Config, digest: str) -> Spacecraft:
 def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, sun: np.ndarray, nadir: np.ndarray) -> dict[str, np.ndarray]:
     """Evaluate one chunk of attitudes: the task a local loop or a Dask worker runs.
 
-    Returns per-attitude arrays: `force_<model>`, `torque_<model>` (m, 3) and
-    `projected_area_<source>` (m,); the coefficients are made from them for the whole table.
+    Returns per-attitude arrays: `force_<model>`, `torque_<model>` (m, 3),
+    `projected_area_<source>` and `hinge_angle_<group>` (m,); the coefficients are made from
+    them for the whole table.
     """
     config = _materialise(source, data, Path(path) if path else None)
-    sc = cached_spacecraft(config, source.digest)
+    sc = articulation.with_angles(cached_spacecraft(config, source.digest), config)
     env = from_config(config)
     result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"])
     out: dict[str, np.ndarray] = {}
@@ -215,6 +218,8 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
         out[f"torque_{name}"] = loads.torque
     for name, area in result.projected_area.items():
         out[f"projected_area_{name}"] = area
+    for name, angles in result.hinge_angles.items():
+        out[f"hinge_angle_{name}"] = angles
     return out
 
 
@@ -305,6 +310,7 @@ def build_table(
             raise DisturbError(f"environment axis {key}: clashes with a sweep axis")
         if key.startswith("models."):
             raise DisturbError(f"environment axis {key}: the models cannot vary within one table")
+        articulation.check_axis(config, key)
     jobs = [
         from_dict(apply_overrides(config.data, [f"{k}={_toml(v)}" for k, v in zip(axes, combo)]), config.path)
         for combo in itertools.product(*axes.values())
@@ -440,7 +446,7 @@ def _run_on_cluster(client, source: Source, jobs: list[Config], todo, chunk: int
 def _assemble(sweep, axes, envs, tasks, results, m, flow, sun, nadir, sc) -> xr.Dataset:
     env_dims = tuple(axes)
     env_shape = tuple(len(v) for v in axes.values())
-    names = [n for n in results[tasks[0]] if n.startswith(("force_", "torque_", "projected_area_"))]
+    names = [n for n in results[tasks[0]] if n.startswith(("force_", "torque_", "projected_area_", "hinge_angle_"))]
     data_vars: dict[str, xr.Variable] = {}
     for name in names:
         trailing = results[tasks[0]][name].shape[1:]
@@ -539,6 +545,8 @@ def _variable_attrs(name: str, model: str | None = None, scale: str | None = Non
         return {"units": "m2", "long_name": f"area seen from the {name[15:]} direction, hidden parts excluded"}
     if name == "reference_area":
         return {"units": "m2", "long_name": "reference area of the coefficients"}
+    if name.startswith("hinge_angle_"):
+        return {"units": "deg", "long_name": f"angle of the hinge of group {name[12:]}, right hand about its axis, 0 = as meshed"}
     return {"units": "1", "long_name": f"coefficient {name}"}
 
 
