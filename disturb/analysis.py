@@ -18,7 +18,7 @@ import numpy as np
 
 from . import articulation
 from .config import Config
-from .environment import SPEED_OF_LIGHT, Environment
+from .environment import Environment
 from .errors import DisturbError
 from .loads import ElementLoads, Loads, SurfaceLoads, zero
 from .models import aero, earth, radiation
@@ -220,7 +220,7 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
     q = env.stream.dynamic_pressure
     # (4.33) with the sunlight pressure of (4.4)-(4.5), eclipse not applied: in the
     # penumbra CR carries the visible share of the Sun, in the umbra it is ~0.
-    p_s = env.sunlight_flux / SPEED_OF_LIGHT
+    p_s = env.unobstructed_solar_pressure
     coefficients = coefficient_values(by_model, cases.flow, cases.sun, q, p_s, ref, sc.length)
     if progress:
         progress(len(cases))
@@ -304,7 +304,7 @@ def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str],
         if keep:
             fractions["sun"] = sun.fraction
         add("srp", radiation.surface_loads(
-            s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, env.solar_pressure * env.visible_sun(cases.nadir, cases.sun),
+            s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, env.eclipsed_solar_pressure * env.visible_sun(cases.nadir, cases.sun),
         ))
     if "albedo" in models or "earth_ir" in models:
         for name, (loads, kept) in earth.loads(sc, env, cases.nadir, cases.sun, models, keep).items():

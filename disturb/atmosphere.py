@@ -12,8 +12,9 @@ Three density models, all returning an :class:`AtmosphereState`:
 ``nrlmsis``
     NRLMSIS 2.x through ``pymsis``, driven by explicitly given F10.7, F10.7a and Ap.
 
-On top of a state, :func:`flow_parameters` gives the vehicle-dependent numbers
-(Mach, Knudsen, Reynolds, molecular speed ratio, flow regime).
+On top of a state, :func:`disturb.flow.flow_parameters` gives the vehicle-dependent
+numbers (Mach, Knudsen, Reynolds, molecular speed ratio, flow regime), and
+:func:`disturb.plots.plot_profile` draws a profile.
 
 Units are SI throughout; molar masses are in kg/kmol (numerically g/mol), as in
 the seed's Table 1.
@@ -40,24 +41,19 @@ orbital drag in a given epoch use ``nrlmsis``.
 
 from __future__ import annotations
 
-import datetime as _dt
-import os
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .arrays import positive, scalarise
+from .constants import AVOGADRO, BOLTZMANN, EARTH_MEAN_RADIUS, STANDARD_GRAVITY, UNIVERSAL_GAS_CONSTANT
 from .errors import DisturbError
-from .files import atomic_path
+from .flow import mean_free_path
 
 __all__ = [
-    "AVOGADRO",
-    "BOLTZMANN",
-    "EARTH_RADIUS_M",
-    "G0",
     "GAMMA",
     "LAYER_BASE_M",
     "LAYER_LAPSE_K_PER_M",
@@ -67,49 +63,32 @@ __all__ = [
     "M0",
     "MODELS",
     "R0",
-    "R_UNIVERSAL",
+    "SPACE_WEATHER",
     "TABLE_GAS_CONSTANT",
     "AtmosphereState",
-    "FlowParameters",
     "atmosphere",
+    "check_space_weather",
     "exponential_atmosphere",
     "exponential_density",
     "fit_exponential",
-    "flow_parameters",
     "layer_base_pressures",
     "nrlmsis",
-    "plot_profile",
     "standard_atmosphere",
+    "validate_altitude",
 ]
 
 # ---------------------------------------------------------------------------
-# Constants (seed 000; kept at the seed's values so results can be checked
-# against its equations digit by digit)
+# Model parameters (seed 000; kept at the seed's values so results can be
+# checked against its equations digit by digit; physical constants in constants.py)
 # ---------------------------------------------------------------------------
-G0: float = 9.80665
-"""Standard gravity at sea level [m/s^2]."""
-EARTH_RADIUS_M: float = 6371.0e3
-"""Mean Earth radius r0 used by the gravity law (20)-(21) [m]."""
-BETA: float = 2.0 / EARTH_RADIUS_M
+BETA: float = 2.0 / EARTH_MEAN_RADIUS
 """Linear gravity-decay coefficient beta = 2/r0 of eq. (21) [1/m]."""
-R_UNIVERSAL: float = 8314.32
-"""Universal gas constant [J/(kmol K)]."""
 M0: float = 28.9644
 """Sea-level molar mass of air [kg/kmol]."""
-R0: float = R_UNIVERSAL / M0
+R0: float = UNIVERSAL_GAS_CONSTANT / M0
 """Gas constant paired with the molecular-scale temperature [J/(kg K)]."""
 GAMMA: float = 1.4
 """Ratio of specific heats."""
-AVOGADRO: float = 6.0220978e23
-"""Avogadro's number as given in the seed (eq. 45) [1/mol]."""
-BOLTZMANN: float = R_UNIVERSAL / (1000.0 * AVOGADRO)
-"""Boltzmann constant derived from the seed's R and N_a [J/K].
-
-It differs from CODATA (1.380649e-23) by 2e-5; deriving it keeps ``p = n k T``
-and ``p = rho R T`` identical, so the speed ratio ``v sqrt(m/(2kT))`` equals
-``v/sqrt(2 R0 T_M)`` to rounding."""
-COLLISION_DIAMETER_M: float = 3.65e-10
-"""Effective collision diameter of an air molecule (eq. 45) [m]."""
 SEA_LEVEL_PRESSURE_PA: float = 101325.0
 SUTHERLAND_BETA: float = 1.458e-6
 SUTHERLAND_S_K: float = 110.4
@@ -119,10 +98,6 @@ MAX_ALTITUDE_M: float = 2000.0e3
 The seed's USSA 1962 layers were defined to 2000 km.  Its linearised gravity
 ``g0 (1 - 2h/r0)`` is 8 % low at 1000 km and 36 % low at 2000 km and reaches
 zero at r0/2 = 3186 km, beyond which eq. (38) would make pressure grow."""
-
-# Knudsen-number limits of the flow regimes, item (f) of section 3.2.
-KNUDSEN_FREE_MOLECULAR: float = 10.0
-KNUDSEN_CONTINUUM: float = 0.01
 
 # ---------------------------------------------------------------------------
 # Table 1 of seed 000.  T is the molecular-scale temperature T_M.
@@ -227,42 +202,13 @@ class AtmosphereState:
     @property
     def gas_constant(self) -> NDArray[np.float64]:
         """Specific gas constant of the local mixture ``8314.32/M`` [J/(kg K)]."""
-        return R_UNIVERSAL / self.molar_mass
-
-
-@dataclass(frozen=True)
-class FlowParameters:
-    """Vehicle-dependent flow numbers for one state, speed and length.
-
-    Attributes
-    ----------
-    mach : ndarray
-        ``v / a_inf``.
-    knudsen : ndarray
-        ``lambda / l_c``.
-    reynolds : ndarray
-        ``rho v l_c / mu``.
-    speed_ratio : ndarray
-        Molecular speed ratio ``s = v sqrt(m/(2 k T))`` (seed 001, eq. 3.76),
-        identically ``v / sqrt(2 R0 T_M)``.
-    dynamic_pressure : ndarray
-        ``rho v^2 / 2`` [Pa].
-    regime : str or ndarray of str
-        ``"free-molecular"`` (Kn >= 10), ``"continuum"`` (Kn <= 0.01) or ``"transition"``.
-    """
-
-    mach: NDArray[np.float64]
-    knudsen: NDArray[np.float64]
-    reynolds: NDArray[np.float64]
-    speed_ratio: NDArray[np.float64]
-    dynamic_pressure: NDArray[np.float64]
-    regime: Any
+        return UNIVERSAL_GAS_CONSTANT / self.molar_mass
 
 
 # ---------------------------------------------------------------------------
 # Helpers
 # ---------------------------------------------------------------------------
-def _validate_altitude(altitude_m: ArrayLike) -> NDArray[np.float64]:
+def validate_altitude(altitude_m: ArrayLike) -> NDArray[np.float64]:
     """Return altitudes as a float array, or raise naming ``altitude``."""
     try:
         h = np.asarray(altitude_m, dtype=float)
@@ -277,25 +223,6 @@ def _validate_altitude(altitude_m: ArrayLike) -> NDArray[np.float64]:
             f"altitude must be finite and within [0, {MAX_ALTITUDE_M:.0f}] m, got {float(first):g} m"
         )
     return h
-
-
-def _positive(value: ArrayLike, name: str, unit: str) -> NDArray[np.float64]:
-    """Return ``value`` as a float array, or raise naming ``name`` if not finite and > 0."""
-    try:
-        x = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise DisturbError(f"{name} must be a positive number in {unit}, got {value!r}") from None
-    bad = ~np.isfinite(x) | (x <= 0.0)
-    if np.any(bad):
-        raise DisturbError(
-            f"{name} must be finite and > 0 {unit}, got {float(x[bad].flat[0]):g}"
-        )
-    return x
-
-
-def _scalarise(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Turn 0-d arrays into NumPy scalars so scalar input gives scalar output."""
-    return x[()] if np.ndim(x) == 0 else x
 
 
 def _log_pressure_ratio(
@@ -315,9 +242,9 @@ def _log_pressure_ratio(
     # Dummy lapse rate in isothermal layers keeps (34) free of division by
     # zero; np.where then picks (38) there.
     a_safe = np.where(isothermal, 1.0, a)
-    k = G0 / (r * a_safe)
+    k = STANDARD_GRAVITY / (r * a_safe)
     gradient = -k * (1.0 + BETA * (t_i / a_safe - h_i)) * np.log1p(a_safe * dh / t_i) + k * BETA * dh
-    isotherm = -(G0 / (r * t_i)) * dh * (1.0 - 0.5 * BETA * (h + h_i))
+    isotherm = -(STANDARD_GRAVITY / (r * t_i)) * dh * (1.0 - 0.5 * BETA * (h + h_i))
     return np.where(isothermal, isotherm, gradient)
 
 
@@ -394,21 +321,17 @@ def _build_state(
     model: str,
 ) -> AtmosphereState:
     """Derive the aerothermal quantities (section 3.2 of seed 000) from p, rho, T, M."""
-    r = R_UNIVERSAL / molar_mass
+    r = UNIVERSAL_GAS_CONSTANT / molar_mass
     t_m = temperature * M0 / molar_mass
     speed_of_sound = np.sqrt(GAMMA * r * temperature)
     # Transport properties depend on the gas's real (kinetic) temperature.
     viscosity = SUTHERLAND_BETA * temperature**1.5 / (temperature + SUTHERLAND_S_K)
     c_p = r * GAMMA / (GAMMA - 1.0)
     prandtl = viscosity * c_p / _thermal_conductivity(temperature)
-    # Eq. (45) wants the molar mass in kg/mol.
-    mean_free_path = (molar_mass / 1000.0) / (
-        np.sqrt(2.0) * np.pi * COLLISION_DIAMETER_M**2 * density * AVOGADRO
-    )
     fields = [h, pressure, density, temperature, t_m, molar_mass, speed_of_sound,
-              viscosity, prandtl, mean_free_path]
+              viscosity, prandtl, mean_free_path(density, molar_mass)]
     shape = np.shape(h)
-    fields = [_scalarise(np.broadcast_to(np.asarray(f, dtype=float), shape).copy()) for f in fields]
+    fields = [scalarise(np.broadcast_to(np.asarray(f, dtype=float), shape).copy()) for f in fields]
     return AtmosphereState(*fields, model=model)
 
 
@@ -451,7 +374,7 @@ def standard_atmosphere(altitude_m: ArrayLike) -> AtmosphereState:
     per geopotential kilometre but applied per geometric one); pressure is
     continuous there, density jumps by the same 0.4-0.5 %.
     """
-    h = _validate_altitude(altitude_m)
+    h = validate_altitude(altitude_m)
     p, t_m, rho = _seed_profile(h)
     m = _seed_molar_mass(h)
     return _build_state(h, p, rho, t_m * m / M0, m, model="seed")
@@ -482,10 +405,10 @@ def exponential_density(
     ValueError
         For a bad altitude, or ``rho0``/``scale_height`` not finite and positive.
     """
-    h = _validate_altitude(altitude_m)
-    rho0 = float(_positive(rho0, "rho0", "kg/m^3"))
-    scale_height = float(_positive(scale_height, "scale_height", "m"))
-    return _scalarise(rho0 * np.exp(-h / scale_height))
+    h = validate_altitude(altitude_m)
+    rho0 = float(positive(rho0, "rho0", "kg/m^3"))
+    scale_height = float(positive(scale_height, "scale_height", "m"))
+    return scalarise(rho0 * np.exp(-h / scale_height))
 
 
 def exponential_atmosphere(
@@ -515,7 +438,7 @@ def exponential_atmosphere(
     """
     rho = np.asarray(exponential_density(altitude_m, rho0, scale_height))
     h = np.asarray(altitude_m, dtype=float)
-    t = np.full(h.shape, G0 * float(scale_height) / R0)
+    t = np.full(h.shape, STANDARD_GRAVITY * float(scale_height) / R0)
     m = np.full(h.shape, M0)
     return _build_state(h, rho * R0 * t, rho, t, m, model="exponential")
 
@@ -553,7 +476,7 @@ def fit_exponential(
     ValueError
         For a bad range, ``n < 2``, or a non-positive density sample.
     """
-    lo, hi = _validate_altitude([h_min, h_max])
+    lo, hi = validate_altitude([h_min, h_max])
     if not lo < hi:
         raise DisturbError(f"h_min must be below h_max, got h_min={lo!r} m, h_max={hi!r} m")
     if int(n) != n or n < 2:
@@ -591,6 +514,25 @@ def _to_datetime64(date: Any) -> NDArray[np.datetime64]:
     from .orbit import utc_datetime64
 
     return utc_datetime64(date, "ms")
+
+
+SPACE_WEATHER: tuple[str, ...] = ("f107", "f107a", "ap")
+"""The NRLMSIS indices that have no default: F10.7 of the previous day, its 81-day mean, Ap."""
+
+
+def check_space_weather(given: dict[str, Any], needed_by: str, prefix: str = "") -> None:
+    """Raise unless every index of :data:`SPACE_WEATHER` in ``given`` is set (not None).
+
+    The one check of the NRLMSIS indices, for the model, the configuration and the CLI:
+    the error names ``needed_by`` (``"nrlmsis"``, a key, a flag) and each missing index as
+    the caller spells it, ``prefix + name`` (``"environment.f107"``, ``"--f107"``).
+    """
+    missing = [prefix + name for name in SPACE_WEATHER if given.get(name) is None]
+    if missing:
+        raise DisturbError(
+            f"{needed_by}: missing {', '.join(missing)}: F10.7, F10.7a and Ap must be given explicitly "
+            "(they have no defaults, and disturb never downloads space-weather files)"
+        )
 
 
 def nrlmsis(
@@ -643,24 +585,19 @@ def nrlmsis(
         If any of F10.7, F10.7a, Ap, date, latitude or longitude is missing,
         or an input is out of range.
     """
-    missing = [name for name, value in (("f107", f107), ("f107a", f107a), ("ap", ap)) if value is None]
-    if missing:
-        raise DisturbError(
-            f"nrlmsis needs {', '.join(missing)} given explicitly (F10.7, F10.7a and Ap have no "
-            "defaults; pymsis would otherwise download space-weather files)"
-        )
+    check_space_weather({"f107": f107, "f107a": f107a, "ap": ap}, "nrlmsis")
     for name, value in (("date", date), ("latitude_deg", latitude_deg), ("longitude_deg", longitude_deg)):
         if value is None:
             raise DisturbError(f"nrlmsis needs {name} given explicitly")
-    h = _validate_altitude(altitude_m)
+    h = validate_altitude(altitude_m)
     lat = np.asarray(latitude_deg, dtype=float)
     lon = np.asarray(longitude_deg, dtype=float)
     if np.any(~np.isfinite(lat) | (np.abs(lat) > 90.0)):
         raise DisturbError("latitude_deg must be finite and within [-90, 90] deg")
     if np.any(~np.isfinite(lon)):
         raise DisturbError("longitude_deg must be finite")
-    f107 = _positive(f107, "f107", "sfu")
-    f107a = _positive(f107a, "f107a", "sfu")
+    f107 = positive(f107, "f107", "sfu")
+    f107a = positive(f107a, "f107a", "sfu")
     ap_arr = np.asarray(ap, dtype=float)
     if np.any(~np.isfinite(ap_arr) | (ap_arr < 0.0)):
         raise DisturbError("ap must be finite and >= 0")
@@ -695,7 +632,7 @@ def nrlmsis(
         molar_mass.reshape(shape), model="nrlmsis",
     )
     # MSIS gives NaN for a species it does not model at that height: none of it there.
-    species = {name: _scalarise(np.nan_to_num(out[:, column]).reshape(shape))
+    species = {name: scalarise(np.nan_to_num(out[:, column]).reshape(shape))
                for column, name in enumerate(SPECIES_MOLAR_MASS, start=1)}
     return replace(state, species_density=species)
 
@@ -739,127 +676,3 @@ def atmosphere(altitude_m: ArrayLike, model: str = "seed", **kwargs: Any) -> Atm
             f"model must be one of {', '.join(repr(k) for k in MODELS)}, got {model!r}"
         ) from None
     return func(altitude_m, **kwargs)
-
-
-def flow_parameters(state: AtmosphereState, speed: ArrayLike, length: ArrayLike) -> FlowParameters:
-    """Mach, Knudsen and Reynolds numbers, speed ratio and regime for a vehicle.
-
-    Parameters
-    ----------
-    state : AtmosphereState
-        Free-stream state.
-    speed : float or array_like
-        Speed relative to the atmosphere [m/s], > 0; broadcasts with the state.
-    length : float or array_like
-        Characteristic length l_c [m], > 0.
-
-    Returns
-    -------
-    FlowParameters
-        ``regime`` is a str for scalar results, else an array of str.
-
-    Raises
-    ------
-    ValueError
-        If ``speed`` or ``length`` is not finite and positive.
-    """
-    v = _positive(speed, "speed", "m/s")
-    l_c = _positive(length, "length", "m")
-    mach = v / state.speed_of_sound
-    knudsen = state.mean_free_path / l_c
-    reynolds = state.density * v * l_c / state.viscosity
-    # Eq. (3.76) with the per-molecule mass and the kinetic temperature.
-    speed_ratio = v * np.sqrt(state.molecule_mass / (2.0 * BOLTZMANN * state.temperature))
-    dynamic_pressure = 0.5 * state.density * v**2
-    knudsen, mach, reynolds, speed_ratio, dynamic_pressure = np.broadcast_arrays(
-        knudsen, mach, reynolds, speed_ratio, dynamic_pressure
-    )
-    regime = np.where(
-        knudsen >= KNUDSEN_FREE_MOLECULAR,
-        "free-molecular",
-        np.where(knudsen <= KNUDSEN_CONTINUUM, "continuum", "transition"),
-    )
-    return FlowParameters(
-        mach=_scalarise(np.array(mach)),
-        knudsen=_scalarise(np.array(knudsen)),
-        reynolds=_scalarise(np.array(reynolds)),
-        speed_ratio=_scalarise(np.array(speed_ratio)),
-        dynamic_pressure=_scalarise(np.array(dynamic_pressure)),
-        regime=str(regime) if regime.ndim == 0 else regime,
-    )
-
-
-def plot_profile(
-    h_min_m: float = 0.0,
-    h_max_m: float = 200.0e3,
-    path: str | os.PathLike[str] = "atmosphere_profile.png",
-    model: str = "seed",
-    n: int = 500,
-    dpi: int = 110,
-    **model_kwargs: Any,
-) -> Path:
-    """Plot density, pressure and temperature versus altitude (Example 9.1).
-
-    Density and pressure are on logarithmic axes; the temperature panel shows
-    the kinetic and the molecular-scale temperature.  The PNG is written to a
-    temporary file in the target folder and moved into place, so a reader
-    never sees a half-written file.
-
-    Parameters
-    ----------
-    h_min_m, h_max_m : float, default 0 and 200 km
-        Altitude range [m].
-    path : str or PathLike
-        Output PNG path; its folder must exist.
-    model : str, default "seed"
-        Model name, as for :func:`atmosphere`.
-    n : int, default 500
-        Number of altitudes.
-    dpi : int, default 110
-        Resolution of the PNG.
-    **model_kwargs
-        Passed to the model (e.g. the NRLMSIS date and indices).
-
-    Returns
-    -------
-    pathlib.Path
-        The written file.
-    """
-    lo, hi = _validate_altitude([h_min_m, h_max_m])
-    if not lo < hi:
-        raise DisturbError(f"h_min_m must be below h_max_m, got {lo!r} m and {hi!r} m")
-    if int(n) != n or n < 2:
-        raise DisturbError(f"n must be an integer >= 2, got {n!r}")
-    target = Path(path)
-    if not target.parent.is_dir():
-        raise DisturbError(f"path folder does not exist: {target.parent}")
-    h = np.linspace(lo, hi, int(n))
-    state = atmosphere(h, model=model, **model_kwargs)
-
-    # Figure without pyplot: no global backend switch, safe in threads; PNG
-    # output goes through the Agg canvas.
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(11.0, 4.6), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax_rho, ax_p, ax_t = fig.subplots(1, 3, sharey=True)
-    km = h / 1e3
-    ax_rho.semilogx(state.density, km, color="tab:blue")
-    ax_rho.set_xlabel("density [kg/m$^3$]")
-    ax_rho.set_ylabel("geometric altitude [km]")
-    ax_p.semilogx(state.pressure, km, color="tab:red")
-    ax_p.set_xlabel("pressure [Pa]")
-    ax_t.plot(state.temperature, km, color="tab:green", label="kinetic $T$")
-    ax_t.plot(state.molecular_temperature, km, color="tab:orange", ls="--",
-              label="molecular-scale $T_M$")
-    ax_t.set_xlabel("temperature [K]")
-    ax_t.legend(loc="best", fontsize="small")
-    for ax in (ax_rho, ax_p, ax_t):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.set_ylim(km[0], km[-1])
-    fig.suptitle(f"Atmosphere profile ({model} model), {km[0]:g}-{km[-1]:g} km")
-
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
-    return target

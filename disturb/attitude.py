@@ -20,6 +20,10 @@ Sweeps (`Sweep`) are sets of attitudes on named axes, for lookup tables:
   about the body y axis), each stored as its aoa/aos so the attitude is `from_angles`.
 - `euler_grid`: grids of three Euler angles about an explicit scipy sequence.
 - `read_quaternions`: a CSV of scalar-first unit quaternions.
+
+The command line's attitude flags, as plain values (the text of each flag, or None), become
+attitudes here: `one_attitude` (--aoa/--aos, --quat, --euler), `case_directions` (with
+--sun), `view_grid` (`disturb view`) and `sweep_from_flags` (`disturb sweep`).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import DisturbError
+from .vectors import parse_direction, parse_vector, unit
 
 
 def from_angles(aoa_deg: np.ndarray | float, aos_deg: np.ndarray | float) -> np.ndarray:
@@ -252,3 +257,87 @@ def read_quaternions(path: str | Path) -> Sweep:
     q = read_quaternion_csv(path)
     coords = {f"q{c}": (("attitude",), q[:, k]) for k, c in enumerate("wxyz")}
     return Sweep("quaternions", ("attitude",), coords, from_quaternion(q), {"quaternion_file": str(path)})
+
+
+# --- the command line's attitude flags ----------------------------------------------------
+
+SWEEP_FLAGS = ("aoa", "aos", "sphere", "fibonacci", "euler", "quat_csv")
+"""The flags of `disturb sweep` that give its attitudes (one kind of them)."""
+
+
+def parse_quaternion(text: str, flag: str = "--quat") -> np.ndarray:
+    """The DCM (3, 3) of the scalar-first quaternion "W,X,Y,Z"."""
+    return from_quaternion(parse_vector(text, 4, flag))
+
+
+def parse_euler(text: str, flag: str = "--euler") -> np.ndarray:
+    """The DCM (3, 3) of "SEQ:A,B,C": Euler angles in degrees about the scipy sequence SEQ."""
+    seq, sep, values = text.partition(":")
+    if not sep:
+        raise DisturbError(f"{flag} {text!r}: expected SEQ:A,B,C, e.g. ZYX:10,5,0")
+    return from_euler(seq, parse_vector(values, 3, flag))
+
+
+def one_attitude(aoa: float | None = None, aos: float | None = None, quat: str | None = None,
+                 euler: str | None = None) -> np.ndarray:
+    """The DCM (3, 3) of one attitude given one way: angles (degrees, default 0), a quaternion
+    "W,X,Y,Z" or Euler angles "SEQ:A,B,C"."""
+    angles = aoa is not None or aos is not None
+    if bool(quat) + bool(euler) + angles > 1:
+        raise DisturbError("give one attitude: --aoa/--aos, --quat or --euler")
+    if quat:
+        return parse_quaternion(quat)
+    if euler:
+        return parse_euler(euler)
+    return from_angles(aoa or 0.0, aos or 0.0)
+
+
+def sun_direction(flow: np.ndarray, sun: str | None = None, configured: np.ndarray | None = None) -> np.ndarray:
+    """Body-frame Sun direction(s) shaped like `flow`: `sun` ("X,Y,Z", the --sun flag), else
+    `configured` (environment.sun), else the flow's (one sweep drives aero and radiation)."""
+    if sun:
+        return np.broadcast_to(parse_direction(sun, "--sun"), flow.shape)
+    if configured is not None:
+        return np.broadcast_to(unit(configured, "environment.sun"), flow.shape)
+    return flow
+
+
+def case_directions(dcm: np.ndarray, sun: str | None = None,
+                    configured: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flow, Sun (`sun_direction`) and nadir directions, body frame, of the attitudes `dcm` (..., 3, 3)."""
+    flow = flow_direction(dcm)
+    return flow, sun_direction(flow, sun, configured), nadir_direction(dcm)
+
+
+def view_grid(aoa: str | None = None, aos: str | None = None, quat: str | None = None,
+              euler: str | None = None) -> Sweep:
+    """The attitudes `disturb view` shows: a quaternion, an Euler grid or an aoa x aos grid (ranges)."""
+    angles = aoa is not None or aos is not None
+    if bool(quat) + bool(euler) + angles > 1:
+        raise DisturbError("give one attitude: --aoa/--aos, --quat or --euler")
+    if quat:
+        return Sweep("quaternions", ("attitude",), {}, parse_quaternion(quat)[None])
+    if euler:
+        return parse_euler_grid(euler)
+    return angle_grid(parse_range(aoa or "0", "--aoa"), parse_range(aos or "0", "--aos"))
+
+
+def sweep_from_flags(aoa: str | None = None, aos: str | None = None, sphere: float | None = None,
+                     fibonacci: int | None = None, euler: str | None = None,
+                     quat_csv: str | Path | None = None) -> tuple[Sweep, str]:
+    """The sweep of `disturb sweep`'s flags (`SWEEP_FLAGS`, one kind of them), and the flags as text."""
+    flags = {"aoa": aoa, "aos": aos, "sphere": sphere, "fibonacci": fibonacci, "euler": euler, "quat_csv": quat_csv}
+    given = [f for f in SWEEP_FLAGS if flags[f] is not None]
+    shown = " ".join(f"--{f.replace('_', '-')} {flags[f]}" for f in given)
+    kinds = {"angles" if f in ("aoa", "aos") else f for f in given}
+    if len(kinds) != 1:
+        raise DisturbError("give one sweep: --aoa/--aos, --sphere, --fibonacci, --euler or --quat-csv")
+    if sphere is not None:
+        return sphere_grid(sphere), shown
+    if fibonacci is not None:
+        return fibonacci_directions(fibonacci), shown
+    if euler is not None:
+        return parse_euler_grid(euler), shown
+    if quat_csv is not None:
+        return read_quaternions(quat_csv), shown
+    return angle_grid(parse_range(aoa or "0", "--aoa"), parse_range(aos or "0", "--aos")), shown

@@ -40,14 +40,14 @@ from scipy.spatial.transform import Rotation
 from . import __version__, laws, table_files
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
+from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_ROTATION_RATE
 from .environment import Environment, atmosphere_state, free_stream, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import atomic_path
 from .orbit import (
-    OMEGA_EARTH,
-    R_EARTH,
     Elements,
     altitude,
+    check_elements,
     geocentric_latitude_longitude,
     geodetic,
     period,
@@ -82,14 +82,9 @@ def orbit_elements(config: Config) -> Elements:
     if o["a_km"] is not None:
         a = o["a_km"] * 1e3
     else:
-        a = R_EARTH + 1e3 * (o["altitude_km"] if o["altitude_km"] is not None else config["environment"]["altitude_km"])
+        a = EARTH_EQUATORIAL_RADIUS + 1e3 * (o["altitude_km"] if o["altitude_km"] is not None else config["environment"]["altitude_km"])
     e = o["e"]
-    if not e < 1.0:
-        raise DisturbError(f"{config.where('orbit.e')} = {e:g}: expected 0 <= e < 1 (a closed orbit)")
-    perigee = a * (1.0 - e) - R_EARTH
-    if perigee < 0.0:
-        raise DisturbError(f"{config.where('orbit')}: perigee {perigee / 1e3:.1f} km below the Earth's surface "
-                           f"(a = {a / 1e3:.3f} km, e = {e:g}); expected a (1 - e) >= {R_EARTH / 1e3:.3f} km")
+    check_elements(a, e, config.where("orbit.e"), config.where("orbit"))
     deg = np.radians
     return Elements(a, e, deg(o["i_deg"]), deg(o["raan_deg"]), deg(o["argp_deg"]), deg(o["nu_deg"]))
 
@@ -164,7 +159,7 @@ def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, tim
     cases = laws.directions(dcm, r, v, r_sun, o["corotating"])
     cases.time = times  # for hinge angle laws
 
-    speed = np.linalg.norm(relative_velocity(r, v, OMEGA_EARTH if o["corotating"] else 0.0), axis=1)
+    speed = np.linalg.norm(relative_velocity(r, v, EARTH_ROTATION_RATE if o["corotating"] else 0.0), axis=1)
     heights = altitude(r)
     # NRLMSIS takes geodetic coordinates; the seed and exponential models are spherical.
     # (The height over the sphere and the geocentric latitude made the density 1.4x too

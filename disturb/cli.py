@@ -22,17 +22,19 @@ from . import __version__, articulation, atmosphere, attitude
 from .analysis import Cases, enabled_models, evaluate
 from .config import (SCHEMA, Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units,
                      load_config, material_of, unit_hint)
+from .constants import EARTH_EQUATORIAL_RADIUS
 from .environment import flow_regime, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import check_writable
+from .flow import flow_parameters
 from .geometry import MESH_SUFFIXES, UNITS
 from .init import write_starter_config
 from .mass import principal_axes
 from .materials import LIBRARY, library_material
 from .models.mixture import summary as gas_summary
-from .orbit import R_EARTH, circular_speed
+from .orbit import circular_speed
 from .spacecraft import Spacecraft, build_spacecraft
-from .vectors import unit
+from .vectors import parse_direction, parse_vector
 
 EXAMPLES = """examples:
   disturb run meshes/cubesat-3u.obj --aoa 10 --aos 0      a bare mesh: the defaults it takes go to stderr
@@ -45,16 +47,6 @@ EXAMPLES = """examples:
   disturb view configs/cubesat-3u.toml --aoa 0:90:10 --aos 20    then: rerun configs/cubesat-3u.rrd
   disturb atmosphere --altitude-km 0:700:10 --speed 7700 --length 1
 """
-
-
-def _vector(text: str, n: int, flag: str) -> np.ndarray:
-    try:
-        values = [float(x) for x in text.split(",")]
-    except ValueError:
-        values = []
-    if len(values) != n or not np.all(np.isfinite(values)):
-        raise DisturbError(f"{flag} {text!r}: expected {n} comma-separated numbers")
-    return np.array(values)
 
 
 def _load(args: argparse.Namespace) -> tuple[Config, Spacecraft]:
@@ -87,7 +79,7 @@ def _bare(args: argparse.Namespace) -> bool:
 
 def _configure(args: argparse.Namespace) -> tuple[Config, UnitGuess | None]:
     """The configuration of CONFIG with the common flags, and a bare mesh's unit guess."""
-    com = _vector(args.com, 3, "--com").tolist() if args.com else None
+    com = parse_vector(args.com, 3, "--com").tolist() if args.com else None
     guess = None
     if _bare(args):
         if args.material:
@@ -128,7 +120,7 @@ def _print_defaults(args: argparse.Namespace, config: Config, sc: Spacecraft, gu
     com = "given" if sc_cfg["center_of_mass"] is not None else "from the mesh"
     material = ", ".join(f"{k} {v:g}" + (" K" if k == "wall_temperature" else "") if isinstance(v, float) else f"{k} {v}"
                          for k, v in asdict(material_of(config, "default")).items())
-    speed = env["speed"] or float(circular_speed(R_EARTH + env["altitude_km"] * 1000.0))
+    speed = env["speed"] or float(circular_speed(EARTH_EQUATORIAL_RADIUS + env["altitude_km"] * 1000.0))
     speed_note = "circular orbit" if env["speed"] is None else "environment.speed"
     sun = "along the flow: +x body at aoa = aos = 0  [--sun X,Y,Z]" if env["sun"] is None else f"{env['sun']} (environment.sun)"
     sheets = [name for name, (_, back) in sc.group_material.items() if back is not None]
@@ -151,7 +143,7 @@ def _print_defaults(args: argparse.Namespace, config: Config, sc: Spacecraft, gu
 
 
 def cmd_init(args: argparse.Namespace) -> int:
-    com = _vector(args.com, 3, "--com").tolist() if args.com else None
+    com = parse_vector(args.com, 3, "--com").tolist() if args.com else None
     out = args.output or Path(args.mesh.stem + ".toml")
     guess = write_starter_config(args.mesh, out, force=args.force, units=args.units, com=com,
                                  altitude_km=args.altitude_km, material=args.material)
@@ -180,37 +172,6 @@ def add_attitude_flags(p: argparse.ArgumentParser) -> None:
     group.add_argument("--quat", metavar="W,X,Y,Z", help="attitude quaternion, scalar first, reference to body")
     group.add_argument("--euler", metavar="SEQ:A,B,C", help="Euler angles in degrees, e.g. ZYX:yaw,pitch,roll")
     p.add_argument("--sun", metavar="X,Y,Z", help="direction to the Sun, body frame (default: environment.sun, else the flow direction)")
-
-
-def attitude_from_args(args: argparse.Namespace) -> np.ndarray:
-    """The DCM (3, 3) the attitude flags describe."""
-    given = [f for f in ("quat", "euler") if getattr(args, f)]
-    angles = args.aoa is not None or args.aos is not None
-    if len(given) + angles > 1:
-        raise DisturbError("give one attitude: --aoa/--aos, --quat or --euler")
-    if args.quat:
-        return attitude.from_quaternion(_vector(args.quat, 4, "--quat"))
-    if args.euler:
-        seq, sep, values = args.euler.partition(":")
-        if not sep:
-            raise DisturbError(f"--euler {args.euler!r}: expected SEQ:A,B,C, e.g. ZYX:10,5,0")
-        return attitude.from_euler(seq, _vector(values, 3, "--euler"))
-    return attitude.from_angles(args.aoa or 0.0, args.aos or 0.0)
-
-
-def sun_from_args(args: argparse.Namespace, config: Config, flow: np.ndarray) -> np.ndarray:
-    """Body-frame Sun direction(s) shaped like `flow`: --sun, else environment.sun, else the flow's."""
-    if args.sun:
-        return np.broadcast_to(unit(_vector(args.sun, 3, "--sun"), "--sun"), flow.shape)
-    if config["environment"]["sun"] is not None:
-        return np.broadcast_to(unit(config["environment"]["sun"], "environment.sun"), flow.shape)
-    return flow
-
-
-def cases_from_args(args: argparse.Namespace, config: Config, dcm: np.ndarray | None = None) -> Cases:
-    dcm = attitude_from_args(args) if dcm is None else dcm
-    flow = attitude.flow_direction(dcm)
-    return Cases(flow[None], sun_from_args(args, config, flow)[None], attitude.nadir_direction(dcm)[None])
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -254,12 +215,12 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    dcm = attitude_from_args(args)  # flags are checked before the mesh is read
+    dcm = attitude.one_attitude(args.aoa, args.aos, args.quat, args.euler)  # flags are checked before the mesh is read
     if args.sun:
-        unit(_vector(args.sun, 3, "--sun"), "--sun")
+        parse_direction(args.sun, "--sun")
     config, sc = _load(args)
     env = from_config(config)
-    cases = cases_from_args(args, config, dcm)
+    cases = Cases(*(d[None] for d in attitude.case_directions(dcm, args.sun, config["environment"]["sun"])))
     models = enabled_models(config)
     result = evaluate(sc, env, cases, models, config["models"]["gas_surface"])
     out = result.to_dict(0)
@@ -273,7 +234,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         "speed": env.stream.speed,
         "speed_ratio": env.stream.speed_ratio,
         "dynamic_pressure": env.stream.dynamic_pressure,
-        "solar_pressure": env.solar_pressure,
+        "solar_pressure": env.eclipsed_solar_pressure,
     }
     if "aero" in models:
         out["gas_surface"] = gas_surface_report(config, env, sc.materials)
@@ -366,10 +327,7 @@ def cmd_atmosphere(args: argparse.Namespace) -> int:
     given = [f for f in NRLMSIS_FLAGS if getattr(args, f) is not None]
     kwargs = {}
     if args.model == "nrlmsis":
-        missing = [f"--{f}" for f in ("f107", "f107a", "ap") if getattr(args, f) is None]
-        if missing:
-            raise DisturbError(f"--model nrlmsis needs --f107, --f107a and --ap given explicitly (missing {', '.join(missing)}); "
-                               "it never downloads space weather")
+        atmosphere.check_space_weather(vars(args), "--model nrlmsis", prefix="--")
         env = SCHEMA["environment"]
         kwargs = {"f107": args.f107, "f107a": args.f107a, "ap": args.ap,
                   "date": args.date or env["date"].default,
@@ -389,7 +347,9 @@ def cmd_atmosphere(args: argparse.Namespace) -> int:
     h = altitudes_km(args.altitude_km) if args.altitude_km is not None else None
     if args.plot is not None:
         lo, hi = (h[0], h[-1]) if h is not None and len(h) > 1 else (0.0, 200.0)  # Example 9.1: 0-200 km
-        atmosphere.plot_profile(lo * 1000.0, hi * 1000.0, args.plot, model=args.model, **kwargs)
+        from .plots import plot_profile  # matplotlib only when a plot is asked for
+
+        plot_profile(lo * 1000.0, hi * 1000.0, args.plot, model=args.model, **kwargs)
         print(f"wrote {args.plot}", file=sys.stderr)
     if h is None or (args.plot is not None and not (args.table or args.json)):  # the plot was asked for, not the rows
         return 0
@@ -397,7 +357,7 @@ def cmd_atmosphere(args: argparse.Namespace) -> int:
     state = atmosphere.atmosphere(h[0] * 1000.0 if single else h * 1000.0, model=args.model, **kwargs)
     columns = {key: getattr(state, key) for key, _, _ in ATMOSPHERE_COLUMNS}
     if args.speed is not None:
-        numbers = atmosphere.flow_parameters(state, args.speed, args.length)
+        numbers = flow_parameters(state, args.speed, args.length)
         columns |= {key: getattr(numbers, key) for key, _, _ in FLOW_COLUMNS} | {"regime": numbers.regime}
     out = {"model": args.model, "altitude_km": h[0] if single else h} | columns
     if args.speed is not None:
@@ -449,18 +409,15 @@ def cmd_orbit(args: argparse.Namespace) -> int:
         raise DisturbError("give one rotation: --offset-euler or --quat")
     rotation = None
     if args.quat:
-        rotation = attitude.from_quaternion(_vector(args.quat, 4, "--quat"))
+        rotation = attitude.parse_quaternion(args.quat)
     elif args.offset_euler:
-        seq, sep, values = args.offset_euler.partition(":")
-        if not sep:
-            raise DisturbError(f"--offset-euler {args.offset_euler!r}: expected SEQ:A,B,C, e.g. ZYX:10,5,0")
-        rotation = attitude.from_euler(seq, _vector(values, 3, "--offset-euler"))
+        rotation = attitude.parse_euler(args.offset_euler, "--offset-euler")
     sun_pointing = {}
     for flag, key in (("sun_axis", "axis"), ("align_axis", "align_axis")):
         if getattr(args, flag):
-            sun_pointing[key] = unit(_vector(getattr(args, flag), 3, "--" + flag.replace("_", "-")), "--" + flag.replace("_", "-"))
+            sun_pointing[key] = parse_direction(getattr(args, flag), "--" + flag.replace("_", "-"))
     if args.align_to:
-        sun_pointing["align_to"] = args.align_to if args.align_to in laws.REFERENCES else _vector(args.align_to, 3, "--align-to")
+        sun_pointing["align_to"] = args.align_to if args.align_to in laws.REFERENCES else parse_vector(args.align_to, 3, "--align-to")
     law = laws.law(args.attitude, rotation, **sun_pointing)
     sc = build_spacecraft(config)
     for w in sc.warnings:
@@ -489,25 +446,12 @@ def cmd_orbit(args: argparse.Namespace) -> int:
 MAX_VIEW_VALUES = 4_000_000
 
 
-def view_sweep(args: argparse.Namespace) -> attitude.Sweep:
-    """The attitudes `disturb view` shows: a quaternion, an Euler grid or an aoa x aos grid."""
-    angles = args.aoa is not None or args.aos is not None
-    if bool(args.quat) + bool(args.euler) + angles > 1:
-        raise DisturbError("give one attitude: --aoa/--aos, --quat or --euler")
-    if args.quat:
-        dcm = attitude.from_quaternion(_vector(args.quat, 4, "--quat"))
-        return attitude.Sweep("quaternions", ("attitude",), {}, dcm[None])
-    if args.euler:
-        return attitude.parse_euler_grid(args.euler)
-    return attitude.angle_grid(attitude.parse_range(args.aoa or "0", "--aoa"), attitude.parse_range(args.aos or "0", "--aos"))
-
-
 def cmd_view(args: argparse.Namespace) -> int:
     from . import plots, progress, viz
 
-    sweep = view_sweep(args)  # flags and outputs are checked before the mesh is read
+    sweep = attitude.view_grid(args.aoa, args.aos, args.quat, args.euler)  # flags and outputs are checked before the mesh is read
     if args.sun:
-        unit(_vector(args.sun, 3, "--sun"), "--sun")
+        parse_direction(args.sun, "--sun")
     path = None if args.spawn else (args.rrd or args.config.with_suffix(".rrd"))
     if path is not None and path.suffix != ".rrd":
         raise DisturbError(f"--rrd {path}: expected a .rrd file name")
@@ -525,8 +469,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         raise DisturbError(f"{len(sweep):,} attitudes x {len(sc):,} elements is too much to view (limit {MAX_VIEW_VALUES:,} "
                            "element-steps); use a larger step, or `disturb sweep` for tables")
     dcm = sweep.flat_dcm
-    flow = attitude.flow_direction(dcm)
-    cases = Cases(flow, sun_from_args(args, config, flow), attitude.nadir_direction(dcm))
+    cases = Cases(*attitude.case_directions(dcm, args.sun, config["environment"]["sun"]))
     with progress.bar("loads", len(cases), quiet=args.quiet) as advance:
         result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"],
                           keep_elements=True, progress=advance)
@@ -548,29 +491,6 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
-SWEEP_FLAGS = ("aoa", "aos", "sphere", "fibonacci", "euler", "quat_csv")
-
-
-def sweep_from_args(args: argparse.Namespace) -> tuple[attitude.Sweep, str]:
-    """The sweep the flags of `disturb sweep` describe, and the flags as text."""
-    given = [f for f in SWEEP_FLAGS if getattr(args, f) is not None]
-    shown = " ".join(f"--{f.replace('_', '-')} {getattr(args, f)}" for f in given)
-    kinds = {"angles" if f in ("aoa", "aos") else f for f in given}
-    if len(kinds) != 1:
-        raise DisturbError("give one sweep: --aoa/--aos, --sphere, --fibonacci, --euler or --quat-csv")
-    if args.sphere is not None:
-        return attitude.sphere_grid(args.sphere), shown
-    if args.fibonacci is not None:
-        return attitude.fibonacci_directions(args.fibonacci), shown
-    if args.euler is not None:
-        return attitude.parse_euler_grid(args.euler), shown
-    if args.quat_csv is not None:
-        return attitude.read_quaternions(args.quat_csv), shown
-    aoa = attitude.parse_range(args.aoa or "0", "--aoa")
-    aos = attitude.parse_range(args.aos or "0", "--aos")
-    return attitude.angle_grid(aoa, aos), shown
-
-
 def _axis(text: str) -> tuple[str, list[float]]:
     key, sep, values = text.partition("=")
     if sep and key.strip() and ":" in values:
@@ -588,19 +508,19 @@ def _axis(text: str) -> tuple[str, list[float]]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     import time
 
-    from . import table_files, tables
+    from . import sweep as sweeps, table_files, tables
 
     config = _load_config(args)
-    sweep, shown = sweep_from_args(args)
-    sun = unit(_vector(args.sun, 3, "--sun"), "--sun") if args.sun else None
+    sweep, shown = attitude.sweep_from_flags(**{f: getattr(args, f) for f in attitude.SWEEP_FLAGS})
+    sun = parse_direction(args.sun, "--sun") if args.sun else None
     axes = dict(_axis(a) for a in args.axis or [])
     fixed_sun = sun is not None or config["environment"]["sun"] is not None
     tables.check_output(args.out, enabled_models(config), fixed_sun, axes)
     if args.chunk is not None and args.chunk < 1:
         raise DisturbError(f"--chunk {args.chunk}: expected a positive number of attitudes")
     start = time.perf_counter()
-    with tables.dask_client(args.dask) as client:
-        table = tables.sweep_to_file(config, sweep, args.out, resume=not args.no_resume, sun=sun, axes=axes,
+    with sweeps.dask_client(args.dask) as client:
+        table = sweeps.sweep_to_file(config, sweep, args.out, resume=not args.no_resume, sun=sun, axes=axes,
                                      chunk=args.chunk, client=client, progress=not args.quiet, description=shown)
     elapsed = time.perf_counter() - start
     for w in filter(None, table.attrs["warnings"].split("\n")):
@@ -613,7 +533,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_lookup(args: argparse.Namespace) -> int:
-    from . import tables
+    from . import interpolation, tables
 
     table = tables.open_table(args.table)
     at = {k: getattr(args, k) for k in ("aoa", "aos") if getattr(args, k) is not None}
@@ -625,7 +545,7 @@ def cmd_lookup(args: argparse.Namespace) -> int:
     # An axis with one value (--euler ZYX:0:90:10,0,0 gives one euler2 and euler3) is taken as given.
     at |= {d: float(table[d].values[0]) for d in table.dims if d not in at and d in table.coords and table.sizes[d] == 1
            and table[d].dtype.kind == "f"}
-    out = tables.lookup(table, method=args.method, **at)
+    out = interpolation.lookup(table, method=args.method, **at)
     models = [m for m in out["by_model"].values() if None not in m["force"] + m["torque"]]
     out["total"] = {k: np.sum([m[k] for m in models], axis=0).tolist() for k in ("force", "torque")} if models else {}
     out["units"] |= {"total force": "N", "total torque": "N m"}

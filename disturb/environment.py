@@ -13,15 +13,15 @@ import numpy as np
 
 from . import atmosphere
 from .config import SCHEMA, Config
+from .constants import ASTRONOMICAL_UNIT, EARTH_EQUATORIAL_RADIUS, EARTH_GM, SPEED_OF_LIGHT, UNIVERSAL_GAS_CONSTANT
 from .errors import DisturbError
+from .flow import flow_parameters, mean_free_path, regime
 from .models.accommodation import Accommodation
 from .models.aero import FreeStream
 from .materials import Material
 from .models.gas_surface import gas_surface_model
 from .models.mixture import describe, from_number_densities
-from .orbit import AU, MU_EARTH, R_EARTH, circular_speed, shadow_fraction
-
-SPEED_OF_LIGHT = 299_792_458.0
+from .orbit import circular_speed, shadow_fraction
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ class Environment:
     stream: FreeStream
     solar_flux: float
     solar_flux_1au: float
-    mu: float = MU_EARTH
+    mu: float = EARTH_GM
     sun_distance_au: float = 1.0
     shadow: float = 1.0
     eclipse: str = "none"
@@ -75,12 +75,19 @@ class Environment:
     @property
     def radius(self) -> float:
         """Orbit radius, m."""
-        return R_EARTH + self.altitude
+        return EARTH_EQUATORIAL_RADIUS + self.altitude
 
     @property
-    def solar_pressure(self) -> float:
-        """p_s = S / c (4.5) at the spacecraft, Pa (eclipse `shadow` applied)."""
+    def eclipsed_solar_pressure(self) -> float:
+        """p_s = S / c (4.5) at the spacecraft, Pa, with the caller's eclipse `shadow` applied:
+        what lights the spacecraft (SRP)."""
         return self.solar_flux / SPEED_OF_LIGHT
+
+    @property
+    def unobstructed_solar_pressure(self) -> float:
+        """p_s = S / c (4.4)-(4.5) at the Sun distance, Pa, no eclipse: what lights the Earth
+        (albedo), and the scale of the SRP coefficient and of the tables' normalised SRP."""
+        return self.sunlight_flux / SPEED_OF_LIGHT
 
     def visible_sun(self, nadir: np.ndarray, sun: np.ndarray) -> np.ndarray | float:
         """(m,) visible share of the solar disc per case from `eclipse` (1 where it is "none").
@@ -92,7 +99,7 @@ class Environment:
         if self.eclipse == "none":
             return 1.0
         r_sc = -np.asarray(nadir, float) * self.radius
-        r_sun = r_sc + np.asarray(sun, float) * (self.sun_distance_au * AU)
+        r_sun = r_sc + np.asarray(sun, float) * (self.sun_distance_au * ASTRONOMICAL_UNIT)
         return shadow_fraction(r_sc, r_sun, self.eclipse)
 
     @property
@@ -147,36 +154,25 @@ class Flow:
         return {k: value(getattr(self, k)) for k in ("knudsen", "regime", "mach", "speed_ratio", "mean_free_path", "length")}
 
 
-def mean_free_path(density: float, molar_mass: float) -> float:
-    """Mean free path (45), m, from the density (kg/m^3) and molar mass (g/mol) of the gas."""
-    return (molar_mass / 1000.0) / (
-        np.sqrt(2.0) * np.pi * atmosphere.COLLISION_DIAMETER_M**2 * density * atmosphere.AVOGADRO
-    )
-
-
 def flow_regime(env: Environment, length: float) -> Flow:
     """Knudsen and Mach numbers, speed ratio and regime around a body of characteristic `length` (m).
 
-    With an atmosphere model these are `atmosphere.flow_parameters` of its state; an explicit
+    With an atmosphere model these are `flow.flow_parameters` of its state; an explicit
     free stream gets the mean free path (45) from its density and molar mass and the speed
     of sound `sqrt(gamma R T)` from its molar mass and kinetic temperature.
     """
     s = env.stream
     if s.density == 0.0:
-        sound = np.sqrt(atmosphere.GAMMA * atmosphere.R_UNIVERSAL / s.molar_mass * s.temperature)
+        sound = np.sqrt(atmosphere.GAMMA * UNIVERSAL_GAS_CONSTANT / s.molar_mass * s.temperature)
         return Flow(np.inf, "vacuum", float(s.speed / sound), float(s.speed_ratio), np.inf, float(length))
     if env.state is not None:
-        p = atmosphere.flow_parameters(env.state, s.speed, length)
+        p = flow_parameters(env.state, s.speed, length)
         return Flow(float(p.knudsen), str(p.regime), float(p.mach), float(p.speed_ratio),
                     float(env.state.mean_free_path), float(length))
-    lam = mean_free_path(s.density, s.molar_mass)
+    lam = float(mean_free_path(s.density, s.molar_mass))
     knudsen = lam / length
-    if knudsen >= atmosphere.KNUDSEN_FREE_MOLECULAR:
-        regime = "free-molecular"
-    else:
-        regime = "continuum" if knudsen <= atmosphere.KNUDSEN_CONTINUUM else "transition"
-    sound = np.sqrt(atmosphere.GAMMA * atmosphere.R_UNIVERSAL / s.molar_mass * s.temperature)
-    return Flow(float(knudsen), regime, float(s.speed / sound), float(s.speed_ratio), float(lam), float(length))
+    sound = np.sqrt(atmosphere.GAMMA * UNIVERSAL_GAS_CONSTANT / s.molar_mass * s.temperature)
+    return Flow(float(knudsen), regime(knudsen), float(s.speed / sound), float(s.speed_ratio), float(lam), float(length))
 
 
 def atmosphere_state(env_cfg: dict, altitude_m: float) -> atmosphere.AtmosphereState | None:
@@ -191,12 +187,7 @@ def atmosphere_state(env_cfg: dict, altitude_m: float) -> atmosphere.AtmosphereS
     kwargs = {}
     if model == "nrlmsis":
         kwargs = {k: env_cfg[k] for k in ("date", "latitude_deg", "longitude_deg", "f107", "f107a", "ap")}
-        missing = [k for k in ("f107", "f107a", "ap") if kwargs[k] is None]
-        if missing:
-            raise DisturbError(
-                f"environment.atmosphere = \"nrlmsis\" needs {', '.join('environment.' + k for k in missing)} "
-                "given explicitly (it never downloads space weather)"
-            )
+        atmosphere.check_space_weather(kwargs, 'environment.atmosphere = "nrlmsis"', prefix="environment.")
     try:
         return atmosphere.atmosphere(altitude_m, model=model, **kwargs)
     except ValueError as exc:
@@ -211,7 +202,7 @@ def free_stream(
     `state` is `atmosphere_state(env_cfg, altitude_m)` where the caller has it already. The
     gas is `environment.composition` where given, else NRLMSIS's species, else one mean gas.
     """
-    speed = speed or env_cfg["speed"] or float(circular_speed(R_EARTH + altitude_m))
+    speed = speed or env_cfg["speed"] or float(circular_speed(EARTH_EQUATORIAL_RADIUS + altitude_m))
     if env_cfg["density"] is not None:
         return _with_gas(FreeStream(env_cfg["density"], env_cfg["temperature"], env_cfg["molar_mass"], speed), env_cfg, None)
     if state is None:

@@ -30,7 +30,8 @@ from scipy.spatial.transform import Rotation, Slerp
 from .analysis import Cases
 from .attitude import read_quaternion_csv
 from .errors import DisturbError
-from .orbit import OMEGA_EARTH, lvlh_frame, relative_velocity
+from .constants import EARTH_ROTATION_RATE
+from .orbit import lvlh_frame, relative_velocity
 from .vectors import unit
 
 REFERENCES = ("north", "nadir", "zenith", "velocity", "orbit-normal")
@@ -195,7 +196,7 @@ def directions(dcm: NDArray, r: NDArray, v: NDArray, r_sun: NDArray, corotating:
         flow: velocity relative to the air; sun: spacecraft -> Sun (parallax included);
         nadir: spacecraft -> Earth's centre; all body frame, unit.
     """
-    v_rel = relative_velocity(r, v, OMEGA_EARTH if corotating else 0.0)
+    v_rel = relative_velocity(r, v, EARTH_ROTATION_RATE if corotating else 0.0)
     to_body = lambda a: np.einsum("mij,mj->mi", dcm, a)
     return Cases(
         to_body(unit(v_rel, "relative velocity")),

@@ -12,7 +12,7 @@ Rotation matrices
     frame b: ``r_b = A @ r_a`` (seed 1.1). The elementary rotations :func:`rot_x`,
     :func:`rot_y`, :func:`rot_z` are the seed's (1.3)-(1.5).
 Earth
-    A sphere of radius ``R_EARTH`` (the WGS84 equatorial radius) for altitude, perigee checks
+    A sphere of radius ``EARTH_EQUATORIAL_RADIUS`` (the WGS84 equatorial radius) for altitude, perigee checks
     and shadows; :func:`geodetic_altitude` gives the WGS84 ellipsoidal height instead.
     Altitude over the sphere is up to 21.4 km below the geodetic altitude near the poles.
 
@@ -28,21 +28,17 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .constants import (
+    ASTRONOMICAL_UNIT,
+    EARTH_EQUATORIAL_RADIUS,
+    EARTH_FLATTENING,
+    EARTH_GM,
+    EARTH_ROTATION_RATE,
+    SOLAR_RADIUS,
+)
 from .errors import DisturbError
 from .vectors import unit
 
-MU_EARTH = 3.986004418e14
-"""Earth's gravitational parameter, m^3/s^2 (EGM96/WGS84)."""
-R_EARTH = 6378137.0
-"""Earth's equatorial radius (WGS84), m; also the radius of the spherical Earth used here."""
-OMEGA_EARTH = 7.2921159e-5
-"""Earth's rotation rate about the ECI z axis, rad/s."""
-AU = 149597870700.0
-"""Astronomical unit, m (IAU 2012)."""
-R_SUN = 6.957e8
-"""Nominal solar radius, m (IAU 2015 B3)."""
-WGS84_F = 1.0 / 298.257223563
-"""WGS84 flattening."""
 
 Float = float | NDArray[np.float64]
 
@@ -98,6 +94,22 @@ def rot_z(theta: ArrayLike) -> NDArray[np.float64]:
 # --------------------------------------------------------------------------- elements
 
 
+def check_elements(a: float, e: float, e_name: str = "eccentricity", where: str = "orbital elements") -> None:
+    """Raise unless ``a`` (m) and ``e`` describe a closed orbit whose perigee clears the Earth.
+
+    The one orbit validation, for :class:`Elements` and the ``[orbit]`` section: the errors
+    name ``e_name`` (the eccentricity as the caller spells it, e.g. ``orbit.e``) and ``where``.
+    """
+    if not 0.0 <= e < 1.0:
+        raise DisturbError(f"{e_name} = {e:g}: expected 0 <= e < 1 (a closed orbit)")
+    if a <= 0.0:
+        raise DisturbError(f"{where}: semi-major axis {a:g} m: expected > 0 m")
+    perigee = a * (1.0 - e) - EARTH_EQUATORIAL_RADIUS
+    if perigee < 0.0:
+        raise DisturbError(f"{where}: perigee {perigee / 1e3:.1f} km below the Earth's surface "
+                           f"(a = {a / 1e3:.3f} km, e = {e:g}); expected a (1 - e) >= {EARTH_EQUATORIAL_RADIUS / 1e3:.3f} km")
+
+
 @dataclass(frozen=True)
 class Elements:
     """Classical (Keplerian) elements of a closed Earth orbit, in ECI.
@@ -134,16 +146,7 @@ class Elements:
         values = (self.a, self.e, self.i, self.raan, self.argp, self.nu)
         if not all(np.isfinite(values)):
             raise DisturbError(f"orbital elements: expected finite values, got {values}")
-        if not 0.0 <= self.e < 1.0:
-            raise DisturbError(f"eccentricity: expected 0 <= e < 1 (closed orbit), got {self.e}")
-        if self.a <= 0.0:
-            raise DisturbError(f"semi-major axis: expected > 0 m, got {self.a}")
-        perigee_altitude = self.a * (1.0 - self.e) - R_EARTH
-        if perigee_altitude < 0.0:
-            raise DisturbError(
-                f"perigee altitude: expected >= 0 m above the Earth (R = {R_EARTH} m), "
-                f"got {perigee_altitude:.1f} m"
-            )
+        check_elements(self.a, self.e)
 
     @classmethod
     def circular(cls, altitude: float, i: float = 0.0, raan: float = 0.0, nu: float = 0.0) -> Elements:
@@ -154,10 +157,10 @@ class Elements:
         """
         if not np.isfinite(altitude) or altitude < 0.0:
             raise DisturbError(f"altitude: expected a finite value >= 0 m, got {altitude}")
-        return cls(a=R_EARTH + altitude, e=0.0, i=i, raan=raan, argp=0.0, nu=nu)
+        return cls(a=EARTH_EQUATORIAL_RADIUS + altitude, e=0.0, i=i, raan=raan, argp=0.0, nu=nu)
 
 
-def period(a: ArrayLike, mu: float = MU_EARTH) -> Float:
+def period(a: ArrayLike, mu: float = EARTH_GM) -> Float:
     """Orbital period ``2 pi sqrt(a^3/mu)`` in s, for semi-major axis ``a`` in m."""
     a = np.asarray(a, dtype=float)
     if np.any(~(a > 0.0)):
@@ -165,7 +168,7 @@ def period(a: ArrayLike, mu: float = MU_EARTH) -> Float:
     return 2.0 * np.pi * np.sqrt(a**3 / mu)
 
 
-def circular_speed(r: ArrayLike, mu: float = MU_EARTH) -> Float:
+def circular_speed(r: ArrayLike, mu: float = EARTH_GM) -> Float:
     """Speed ``sqrt(mu/r)`` in m/s of a circular orbit of radius ``r`` in m."""
     r = np.asarray(r, dtype=float)
     if np.any(~(r > 0.0)):
@@ -241,13 +244,13 @@ def _state_at(el: Elements, nu: NDArray[np.float64], mu: float) -> tuple[NDArray
     return r_pf @ q.T, v_pf @ q.T
 
 
-def elements_to_state(el: Elements, mu: float = MU_EARTH) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def elements_to_state(el: Elements, mu: float = EARTH_GM) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """ECI position (m) and velocity (m/s), each shape (3,), at the true anomaly ``el.nu``."""
     return _state_at(el, np.asarray(el.nu, dtype=float), mu)
 
 
 def propagate(
-    el: Elements, t: ArrayLike, mu: float = MU_EARTH
+    el: Elements, t: ArrayLike, mu: float = EARTH_GM
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Two-body (Keplerian) ECI state at times ``t``.
 
@@ -329,11 +332,11 @@ def lvlh_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
 
 
 def altitude(r: ArrayLike) -> Float:
-    """Altitude (m) over the spherical Earth of radius ``R_EARTH``: ``|r| - R_EARTH``.
+    """Altitude (m) over the spherical Earth of radius ``EARTH_EQUATORIAL_RADIUS``: ``|r| - EARTH_EQUATORIAL_RADIUS``.
 
     ``r`` is a position in any Earth-centred frame, shape (..., 3), in m.
     """
-    return np.linalg.norm(_vectors(r, "r"), axis=-1) - R_EARTH
+    return np.linalg.norm(_vectors(r, "r"), axis=-1) - EARTH_EQUATORIAL_RADIUS
 
 
 def geodetic_altitude(r: ArrayLike) -> Float:
@@ -358,9 +361,9 @@ def geodetic(r: ArrayLike) -> tuple[Float, Float]:
         Geodetic latitude (the ellipsoid normal's), what NRLMSIS expects.
     """
     r = _vectors(r, "r")
-    a = R_EARTH
-    e2 = WGS84_F * (2.0 - WGS84_F)
-    b = a * (1.0 - WGS84_F)
+    a = EARTH_EQUATORIAL_RADIUS
+    e2 = EARTH_FLATTENING * (2.0 - EARTH_FLATTENING)
+    b = a * (1.0 - EARTH_FLATTENING)
     p = np.hypot(r[..., 0], r[..., 1])
     z = r[..., 2]
     f = 54.0 * b**2 * z**2
@@ -380,7 +383,7 @@ def geodetic(r: ArrayLike) -> tuple[Float, Float]:
     return u * (1.0 - b**2 / (a * w)), latitude
 
 
-def relative_velocity(r: ArrayLike, v: ArrayLike, omega: float = OMEGA_EARTH) -> NDArray[np.float64]:
+def relative_velocity(r: ArrayLike, v: ArrayLike, omega: float = EARTH_ROTATION_RATE) -> NDArray[np.float64]:
     """Velocity relative to an atmosphere co-rotating with the Earth: ``v - omega z x r``.
 
     Parameters
@@ -478,7 +481,7 @@ def sun_position(epoch: datetime | np.datetime64 | ArrayLike) -> NDArray[np.floa
         (Astronomical Almanac low-precision formulae).
     """
     lam, dist, eps = _sun_ecliptic(epoch)
-    rho = dist * AU
+    rho = dist * ASTRONOMICAL_UNIT
     return np.stack([rho * np.cos(lam), rho * np.cos(eps) * np.sin(lam), rho * np.sin(eps) * np.sin(lam)], -1)
 
 
@@ -510,8 +513,8 @@ def shadow_fraction(
     r_sun : array_like, shape (..., 3), m
         Sun position from the Earth's centre, same frame; broadcasts against ``r_sc``.
     model : {"cylindrical", "conical"}
-        ``"cylindrical"``: shadow cylinder of radius ``R_EARTH`` along the Earth-Sun line,
-        fraction 0 inside and 1 outside. ``"conical"``: Sun disc of radius ``R_SUN`` and Earth
+        ``"cylindrical"``: shadow cylinder of radius ``EARTH_EQUATORIAL_RADIUS`` along the Earth-Sun line,
+        fraction 0 inside and 1 outside. ``"conical"``: Sun disc of radius ``SOLAR_RADIUS`` and Earth
         disc as seen from the spacecraft (Montenbruck & Gill, Satellite Orbits, 3.4); the
         fraction is the visible share of the solar disc: 0 in the umbra, between 0 and 1 in
         the penumbra (overlap of two discs), ``1 - (b/a)^2`` in an antumbra.
@@ -527,19 +530,19 @@ def shadow_fraction(
         raise DisturbError("r_sun: expected a non-zero Sun position vector")
     r, s = np.broadcast_arrays(r, s)
     rn = np.linalg.norm(r, axis=-1)
-    if np.any(rn <= R_EARTH):
-        raise DisturbError(f"r_sc: expected positions outside the Earth (|r| > {R_EARTH} m)")
+    if np.any(rn <= EARTH_EQUATORIAL_RADIUS):
+        raise DisturbError(f"r_sc: expected positions outside the Earth (|r| > {EARTH_EQUATORIAL_RADIUS} m)")
     if model == "cylindrical":
         s_hat = s / np.linalg.norm(s, axis=-1, keepdims=True)
         along = np.sum(r * s_hat, axis=-1)
         across = np.linalg.norm(r - along[..., None] * s_hat, axis=-1)
-        return np.where((along < 0.0) & (across < R_EARTH), 0.0, 1.0)
+        return np.where((along < 0.0) & (across < EARTH_EQUATORIAL_RADIUS), 0.0, 1.0)
     if model != "conical":
         raise DisturbError(f"model: expected 'cylindrical' or 'conical', got {model!r}")
     to_sun = s - r
     dn = np.linalg.norm(to_sun, axis=-1)
-    a = np.arcsin(np.minimum(R_SUN / dn, 1.0))  # apparent radius of the Sun
-    b = np.arcsin(R_EARTH / rn)  # apparent radius of the Earth
+    a = np.arcsin(np.minimum(SOLAR_RADIUS / dn, 1.0))  # apparent radius of the Sun
+    b = np.arcsin(EARTH_EQUATORIAL_RADIUS / rn)  # apparent radius of the Earth
     c = np.arccos(np.clip(-np.sum(r * to_sun, axis=-1) / (rn * dn), -1.0, 1.0))  # their separation
     # Partial overlap of the two discs; evaluated everywhere on guarded values, used only
     # where |a - b| < c < a + b.

@@ -1,4 +1,5 @@
-"""Static plots (matplotlib, PNG): coefficient curves, heat maps, the loads drawn in 3-D, sweep plots.
+"""Static plots (matplotlib, PNG): coefficient curves, heat maps, the loads drawn in 3-D, sweep plots,
+the atmosphere profile.
 
 Figures are made without pyplot (no global backend, safe in threads) and written
 atomically, each of exactly the pixel size asked for. The colours are those of the Rerun
@@ -13,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import Result
+from .atmosphere import atmosphere, validate_altitude
 from .errors import DisturbError
 from .files import atomic_path
 from .spacecraft import Spacecraft
@@ -234,3 +236,79 @@ def plot_sweep(result: Result, sweep, path: str | Path, *, size: tuple[int, int]
     torque = np.linalg.norm(result.total.torque, axis=-1).reshape(sweep.shape)[keep]
     arrays.append(xr.DataArray(torque, dims=dims, coords=coords, name="|torque|", attrs={"units": "N m"}))
     return plot_heatmap(arrays, path, title=title, size=size or (380 * len(arrays), 360 + 30 * bool(title)))
+
+
+def plot_profile(
+    h_min_m: float = 0.0,
+    h_max_m: float = 200.0e3,
+    path: str | Path = "atmosphere_profile.png",
+    model: str = "seed",
+    n: int = 500,
+    dpi: int = 110,
+    **model_kwargs,
+) -> Path:
+    """Plot density, pressure and temperature versus altitude (Example 9.1).
+
+    Density and pressure are on logarithmic axes; the temperature panel shows
+    the kinetic and the molecular-scale temperature.  The PNG is written to a
+    temporary file in the target folder and moved into place, so a reader
+    never sees a half-written file.
+
+    Parameters
+    ----------
+    h_min_m, h_max_m : float, default 0 and 200 km
+        Altitude range [m].
+    path : str or PathLike
+        Output PNG path; its folder must exist.
+    model : str, default "seed"
+        Model name, as for :func:`disturb.atmosphere.atmosphere`.
+    n : int, default 500
+        Number of altitudes.
+    dpi : int, default 110
+        Resolution of the PNG.
+    **model_kwargs
+        Passed to the model (e.g. the NRLMSIS date and indices).
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    lo, hi = validate_altitude([h_min_m, h_max_m])
+    if not lo < hi:
+        raise DisturbError(f"h_min_m must be below h_max_m, got {lo!r} m and {hi!r} m")
+    if int(n) != n or n < 2:
+        raise DisturbError(f"n must be an integer >= 2, got {n!r}")
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise DisturbError(f"path folder does not exist: {target.parent}")
+    h = np.linspace(lo, hi, int(n))
+    state = atmosphere(h, model=model, **model_kwargs)
+
+    # Figure without pyplot: no global backend switch, safe in threads; PNG
+    # output goes through the Agg canvas.
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11.0, 4.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_rho, ax_p, ax_t = fig.subplots(1, 3, sharey=True)
+    km = h / 1e3
+    ax_rho.semilogx(state.density, km, color="tab:blue")
+    ax_rho.set_xlabel("density [kg/m$^3$]")
+    ax_rho.set_ylabel("geometric altitude [km]")
+    ax_p.semilogx(state.pressure, km, color="tab:red")
+    ax_p.set_xlabel("pressure [Pa]")
+    ax_t.plot(state.temperature, km, color="tab:green", label="kinetic $T$")
+    ax_t.plot(state.molecular_temperature, km, color="tab:orange", ls="--",
+              label="molecular-scale $T_M$")
+    ax_t.set_xlabel("temperature [K]")
+    ax_t.legend(loc="best", fontsize="small")
+    for ax in (ax_rho, ax_p, ax_t):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_ylim(km[0], km[-1])
+    fig.suptitle(f"Atmosphere profile ({model} model), {km[0]:g}-{km[-1]:g} km")
+
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    return target

@@ -31,3 +31,40 @@ def bar(label: str, total: int, unit: str = "steps", quiet: bool = False) -> Ite
     with Progress(*columns, console=console, transient=True, disable=quiet or not console.is_terminal) as progress:
         task = progress.add_task(label, total=total)
         yield lambda n: progress.advance(task, n)
+
+
+class SweepBar:
+    """What a sweep reports through: chunks done (`advance`) and notes (`note`); silent without a bar."""
+
+    def __init__(self, progress, task) -> None:
+        self.progress, self.task = progress, task
+
+    def advance(self, n: int) -> None:
+        if self.progress is not None:
+            self.progress.advance(self.task, n)
+
+    def note(self, text: str) -> None:
+        if self.progress is not None:
+            self.progress.console.print(text)
+
+
+@contextmanager
+def sweep_bar(show: bool, total: int, completed: int) -> Iterator[SweepBar]:
+    """The sweep's bar of `total` attitudes, `completed` of them already done (a resumed sweep), with its rate."""
+    if not show:
+        yield SweepBar(None, None)
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.text import Text
+
+    class Rate(ProgressColumn):
+        def render(self, task) -> Text:
+            return Text(f"{task.speed:,.1f} att/s" if task.speed else "- att/s")
+
+    columns = (TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("attitudes"), Rate(),
+               TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
+    console = Console(stderr=True)
+    # A log file or pipe gets no bar (only its last frame would land there).
+    with Progress(*columns, console=console, disable=not console.is_terminal) as progress:
+        yield SweepBar(progress, progress.add_task("sweep", total=total, completed=completed))

@@ -20,3 +20,20 @@ def unit(vectors: ArrayLike, name: str) -> NDArray[np.float64]:
         shown = f" = {v.tolist()}" if v.ndim <= 1 else ""
         raise DisturbError(f"{name}{shown} must be finite, non-zero 3-vectors" if v.ndim > 1 else f"{name}{shown} must be a finite, non-zero 3-vector")
     return v / n
+
+
+def parse_vector(text: str, n: int, flag: str) -> NDArray[np.float64]:
+    """`n` finite numbers from the comma-separated `text` of `flag` (e.g. "--sun 1,0,0"), else a
+    `DisturbError` naming the flag and the value."""
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != n or not np.all(np.isfinite(values)):
+        raise DisturbError(f"{flag} {text!r}: expected {n} comma-separated numbers")
+    return np.array(values)
+
+
+def parse_direction(text: str, flag: str) -> NDArray[np.float64]:
+    """The unit 3-vector `text` of `flag` ("X,Y,Z"), checked by `parse_vector` and `unit`."""
+    return unit(parse_vector(text, 3, flag), flag)

@@ -7,7 +7,7 @@ threads), the second less sensitive to other work on the machine:
 
 - an orbit (`budget.simulate`, LVLH, 557 steps over one orbit): every step has its own
   tracking angle, so every step moves the arrays;
-- a sweep (`tables.build_table`) of aoa x aos with a 7-value hinge angle axis
+- a sweep (`sweeps.build_table`) of aoa x aos with a 7-value hinge angle axis
   (`groups.array.hinge.angle=0:90:15`) against a 7-value `environment.altitude_km` axis on
   the rigid mesh;
 
@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from disturb import articulation, attitude, budget, laws, tables
+from disturb import articulation, attitude, budget, laws, sweep as sweeps
 from disturb.config import from_dict
 from disturb.orbit import period
 from disturb.spacecraft import build_spacecraft
@@ -115,9 +115,9 @@ def main() -> None:
     sweep = attitude.angle_grid(attitude.parse_range("-180:170:10", "--aoa"), attitude.parse_range("-60:60:30", "--aos"))
     hinge_axis = {"groups.array.hinge.angle": list(np.arange(0.0, 91.0, 15.0))}
     env_axis = {"environment.altitude_km": list(np.linspace(400.0, 700.0, 7))}
-    tables._SPACECRAFT.clear()
-    t_sweep_rigid, t_sweep_hinge = best([lambda: tables.build_table(rigid, sweep, axes=env_axis),
-                                         lambda: tables.build_table(fixed, sweep, axes=hinge_axis)], args.repeat)
+    sweeps._SPACECRAFT.clear()
+    t_sweep_rigid, t_sweep_hinge = best([lambda: sweeps.build_table(rigid, sweep, axes=env_axis),
+                                         lambda: sweeps.build_table(fixed, sweep, axes=hinge_axis)], args.repeat)
     print(line(f"sweep, {len(sweep) * 7:,} cases (7-value axis)", t_sweep_rigid, t_sweep_hinge))
 
 

@@ -29,7 +29,7 @@ from disturb.analysis import Cases, evaluate
 from disturb.config import load_config
 from disturb.environment import from_config
 from disturb.models import earth
-from disturb.orbit import R_EARTH
+from disturb.constants import EARTH_EQUATORIAL_RADIUS
 from disturb.spacecraft import build_spacecraft
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -77,7 +77,7 @@ def bench(config_path: Path, max_edge: float, n_dirs: int, n_earth: int) -> None
     t = time.perf_counter()
     evaluate(sc, env, cases, ["albedo", "earth_ir"])
     earth_s = time.perf_counter() - t
-    src = earth.sources(nadir, sun, env.radius / R_EARTH, env.earth_elements)
+    src = earth.sources(nadir, sun, env.radius / EARTH_EQUATORIAL_RADIUS, env.earth_elements)
     rays, raw_s = raw_embree(vis, src.direction.reshape(-1, 3), sc.earth_samples)
     k = src.direction.shape[1]
     print(f"albedo + infrared, {n_earth} attitudes x {k} Earth elements at {env.altitude / 1e3:.0f} km, "

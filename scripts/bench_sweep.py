@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from disturb import attitude, tables
+from disturb import attitude, sweep as sweeps, tables
 from disturb.config import load_config
 from disturb.geometry import load_surface, refine
 
@@ -71,15 +71,15 @@ def main() -> None:
         sweep = attitude.sphere_grid(args.step)
 
         t0 = time.perf_counter()
-        files = tables.mesh_files(config)
-        sc = tables.cached_spacecraft(config, tables.files_digest(files))
+        files = sweeps.mesh_files(config)
+        sc = sweeps.cached_spacecraft(config, sweeps.files_digest(files))
         build = time.perf_counter() - t0
         vis = sc.visibility
         print(f"mesh: box-wing, {len(sc):,} exposed elements, {len(sc.blockers):,} in the scene, "
               f"{vis.samples} rays each, {vis.threads} threads; build {build:.2f} s")
 
         wall, cpu = time.perf_counter(), time.process_time()
-        table = tables.build_table(config, sweep, progress=True)
+        table = sweeps.build_table(config, sweep, progress=True)
         sweep_time = (time.perf_counter() - wall, time.process_time() - cpu)
 
         rays, setup, occlusion = 0, np.zeros(2), np.zeros(2)

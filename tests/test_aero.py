@@ -22,6 +22,7 @@ from disturb.analysis import Cases, evaluate
 from disturb.cli import main
 from disturb.config import load_config
 from disturb.config import from_dict
+from disturb.constants import AVOGADRO, UNIVERSAL_GAS_CONSTANT
 from disturb.environment import flow_regime, from_config
 from disturb.geometry import Surface
 from disturb.materials import Material, MaterialArrays
@@ -81,7 +82,7 @@ def adbsat_sentman(delta, s, alpha, wall_temperature, temperature):
 
 def stream(s, temperature=1000.0, molar_mass=16.0, density=1e-11):
     """A free stream with speed ratio exactly `s`."""
-    return aero.FreeStream(density, temperature, molar_mass, s * np.sqrt(2 * aero.R_UNIVERSAL / molar_mass * temperature))
+    return aero.FreeStream(density, temperature, molar_mass, s * np.sqrt(2 * UNIVERSAL_GAS_CONSTANT / molar_mass * temperature))
 
 
 def material(n, sn=1.0, st=1.0, wall_temperature=300.0, accommodation=1.0):
@@ -375,7 +376,7 @@ def test_run_flow_of_explicit_stream_uses_mean_free_path_45(capsys):
     assert code == 0, err
     data = json.loads(out)
     # (45): lambda = m / (sqrt(2) pi sigma^2 rho N_a), m in kg/mol, sigma = 3.65e-10 m: 1.9 m here.
-    lam = (m / 1000) / (np.sqrt(2) * np.pi * 3.65e-10**2 * rho * 6.0220978e23)
+    lam = (m / 1000) / (np.sqrt(2) * np.pi * 3.65e-10**2 * rho * AVOGADRO)
     assert data["flow"]["knudsen"] == pytest.approx(lam / data["reference_length"], rel=1e-12)
     assert data["flow"]["regime"] == "transition" and "Kn" in err
 

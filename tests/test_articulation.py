@@ -11,7 +11,7 @@ import pytest
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
-from disturb import articulation, budget, laws, tables
+from disturb import articulation, budget, laws, sweep as sweeps
 from disturb.analysis import Cases, evaluate
 from disturb.attitude import angle_grid
 from disturb.cli import main
@@ -198,7 +198,7 @@ TRACKING = CONFIGS / "box-wing-tracking.toml"
 def test_sweep_hinge_axis_equals_runs_at_each_angle(tmp_path):
     cfg = load_config(TRACKING, ["groups.array.hinge.track=none"])
     sweep = angle_grid(np.array([0.0, 40.0]), np.array([0.0, 20.0]))
-    table = tables.build_table(cfg, sweep, axes={"groups.array.hinge.angle": [0.0, 45.0, 90.0]})
+    table = sweeps.build_table(cfg, sweep, axes={"groups.array.hinge.angle": [0.0, 45.0, 90.0]})
     for k, angle in enumerate((0.0, 45.0, 90.0)):
         one = load_config(TRACKING, ["groups.array.hinge.track=none", f"groups.array.hinge.angle={angle}"])
         r = evaluate(build_spacecraft(one), from_config(one), Cases(*(np.asarray(table[v].values.reshape(-1, 3))
@@ -206,7 +206,7 @@ def test_sweep_hinge_axis_equals_runs_at_each_angle(tmp_path):
         got = table["torque_srp"].values[k].reshape(-1, 3)
         np.testing.assert_allclose(got, r.by_model["srp"].torque, rtol=1e-12, atol=1e-12 * np.abs(got).max())
         np.testing.assert_array_equal(table["hinge_angle_array"].values[k], angle)
-    tracked = tables.build_table(load_config(TRACKING), sweep)
+    tracked = sweeps.build_table(load_config(TRACKING), sweep)
     sc = build_spacecraft(load_config(TRACKING))
     np.testing.assert_allclose(tracked["hinge_angle_array"].values.ravel(),
                                articulation.tracking_angle(sc.articulation.hinges[0], tracked["sun_B"].values.reshape(-1, 3)))

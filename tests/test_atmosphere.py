@@ -9,6 +9,9 @@ import pytest
 from scipy.integrate import quad
 
 from disturb import atmosphere as atm
+from disturb.constants import STANDARD_GRAVITY, UNIVERSAL_GAS_CONSTANT
+from disturb.flow import flow_parameters
+from disturb.plots import plot_profile
 
 KM = 1.0e3
 
@@ -70,7 +73,7 @@ def _hydrostatic_density(h: float) -> float:
         if h <= h_i:
             break
         t_i, a = atm.LAYER_MOLECULAR_TEMPERATURE_K[i], atm.LAYER_LAPSE_K_PER_M[i]
-        integrand = lambda z: atm.G0 * (1 - atm.BETA * z) / (atm.R0 * (t_i + a * (z - h_i)))  # noqa: E731
+        integrand = lambda z: STANDARD_GRAVITY * (1 - atm.BETA * z) / (atm.R0 * (t_i + a * (z - h_i)))  # noqa: E731
         log_p -= quad(integrand, h_i, min(h, top), epsabs=0.0, epsrel=1e-13)[0]
         layer_tm = t_i + a * (h - h_i)
     return float(np.exp(log_p) / (atm.R0 * layer_tm))
@@ -91,7 +94,7 @@ def test_consistent_pairing_is_used_not_the_table_r_column(ussa):
     # rho = p/(R0 T_M) = p M/(8314.32 T): both readings of the consistent pairing, 1e-12.
     np.testing.assert_allclose(state.density, state.pressure / (atm.R0 * state.molecular_temperature), rtol=1e-12)
     np.testing.assert_allclose(
-        state.density, state.pressure * state.molar_mass / (atm.R_UNIVERSAL * state.temperature), rtol=1e-12
+        state.density, state.pressure * state.molar_mass / (UNIVERSAL_GAS_CONSTANT * state.temperature), rtol=1e-12
     )
     # The naive pairing (table R with T_M) is ~1.9x denser at 400 km and ~7x at
     # 700 km (docs/theory.md, Atmosphere); ours is 2.3-3.0x the USSA 1976 at 400 km,
@@ -180,11 +183,11 @@ def test_exponential_state_is_an_isothermal_hydrostatic_gas():
     # T = g0 H / R0; p = rho R0 T; dp/dh = -rho g0 (central difference, 1e-6).
     h = np.array([10 * KM, 30 * KM])
     s = atm.exponential_atmosphere(h)
-    np.testing.assert_allclose(s.temperature, atm.G0 * 6700.0 / atm.R0, rtol=1e-15)
+    np.testing.assert_allclose(s.temperature, STANDARD_GRAVITY * 6700.0 / atm.R0, rtol=1e-15)
     np.testing.assert_allclose(s.pressure, s.density * atm.R0 * s.temperature, rtol=1e-15)
     dh = 1.0
     dpdh = (atm.exponential_atmosphere(h + dh).pressure - atm.exponential_atmosphere(h - dh).pressure) / (2 * dh)
-    np.testing.assert_allclose(dpdh, -s.density * atm.G0, rtol=1e-6)
+    np.testing.assert_allclose(dpdh, -s.density * STANDARD_GRAVITY, rtol=1e-6)
 
 
 # --- flow parameters --------------------------------------------------------------------
@@ -193,7 +196,7 @@ def test_speed_ratio_identity_and_flow_numbers():
     h = np.array([0.0, 90 * KM, 250 * KM, 400 * KM, 900 * KM])
     s = atm.standard_atmosphere(h)
     v = 7700.0
-    f = atm.flow_parameters(s, v, 1.0)
+    f = flow_parameters(s, v, 1.0)
     # s = v sqrt(m/(2kT)) = v / sqrt(2 R0 T_M), 1e-12.
     np.testing.assert_allclose(f.speed_ratio, v / np.sqrt(2 * atm.R0 * s.molecular_temperature), rtol=1e-12)
     np.testing.assert_allclose(f.mach, v / s.speed_of_sound, rtol=1e-15)
@@ -201,17 +204,17 @@ def test_speed_ratio_identity_and_flow_numbers():
     np.testing.assert_allclose(f.dynamic_pressure, 0.5 * s.density * v**2, rtol=1e-15)
     assert list(f.regime) == ["continuum", "transition", "free-molecular", "free-molecular", "free-molecular"]
     # Mach 1 at the sea-level speed of sound.
-    assert atm.flow_parameters(s, s.speed_of_sound, 1.0).mach[0] == pytest.approx(1.0, rel=1e-15)
-    assert atm.flow_parameters(atm.standard_atmosphere(0.0), 10.0, 1.0).regime == "continuum"
+    assert flow_parameters(s, s.speed_of_sound, 1.0).mach[0] == pytest.approx(1.0, rel=1e-15)
+    assert flow_parameters(atm.standard_atmosphere(0.0), 10.0, 1.0).regime == "continuum"
 
 
 def test_regime_thresholds():
     s = atm.standard_atmosphere(100 * KM)
     lam = float(s.mean_free_path)
     # Kn exactly at the limits belongs to the outer regimes (>= 10, <= 0.01).
-    assert atm.flow_parameters(s, 1.0, lam / 10.0).regime == "free-molecular"
-    assert atm.flow_parameters(s, 1.0, lam / 0.01).regime == "continuum"
-    assert atm.flow_parameters(s, 1.0, lam).regime == "transition"
+    assert flow_parameters(s, 1.0, lam / 10.0).regime == "free-molecular"
+    assert flow_parameters(s, 1.0, lam / 0.01).regime == "continuum"
+    assert flow_parameters(s, 1.0, lam).regime == "transition"
 
 
 # --- NRLMSIS ------------------------------------------------------------------------------
@@ -235,8 +238,8 @@ def test_nrlmsis_400km_moderate_activity(monkeypatch):
     assert 700.0 < state.temperature < 1500.0
     assert state.model == "nrlmsis"
     # Ideal gas and speed-ratio identity hold for its state too (1e-12).
-    assert state.pressure == pytest.approx(state.density * atm.R_UNIVERSAL / state.molar_mass * state.temperature, rel=1e-12)
-    f = atm.flow_parameters(state, 7670.0, 1.0)
+    assert state.pressure == pytest.approx(state.density * UNIVERSAL_GAS_CONSTANT / state.molar_mass * state.temperature, rel=1e-12)
+    f = flow_parameters(state, 7670.0, 1.0)
     assert f.speed_ratio == pytest.approx(7670.0 / np.sqrt(2 * atm.R0 * state.molecular_temperature), rel=1e-12)
 
     # Arrays, numpy datetime64 and an aware datetime give the same answer.
@@ -273,7 +276,7 @@ def test_dispatcher_models():
 
 
 def test_plot_profile_writes_png_atomically(tmp_path):
-    out = atm.plot_profile(0.0, 200 * KM, tmp_path / "profile.png", n=100)
+    out = plot_profile(0.0, 200 * KM, tmp_path / "profile.png", n=100)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [p.name for p in tmp_path.iterdir()] == ["profile.png"]  # no temp file left
 
@@ -290,8 +293,8 @@ def test_bad_altitude_raises_naming_altitude(bad):
 def test_bad_speed_and_length_raise(speed):
     s = atm.standard_atmosphere(400 * KM)
     with pytest.raises(ValueError, match="speed"):
-        atm.flow_parameters(s, speed, 1.0)
+        flow_parameters(s, speed, 1.0)
     with pytest.raises(ValueError, match="length"):
-        atm.flow_parameters(s, 7000.0, 0.0)
+        flow_parameters(s, 7000.0, 0.0)
     with pytest.raises(ValueError, match="scale_height"):
         atm.exponential_density(0.0, scale_height=0.0)

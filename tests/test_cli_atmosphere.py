@@ -9,6 +9,7 @@ import pytest
 
 from disturb import atmosphere as atm
 from disturb.cli import ATMOSPHERE_COLUMNS, FLOW_COLUMNS, main
+from disturb.flow import flow_parameters
 
 MSIS = ["--model", "nrlmsis", "--f107", "150", "--f107a", "140", "--ap", "7", "--date", "2024-03-20T12:00:00",
         "--lat", "30", "--lon", "-60"]
@@ -44,7 +45,7 @@ def test_json_equals_the_api(capsys, args, model, kwargs):
     data = json.loads(out)
     h = float(args[1]) * 1000.0
     state = atm.atmosphere(h, model=model, **kwargs)
-    flow = atm.flow_parameters(state, 7600.0, 1.5)
+    flow = flow_parameters(state, 7600.0, 1.5)
     assert data["model"] == model and data["altitude_km"] == float(args[1])
     assert_same(data, state, flow)
     assert data["regime"] == flow.regime == ("continuum" if model == "exponential" else "free-molecular")
@@ -71,7 +72,7 @@ def test_range_json_is_columns(capsys):
     h = np.array([100.0, 150.0, 200.0, 250.0, 300.0])
     np.testing.assert_array_equal(data["altitude_km"], h)
     state = atm.standard_atmosphere(h * 1000.0)
-    flow = atm.flow_parameters(state, 7700.0, 2.0)
+    flow = flow_parameters(state, 7700.0, 2.0)
     for i in range(len(h)):
         assert_same(data, state, flow, i)
     assert data["regime"] == list(flow.regime)
@@ -82,7 +83,7 @@ def test_range_table_with_flow_numbers_has_every_column(capsys):
     assert code == 0, err
     rows = [line.split() for line in out.strip().splitlines()[1:]]
     assert len(rows) == 3 and all(len(r) == 2 + len(ATMOSPHERE_COLUMNS) + len(FLOW_COLUMNS) for r in rows)
-    flow = atm.flow_parameters(atm.standard_atmosphere(np.array([80e3, 100e3, 120e3])), 7800.0, 1.0)
+    flow = flow_parameters(atm.standard_atmosphere(np.array([80e3, 100e3, 120e3])), 7800.0, 1.0)
     assert [r[-1] for r in rows] == list(flow.regime)
     np.testing.assert_allclose([float(r[-5]) for r in rows], flow.knudsen, rtol=1e-4)
 
@@ -90,7 +91,7 @@ def test_range_table_with_flow_numbers_has_every_column(capsys):
 def test_flow_numbers_show_in_the_single_altitude_table(capsys):
     code, out, err = atmosphere_cli(capsys, "--altitude-km", "90", "--speed", "7800", "--length", "1")
     assert code == 0, err
-    regime = atm.flow_parameters(atm.standard_atmosphere(90e3), 7800.0, 1.0).regime
+    regime = flow_parameters(atm.standard_atmosphere(90e3), 7800.0, 1.0).regime
     assert regime == "transition" and f"regime    {regime}" in out
 
 

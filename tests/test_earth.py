@@ -6,12 +6,12 @@ import trimesh
 from scipy import integrate
 
 from disturb.analysis import Cases, evaluate
-from disturb.environment import SPEED_OF_LIGHT, Environment
+from disturb.constants import EARTH_EQUATORIAL_RADIUS, SPEED_OF_LIGHT
+from disturb.environment import Environment
 from disturb.geometry import Surface
 from disturb.materials import Material, MaterialArrays
 from disturb.models import earth
 from disturb.models.aero import FreeStream
-from disturb.orbit import R_EARTH
 from disturb.spacecraft import Spacecraft
 
 FLUX = 1361.0
@@ -66,8 +66,8 @@ def test_infrared_on_a_sphere_is_the_view_factor_identity(altitude):
     (unscaled, the inscribed polyhedron's area deficit alone would be 0.5 %)."""
     m = trimesh.creation.icosphere(3, 1.0)
     sc = craft(m.vertices[m.faces] * np.sqrt(4 * np.pi / m.area))
-    r = R_EARTH + altitude
-    expected = (1 + 4 / 9 * 0.5) * np.pi * S_E * (R_EARTH / r) ** 2 / SPEED_OF_LIGHT * -NADIR
+    r = EARTH_EQUATORIAL_RADIUS + altitude
+    expected = (1 + 4 / 9 * 0.5) * np.pi * S_E * (EARTH_EQUATORIAL_RADIUS / r) ** 2 / SPEED_OF_LIGHT * -NADIR
     for elements in (3, 12, 48, 192, 768):
         f = loads(sc, environment(altitude, elements), NADIR, [1.0, 0, 0], ["earth_ir"])["earth_ir"].force[0]
         assert np.linalg.norm(f - expected) < 1e-3 * np.linalg.norm(expected), elements
@@ -84,7 +84,7 @@ def test_infrared_on_a_nadir_plate_converges_to_its_closed_form():
     """The plate's cos^2 moment is not exact on the grid: the error falls with the element count
     and is below 0.5 % at the default 192 elements (400 km)."""
     sc = craft(square(NADIR, 2.0))
-    exact = plate_infrared((R_EARTH + 400e3) / R_EARTH, 0.2, 0.5, 4.0) * -NADIR
+    exact = plate_infrared((EARTH_EQUATORIAL_RADIUS + 400e3) / EARTH_EQUATORIAL_RADIUS, 0.2, 0.5, 4.0) * -NADIR
     errors = []
     for elements in (12, 48, 192, 768):
         f = loads(sc, environment(elements=elements), NADIR, [1.0, 0, 0], ["earth_ir"])["earth_ir"].force[0]
@@ -133,7 +133,7 @@ def test_albedo_on_a_nadir_plate_matches_2d_quadrature(theta_a_deg, tolerance):
     """Sun at the sub-satellite zenith (theta_a = 0): within 0.5 % at the default 192 elements,
     and the error falls from 12 to 48 to 192. Sun at 80 deg (the terminator crosses the cap,
     the seed's case b, 5.14-5.16): within 1 %."""
-    r = (R_EARTH + 400e3) / R_EARTH
+    r = (EARTH_EQUATORIAL_RADIUS + 400e3) / EARTH_EQUATORIAL_RADIUS
     t = np.radians(theta_a_deg)
     ref_a = albedo_quadrature(r, t, 0.2, 0.5, 4.0)
     # Albedo frame in body axes: x^a = -nadir; put the Sun at theta_a from x^a towards a y^a.
@@ -162,7 +162,7 @@ def test_grid_albedo_irradiance_matches_the_seed_integral():
     """The grid's zenith albedo irradiance, sum of max(cos beta_s, 0) cos(psi) dOmega over the
     elements, equals the seed's integral of cos(beta_s) cos(delta_s) cos(psi) dA_T / rho_s^2
     over the cap (5.3)-(5.8), Sun at the zenith, by 1-D quadrature: to 2e-4 with 768 elements."""
-    r = (R_EARTH + 400e3) / R_EARTH
+    r = (EARTH_EQUATORIAL_RADIUS + 400e3) / EARTH_EQUATORIAL_RADIUS
     src = earth.sources(NADIR[None], -NADIR[None], r, 768)
     zenith_share = np.einsum("mek,k->me", src.direction, NADIR)  # cos(psi)
     grid = (src.sunlit * zenith_share).sum() * src.solid_angle

@@ -13,6 +13,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import erf
 
+from disturb.constants import AVOGADRO, UNIVERSAL_GAS_CONSTANT
 from disturb.materials import Material, MaterialArrays
 from disturb.models import aero
 from disturb.models import gas_surface as gs
@@ -23,7 +24,7 @@ from disturb.visibility import Lit
 from .test_aero import aero_loads, icosphere, sphere_cd
 
 SQRT_PI = np.sqrt(np.pi)
-R = aero.R_UNIVERSAL
+R = UNIVERSAL_GAS_CONSTANT
 T_I = 1000.0
 
 
@@ -345,7 +346,7 @@ def test_langmuir_hand_value():
 def test_accommodation_reaches_the_models():
     # Pure O, n_O = rho / m_O; DRIA with Langmuir equals DRIA with that alpha as a fixed value.
     comp = (("O", 1.0),)
-    rho = 1e15 * 15.9994 / 6.0220978e26
+    rho = 1e15 * 15.9994 / (1000.0 * AVOGADRO)
     fs = aero.FreeStream(rho, T_I, 15.9994, 7600.0, comp, Accommodation("langmuir"))
     assert fs.oxygen_density == pytest.approx(1e15, rel=1e-12)
     alpha = float(langmuir(1e15, T_I, goodman(15.9994, 65.0, 3.6), 1.44e6))

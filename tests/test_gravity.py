@@ -5,10 +5,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from disturb.models.gravity import gravity_gradient_torque
-from disturb.orbit import MU_EARTH, R_EARTH
+from disturb.constants import EARTH_EQUATORIAL_RADIUS, EARTH_GM
 
-RADIUS = R_EARTH + 500e3
-GAIN = 3.0 * MU_EARTH / RADIUS**3
+RADIUS = EARTH_EQUATORIAL_RADIUS + 500e3
+GAIN = 3.0 * EARTH_GM / RADIUS**3
 MOMENTS = np.array([12.0, 30.0, 41.0])
 
 
@@ -23,7 +23,7 @@ def test_45_degree_maximum_matches_2_22(i, j):
     v = np.zeros(3)
     v[i] = v[j] = np.sqrt(0.5)
     torque = gravity_gradient_torque(v, RADIUS, np.diag(MOMENTS))
-    expected = 1.5 * MU_EARTH / RADIUS**3 * abs(MOMENTS[i] - MOMENTS[j])
+    expected = 1.5 * EARTH_GM / RADIUS**3 * abs(MOMENTS[i] - MOMENTS[j])
     assert np.linalg.norm(torque) == pytest.approx(expected, rel=1e-12)
 
 

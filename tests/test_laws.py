@@ -7,7 +7,8 @@ from scipy.spatial.transform import Rotation
 from disturb import attitude
 from disturb.errors import DisturbError
 from disturb.laws import Inertial, Lvlh, SunPointing, Tabulated, directions, law
-from disturb.orbit import OMEGA_EARTH, R_EARTH, Elements, propagate, sun_position
+from disturb.constants import EARTH_EQUATORIAL_RADIUS, EARTH_ROTATION_RATE
+from disturb.orbit import Elements, propagate, sun_position
 
 EPOCH = np.datetime64("2026-06-21T00:00:00", "ns")
 
@@ -49,7 +50,7 @@ def test_corotating_atmosphere_turns_the_flow_cross_track():
     r, v = propagate(el, [0.0])
     cases = directions(Lvlh().dcm([0.0], r, v, r), r, v, r + [0.0, 0.0, 1e11])
     ratio = cases.flow[0, 1] / cases.flow[0, 0]
-    assert ratio == pytest.approx(-OMEGA_EARTH * (R_EARTH + 400e3) / np.linalg.norm(v[0]), rel=1e-12)
+    assert ratio == pytest.approx(-EARTH_ROTATION_RATE * (EARTH_EQUATORIAL_RADIUS + 400e3) / np.linalg.norm(v[0]), rel=1e-12)
     assert abs(cases.flow[0, 2]) < 1e-12
 
 

@@ -11,7 +11,7 @@ import trimesh
 
 from disturb.cli import build_parser, main
 from disturb.config import guess_mesh_units, guess_units
-from disturb.environment import SPEED_OF_LIGHT
+from disturb.constants import SPEED_OF_LIGHT
 from disturb.materials import LIBRARY
 
 from .conftest import MESHES

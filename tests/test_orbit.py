@@ -6,11 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from disturb.constants import ASTRONOMICAL_UNIT, EARTH_EQUATORIAL_RADIUS, EARTH_FLATTENING, EARTH_GM, EARTH_ROTATION_RATE
 from disturb.orbit import (
-    MU_EARTH,
-    OMEGA_EARTH,
-    R_EARTH,
-    WGS84_F,
     Elements,
     altitude,
     circular_speed,
@@ -32,7 +29,7 @@ from disturb.orbit import (
     true_to_mean_anomaly,
 )
 
-ECCENTRIC = Elements(a=R_EARTH + 1200e3, e=0.1, i=np.deg2rad(51.6), raan=1.0, argp=2.0, nu=0.5)
+ECCENTRIC = Elements(a=EARTH_EQUATORIAL_RADIUS + 1200e3, e=0.1, i=np.deg2rad(51.6), raan=1.0, argp=2.0, nu=0.5)
 
 
 # --------------------------------------------------------------------------- two-body
@@ -47,9 +44,9 @@ def test_circular_state_has_circular_speed_and_returns_after_one_period():
     """400 km circular: |v| = sqrt(mu/r) = 7.67 km/s, v normal to r, back to start after T (1 mm)."""
     el = Elements.circular(400e3, i=np.deg2rad(97.0), raan=0.3, nu=1.0)
     r, v = elements_to_state(el)
-    assert np.linalg.norm(r) == pytest.approx(R_EARTH + 400e3, rel=1e-15)
-    assert np.linalg.norm(v) == pytest.approx(circular_speed(R_EARTH + 400e3), rel=1e-14)
-    assert circular_speed(R_EARTH + 400e3) == pytest.approx(7668.6, abs=0.1)
+    assert np.linalg.norm(r) == pytest.approx(EARTH_EQUATORIAL_RADIUS + 400e3, rel=1e-15)
+    assert np.linalg.norm(v) == pytest.approx(circular_speed(EARTH_EQUATORIAL_RADIUS + 400e3), rel=1e-14)
+    assert circular_speed(EARTH_EQUATORIAL_RADIUS + 400e3) == pytest.approx(7668.6, abs=0.1)
     assert abs(r @ v) <= 1e-12 * np.linalg.norm(r) * np.linalg.norm(v)
     r1, v1 = propagate(el, [period(el.a)])
     np.testing.assert_allclose(r1[0], r, rtol=0.0, atol=1e-3)
@@ -60,9 +57,9 @@ def test_energy_and_angular_momentum_conserved_over_ten_orbits():
     """e = 0.1: specific energy and angular momentum vector constant to 1e-9 relative over 10 orbits."""
     t = np.linspace(0.0, 10.0 * period(ECCENTRIC.a), 20001)
     r, v = propagate(ECCENTRIC, t)
-    energy = 0.5 * np.einsum("ni,ni->n", v, v) - MU_EARTH / np.linalg.norm(r, axis=1)
+    energy = 0.5 * np.einsum("ni,ni->n", v, v) - EARTH_GM / np.linalg.norm(r, axis=1)
     h = np.cross(r, v)
-    assert np.abs(energy / (-MU_EARTH / (2.0 * ECCENTRIC.a)) - 1.0).max() <= 1e-9
+    assert np.abs(energy / (-EARTH_GM / (2.0 * ECCENTRIC.a)) - 1.0).max() <= 1e-9
     np.testing.assert_allclose(h, np.broadcast_to(h[0], h.shape), rtol=0.0, atol=1e-9 * np.linalg.norm(h[0]))
     radius = np.linalg.norm(r, axis=1)
     assert radius.min() == pytest.approx(ECCENTRIC.a * 0.9, rel=1e-6)
@@ -75,7 +72,7 @@ def test_propagation_solves_the_equations_of_motion():
     t = np.linspace(0.0, 2.0 * period(ECCENTRIC.a), 50)
 
     def rhs(_, y):
-        return np.concatenate([y[3:], -MU_EARTH * y[:3] / np.linalg.norm(y[:3]) ** 3])
+        return np.concatenate([y[3:], -EARTH_GM * y[:3] / np.linalg.norm(y[:3]) ** 3])
 
     sol = solve_ivp(rhs, (0.0, t[-1]), np.concatenate([r0, v0]), t_eval=t, method="DOP853", rtol=1e-13, atol=1e-6)
     r, _ = propagate(ECCENTRIC, t)
@@ -122,7 +119,7 @@ def test_orbital_frame_axes_and_relation_to_1_12():
     h = np.cross(r, v)
     np.testing.assert_allclose(np.einsum("nij,nj->ni", a, h)[:, 1], np.linalg.norm(h, axis=1), rtol=1e-12)
 
-    m = true_to_mean_anomaly(ECCENTRIC.nu, ECCENTRIC.e) + np.sqrt(MU_EARTH / ECCENTRIC.a**3) * t
+    m = true_to_mean_anomaly(ECCENTRIC.nu, ECCENTRIC.e) + np.sqrt(EARTH_GM / ECCENTRIC.a**3) * t
     nu = mean_to_true_anomaly(m, ECCENTRIC.e)
     seed = rot_z(ECCENTRIC.argp + nu) @ rot_x(ECCENTRIC.i) @ rot_z(ECCENTRIC.raan)
     np.testing.assert_allclose(a, rot_x(np.pi / 2) @ seed, atol=1e-12)
@@ -145,25 +142,25 @@ def test_relative_velocity_of_an_equatorial_prograde_orbit():
     el = Elements.circular(300e3)
     r, v = elements_to_state(el)
     v_rel = relative_velocity(r, v)
-    assert np.linalg.norm(v_rel) == pytest.approx(np.linalg.norm(v) - OMEGA_EARTH * el.a, rel=1e-12)
+    assert np.linalg.norm(v_rel) == pytest.approx(np.linalg.norm(v) - EARTH_ROTATION_RATE * el.a, rel=1e-12)
     polar = Elements.circular(300e3, i=np.pi / 2)
     r, v = elements_to_state(polar)
     # Over the equator of a polar orbit the air crosses the track at omega r.
     cross = relative_velocity(r, v) - v
-    assert np.linalg.norm(cross) == pytest.approx(OMEGA_EARTH * polar.a, rel=1e-12)
+    assert np.linalg.norm(cross) == pytest.approx(EARTH_ROTATION_RATE * polar.a, rel=1e-12)
     assert abs(cross @ v) <= 1e-9 * np.linalg.norm(cross) * np.linalg.norm(v)
 
 
 def test_spherical_and_geodetic_altitude():
     """|r| - R_E over the sphere; WGS84 height round trip to 1 mm; over the pole h = |z| - b."""
-    assert altitude([R_EARTH + 400e3, 0.0, 0.0]) == pytest.approx(400e3, abs=1e-9)
-    a, e2 = R_EARTH, WGS84_F * (2.0 - WGS84_F)
+    assert altitude([EARTH_EQUATORIAL_RADIUS + 400e3, 0.0, 0.0]) == pytest.approx(400e3, abs=1e-9)
+    a, e2 = EARTH_EQUATORIAL_RADIUS, EARTH_FLATTENING * (2.0 - EARTH_FLATTENING)
     lat = np.deg2rad(np.linspace(-90.0, 90.0, 19))
     for h in (0.0, 400e3, 36000e3):
         n = a / np.sqrt(1.0 - e2 * np.sin(lat) ** 2)
         r = np.stack([(n + h) * np.cos(lat), np.zeros_like(lat), (n * (1.0 - e2) + h) * np.sin(lat)], axis=1)
         np.testing.assert_allclose(geodetic_altitude(r), h, atol=1e-3)
-    b = a * (1.0 - WGS84_F)
+    b = a * (1.0 - EARTH_FLATTENING)
     assert geodetic_altitude([0.0, 0.0, b + 500e3]) == pytest.approx(500e3, abs=1e-3)
 
 
@@ -190,7 +187,7 @@ def test_sun_distance_near_aphelion_and_perihelion():
     dist = sun_distance_au(epochs)
     assert dist[0] == pytest.approx(1.0167, rel=1e-3)
     assert dist[1] == pytest.approx(0.9833, rel=1e-3)
-    np.testing.assert_allclose(np.linalg.norm(sun_position(epochs), axis=1), dist * 149597870700.0, rtol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(sun_position(epochs), axis=1), dist * ASTRONOMICAL_UNIT, rtol=1e-15)
 
 
 def test_sun_epochs_vectorise_and_accept_every_form():
@@ -211,12 +208,12 @@ def test_sun_epochs_vectorise_and_accept_every_form():
 @pytest.mark.parametrize("e", [1.0, 1.5, -0.1])
 def test_eccentricity_outside_closed_orbits_is_rejected(e):
     with pytest.raises(ValueError, match="eccentricity"):
-        Elements(a=R_EARTH + 1000e3, e=e)
+        Elements(a=EARTH_EQUATORIAL_RADIUS + 1000e3, e=e)
 
 
 def test_perigee_below_the_surface_is_rejected():
-    with pytest.raises(ValueError, match="perigee altitude"):
-        Elements(a=R_EARTH + 1000e3, e=0.2)
+    with pytest.raises(ValueError, match="perigee .* km below the Earth's surface"):
+        Elements(a=EARTH_EQUATORIAL_RADIUS + 1000e3, e=0.2)
     with pytest.raises(ValueError, match="altitude"):
         Elements.circular(-10e3)
 

@@ -16,10 +16,11 @@ import xarray as xr
 
 from disturb import table_files
 from disturb.cli import main
-from disturb.orbit import MU_EARTH, R_EARTH, Elements, period, propagate
+from disturb.constants import EARTH_EQUATORIAL_RADIUS, EARTH_FLATTENING, EARTH_GM
+from disturb.orbit import Elements, period, propagate
 
 INERTIA = np.array([[2.0, -0.1, 0.05], [-0.1, 3.0, 0.2], [0.05, 0.2, 4.0]])
-RADIUS = R_EARTH + 400e3
+RADIUS = EARTH_EQUATORIAL_RADIUS + 400e3
 PERIOD = float(period(RADIUS))
 STEPS = 200  # uniform steps over exactly one orbit: the trapezoid is exact for once-per-orbit terms
 ELEMENTS = dict(i_deg=51.6, raan_deg=30.0, nu_deg=10.0)
@@ -119,7 +120,7 @@ def test_lvlh_without_offset_equals_disturb_run_at_zero_angles(lvlh, setup, caps
 
 def test_gravity_gradient_in_lvlh_is_constant_and_matches_2_18(lvlh):
     """Nadir = body +z at radius R: T = (3 mu/R^3) z x (J z) = (3 mu/R^3)(-J_yz, J_xz, 0) at every step, to 1e-12."""
-    expected = 3.0 * MU_EARTH / RADIUS**3 * np.array([-INERTIA[1, 2], INERTIA[0, 2], 0.0])
+    expected = 3.0 * EARTH_GM / RADIUS**3 * np.array([-INERTIA[1, 2], INERTIA[0, 2], 0.0])
     got = lvlh["torque"].sel(model="gravity_gradient").values
     assert np.linalg.norm(got - expected, axis=1).max() <= 1e-12 * np.linalg.norm(expected)
 
@@ -267,8 +268,8 @@ def test_eccentric_orbit_has_one_environment_per_step(setup):
     steps = budget.orbit_steps(cfg, laws.Lvlh(), np.datetime64("2026-03-20T00:00:00", "ns"), times)
     heights = np.array([e.altitude for e in steps.envs])
     # 41 samples come within 1 km of perigee and apogee (137.6 km apart from the mean).
-    assert heights.min() == pytest.approx(el.a * (1 - el.e) - R_EARTH, abs=1e3)
-    assert heights.max() == pytest.approx(el.a * (1 + el.e) - R_EARTH, abs=1e3)
+    assert heights.min() == pytest.approx(el.a * (1 - el.e) - EARTH_EQUATORIAL_RADIUS, abs=1e3)
+    assert heights.max() == pytest.approx(el.a * (1 + el.e) - EARTH_EQUATORIAL_RADIUS, abs=1e3)
     np.testing.assert_allclose([e.stream.density for e in steps.envs], atmosphere.atmosphere(heights).density, rtol=1e-14)
     batched = evaluate(sc, steps.envs, steps.cases, ["aero", "gravity_gradient"])
     for k in range(len(times)):
@@ -339,12 +340,12 @@ def test_nrlmsis_orbit_steps_use_geodetic_coordinates(setup):
 
     # Geodetic coordinates by a fixed-point iteration of their definition, independent of
     # the closed form in the code: r = (N + h) cos(lat) in the equator plane, (N (1 - e^2) + h) sin(lat) on the axis.
-    f = 1.0 / 298.257223563
+    f = EARTH_FLATTENING
     e2 = f * (2.0 - f)
     p, z = np.hypot(steps.r[:, 0], steps.r[:, 1]), steps.r[:, 2]
     lat = np.arctan2(z, p * (1.0 - e2))
     for _ in range(50):
-        n = R_EARTH / np.sqrt(1.0 - e2 * np.sin(lat) ** 2)
+        n = EARTH_EQUATORIAL_RADIUS / np.sqrt(1.0 - e2 * np.sin(lat) ** 2)
         h = p / np.cos(lat) - n
         lat = np.arctan2(z, p * (1.0 - e2 * n / (n + h)))
     lon = np.degrees(np.arctan2(steps.r[:, 1], steps.r[:, 0]) - earth_rotation_angle(steps.stamps))

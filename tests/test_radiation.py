@@ -12,7 +12,8 @@ from scipy.spatial.transform import Rotation
 
 from disturb.analysis import Cases, evaluate
 from disturb.cli import main
-from disturb.environment import SPEED_OF_LIGHT, Environment
+from disturb.constants import SPEED_OF_LIGHT, STEFAN_BOLTZMANN
+from disturb.environment import Environment
 from disturb.geometry import Surface, refine
 from disturb.materials import Material, MaterialArrays
 from disturb.models import radiation
@@ -21,7 +22,7 @@ from disturb.spacecraft import Spacecraft
 
 FLUX = 1361.0
 P_S = FLUX / SPEED_OF_LIGHT
-SIGMA = radiation.STEFAN_BOLTZMANN
+SIGMA = STEFAN_BOLTZMANN
 NADIR = np.array([[0.0, 0.0, 1.0]])
 
 

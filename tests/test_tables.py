@@ -15,7 +15,7 @@ import pytest
 import trimesh
 import xarray as xr
 
-from disturb import attitude, tables
+from disturb import attitude, interpolation, sweep as sweeps, tables
 from disturb.analysis import Cases, enabled_models, evaluate
 from disturb.config import load_config
 from disturb.environment import from_config
@@ -159,7 +159,7 @@ def single(config, dcm, sun=None):
 
 def test_every_grid_point_equals_a_single_evaluation(cubesat):
     sweep = attitude.angle_grid(attitude.parse_range("-180:180:45", "--aoa"), attitude.parse_range("-90:90:45", "--aos"))
-    table = tables.build_table(cubesat, sweep, chunk=7)  # chunks that split the grid's rows
+    table = sweeps.build_table(cubesat, sweep, chunk=7)  # chunks that split the grid's rows
     assert set(table.data_vars) >= {"force_aero", "torque_srp", "torque_gravity_gradient", "CD", "CR", "projected_area_sun"}
     for i, a in enumerate(table.aoa.values):
         for j, b in enumerate(table.aos.values):
@@ -192,7 +192,7 @@ def test_normalised_loads_are_independent_of_density(write_config):
                         mesh="cubesat-3u.obj")
     config = load_config(path)
     sweep = attitude.angle_grid([0.0, 30.0, 60.0], [0.0, 20.0])
-    table = tables.build_table(config, sweep, axes={"environment.density": [1e-12, 4e-12]})
+    table = sweeps.build_table(config, sweep, axes={"environment.density": [1e-12, 4e-12]})
     assert table.force_aero.dims == ("environment.density", "aoa", "aos", "axis")
     raw = table.force_aero.values
     assert close(raw[1], 4.0 * raw[0])
@@ -205,7 +205,7 @@ def test_srp_scales_with_inverse_square_distance(write_config):
     near = load_config(write_config(CUBESAT, mesh="cubesat-3u.obj"))
     far = load_config(write_config(CUBESAT, mesh="cubesat-3u.obj"), ["environment.sun_distance_au=2"])
     sweep = attitude.sphere_grid(60)
-    t1, t2 = tables.build_table(near, sweep), tables.build_table(far, sweep)
+    t1, t2 = sweeps.build_table(near, sweep), sweeps.build_table(far, sweep)
     assert close(t2.force_srp, t1.force_srp / 4.0) and close(t2.torque_srp, t1.torque_srp / 4.0)
     assert close(t2.force_srp_norm, t1.force_srp_norm)
 
@@ -221,12 +221,12 @@ def cube_area(aoa, aos):
 def test_cube_projected_area_at_grid_points_and_mid_points(cube):
     h = 15.0
     sweep = attitude.angle_grid(attitude.parse_range("-180:165:15", "--aoa"), attitude.parse_range("-90:90:15", "--aos"))
-    table = tables.build_table(cube, sweep)
+    table = sweeps.build_table(cube, sweep)
     a, b = np.meshgrid(table.aoa, table.aos, indexing="ij")
     assert close(table.projected_area_flow, cube_area(a, b))
     # Mid-points of every cell, the last aoa cell [165, 180] closing through the wrap-around.
     ma, mb = np.meshgrid(np.arange(-172.5, 180, h), np.arange(-82.5, 90, h), indexing="ij")
-    got = tables.interpolate(table, ma.ravel(), mb.ravel()).projected_area_flow.values
+    got = interpolation.interpolate(table, ma.ravel(), mb.ravel()).projected_area_flow.values
     # The kinks of |.| lie on grid lines (multiples of 90 deg), so inside each cell the
     # linear error is at most h^2/8 (max|f_aa| + max|f_bb|) <= h^2/8 (sqrt2 + sqrt3).
     bound = np.radians(h) ** 2 / 8 * (np.sqrt(2) + np.sqrt(3))
@@ -253,7 +253,7 @@ def test_interpolation_error_matches_its_order(method, order, constant):
         table, f = periodic_table(step)
         a = np.random.default_rng(1).uniform(-180, 180, 400)
         b = np.random.default_rng(2).uniform(-90, 90, 400)
-        errors.append(np.abs(tables.interpolate(table, a, b, method=method).f.values - f(a, b)).max())
+        errors.append(np.abs(interpolation.interpolate(table, a, b, method=method).f.values - f(a, b)).max())
         # f'' <= 1 + 0.5 * 4 = 3 along aoa, f'''' <= 1 + 0.5 * 16 = 9: the bounds above.
         assert errors[-1] < 2 * constant * np.radians(step) ** order
     assert errors[1] < errors[0] / 2 ** order * 1.6  # halving the step divides the error by 2^order
@@ -263,7 +263,7 @@ def test_wrap_around_at_180(cube):
     table, f = periodic_table(10.0)
     h = np.radians(10.0)
     for method, bound in (("linear", h**2 / 8 * 3.0), ("cubic", 5 * h**4 / 384 * 9.0)):
-        at = lambda x, y: float(tables.interpolate(table, x, y, method=method).f)
+        at = lambda x, y: float(interpolation.interpolate(table, x, y, method=method).f)
         assert at(185.0, 12.0) == pytest.approx(at(-175.0, 12.0), abs=1e-15)
         assert at(-540.0 + 3.0, 12.0) == pytest.approx(at(183.0, 12.0), abs=1e-14)
         # Across the seam (between 170 and -180 = 180) within the same bound as anywhere else.
@@ -271,17 +271,17 @@ def test_wrap_around_at_180(cube):
             assert abs(at(x, 12.0) - f(x, 12.0)) < bound, (method, x)
     # A grid that repeats its end point (-180 and 180) wraps the same way.
     sweep = attitude.angle_grid(attitude.parse_range("-180:180:30", "--aoa"), attitude.parse_range("0:30:10", "--aos"))
-    cube_table = tables.build_table(cube, sweep)
-    left = tables.interpolate(cube_table, -170.0, 10.0, method="cubic").projected_area_flow
-    right = tables.interpolate(cube_table, 190.0, 10.0, method="cubic").projected_area_flow
+    cube_table = sweeps.build_table(cube, sweep)
+    left = interpolation.interpolate(cube_table, -170.0, 10.0, method="cubic").projected_area_flow
+    right = interpolation.interpolate(cube_table, 190.0, 10.0, method="cubic").projected_area_flow
     assert float(left) == pytest.approx(float(right), abs=1e-14)
     with pytest.raises(DisturbError, match="outside the table's range"):
-        tables.interpolate(cube_table, 10.0, 45.0)
+        interpolation.interpolate(cube_table, 10.0, 45.0)
 
 
 def test_sphere_interpolates_to_a_constant(write_config):
     config = load_config(write_config(AERO_ONLY, mesh="sphere.obj"))
-    table = tables.build_table(config, attitude.sphere_grid(30))
+    table = sweeps.build_table(config, attitude.sphere_grid(30))
     area = table.projected_area_flow.values
     # The icosphere's outline changes a little with direction; the table is near-constant...
     assert np.ptp(area) / area.mean() < 0.01
@@ -289,7 +289,7 @@ def test_sphere_interpolates_to_a_constant(write_config):
     a = np.random.default_rng(3).uniform(-180, 180, 200)
     b = np.random.default_rng(4).uniform(-90, 90, 200)
     for method in ("linear", "cubic"):
-        got = tables.interpolate(table, a, b, method=method)
+        got = interpolation.interpolate(table, a, b, method=method)
         # ...and so is any interpolation of it, within the spread of the grid values.
         for name in ("projected_area_flow", "CD"):
             v = table[name].values
@@ -297,9 +297,9 @@ def test_sphere_interpolates_to_a_constant(write_config):
 
 
 def test_scattered_tables_are_not_interpolated(cube):
-    table = tables.build_table(cube, attitude.fibonacci_directions(20))
+    table = sweeps.build_table(cube, attitude.fibonacci_directions(20))
     with pytest.raises(DisturbError, match="scattered"):
-        tables.interpolate(table, 0.0, 0.0)
+        interpolation.interpolate(table, 0.0, 0.0)
 
 
 @pytest.mark.parametrize("method", ["linear", "cubic"])
@@ -312,8 +312,8 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
     from scipy.sparse.linalg import spsolve
 
     aoa, aos = np.arange(-180.0, 180.0, 30.0), np.arange(-60.0, 61.0, 30.0)
-    table = tables.build_table(cubesat, attitude.angle_grid(aoa, aos))
-    at = tables.Interpolator(table, ["aoa", "aos"], method)
+    table = sweeps.build_table(cubesat, attitude.angle_grid(aoa, aos))
+    at = interpolation.Interpolator(table, ["aoa", "aos"], method)
     a = np.random.default_rng(5).uniform(-180, 180, 50)
     b = np.random.default_rng(6).uniform(-60, 60, 50)
     got = at(aoa=a, aos=b)
@@ -346,7 +346,7 @@ def out_dir(tmp_path):
 @pytest.fixture
 def small_table(cubesat):
     sweep = attitude.angle_grid(attitude.parse_range("-180:180:60", "--aoa"), attitude.parse_range("-90:90:45", "--aos"))
-    return tables.build_table(cubesat, sweep, description="--aoa -180:180:60 --aos -90:90:45")
+    return sweeps.build_table(cubesat, sweep, description="--aoa -180:180:60 --aos -90:90:45")
 
 
 def test_netcdf_carries_units_conventions_and_provenance(small_table, cubesat, out_dir):
@@ -386,7 +386,7 @@ def test_units_are_udunits_spellings(small_table):
 
 
 def test_environment_axis_has_no_dot_in_the_netcdf_name(cube, tmp_path):
-    table = tables.build_table(cube, attitude.sphere_grid(90), axes={"environment.altitude_km": [300.0, 500.0]})
+    table = sweeps.build_table(cube, attitude.sphere_grid(90), axes={"environment.altitude_km": [300.0, 500.0]})
     path = tables.write_table(table, tmp_path / "e.nc")
     with xr.open_dataset(path, engine="h5netcdf") as raw:
         assert not any("." in d for d in raw.dims) and raw.environment_altitude_km.attrs["config_key"] == "environment.altitude_km"
@@ -421,7 +421,7 @@ def test_csv_reads_with_plain_pandas_and_round_trips(small_table, tmp_path):
 
 
 def test_csv_round_trips_scattered_and_environment_axes(cube, tmp_path):
-    table = tables.build_table(cube, attitude.fibonacci_directions(7), axes={"environment.altitude_km": [300.0, 500.0]})
+    table = sweeps.build_table(cube, attitude.fibonacci_directions(7), axes={"environment.altitude_km": [300.0, 500.0]})
     back = tables.open_table(tables.write_table(table, tmp_path / "f.csv"))
     xr.testing.assert_identical(back, table)
 
@@ -455,7 +455,7 @@ def _basilisk_values(path):
 def test_basilisk_xml_parses_back_to_the_srp_at_1au(write_config, tmp_path):
     # At 2 AU the table's own SRP is a quarter of what Basilisk is given (1 AU values).
     config = load_config(write_config(CUBESAT, mesh="cubesat-3u.obj"), ["environment.sun_distance_au=2"])
-    table = tables.build_table(config, attitude.sphere_grid(45))
+    table = sweeps.build_table(config, attitude.sphere_grid(45))
     path = tables.write_table(table, tmp_path / "srp.xml")
     assert ET.parse(path).getroot().tag == "srp_values"
     s_hat, force, torque = _basilisk_values(path)
@@ -478,7 +478,7 @@ def test_basilisk_xml_parses_back_to_the_srp_at_1au(write_config, tmp_path):
 def test_basilisk_xml_comment_and_repeats_at_180(cubesat, tmp_path):
     """aoa = -180 and 180 are one direction: written once. The leading comment names tool, mesh, CoM, units, distance."""
     sweep = attitude.angle_grid(attitude.parse_range("-180:180:90", "--aoa"), attitude.parse_range("-45:45:45", "--aos"))
-    table = tables.build_table(cubesat, sweep)
+    table = sweeps.build_table(cubesat, sweep)
     path = tables.write_table(table, tmp_path / "srp.xml")
     s_hat, _, _ = _basilisk_values(path)
     assert len(s_hat) == 4 * 3
@@ -492,7 +492,7 @@ def test_basilisk_xml_comment_and_repeats_at_180(cubesat, tmp_path):
 def test_writers_refuse_what_they_cannot_hold(cube, small_table, out_dir):
     with pytest.raises(DisturbError, match=r"unknown table format '\.h5'.*\.nc.*\.csv.*\.xml"):
         tables.write_table(small_table, out_dir / "t.h5")
-    aero_only = tables.build_table(cube, attitude.sphere_grid(90))
+    aero_only = sweeps.build_table(cube, attitude.sphere_grid(90))
     with pytest.raises(DisturbError, match="models.srp"):
         tables.write_table(aero_only, out_dir / "t.xml")
     assert list(out_dir.iterdir()) == []
@@ -504,14 +504,14 @@ def test_writers_refuse_what_they_cannot_hold(cube, small_table, out_dir):
 def test_dask_local_cluster_gives_identical_numbers(cubesat, monkeypatch):
     distributed = pytest.importorskip("distributed")
     sweep = attitude.sphere_grid(45)
-    local = tables.build_table(cubesat, sweep, chunk=9)
+    local = sweeps.build_table(cubesat, sweep, chunk=9)
     builds = []
-    build = tables.build_spacecraft
-    monkeypatch.setattr(tables, "build_spacecraft", lambda config: builds.append(1) or build(config))
-    monkeypatch.setattr(tables, "_SPACECRAFT", {})
+    build = sweeps.build_spacecraft
+    monkeypatch.setattr(sweeps, "build_spacecraft", lambda config: builds.append(1) or build(config))
+    monkeypatch.setattr(sweeps, "_SPACECRAFT", {})
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
-        remote = tables.build_table(cubesat, sweep, chunk=9, client=client)
+        remote = sweeps.build_table(cubesat, sweep, chunk=9, client=client)
     for name in local.data_vars:
         assert np.array_equal(local[name].values, remote[name].values, equal_nan=True), name
     # 5 tasks, one worker: the client's geometry plus one build on the worker, not one per task.
@@ -521,7 +521,7 @@ def test_dask_local_cluster_gives_identical_numbers(cubesat, monkeypatch):
 def test_interrupted_sweep_leaves_no_output_and_resumes(cubesat, out_dir, monkeypatch):
     sweep = attitude.angle_grid(attitude.parse_range("-180:180:30", "--aoa"), [0.0, 45.0])
     out = out_dir / "t.nc"
-    run = tables.run_chunk
+    run = sweeps.run_chunk
     calls, finished = [], []
 
     def flaky(*args):
@@ -532,28 +532,28 @@ def test_interrupted_sweep_leaves_no_output_and_resumes(cubesat, out_dir, monkey
         finished.append(1)
         return out
 
-    monkeypatch.setattr(tables, "run_chunk", flaky)
+    monkeypatch.setattr(sweeps, "run_chunk", flaky)
     with pytest.raises(KeyboardInterrupt):
-        tables.sweep_to_file(cubesat, sweep, out, chunk=5)
+        sweeps.sweep_to_file(cubesat, sweep, out, chunk=5)
     assert not out.exists()
-    partial = tables.partial_folder(out)
+    partial = sweeps.partial_folder(out)
     kept = len(list(partial.glob("chunk-*.npz")))
     # Chunks run two at a time: those that finished before the interrupt was seen are kept.
     assert 1 <= kept <= len(finished) < 6
     assert sorted(p.name for p in out_dir.iterdir()) == [partial.name]  # no temporary files
 
     calls.clear()
-    monkeypatch.setattr(tables, "run_chunk", lambda *args: calls.append(1) or run(*args))
-    resumed = tables.sweep_to_file(cubesat, sweep, out, chunk=5)
+    monkeypatch.setattr(sweeps, "run_chunk", lambda *args: calls.append(1) or run(*args))
+    resumed = sweeps.sweep_to_file(cubesat, sweep, out, chunk=5)
     assert len(calls) == 6 - kept  # 26 attitudes in 6 chunks
     assert not partial.exists() and out.exists()
-    fresh = tables.build_table(cubesat, sweep, chunk=5)
+    fresh = sweeps.build_table(cubesat, sweep, chunk=5)
     xr.testing.assert_equal(resumed, fresh)
 
     # A different sweep in the same place does not reuse the old chunks.
-    tables.partial_folder(out).mkdir()
+    sweeps.partial_folder(out).mkdir()
     (partial / "key").write_text("another sweep")
     (partial / "chunk-00000-000000000.npz").write_bytes(b"stale")
     calls.clear()
-    tables.sweep_to_file(cubesat, sweep, out, chunk=5)
+    sweeps.sweep_to_file(cubesat, sweep, out, chunk=5)
     assert len(calls) == 6

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from disturb import table_files, tables
+from disturb import interpolation, sweep as sweeps, table_files, tables
 from disturb.analysis import Cases, evaluate
 from disturb.cli import main
 from disturb.config import load_config
@@ -52,7 +52,7 @@ def test_interpolation_reproduces_every_variable_at_the_grid_points(table_nc, me
     """To 1e-9 of each variable's largest value, whatever its magnitude (SRP torques are 1e-8 N m:
     scipy's iterative spline solve returned 0 for them)."""
     table = tables.open_table(table_nc)
-    at = tables.Interpolator(table, ["aoa", "aos"], method)
+    at = interpolation.Interpolator(table, ["aoa", "aos"], method)
     aoa, aos = np.meshgrid(table["aoa"].values, table["aos"].values, indexing="ij")
     got = at(aoa=aoa.ravel(), aos=aos.ravel())
     assert "torque_srp" in got and np.abs(table["torque_srp"].values).max() < 1e-6
@@ -228,7 +228,7 @@ def test_damaged_netcdf_is_one_line_error(table_nc, tmp_path, capsys):
 
 def test_second_sweep_on_the_same_output_is_refused_while_the_first_runs(tmp_path, capsys):
     out = tmp_path / "r.nc"
-    holder = tables._ChunkStore(tables.partial_folder(out), "another configuration")
+    holder = sweeps._ChunkStore(sweeps.partial_folder(out), "another configuration")
     try:
         rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:30:10", "--out", out, "--quiet", *FAST)
     finally:
@@ -267,7 +267,7 @@ def test_killed_sweeps_resume_to_the_identical_table(tmp_path):
 def test_damaged_chunk_is_computed_again(tmp_path):
     out = tmp_path / "r.nc"
     proc = subprocess.Popen([*SWEEP, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    folder = tables.partial_folder(out)
+    folder = sweeps.partial_folder(out)
     deadline = time.time() + 60
     while time.time() < deadline and len(list(folder.glob("chunk-*.npz"))) < 2:
         time.sleep(0.05)
@@ -301,7 +301,7 @@ def test_repeated_ctrl_c_prints_only_interrupted(tmp_path, dask):
     argv = [*SWEEP, "--out", str(tmp_path / "i.nc"), *(["--dask", "local"] if dask else [])]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # Once the sweep runs (its chunk folder is there; with Dask, once the workers have started too).
-    folder = tables.partial_folder(tmp_path / "i.nc")
+    folder = sweeps.partial_folder(tmp_path / "i.nc")
     deadline = time.time() + 60
     while time.time() < deadline and not folder.exists():
         time.sleep(0.05)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..atmosphere import BOLTZMANN
+from ..constants import BOLTZMANN
 
 ACCOMMODATION = ("fixed", "goodman", "langmuir")
 TORR = 101325.0 / 760.0  # Pa

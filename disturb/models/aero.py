@@ -17,7 +17,8 @@ from functools import cache
 
 import numpy as np
 
-from ..atmosphere import R_UNIVERSAL, SPECIES_MOLAR_MASS
+from ..atmosphere import SPECIES_MOLAR_MASS
+from ..constants import UNIVERSAL_GAS_CONSTANT
 from ..loads import ElementLoads, SurfaceLoads
 from ..materials import MaterialArrays
 from ..visibility import Lit
@@ -67,7 +68,7 @@ class FreeStream:
     @property
     def speed_ratio(self) -> float:
         """s = v / sqrt(2 k T / m) (3.76) of the mean molecule."""
-        return self.speed / np.sqrt(2.0 * R_UNIVERSAL / self.molar_mass * self.temperature)
+        return self.speed / np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT / self.molar_mass * self.temperature)
 
     @property
     def species(self) -> tuple[str, ...]:

@@ -1,6 +1,6 @@
 """Earth albedo and Earth infrared radiation pressure (seed 001, ch. 5).
 
-The Earth is a sphere of radius `R_T` (`orbit.R_EARTH`); the spacecraft is at `r = (R_T + h)/R_T`
+The Earth is a sphere of radius `R_T` (`constants.EARTH_EQUATORIAL_RADIUS`); the spacecraft is at `r = (R_T + h)/R_T`
 Earth radii from its centre (5.6) and sees the cap `theta <= acos(1/r)` (5.13). The cap is
 cut into elements; each is a radiation source with its own direction and pressure, and the
 SRP element model (`radiation.surface_loads`) with visibility is applied to it and summed.
@@ -42,9 +42,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..environment import SPEED_OF_LIGHT
+from ..constants import EARTH_EQUATORIAL_RADIUS, SPEED_OF_LIGHT
 from ..loads import ElementLoads, Loads, total
-from ..orbit import R_EARTH
 from . import radiation
 
 if TYPE_CHECKING:
@@ -175,7 +174,7 @@ def source_pressures(src: EarthSources, env: "Environment", models: list[str]) -
     """(m, e) radiation pressure of each Earth element at the spacecraft, Pa, per model in `models`."""
     out = {}
     if "albedo" in models:
-        p_s = env.sunlight_flux / SPEED_OF_LIGHT
+        p_s = env.unobstructed_solar_pressure
         out["albedo"] = p_s * env.albedo / np.pi * src.sunlit * src.solid_angle  # (5.9)
     if "earth_ir" in models:
         out["earth_ir"] = np.full(src.sunlit.shape, env.earth_emission / (np.pi * SPEED_OF_LIGHT) * src.solid_angle)  # (5.19)
@@ -220,7 +219,7 @@ def loads(
     """
     s = sc.surface
     m, g = len(nadir), len(s.group_names)
-    r = env.radius / R_EARTH
+    r = env.radius / EARTH_EQUATORIAL_RADIUS
     src = sources(nadir, sun, r, env.earth_elements)
     pressure = source_pressures(src, env, [k for k in models if k in EARTH_MODELS])
     names = list(pressure)

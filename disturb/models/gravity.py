@@ -18,14 +18,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from disturb.errors import DisturbError
-from disturb.orbit import MU_EARTH
+from disturb.constants import EARTH_GM
 
 
 def gravity_gradient_torque(
     nadir_or_zenith_body: ArrayLike,
     radius_m: ArrayLike,
     inertia: ArrayLike,
-    mu: float = MU_EARTH,
+    mu: float = EARTH_GM,
 ) -> NDArray[np.float64]:
     """Gravity-gradient torque about the centre of mass, eq. (2.18).
 

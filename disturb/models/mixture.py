@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..atmosphere import AVOGADRO, R_UNIVERSAL, SPECIES_MOLAR_MASS
+from ..atmosphere import SPECIES_MOLAR_MASS
+from ..constants import AVOGADRO, UNIVERSAL_GAS_CONSTANT
 from ..errors import DisturbError
 from ..materials import Material, MaterialArrays
 from .gas_surface import CLL, CLL_FIT_SPECIES, GasSurfaceModel, cll_fit_species
@@ -141,7 +142,7 @@ class Pressures:
         self.model, self.temperature = model, stream.temperature
         molar_mass, self.weights = stream.species_molar_mass, stream.mass_fractions
         self.molar_mass = molar_mass
-        self.speed_ratio = stream.speed / np.sqrt(2.0 * R_UNIVERSAL / molar_mass * stream.temperature)
+        self.speed_ratio = stream.speed / np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT / molar_mass * stream.temperature)
         self.accommodated = accommodated(model, stream, material)
         self._table = None
         if len(self.weights) == 1:

@@ -32,12 +32,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..environment import SPEED_OF_LIGHT
+from ..constants import SPEED_OF_LIGHT, STEFAN_BOLTZMANN
 from ..loads import SurfaceLoads
 from ..materials import REEMISSION, MaterialArrays
 from ..visibility import Lit
 
-STEFAN_BOLTZMANN = 5.670374419e-8  # W/(m^2 K^4), CODATA 2018 (the seed rounds to 5.667e-8)
 
 _INSULATED = REEMISSION.index("insulated")
 _TEMPERATURE = REEMISSION.index("temperature")

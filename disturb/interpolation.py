@@ -1,0 +1,213 @@
+"""Interpolation in lookup tables: `Interpolator` (set up once, called per step),
+`interpolate` (a Dataset at some coordinates) and `lookup` (one attitude as JSON).
+
+Angle axes that close over 360 degrees wrap around; the other axes are queried inside
+their range.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+from scipy.interpolate import RegularGridInterpolator
+from scipy.sparse.linalg import spsolve
+
+from .errors import DisturbError
+
+
+# "deg" in tables written before the UDUNITS spelling "degree".
+ANGLE_UNITS = ("degree", "deg")
+
+
+class Interpolator:
+    """Every variable of a table as a function of some of its axes, set up once.
+
+    Parameters
+    ----------
+    table : Dataset
+        A table from `build_table` or `open_table` over a grid (aoa/aos, sphere, Euler).
+    axes : sequence of str
+        The axes to interpolate along (e.g. ["aoa", "aos"]); the others stay dimensions.
+    method : "linear" or "cubic"
+        Tensor-product linear or cubic-spline interpolation (scipy RegularGridInterpolator).
+
+    Angle axes whose grid closes on itself over 360 degrees wrap around (aoa = 190 is
+    aoa = -170, and the interpolation near +-180 uses the points on both sides); other
+    axes must be queried inside their range. All variables are interpolated by one
+    interpolator over their stacked values, so a call costs about the same for one
+    variable or all of them: build it once for the many lookups of a simulation.
+
+    Examples
+    --------
+    >>> at = Interpolator(table, ["aoa", "aos"])
+    >>> at(aoa=12.5, aos=3.0)["force_aero"]          # (3,) N, body frame
+    """
+
+    def __init__(self, table: xr.Dataset, axes, method: str = "linear") -> None:
+        axes = list(axes)
+        if method not in ("linear", "cubic"):
+            raise DisturbError(f"interpolation method {method!r}: expected linear or cubic")
+        scattered = [d for d in ("direction", "attitude") if d in table.dims]
+        if scattered:
+            raise DisturbError(f"the table's attitudes are a scattered set (axis {scattered[0]!r}); interpolation needs a grid (aoa/aos, --sphere or --euler)")
+        if not axes:
+            raise DisturbError("give the attitude to look up, e.g. aoa and aos")
+        for name in axes:
+            if name not in table.dims or name == "axis":
+                names = [d for d in table.dims if d != "axis"]
+                raise DisturbError(f"the table has no axis {name!r} (axes: {', '.join(names)})")
+        self.axes, self.method = axes, method
+        self.grids = {name: np.asarray(table[name].values, dtype=float) for name in axes}
+        self.periods = {name: _period(x) if table[name].attrs.get("units") in ANGLE_UNITS else None for name, x in self.grids.items()}
+        for name, x in self.grids.items():
+            if method == "cubic" and 1 < len(x) < 4 and self.periods[name] is None:
+                raise DisturbError(f"cubic interpolation needs at least 4 points along {name} (the table has {len(x)})")
+        # Variables over every queried axis, stacked along one trailing axis.
+        self.kept: dict[str, xr.DataArray] = {}
+        self.layout: list[tuple[str, tuple[str, ...], tuple[int, ...], slice]] = []
+        blocks, width = [], 0
+        for var_name, var in table.data_vars.items():
+            if not set(axes) <= set(var.dims) or not np.issubdtype(var.dtype, np.floating):
+                self.kept[var_name] = var
+                continue
+            rest = tuple(d for d in var.dims if d not in axes)
+            values = var.transpose(*axes, *rest).values
+            shape = values.shape[len(axes):]
+            blocks.append(values.reshape(values.shape[: len(axes)] + (-1,)))
+            self.layout.append((var_name, rest, shape, slice(width, width + blocks[-1].shape[-1])))
+            width += blocks[-1].shape[-1]
+        values = np.concatenate(blocks, axis=-1) if blocks else np.zeros(tuple(len(x) for x in self.grids.values()) + (0,))
+        grid_x, self._use = [], []
+        for k, name in enumerate(axes):
+            x, period = self.grids[name], self.periods[name]
+            if len(x) == 1:
+                values = np.take(values, 0, axis=len(grid_x))
+                continue
+            if period:
+                x, values = _wrap(x, values, period, len(grid_x))
+            grid_x.append(x)
+            self._use.append(k)
+        self._values = values
+        # Cubic splines solve for their coefficients; scipy's default solver is iterative with
+        # an absolute tolerance, which returned 0 for variables of 1e-8 (SRP torques). A
+        # direct solve is exact whatever the magnitude.
+        solver = {"solver": spsolve} if method == "cubic" else {}
+        self._rgi = RegularGridInterpolator(grid_x, values, method=method, bounds_error=False, fill_value=None, **solver) if grid_x else None
+
+    def __call__(self, **at) -> dict[str, np.ndarray]:
+        """Each interpolated variable at the coordinates `at` (numbers or 1-D arrays of one length).
+
+        Returns arrays of shape (points..., remaining dimensions...), e.g. (3,) for one
+        point's force.
+        """
+        queries, points = self._points(at)
+        flat = self._rgi(points[:, self._use]) if self._rgi else np.broadcast_to(self._values, (len(points),) + self._values.shape)
+        lead = queries[0].shape
+        return {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
+
+    def _points(self, at: dict) -> tuple[list[np.ndarray], np.ndarray]:
+        if set(at) != set(self.axes):
+            raise DisturbError(f"give a value for each of {', '.join(self.axes)} (got {', '.join(at) or 'none'})")
+        queries = np.broadcast_arrays(*[np.asarray(at[name], dtype=float) for name in self.axes])
+        if queries[0].ndim > 1:
+            raise DisturbError("interpolate: give each coordinate as a number or a 1-D array")
+        points = []
+        for name, q in zip(self.axes, queries):
+            x, period = self.grids[name], self.periods[name]
+            if period is None and len(x) > 1 and not np.all((q >= x[0] - 1e-9) & (q <= x[-1] + 1e-9)):
+                raise DisturbError(f"{name} = {q.ravel().tolist()} is outside the table's range [{x[0]:g}, {x[-1]:g}]")
+            if len(x) == 1 and not np.allclose(q, x[0]):
+                raise DisturbError(f"{name} = {q.ravel().tolist()}: the table has the single value {x[0]:g}")
+            points.append(x[0] + np.mod(q - x[0], period) if period else np.clip(q, x[0], x[-1]))
+        return queries, np.stack([p.ravel() for p in points], axis=-1)
+
+
+def interpolate(table: xr.Dataset, aoa=None, aos=None, method: str = "linear", **at) -> xr.Dataset:
+    """Every variable of `table` at the given sweep coordinates, interpolated (see `Interpolator`).
+
+    Parameters
+    ----------
+    table : Dataset
+        A table from `build_table` or `open_table` over a grid (aoa/aos, sphere, Euler).
+    aoa, aos : float or array, optional
+        Angles in degrees (shorthand for `at["aoa"]`, `at["aos"]`).
+    method : "linear" or "cubic"
+        Tensor-product linear or cubic-spline interpolation.
+    **at
+        Other axes by name (Euler angles, environment axes: pass `**{"environment.altitude_km": 350}`).
+        Axes not given are kept as dimensions of the result.
+
+    Returns
+    -------
+    Dataset
+        Along a "point" dimension when the coordinates are arrays, with the table's
+        attributes and each variable's units.
+    """
+    if aoa is not None:
+        at["aoa"] = aoa
+    if aos is not None:
+        at["aos"] = aos
+    interpolator = Interpolator(table, list(at), method)
+    values = interpolator(**at)
+    queries = np.broadcast_arrays(*[np.asarray(at[name], dtype=float) for name in interpolator.axes])
+    point = ("point",) * queries[0].ndim
+    out = dict(interpolator.kept)
+    for name, rest, _, _ in interpolator.layout:
+        out[name] = xr.Variable(point + rest, values[name], table[name].attrs)
+    coords = {k: v for k, v in table.coords.items() if not set(v.dims) & set(at)}
+    for name, q in zip(interpolator.axes, queries):
+        coords[name] = xr.Variable(point, q, table[name].attrs)
+    ds = xr.Dataset({name: out[name] for name in table.data_vars}, coords)
+    ds.attrs.update(table.attrs)
+    return ds
+
+
+def lookup(table: xr.Dataset, method: str = "linear", **at) -> dict:
+    """Interpolated loads at one attitude as a JSON-ready dict.
+
+    Keys: "at" (the coordinates), "by_model" ({model: {"force", "torque", "force_norm",
+    "torque_norm"}}), "coefficients", "projected_area", "reference_area", "units"
+    ({"<model> <key>": units}).
+    """
+    point = interpolate(table, method=method, **at)
+    left = [d for d in point.dims if d not in ("axis",)]
+    if left:
+        flags = [f"--{d} VALUE" if d in ("aoa", "aos") else f"--at {d}=VALUE" for d in left]
+        raise DisturbError(f"the table also varies along {', '.join(left)}: give {', '.join(flags)}")
+    out: dict = {"at": {k: float(v) for k, v in at.items()}, "by_model": {}, "coefficients": {}, "projected_area": {}, "units": {}}
+    for name, var in point.data_vars.items():
+        # NaN (aero normalised by a zero dynamic pressure) is null in JSON.
+        value = np.where(np.isfinite(var.values), var.values, None).tolist() if np.issubdtype(var.dtype, np.floating) else var.values.tolist()
+        model = var.attrs.get("model")
+        if model and name.startswith(("force_", "torque_")):
+            key = name.split("_")[0] + ("_norm" if name.endswith("_norm") else "")
+            out["by_model"].setdefault(model, {})[key] = value
+            out["units"][f"{model} {key}"] = var.attrs.get("units", "")
+        elif name.startswith("projected_area_"):
+            out["projected_area"][name[15:]] = value
+        elif name == "reference_area":
+            out["reference_area"] = value
+        elif var.attrs.get("long_name", "").startswith("coefficient"):
+            out["coefficients"][name] = value
+    return out
+
+
+def _period(x: np.ndarray) -> float | None:
+    """360 when the uniform grid `x` covers a full turn (with or without its repeated end point)."""
+    if len(x) < 3:
+        return None
+    step = np.diff(x)
+    if not np.allclose(step, step[0], rtol=1e-9, atol=1e-9):
+        return None
+    span = x[-1] - x[0]
+    return 360.0 if abs(span + step[0] - 360.0) < 1e-6 or abs(span - 360.0) < 1e-6 else None
+
+
+def _wrap(x: np.ndarray, values: np.ndarray, period: float, axis: int, pad: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Extend a periodic grid by `pad` points on each side (enough for cubic splines)."""
+    if abs(x[-1] - x[0] - period) < 1e-6:  # the end point repeats the first
+        x, values = x[:-1], np.take(values, np.arange(len(x) - 1), axis=axis)
+    n = len(x)
+    index = np.arange(-pad, n + pad)
+    xs = x[index % n] + period * np.floor_divide(index, n)
+    return xs, np.take(values, index % n, axis=axis)

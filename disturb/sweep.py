@@ -1,0 +1,462 @@
+"""Attitude sweeps into lookup tables: chunks, the chunk store, local and Dask runners.
+
+`build_table` evaluates every attitude of a `Sweep` (and every value of optional environment
+axes) and assembles the table (`disturb.tables`); `sweep_to_file` also writes it.
+
+Execution: attitudes are evaluated in chunks, each chunk one `evaluate` call (all its
+directions cast through the one Embree scene). Locally the chunks run in turn, each using
+every core; with a dask.distributed client they run as tasks, the mesh files shipped once
+per worker (`Client.scatter(..., broadcast=True)`) and the Spacecraft built once per worker
+process. Finished chunks are kept in `OUT.partial/` so an interrupted sweep resumes.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import itertools
+import json
+import logging
+import os
+import signal
+import tempfile
+import threading
+import zipfile
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import xarray as xr
+
+from . import __version__, articulation, attitude, tables
+from .progress import sweep_bar
+from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
+from .attitude import Sweep
+from .config import Config, apply_overrides, from_dict
+from .environment import from_config
+from .errors import DisturbError
+from .files import atomic_path
+from .spacecraft import Spacecraft, build_spacecraft
+from .vectors import unit
+
+
+@dataclass(frozen=True)
+class Source:
+    """Where a chunk's spacecraft comes from.
+
+    Locally `files` is None and the configuration's own paths are used. For a cluster the
+    mesh (and the OBJ's material libraries) travel as bytes, `files` maps each relative
+    path to its content, and a worker writes them once to a folder named by `digest`.
+    """
+
+    digest: str
+    files: dict[str, bytes] | None = None
+
+
+# Chunks evaluated at once locally (each already casts its rays on every core).
+LOCAL_CHUNKS = 2
+
+# In OUT.partial/: held locked (and naming its process) while a sweep writes OUT.
+LOCK_FILE = "lock"
+
+# Spacecraft built in this process, by configuration key: a worker builds each once.
+_SPACECRAFT: dict[str, Spacecraft] = {}
+
+_LOCK = threading.Lock()
+
+_CACHED = 4
+
+
+def mesh_files(config: Config) -> dict[str, bytes]:
+    """The mesh file and, for OBJ, the material libraries it names, by path relative to the mesh's folder."""
+    path = config.mesh_path
+    if not path.is_file():
+        raise DisturbError(f"{config.where('spacecraft.mesh')}: mesh file {path} not found")
+    files = {path.name: path.read_bytes()}
+    if path.suffix.lower() == ".obj":
+        for line in files[path.name].decode("utf-8", "replace").splitlines():
+            if line.startswith("mtllib"):
+                for name in line.split()[1:]:
+                    lib = path.parent / name
+                    if lib.is_file() and not Path(name).is_absolute() and ".." not in Path(name).parts:
+                        files[name] = lib.read_bytes()
+    return files
+
+
+def files_digest(files: dict[str, bytes]) -> str:
+    """SHA-256 over the names and contents of `files` (the key of a shipped mesh)."""
+    h = hashlib.sha256()
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
+    return h.hexdigest()
+
+
+def _spacecraft_key(data: dict, digest: str) -> str:
+    relevant = {k: data[k] for k in ("spacecraft", "materials", "groups", "visibility")}
+    relevant["spacecraft"] = {**relevant["spacecraft"], "mesh": digest}
+    # A hinge angle axis moves parts of one spacecraft rather than making new ones.
+    relevant["groups"] = articulation.geometry_key(relevant["groups"])
+    return hashlib.sha256(json.dumps(relevant, sort_keys=True).encode()).hexdigest()
+
+
+def _materialise(source: Source, data: dict, path: Path | None) -> Config:
+    """The configuration for a chunk: as given locally, or pointing at the shipped mesh files."""
+    if source.files is None:
+        return Config(data, path)
+    folder = Path(tempfile.gettempdir()) / f"disturb-mesh-{source.digest[:16]}"
+    for name, content in source.files.items():
+        target = folder / name
+        if not target.is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(target) as tmp:
+                tmp.write_bytes(content)
+    mesh = Path(data["spacecraft"]["mesh"]).name
+    return Config({**data, "spacecraft": {**data["spacecraft"], "mesh": mesh}}, folder / "config.toml")
+
+
+def cached_spacecraft(config: Config, digest: str) -> Spacecraft:
+    """The Spacecraft of `config`, built once per process for each mesh and geometry settings."""
+    key = _spacecraft_key(config.data, digest)
+    with _LOCK:
+        if key not in _SPACECRAFT:
+            sc = build_spacecraft(config)
+            sc.visibility  # build the Embree scene now, under the lock
+            while len(_SPACECRAFT) >= _CACHED:
+                _SPACECRAFT.pop(next(iter(_SPACECRAFT)))
+            _SPACECRAFT[key] = sc
+        return _SPACECRAFT[key]
+
+
+def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, sun: np.ndarray, nadir: np.ndarray) -> dict[str, np.ndarray]:
+    """Evaluate one chunk of attitudes: the task a local loop or a Dask worker runs.
+
+    Returns per-attitude arrays: `force_<model>`, `torque_<model>` (m, 3),
+    `projected_area_<source>` and `hinge_angle_<group>` (m,); the coefficients are made from
+    them for the whole table.
+    """
+    config = _materialise(source, data, Path(path) if path else None)
+    sc = articulation.with_angles(cached_spacecraft(config, source.digest), config)
+    env = from_config(config)
+    result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"])
+    out: dict[str, np.ndarray] = {}
+    for name, loads in result.by_model.items():
+        out[f"force_{name}"] = loads.force
+        out[f"torque_{name}"] = loads.torque
+    for name, area in result.projected_area.items():
+        out[f"projected_area_{name}"] = area
+    for name, angles in result.hinge_angles.items():
+        out[f"hinge_angle_{name}"] = angles
+    return out
+
+
+def default_chunk(elements: int) -> int:
+    """Attitudes per chunk: one `evaluate` batch of a large mesh, at most 512 for a small one."""
+    return int(np.clip(BATCH_ELEMENTS // max(elements, 1), 16, 512))
+
+
+def build_table(
+    config: Config,
+    sweep: Sweep,
+    sun: np.ndarray | None = None,
+    axes: dict[str, list] | None = None,
+    chunk: int | None = None,
+    client=None,
+    partial: str | Path | None = None,
+    progress: bool = False,
+    description: str = "",
+    out: str | Path | None = None,
+) -> xr.Dataset:
+    """Evaluate every attitude of `sweep` into a lookup table.
+
+    Parameters
+    ----------
+    config : Config
+        The validated configuration (its mesh, models and environment).
+    sweep : Sweep
+        The attitudes.
+    sun : (3,) array, optional
+        A fixed Sun direction, body frame. Default `environment.sun`, else the Sun is the
+        sweep's source direction (sun_B = flow_B): one sweep drives aero and radiation.
+    axes : dict, optional
+        Environment axes: dotted configuration key -> list of values (e.g.
+        {"environment.altitude_km": [300, 400]}); every combination is evaluated.
+    chunk : int, optional
+        Attitudes per task; default `default_chunk`.
+    client : dask.distributed.Client, optional
+        Run the chunks on this cluster; default: locally, in this process.
+    partial : path, optional
+        Folder for finished chunks, reused by a re-run of the same configuration and sweep,
+        and locked while this sweep runs (a second sweep onto it is an error). A damaged
+        chunk file in it is computed again.
+    progress : bool
+        Show a progress bar on stderr.
+    description : str
+        How the sweep was asked for (stored in the attributes).
+    out : path, optional
+        Write the table there (`write_table`) before the lock is released, then remove `partial`.
+    """
+    axes = {k: list(v) for k, v in (axes or {}).items()}
+    for key, values in axes.items():
+        if not values:
+            raise DisturbError(f"environment axis {key}: no values")
+        if key in sweep.dims or key == "axis":
+            raise DisturbError(f"environment axis {key}: clashes with a sweep axis")
+        if key.startswith("models."):
+            raise DisturbError(f"environment axis {key}: the models cannot vary within one table")
+        articulation.check_axis(config, key)
+    jobs = [
+        from_dict(apply_overrides(config.data, [f"{k}={_toml(v)}" for k, v in zip(axes, combo)]), config.path)
+        for combo in itertools.product(*axes.values())
+    ]
+    models = enabled_models(config)
+    if not models:
+        raise DisturbError("no model is enabled: set at least one of models.aero, models.srp, ...")
+
+    dcm = sweep.flat_dcm
+    # Contiguous, as a cluster receives them: numpy's reductions may round a strided view
+    # differently in the last bit, and local and cluster tables must agree exactly.
+    flow = np.ascontiguousarray(attitude.flow_direction(dcm))
+    nadir = np.ascontiguousarray(attitude.nadir_direction(dcm))
+    if sun is None and config["environment"]["sun"] is not None:
+        sun = config["environment"]["sun"]
+    fixed_sun = sun is not None
+    sun_b = np.broadcast_to(unit(sun, "the Sun direction"), flow.shape).copy() if fixed_sun else flow.copy()
+
+    files = mesh_files(config)
+    digest = files_digest(files)
+    # On a cluster the workers cast the rays: here only the geometry is needed (CoM, length).
+    sc = cached_spacecraft(config, digest) if client is None else build_spacecraft(config)
+    chunk = chunk or default_chunk(len(sc))
+    if chunk < 1:
+        raise DisturbError(f"--chunk {chunk}: expected a positive number of attitudes")
+    m = len(dcm)
+    tasks = [(j, a) for j in range(len(jobs)) for a in range(0, m, chunk)]
+    rows = lambda a: min(chunk, m - a)
+
+    key = hashlib.sha256(json.dumps([__version__, digest, chunk, [j.data for j in jobs]], sort_keys=True).encode())
+    for array in (flow, sun_b, nadir):
+        key.update(np.ascontiguousarray(array).tobytes())
+    store = _ChunkStore(Path(partial), key.hexdigest()) if partial else None
+    try:
+        results: dict[tuple[int, int], dict[str, np.ndarray]] = {}
+        damaged = 0
+        for t in tasks:
+            if store and store.has(t):
+                loaded = store.load(t, rows(t[1]))
+                if loaded is None:
+                    damaged += 1
+                else:
+                    results[t] = loaded
+        done = len(results)
+
+        def finish(task: tuple[int, int], chunk_out: dict[str, np.ndarray]) -> None:
+            results[task] = chunk_out
+            if store:
+                store.save(task, chunk_out)
+            bar.advance(rows(task[1]))
+
+        todo = [t for t in tasks if t not in results]
+        with sweep_bar(progress, m * len(jobs), sum(rows(a) for _, a in results)) as bar:
+            if done:
+                bar.note(f"resuming: {done} of {len(tasks)} chunks already in {partial}")
+            if damaged:
+                bar.note(f"{damaged} damaged chunk files in {partial} are computed again")
+            if client is None:
+                source = Source(digest)
+                run = lambda j, a: run_chunk(source, jobs[j].data, _str(jobs[j].path), flow[a : a + chunk], sun_b[a : a + chunk], nadir[a : a + chunk])
+                _run_locally(run, todo, finish)
+            else:
+                _run_on_cluster(client, Source(digest, files), jobs, todo, chunk, flow, sun_b, nadir, finish)
+
+        envs = [from_config(j) for j in jobs]
+        table = tables.assemble(sweep, axes, envs, tasks, results, m, flow, sun_b, nadir, sc)
+        table.attrs.update(tables.attributes(config, sweep, models, fixed_sun, sun_b, files, digest, description, sc))
+        if out is not None:
+            tables.write_table(table, out)
+            if store:
+                store.discard()
+        return table
+    finally:
+        if store:
+            store.close()
+
+
+def partial_folder(out: str | Path) -> Path:
+    """Where the finished chunks of a sweep writing `out` are kept: `OUT.partial/`."""
+    out = Path(out)
+    return out.with_name(out.name + ".partial")
+
+
+def sweep_to_file(
+    config: Config, sweep: Sweep, out: str | Path, sun: np.ndarray | None = None, axes: dict | None = None,
+    resume: bool = True, **kwargs,
+) -> xr.Dataset:
+    """`build_table` and `write_table` in one: chunks kept in `OUT.partial/` until the file is written.
+
+    Re-running after an interruption with the same configuration and sweep reuses the
+    finished chunks; the folder is removed once `out` is written. Other keyword arguments
+    go to `build_table`.
+    """
+    fixed_sun = sun is not None or config["environment"]["sun"] is not None
+    out = tables.check_output(out, enabled_models(config), fixed_sun, axes)
+    folder = partial_folder(out) if resume else None
+    return build_table(config, sweep, sun=sun, axes=axes, partial=folder, out=out, **kwargs)
+
+
+def _run_locally(run: Callable, todo: list[tuple[int, int]], finish: Callable) -> None:
+    """Chunks in `LOCAL_CHUNKS` threads: one chunk's element arithmetic (numpy, without the
+    GIL) overlaps another's Embree rays; each chunk's numbers do not depend on the others."""
+    if LOCAL_CHUNKS == 1 or len(todo) == 1:
+        for task in todo:
+            finish(task, run(*task))
+        return
+    pool = ThreadPoolExecutor(LOCAL_CHUNKS)
+    try:
+        futures = {pool.submit(run, *task): task for task in todo}
+        for future in as_completed(futures):
+            finish(futures[future], future.result())
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_on_cluster(client, source: Source, jobs: list[Config], todo, chunk: int, flow, sun, nadir, finish) -> None:
+    from distributed import as_completed
+
+    # The mesh bytes go to every worker once; tasks refer to them by this future.
+    shipped = client.scatter(source, broadcast=True)
+    futures = {}
+    for j, a in todo:
+        b = a + chunk
+        future = client.submit(run_chunk, shipped, jobs[j].data, None, flow[a:b], sun[a:b], nadir[a:b], pure=False)
+        futures[future] = (j, a)
+    try:
+        for future in as_completed(futures):
+            finish(futures[future], future.result())
+    finally:
+        client.cancel(list(futures))
+
+
+@contextmanager
+def dask_client(address: str | None):
+    """A dask.distributed Client for `address` ("local" starts a LocalCluster), or None."""
+    if not address:
+        yield None
+        return
+    from distributed import Client, LocalCluster
+
+    if address == "local":
+        # The worker processes inherit an ignored SIGINT: Ctrl-C is the client's to handle,
+        # and workers dying of it would fill the terminal with the scheduler's complaints.
+        main_thread = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+        try:
+            cluster = LocalCluster(threads_per_worker=1, dashboard_address=None)
+        finally:
+            if main_thread:
+                signal.signal(signal.SIGINT, previous)
+        client = Client(cluster)
+        interrupted = False
+        try:
+            yield client
+        except KeyboardInterrupt:
+            # The command ends the processes: a graceful close would only print their shutdown.
+            interrupted = True
+            logging.disable(logging.CRITICAL)
+            raise
+        finally:
+            if not interrupted:
+                client.close()
+                cluster.close()
+        return
+    try:
+        client = Client(address, timeout="20s")
+    except (OSError, TimeoutError) as exc:
+        raise DisturbError(f"--dask {address}: cannot connect to a Dask scheduler ({exc})") from None
+    with client:
+        yield client
+
+
+class _ChunkStore:
+    """Finished chunks of a sweep in a folder, valid for one configuration and sweep (`key`).
+
+    The store holds an exclusive lock on the folder while it is open: a second sweep onto
+    the same output (another configuration, say) would otherwise mix its chunks into this one's.
+    """
+
+    def __init__(self, folder: Path, key: str) -> None:
+        self.folder = folder
+        folder.mkdir(parents=True, exist_ok=True)
+        self._lock = open(folder / LOCK_FILE, "a+")
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock.seek(0)
+            holder = self._lock.read().strip() or "unknown"
+            self._lock.close()
+            out = folder.with_name(folder.name.removesuffix(".partial"))
+            raise DisturbError(f"{out}: another sweep (process {holder}) is writing this table; wait for it to finish "
+                               "or choose another --out") from None
+        self._lock.seek(0)
+        self._lock.truncate()
+        self._lock.write(str(os.getpid()))
+        self._lock.flush()
+        stamp = folder / "key"
+        if not stamp.is_file() or stamp.read_text() != key:
+            _remove_chunks(folder)
+        stamp.write_text(key)
+
+    def close(self) -> None:
+        self._lock.close()
+
+    def _path(self, task: tuple[int, int]) -> Path:
+        return self.folder / f"chunk-{task[0]:05d}-{task[1]:09d}.npz"
+
+    def has(self, task: tuple[int, int]) -> bool:
+        return self._path(task).is_file()
+
+    def load(self, task: tuple[int, int], rows: int) -> dict[str, np.ndarray] | None:
+        """The chunk's arrays, or None (and the file removed) if it is damaged or not `rows` long."""
+        try:
+            with np.load(self._path(task)) as f:
+                out = {k: f[k] for k in f.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError):
+            out = None
+        if out is None or not out or any(len(v) != rows for v in out.values()):
+            self._path(task).unlink(missing_ok=True)
+            return None
+        return out
+
+    def save(self, task: tuple[int, int], out: dict[str, np.ndarray]) -> None:
+        with atomic_path(self._path(task)) as tmp:
+            with open(tmp, "wb") as f:
+                np.savez(f, **out)
+
+    def discard(self) -> None:
+        """Remove the chunks and the folder (only the files a store writes), then unlock."""
+        _remove_chunks(self.folder)
+        (self.folder / "key").unlink(missing_ok=True)
+        (self.folder / LOCK_FILE).unlink(missing_ok=True)
+        self.close()
+        try:
+            self.folder.rmdir()
+        except OSError:
+            pass
+
+
+def _remove_chunks(folder: Path) -> None:
+    """Chunk files and the temporary files of chunks whose writing was cut off."""
+    for old in [*folder.glob("chunk-*.npz"), *folder.glob(".chunk-*.npz")]:
+        old.unlink(missing_ok=True)
+
+
+def _toml(value) -> str:
+    if isinstance(value, str):
+        return value
+    return json.dumps(value)
+
+
+def _str(path: Path | None) -> str | None:
+    return str(path) if path else None
