@@ -18,7 +18,7 @@ import numpy as np
 
 from . import articulation
 from .config import Config
-from .environment import SPEED_OF_LIGHT, Environment
+from .environment import SPEED_OF_LIGHT, Environment, Environments
 from .errors import DisturbError
 from .loads import ElementLoads, Loads, SurfaceLoads, zero
 from .models import aero, earth, radiation
@@ -189,25 +189,30 @@ def evaluate(
 ) -> Result:
     """Loads of every model in `models` for each attitude in `cases`.
 
-    `env` is one environment for every attitude, or a sequence of one per attitude (the
-    steps of an orbit). With `keep_elements`, the per-element loads and lit fractions are
-    kept too (memory grows as attitudes x elements: meant for viewing, not for large
-    sweeps). `progress`, if given, is called with the number of attitudes finished after
-    each group of attitudes that share an environment.
+    `env` is one environment for every attitude, or one per attitude (`Environments`, or a
+    sequence of them: the steps of an orbit); either way the attitudes are one batch, their
+    rays cast together, each case with its own free stream, solar pressure and radius. With
+    `keep_elements`, the per-element loads and lit fractions are kept too (memory grows as
+    attitudes x elements: meant for viewing, not for large sweeps). `progress`, if given, is
+    called with the number of attitudes finished after each batch.
     """
     if not models:
         raise DisturbError("no model is enabled: set at least one of models.aero, models.srp, ...")
+    envs = Environments.of(env, len(cases))
     with single_threaded_blas():
         if sc.articulation is not None:
-            return _evaluate_per_pose(sc, env, cases, models, gas_surface, keep_elements, progress)
-        if not isinstance(env, Environment):
-            return _evaluate_per_environment(sc, list(env), cases, models, gas_surface, keep_elements, progress)
-        return _evaluate_batches(sc, env, cases, models, gas_surface, keep_elements, progress)
+            return _evaluate_per_pose(sc, envs, cases, models, gas_surface, keep_elements, progress)
+        return _evaluate_batches(sc, envs, cases, models, gas_surface, keep_elements, progress)
 
 
-def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, keep_elements, progress) -> Result:
+def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface, keep_elements, progress) -> Result:
     batch = max(1, BATCH_ELEMENTS // max(len(sc), 1))
-    parts = [_evaluate(sc, env, cases[a : a + batch], models, gas_surface, keep_elements) for a in range(0, len(cases), batch)]
+    parts = []
+    for a in range(0, len(cases), batch):
+        rows = slice(a, a + batch)
+        parts.append(_evaluate(sc, envs.take(np.arange(len(cases))[rows]), cases[rows], models, gas_surface, keep_elements))
+        if progress:
+            progress(len(cases[rows]))
     by_model = {m: _concat([p[0][m] for p in parts]) for m in models}
     area = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
     elements = {
@@ -217,40 +222,20 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
     lit_fraction = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
 
     ref, ref_source = reference_area(sc, area, len(cases))
-    q = env.stream.dynamic_pressure
     # (4.33) with the sunlight pressure of (4.4)-(4.5), eclipse not applied: in the
     # penumbra CR carries the visible share of the Sun, in the umbra it is ~0.
-    p_s = env.sunlight_flux / SPEED_OF_LIGHT
-    coefficients = coefficient_values(by_model, cases.flow, cases.sun, q, p_s, ref, sc.length)
-    if progress:
-        progress(len(cases))
+    p_s = envs.sunlight_flux / SPEED_OF_LIGHT
+    coefficients = coefficient_values(by_model, cases.flow, cases.sun, envs.dynamic_pressure, p_s, ref, sc.length)
     return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, ref_source)
 
 
-def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models, gas_surface, keep, progress) -> Result:
-    """`evaluate` with one environment per case: each set of cases sharing one is a batch."""
-    if len(envs) != len(cases):
-        raise DisturbError(f"{len(envs)} environments for {len(cases)} attitudes: expected one per attitude")
-    groups: dict[object, tuple[Environment, list[int]]] = {}
-    for i, e in enumerate(envs):
-        try:
-            key = e if hash(e) is not None else None
-        except TypeError:  # array-valued fields (an NRLMSIS state): not grouped
-            key = id(e)
-        groups.setdefault(key, (e, []))[1].append(i)
-    index = [np.array(idx) for _, idx in groups.values()]
-    results = [evaluate(sc, e, cases[idx], models, gas_surface, keep, progress) for (e, _), idx in zip(groups.values(), index)]
-    return _merge(results, index, cases)
-
-
-def _evaluate_per_pose(sc, env, cases: Cases, models, gas_surface, keep, progress) -> Result:
+def _evaluate_per_pose(sc, envs: Environments, cases: Cases, models, gas_surface, keep, progress) -> Result:
     """`evaluate` of a spacecraft with hinges: each set of cases sharing the hinge angles is
     evaluated on the geometry moved to them (`articulation.posed`)."""
     angles = sc.articulation.angles(cases)
     poses, inverse = np.unique(angles, axis=0, return_inverse=True)
     index = [np.flatnonzero(inverse.ravel() == k) for k in range(len(poses))]
-    pick = (lambda idx: env) if isinstance(env, Environment) else (lambda idx, envs=list(env): [envs[i] for i in idx])
-    results = [evaluate(articulation.posed(sc, pose), pick(idx), cases[idx], models, gas_surface, keep, progress)
+    results = [evaluate(articulation.posed(sc, pose), envs.take(idx), cases[idx], models, gas_surface, keep, progress)
                for pose, idx in zip(poses, index)]
     result = _merge(results, index, cases)
     result.hinge_angles = {name: angles[:, k] for k, name in enumerate(sc.articulation.names)}
@@ -276,7 +261,7 @@ def _merge(results: list[Result], index: list[np.ndarray], cases: Cases) -> Resu
                   pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"), first.reference_area_source)
 
 
-def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str], gas_surface: str, keep: bool):
+def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str], gas_surface: str, keep: bool):
     s, vis = sc.surface, sc.visibility
     by_model: dict[str, Loads] = {}
     area: dict[str, np.ndarray] = {}
@@ -293,9 +278,17 @@ def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str],
         area["flow"] = lit.projected_area(s.areas)
         if keep:
             fractions["flow"] = lit.fraction
-        add("aero", aero.surface_loads(
-            s.normals, s.areas, s.centroids, sc.material, lit, cases.flow, env.stream, gas_surface_model(gas_surface),
-        ))
+        model = gas_surface_model(gas_surface)
+        # One gas-surface evaluation per distinct free stream, over all the cases that see it.
+        parts = []
+        for k, stream in enumerate(envs.streams):
+            rows = np.flatnonzero(envs.stream_index == k)
+            sub = lit if len(envs.streams) == 1 else lit.rows(rows)
+            loads = aero.surface_loads(s.normals, s.areas, s.centroids, sc.material, sub, cases.flow[rows], stream, model)
+            parts.append((rows, sc.total(loads), loads.elements(s.normals, s.centroids) if keep else None))
+        by_model["aero"] = _scatter([(rows, total) for rows, total, _ in parts], len(cases))
+        if keep:
+            elements["aero"] = _scatter_elements([(rows, kept) for rows, _, kept in parts], len(cases))
     if "srp" in models:
         # The default Sun direction is the flow's: reuse its rays rather than cast them again.
         same = "aero" in models and np.array_equal(cases.sun, cases.flow)
@@ -304,21 +297,47 @@ def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str],
         if keep:
             fractions["sun"] = sun.fraction
         add("srp", radiation.surface_loads(
-            s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, env.solar_pressure * env.visible_sun(cases.nadir, cases.sun),
+            s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, envs.solar_pressure * envs.visible_sun(cases.nadir, cases.sun),
         ))
     if "albedo" in models or "earth_ir" in models:
-        for name, (loads, kept) in earth.loads(sc, env, cases.nadir, cases.sun, models, keep).items():
-            by_model[name] = loads
+        # The Earth cap's geometry depends on the radius: one pass per distinct altitude.
+        parts = []
+        for _, rows in envs.groups("altitude", "earth_elements"):
+            parts.append((rows, earth.loads(sc, envs.take(rows), cases.nadir[rows], cases.sun[rows], models, keep)))
+        for name in parts[0][1]:
+            by_model[name] = _scatter([(rows, out[name][0]) for rows, out in parts], len(cases))
             if keep:
-                elements[name] = kept
+                elements[name] = _scatter_elements([(rows, out[name][1]) for rows, out in parts], len(cases))
     if "gravity_gradient" in models:
         if sc.inertia is None:
             raise DisturbError("models.gravity_gradient needs the inertia: set spacecraft.inertia")
         # A body torque: no force, and no share per panel.
         gg = zero(s.group_names, (len(cases),))
-        gg.torque = gravity_gradient_torque(-cases.nadir, env.radius, sc.inertia, env.mu)
+        gg.torque = gravity_gradient_torque(-cases.nadir, envs.radius, sc.inertia, envs[0].mu)
         by_model["gravity_gradient"] = gg
     return by_model, area, elements, fractions
+
+
+def _scatter(parts: list[tuple[np.ndarray, Loads]], m: int) -> Loads:
+    """The loads of m cases from the loads of the row subsets in `parts`."""
+    if len(parts) == 1 and len(parts[0][0]) == m:
+        return parts[0][1]
+    first = parts[0][1]
+    out = Loads(*(np.zeros((m,) + getattr(first, f).shape[1:]) for f in ("force", "torque", "panel_force", "panel_torque")), first.groups)
+    for rows, loads in parts:
+        for f in ("force", "torque", "panel_force", "panel_torque"):
+            getattr(out, f)[rows] = getattr(loads, f)
+    return out
+
+
+def _scatter_elements(parts: list[tuple[np.ndarray, ElementLoads]], m: int) -> ElementLoads:
+    if len(parts) == 1 and len(parts[0][0]) == m:
+        return parts[0][1]
+    force = np.zeros((m,) + parts[0][1].force.shape[1:])
+    moment = np.zeros_like(force)
+    for rows, kept in parts:
+        force[rows], moment[rows] = kept.force, kept.moment
+    return ElementLoads(force, moment)
 
 
 def _concat(parts: list[Loads]) -> Loads:

@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 from . import __version__, laws, table_files
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
-from .environment import Environment, atmosphere_state, free_stream, from_config, gas_surface_report
+from .environment import Environment, Environments, atmosphere_state, free_stream, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import atomic_path
 from .orbit import (
@@ -126,7 +126,7 @@ class Steps:
     """What the models need at each step of an orbit (m steps; ECI vectors (m, 3), SI units).
 
     `dcm` (m, 3, 3) maps ECI to body; `cases` holds the body-frame flow, Sun and nadir
-    directions; `envs` one `Environment` per step; `shadow` the solar-disc fraction seen
+    directions; `envs` the batch of one `Environment` per step; `shadow` the solar-disc fraction seen
     past the Earth; `distance` the Sun distance in AU; `speed` the speed relative to the air.
     """
 
@@ -141,7 +141,7 @@ class Steps:
     speed: NDArray[np.float64]
     dcm: NDArray[np.float64]
     cases: Cases
-    envs: list[Environment]
+    envs: Environments
 
 
 def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, times: NDArray[np.float64]) -> Steps:
@@ -187,7 +187,7 @@ def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, tim
             eclipse="none",  # the shadow is in solar_flux already
             state=state,
         ))
-    return Steps(el, times, stamps, r, v, r_sun, distance, shadow, speed, dcm, cases, envs)
+    return Steps(el, times, stamps, r, v, r_sun, distance, shadow, speed, dcm, cases, Environments(envs))
 
 
 def simulate(

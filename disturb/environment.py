@@ -7,6 +7,7 @@ free stream (density, temperature, molar mass, speed).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -106,6 +107,118 @@ class Environment:
         if self.earth_ir_flux is not None:
             return self.earth_ir_flux
         return (1.0 - self.albedo) * self.sunlight_flux / 4.0
+
+
+class Environments(Sequence):
+    """One environment per case, evaluated as one batch (the steps of an orbit).
+
+    The per-case values the models use are arrays over the m cases (`altitude`, `radius`,
+    `solar_pressure`, `sunlight_flux`, `dynamic_pressure`); the free streams are the distinct
+    ones (`streams`) with each case's index into them (`stream_index`), so the cases that
+    share a stream share its gas-surface work while every case's rays are cast together.
+    Indexing gives one case's `Environment`; `take` a sub-batch.
+    """
+
+    def __init__(self, cases: Sequence[Environment]) -> None:
+        self.cases = tuple(cases)
+        if not self.cases:
+            raise DisturbError("no environment: expected one per case")
+        self.altitude = np.array([e.altitude for e in self.cases], float)
+        self.solar_flux = np.array([e.solar_flux for e in self.cases], float)
+        self.sun_distance_au = np.array([e.sun_distance_au for e in self.cases], float)
+        keys: dict[object, int] = {}
+        self.stream_index = np.array([keys.setdefault(_key(e.stream), len(keys)) for e in self.cases])
+        first = np.unique(self.stream_index, return_index=True)[1]
+        self.streams = tuple(self.cases[i].stream for i in first)
+
+    @classmethod
+    def of(cls, env: "Environment | Sequence[Environment]", m: int) -> "Environments":
+        """`env` for each of m cases: one environment repeated, or one per case."""
+        if isinstance(env, Environments):
+            out = env
+        elif isinstance(env, Environment):
+            out = cls([env] * m)
+        else:
+            out = cls(list(env))
+        if len(out) != m:
+            raise DisturbError(f"{len(out)} environments for {m} attitudes: expected one per attitude")
+        return out
+
+    def __len__(self) -> int:
+        return len(self.cases)
+
+    def __getitem__(self, i):
+        return self.cases[i]
+
+    def take(self, index: np.ndarray) -> "Environments":
+        return Environments([self.cases[i] for i in np.asarray(index)])
+
+    @property
+    def radius(self) -> np.ndarray:
+        """(m,) orbit radius, m."""
+        return R_EARTH + self.altitude
+
+    @property
+    def solar_pressure(self) -> np.ndarray:
+        """(m,) p_s = S / c (4.5) at the spacecraft, Pa, with each case's `shadow` (eclipsed)."""
+        return self.solar_flux / SPEED_OF_LIGHT
+
+    @property
+    def sunlight_flux(self) -> np.ndarray:
+        """(m,) S = S0 (R0/R)^2 (4.4), W/m^2: unobstructed, the flux that lights the Earth."""
+        return np.array([e.sunlight_flux for e in self.cases])
+
+    @property
+    def earth_elements(self) -> int:
+        """Elements of the visible Earth cap, which every case of a batch shares."""
+        counts = {e.earth_elements for e in self.cases}
+        if len(counts) > 1:
+            raise DisturbError(f"environment.earth_elements varies within one batch ({sorted(counts)})")
+        return counts.pop()
+
+    @property
+    def albedo(self) -> np.ndarray:
+        """(m,) Earth's global albedo (5.2)."""
+        return np.array([e.albedo for e in self.cases])
+
+    @property
+    def earth_emission(self) -> np.ndarray:
+        """(m,) Earth's infrared exitance S_E, W/m^2 (`Environment.earth_emission`)."""
+        return np.array([e.earth_emission for e in self.cases])
+
+    @property
+    def dynamic_pressure(self) -> np.ndarray:
+        """(m,) q = rho v^2 / 2, Pa."""
+        return np.array([s.dynamic_pressure for s in self.streams])[self.stream_index]
+
+    def visible_sun(self, nadir: np.ndarray, sun: np.ndarray) -> np.ndarray:
+        """(m,) visible share of the solar disc per case from its `eclipse` setting (`Environment.visible_sun`)."""
+        out = np.ones(len(self))
+        for model in {e.eclipse for e in self.cases} - {"none"}:
+            rows = np.flatnonzero([e.eclipse == model for e in self.cases])
+            out[rows] = self.take(rows)._shadow(nadir[rows], sun[rows], model)
+        return out
+
+    def _shadow(self, nadir: np.ndarray, sun: np.ndarray, model: str) -> np.ndarray:
+        r_sc = -np.asarray(nadir, float) * self.radius[:, None]
+        r_sun = r_sc + np.asarray(sun, float) * (self.sun_distance_au * AU)[:, None]
+        return shadow_fraction(r_sc, r_sun, model)
+
+    def groups(self, *names: str) -> list[tuple[Environment, np.ndarray]]:
+        """The cases that agree on the attributes `names`, as (one of their environments, their indices)."""
+        keys: dict[tuple, list[int]] = {}
+        for i, e in enumerate(self.cases):
+            keys.setdefault(tuple(_key(getattr(e, n)) for n in names), []).append(i)
+        return [(self.cases[idx[0]], np.array(idx)) for idx in keys.values()]
+
+
+def _key(value: object) -> object:
+    """`value` itself where it is hashable (equal streams group together), else its identity."""
+    try:
+        hash(value)
+    except TypeError:
+        return id(value)
+    return value
 
 
 @dataclass(frozen=True)

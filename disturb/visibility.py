@@ -87,6 +87,17 @@ class Lit:
         out[self.partial] = self.partial_centroid
         return out
 
+    def rows(self, index: np.ndarray) -> "Lit":
+        """The visibility of the directions `index` (int array) only."""
+        index = np.asarray(index)
+        where = np.full(len(self.cos), -1)
+        where[index] = np.arange(len(index))
+        keep = where[self.partial[0]] >= 0
+        partial = (where[self.partial[0][keep]], self.partial[1][keep])
+        order = np.lexsort((partial[1], partial[0]))  # partial entries in row order, as `lit` gives them
+        return Lit(self.cos[index], self.fraction[index], (partial[0][order], partial[1][order]),
+                   self.partial_centroid[keep][order], self.centroids)
+
     def projected_area(self, areas: np.ndarray) -> np.ndarray:
         """(m,) area of the surface seen from each direction, m^2 (hidden parts excluded)."""
         return np.einsum("mn,mn,n->m", self.fraction, np.clip(self.cos, 0.0, None), areas)

@@ -48,7 +48,7 @@ from ..orbit import R_EARTH
 from . import radiation
 
 if TYPE_CHECKING:
-    from ..environment import Environment
+    from ..environment import Environment, Environments
     from ..spacecraft import Spacecraft
 
 EARTH_MODELS = ("albedo", "earth_ir")
@@ -171,19 +171,23 @@ def sources(nadir: np.ndarray, sun: np.ndarray, r: float, elements: int) -> Eart
     return EarthSources(direction, solid_angle, sunlit)
 
 
-def source_pressures(src: EarthSources, env: "Environment", models: list[str]) -> dict[str, np.ndarray]:
-    """(m, e) radiation pressure of each Earth element at the spacecraft, Pa, per model in `models`."""
+def source_pressures(src: EarthSources, env: "Environment | Environments", models: list[str]) -> dict[str, np.ndarray]:
+    """(m, e) radiation pressure of each Earth element at the spacecraft, Pa, per model in `models`.
+
+    `env` is one environment, or one per case (`Environments`: sunlight and albedo per case).
+    """
     out = {}
+    per_case = lambda x: np.reshape(np.asarray(x, float), (-1, 1))  # one value, or one per case
     if "albedo" in models:
-        p_s = env.sunlight_flux / SPEED_OF_LIGHT
-        out["albedo"] = p_s * env.albedo / np.pi * src.sunlit * src.solid_angle  # (5.9)
+        p_s = per_case(env.sunlight_flux) / SPEED_OF_LIGHT
+        out["albedo"] = p_s * per_case(env.albedo) / np.pi * src.sunlit * src.solid_angle  # (5.9)
     if "earth_ir" in models:
-        out["earth_ir"] = np.full(src.sunlit.shape, env.earth_emission / (np.pi * SPEED_OF_LIGHT) * src.solid_angle)  # (5.19)
+        out["earth_ir"] = np.broadcast_to(per_case(env.earth_emission) / (np.pi * SPEED_OF_LIGHT) * src.solid_angle, src.sunlit.shape)  # (5.19)
     return out
 
 
 def loads(
-    sc: "Spacecraft", env: "Environment", nadir: np.ndarray, sun: np.ndarray, models: list[str], keep_elements: bool = False
+    sc: "Spacecraft", env: "Environment | Environments", nadir: np.ndarray, sun: np.ndarray, models: list[str], keep_elements: bool = False
 ) -> dict[str, tuple[Loads, ElementLoads | None]]:
     """Albedo and infrared loads, summed over the Earth elements.
 
@@ -191,8 +195,10 @@ def loads(
     ----------
     sc : Spacecraft
         Elements, materials and the visibility scene.
-    env : Environment
-        Altitude, sunlight, albedo, infrared exitance and the number of Earth elements.
+    env : Environment or Environments
+        Altitude, sunlight, albedo, infrared exitance and the number of Earth elements; per
+        case (`Environments`) the sunlight, albedo and exitance may differ, the altitude and
+        the number of Earth elements may not.
     nadir, sun : (m, 3)
         Unit directions towards the Earth's centre and the Sun, body frame, per case.
     models : list of str
@@ -220,7 +226,7 @@ def loads(
     """
     s = sc.surface
     m, g = len(nadir), len(s.group_names)
-    r = env.radius / R_EARTH
+    r = float(np.ravel(env.radius)[0]) / R_EARTH
     src = sources(nadir, sun, r, env.earth_elements)
     pressure = source_pressures(src, env, [k for k in models if k in EARTH_MODELS])
     names = list(pressure)
