@@ -41,7 +41,7 @@ from . import __version__, laws, table_files
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
 from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_ROTATION_RATE
-from .environment import Environment, atmosphere_state, free_stream, from_config, gas_surface_report
+from .environment import Environment, Environments, atmosphere_state, free_stream, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import atomic_path
 from .orbit import (
@@ -121,7 +121,7 @@ class Steps:
     """What the models need at each step of an orbit (m steps; ECI vectors (m, 3), SI units).
 
     `dcm` (m, 3, 3) maps ECI to body; `cases` holds the body-frame flow, Sun and nadir
-    directions; `envs` one `Environment` per step; `shadow` the solar-disc fraction seen
+    directions; `envs` the batch of one `Environment` per step; `shadow` the solar-disc fraction seen
     past the Earth; `distance` the Sun distance in AU; `speed` the speed relative to the air.
     """
 
@@ -136,7 +136,7 @@ class Steps:
     speed: NDArray[np.float64]
     dcm: NDArray[np.float64]
     cases: Cases
-    envs: list[Environment]
+    envs: Environments
 
 
 def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, times: NDArray[np.float64]) -> Steps:
@@ -182,7 +182,7 @@ def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, tim
             eclipse="none",  # the shadow is in solar_flux already
             state=state,
         ))
-    return Steps(el, times, stamps, r, v, r_sun, distance, shadow, speed, dcm, cases, envs)
+    return Steps(el, times, stamps, r, v, r_sun, distance, shadow, speed, dcm, cases, Environments(envs))
 
 
 def simulate(
