@@ -17,9 +17,10 @@ import numpy as np
 from .config import Config
 from .environment import SPEED_OF_LIGHT, Environment
 from .errors import DisturbError
-from .loads import ElementLoads, Loads, SurfaceLoads, zero
-from .models import aero, earth, radiation
+from .loads import ElementLoads, Loads, SurfaceLoads, total, zero
+from .models import aero, bounces, earth, radiation, tpmc
 from .models.gravity import gravity_gradient_torque
+from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
 from .visibility import single_threaded_blas
 
@@ -75,6 +76,9 @@ class Result:
         `evaluate(..., keep_elements=True)`.
     lit_fraction : dict of (m, n) float
         Lit fraction of every element towards the flow ("flow") and the Sun ("sun"), with `keep_elements`.
+    standard_error : dict of (m,) or (m, 3) float
+        Monte Carlo standard errors (TPMC aerodynamics): "force_aero", "torque_aero" and
+        "CD", "CL", "Cmx", "Cmy", "Cmz"; with "molecules", the test molecules per attitude.
     """
 
     by_model: dict[str, Loads]
@@ -86,6 +90,7 @@ class Result:
     warnings: list[str] = field(default_factory=list)
     elements: dict[str, ElementLoads] = field(default_factory=dict)
     lit_fraction: dict[str, np.ndarray] = field(default_factory=dict)
+    standard_error: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def total(self) -> Loads:
@@ -109,6 +114,7 @@ class Result:
             "projected_area": {k: float(v[i]) for k, v in self.projected_area.items()},
             "by_panel": t.by_panel((i,)),
             "directions": {"flow": self.cases.flow[i].tolist(), "sun": self.cases.sun[i].tolist(), "nadir": self.cases.nadir[i].tolist()},
+            **_standard_error_dict(self.standard_error, i),
         }
 
 
@@ -124,6 +130,7 @@ def evaluate(
     gas_surface: str = "schaaf-chambre",
     keep_elements: bool = False,
     progress: Callable[[int], None] | None = None,
+    tracing: TraceSettings | None = None,
 ) -> Result:
     """Loads of every model in `models` for each attitude in `cases`.
 
@@ -131,19 +138,21 @@ def evaluate(
     steps of an orbit). With `keep_elements`, the per-element loads and lit fractions are
     kept too (memory grows as attitudes x elements: meant for viewing, not for large
     sweeps). `progress`, if given, is called with the number of attitudes finished after
-    each group of attitudes that share an environment.
+    each group of attitudes that share an environment. `tracing` selects multiple
+    reflections (SRP bounces, TPMC aerodynamics); default: the single-bounce panel models.
     """
     if not models:
         raise DisturbError("no model is enabled: set at least one of models.aero, models.srp, ...")
+    tracing = tracing or TraceSettings()
     with single_threaded_blas():
         if not isinstance(env, Environment):
-            return _evaluate_per_environment(sc, list(env), cases, models, gas_surface, keep_elements, progress)
-        return _evaluate_batches(sc, env, cases, models, gas_surface, keep_elements, progress)
+            return _evaluate_per_environment(sc, list(env), cases, models, gas_surface, keep_elements, progress, tracing)
+        return _evaluate_batches(sc, env, cases, models, gas_surface, keep_elements, progress, tracing)
 
 
-def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, keep_elements, progress) -> Result:
+def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, keep_elements, progress, tracing) -> Result:
     batch = max(1, BATCH_ELEMENTS // max(len(sc), 1))
-    parts = [_evaluate(sc, env, cases[a : a + batch], models, gas_surface, keep_elements) for a in range(0, len(cases), batch)]
+    parts = [_evaluate(sc, env, cases[a : a + batch], models, gas_surface, keep_elements, tracing) for a in range(0, len(cases), batch)]
     by_model = {m: _concat([p[0][m] for p in parts]) for m in models}
     area = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
     elements = {
@@ -151,6 +160,7 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
         for k in parts[0][2]
     }
     lit_fraction = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
+    standard_error = {k: np.concatenate([p[4][k] for p in parts]) for k in parts[0][4]}
 
     ref = np.full(len(cases), sc.reference_area) if sc.reference_area else area.get("flow", area.get("sun"))
     coefficients = {}
@@ -163,6 +173,8 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
             coefficients["CL"] = np.linalg.norm(np.cross(f, u), axis=1) / (q * ref)
             for k, axis in enumerate("xyz"):
                 coefficients[f"Cm{axis}"] = t[:, k] / (q * ref * sc.length)
+            if "force_aero" in standard_error:
+                standard_error.update(tpmc.coefficient_errors(standard_error, q * ref, sc.length))
     if "srp" in by_model:
         # (4.33) with the sunlight pressure of (4.4)-(4.5), eclipse not applied: in the
         # penumbra CR carries the visible share of the Sun, in the umbra it is ~0.
@@ -171,10 +183,10 @@ def _evaluate_batches(sc, env: Environment, cases: Cases, models, gas_surface, k
             coefficients["CR"] = np.einsum("mk,mk->m", by_model["srp"].force, -cases.sun) / (p_s * ref)
     if progress:
         progress(len(cases))
-    return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction)
+    return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, standard_error)
 
 
-def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models, gas_surface, keep, progress) -> Result:
+def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models, gas_surface, keep, progress, tracing) -> Result:
     """`evaluate` with one environment per case: each set of cases sharing one is a batch."""
     if len(envs) != len(cases):
         raise DisturbError(f"{len(envs)} environments for {len(cases)} attitudes: expected one per attitude")
@@ -186,7 +198,7 @@ def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models,
             key = id(e)
         groups.setdefault(key, (e, []))[1].append(i)
     index = [np.array(idx) for _, idx in groups.values()]
-    results = [evaluate(sc, e, cases[idx], models, gas_surface, keep, progress) for (e, _), idx in zip(groups.values(), index)]
+    results = [evaluate(sc, e, cases[idx], models, gas_surface, keep, progress, tracing) for (e, _), idx in zip(groups.values(), index)]
     order = np.argsort(np.concatenate(index))
     join = lambda arrays: np.concatenate(arrays)[order]
     first = results[0]
@@ -198,29 +210,42 @@ def _evaluate_per_environment(sc, envs: list[Environment], cases: Cases, models,
     elements = {k: ElementLoads(join([r.elements[k].force for r in results]), join([r.elements[k].moment for r in results])) for k in first.elements}
     ref = None if first.reference_area is None else join([r.reference_area for r in results])  # None: no flow or Sun area
     return Result(by_model, ref, first.reference_length, pick("projected_area"),
-                  pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"))
+                  pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"), pick("standard_error"))
 
 
-def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str], gas_surface: str, keep: bool):
+def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str], gas_surface: str, keep: bool,
+              tracing: TraceSettings):
     s, vis = sc.surface, sc.visibility
+    standard_error: dict[str, np.ndarray] = {}
     by_model: dict[str, Loads] = {}
     area: dict[str, np.ndarray] = {}
     elements: dict[str, ElementLoads] = {}
     fractions: dict[str, np.ndarray] = {}
 
-    def add(name: str, loads: SurfaceLoads) -> None:
+    def add(name: str, loads: SurfaceLoads, extra: ElementLoads | None = None) -> None:
+        """Store a model's loads: its surface loads plus, if given, per-element loads (m, n, 3) traced beyond them."""
         by_model[name] = sc.total(loads)
+        if extra is not None:
+            by_model[name] = by_model[name] + total(extra, s.group, s.group_names, sc.center_of_mass)
         if keep:
-            elements[name] = loads.elements(s.normals, s.centroids)
+            kept = loads.elements(s.normals, s.centroids)
+            elements[name] = kept if extra is None else kept + extra
 
     if "aero" in models:
         lit = vis.lit(cases.flow)
         area["flow"] = lit.projected_area(s.areas)
         if keep:
             fractions["flow"] = lit.fraction
-        add("aero", aero.surface_loads(
-            s.normals, s.areas, s.centroids, sc.material, lit, cases.flow, env.stream, aero.GAS_SURFACE_MODELS[gas_surface],
-        ))
+        if tracing.aero_method == "tpmc":
+            traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow, env.stream, tracing, sc.center_of_mass)
+            by_model["aero"] = total(traced.elements, s.group, s.group_names, sc.center_of_mass)
+            standard_error.update(traced.standard_error)
+            if keep:
+                elements["aero"] = traced.elements
+        else:
+            add("aero", aero.surface_loads(
+                s.normals, s.areas, s.centroids, sc.material, lit, cases.flow, env.stream, aero.GAS_SURFACE_MODELS[gas_surface],
+            ))
     if "srp" in models:
         # The default Sun direction is the flow's: reuse its rays rather than cast them again.
         same = "aero" in models and np.array_equal(cases.sun, cases.flow)
@@ -228,9 +253,13 @@ def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str],
         area["sun"] = sun.projected_area(s.areas)
         if keep:
             fractions["sun"] = sun.fraction
-        add("srp", radiation.surface_loads(
-            s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, env.solar_pressure * env.visible_sun(cases.nadir, cases.sun),
-        ))
+        pressure = env.solar_pressure * env.visible_sun(cases.nadir, cases.sun)
+        primary = radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, pressure)
+        if tracing.bounces > 1:
+            pressure = np.broadcast_to(pressure, (len(cases),))
+            add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, pressure, tracing)[0])
+        else:
+            add("srp", primary)
     if "albedo" in models or "earth_ir" in models:
         for name, (loads, kept) in earth.loads(sc, env, cases.nadir, cases.sun, models, keep).items():
             by_model[name] = loads
@@ -243,7 +272,20 @@ def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str],
         gg = zero(s.group_names, (len(cases),))
         gg.torque = gravity_gradient_torque(-cases.nadir, env.radius, sc.inertia, env.mu)
         by_model["gravity_gradient"] = gg
-    return by_model, area, elements, fractions
+    return by_model, area, elements, fractions, standard_error
+
+
+def _standard_error_dict(standard_error: dict[str, np.ndarray], i: int) -> dict:
+    """The JSON `"standard_error"` (and `"molecules"`) of attitude `i`, when there are Monte Carlo results."""
+    if not standard_error:
+        return {}
+    finite = lambda x: float(x) if np.isfinite(x) else None  # a vacuum's undefined coefficients: null
+    value = lambda v: [finite(x) for x in v[i]] if v.ndim > 1 else finite(v[i])
+    return {
+        "aero_method": "tpmc",
+        "molecules": int(standard_error["molecules"][i]),
+        "standard_error": {k: value(v) for k, v in standard_error.items() if k != "molecules"},
+    }
 
 
 def _concat(parts: list[Loads]) -> Loads:

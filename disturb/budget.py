@@ -57,6 +57,7 @@ from .orbit import (
     sun_distance_au,
     sun_position,
 )
+from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
 
 AXES = ("x", "y", "z")
@@ -213,7 +214,7 @@ def simulate(
     el, times, stamps, r, v, dcm, cases, envs = st.elements, st.times, st.stamps, st.r, st.v, st.dcm, st.cases, st.envs
     o, env_cfg = config["orbit"], config["environment"]
     result = evaluate(sc, envs, cases, enabled_models(config), config["models"]["gas_surface"], progress=progress,
-                      keep_elements=recording is not None)
+                      keep_elements=recording is not None, tracing=TraceSettings.from_config(config))
     if recording is not None:
         from . import viz
 

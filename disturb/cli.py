@@ -26,6 +26,7 @@ from .init import write_starter_config
 from .mass import principal_axes
 from .materials import LIBRARY, library_material
 from .orbit import R_EARTH, circular_speed
+from .raytrace import TraceSettings
 from .spacecraft import Spacecraft, build_spacecraft
 
 EXAMPLES = """examples:
@@ -247,7 +248,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     env = from_config(config)
     cases = cases_from_args(args, config)
     models = enabled_models(config)
-    result = evaluate(sc, env, cases, models, config["models"]["gas_surface"])
+    result = evaluate(sc, env, cases, models, config["models"]["gas_surface"],
+                      tracing=TraceSettings.from_config(config, progress=sys.stderr.isatty()))
     out = result.to_dict(0)
     regime = flow_regime(env, sc.length)
     out["flow"] = regime.to_dict()
@@ -462,7 +464,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     dcm = sweep.flat_dcm
     flow = attitude.flow_direction(dcm)
     cases = Cases(flow, sun_from_args(args, config, flow), attitude.nadir_direction(dcm))
-    result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"], keep_elements=True)
+    result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"], keep_elements=True,
+                      tracing=TraceSettings.from_config(config, progress=sys.stderr.isatty()))
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     path = None if args.spawn else (args.rrd or args.config.with_suffix(".rrd"))

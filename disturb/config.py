@@ -21,6 +21,7 @@ import trimesh
 from .errors import DisturbError
 from .geometry import UNITS, load_surface, sheet_groups
 from .materials import REEMISSION, Material, library_material
+from .models.tpmc import KERNELS
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,23 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "earth_ir": Key("bool", False, "Earth infrared radiation pressure"),
         "gravity_gradient": Key("bool", False, "gravity-gradient torque"),
         "gas_surface": Key("str", "schaaf-chambre", "gas-surface interaction model", choices=("schaaf-chambre", "sentman")),
+        "aero_method": Key("str", "panel", "aerodynamics by the panel method (no re-hits) or test-particle Monte Carlo "
+                           "(molecules followed through every reflection; settings in [tpmc])", choices=("panel", "tpmc")),
+    },
+    "radiation": {
+        "bounces": Key("int", 1, "surface interactions followed per photon of sunlight; 1 = the single-bounce model", 1, 100),
+        "diffuse_rays": Key("int", 4, "cosine-weighted rays carrying each primary diffuse reflection on (bounces > 1)", 1, 1000),
+        "min_power": Key("float", 1e-3, "reflected rays below this fraction of their primary ray's power are not traced on", 0, 1),
+        "seed": Key("int", 0, "seed of the diffuse-ray directions", 0, None),
+    },
+    "tpmc": {
+        "molecules": Key("int", None, "test molecules per attitude; default: until standard_error is reached", 1, None),
+        "standard_error": Key("float", 0.005, "target standard error of the drag, relative to the drag", 0, 1, open_lo=True),
+        "max_molecules": Key("int", 20_000_000, "most test molecules per attitude when aiming at standard_error", 1, None),
+        "kernel": Key("str", "maxwell", "scattering kernel: maxwell (sigma_t diffuse at the wall temperature, the rest "
+                      "specular), cll (Cercignani-Lampis-Lord: accommodation as alpha_n, sigma_t), specular",
+                      choices=KERNELS),
+        "seed": Key("int", 0, "seed of the test molecules: same seed, same numbers", 0, None),
     },
     "orbit": {
         "epoch": Key("str", "2026-01-01T00:00:00", "UTC epoch of the elements (ISO 8601); `disturb orbit --epoch` overrides it"),

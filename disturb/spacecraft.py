@@ -30,6 +30,7 @@ from .geometry import Surface, buried, default_max_edge, load_surface, refine, s
 from .loads import GroupSums, Loads, SurfaceLoads, total_surface
 from .mass import mass_properties
 from .materials import Material, MaterialArrays
+from .raytrace import Tracer
 from .visibility import Visibility
 
 
@@ -50,6 +51,8 @@ class Spacecraft:
         Triangles that cast shadows (each mesh triangle once).
     closed : (n,) bool
         True for elements of a part that encloses a volume (found before refinement).
+    blocker_of : (n,) int
+        The blocker triangle each element is a copy of (for closest-hit tracing).
     center_of_mass : (3,) float64
         Body frame, m.
     mass : float
@@ -80,6 +83,7 @@ class Spacecraft:
     reference_area: float | None = None
     reference_length: float | None = None
     closed: np.ndarray | None = None
+    blocker_of: np.ndarray | None = None
     samples: int = 16
     earth_samples: int = 4
     threads: int | None = None
@@ -97,6 +101,11 @@ class Spacecraft:
         """The Embree scene and sample rays, built on first use."""
         s = self.surface
         return Visibility(s.triangles, s.normals, self.blockers, samples=self.samples, threads=self.threads)
+
+    @cached_property
+    def tracer(self) -> Tracer:
+        """Closest-hit queries on the visibility scene, built on first use."""
+        return Tracer(self.visibility, self.blocker_of, self.back)
 
     @cached_property
     def group_sums(self) -> GroupSums:
@@ -179,10 +188,12 @@ def build_spacecraft(config: Config) -> Spacecraft:
     index = np.concatenate([front_index, back_material])
     back = np.r_[np.zeros(len(surface), bool), np.ones(len(back_elements), bool)]
     exposed_closed = np.r_[closed, np.zeros(len(back_elements), bool)]
+    blocker_of = np.r_[np.arange(len(surface)), back_elements]
     keep = ~buried(exposed, bodies)
     if not keep.all():
         warnings.append(f"{int((~keep).sum()):,} elements lie against another closed part (touching bodies) and are not exposed")
         exposed, index, back, exposed_closed = exposed.subset(keep), index[keep], back[keep], exposed_closed[keep]
+        blocker_of = blocker_of[keep]
     material = MaterialArrays.from_materials([materials[n] for n in names], index)
 
     com, inertia, mass_model = sc_cfg["center_of_mass"], sc_cfg["inertia"], "configuration"
@@ -199,6 +210,7 @@ def build_spacecraft(config: Config) -> Spacecraft:
         back=back,
         blockers=blockers,
         closed=exposed_closed,
+        blocker_of=blocker_of,
         center_of_mass=com,
         mass=sc_cfg["mass"],
         inertia=inertia,

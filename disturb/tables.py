@@ -65,6 +65,7 @@ from .config import Config, apply_overrides, from_dict
 from .environment import SPEED_OF_LIGHT, Environment, from_config
 from .errors import DisturbError
 from .files import atomic_path
+from .raytrace import TraceSettings
 from .spacecraft import Spacecraft, build_spacecraft
 
 FORMATS = {".nc": "NetCDF", ".csv": "long-format CSV", ".xml": "Basilisk SRP lookup XML"}
@@ -185,7 +186,8 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     config = _materialise(source, data, Path(path) if path else None)
     sc = cached_spacecraft(config, source.digest)
     env = from_config(config)
-    result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"])
+    result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"],
+                      tracing=TraceSettings.from_config(config))
     out: dict[str, np.ndarray] = {}
     for name, loads in result.by_model.items():
         out[f"force_{name}"] = loads.force
@@ -194,6 +196,8 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     for name, area in result.projected_area.items():
         out[f"projected_area_{name}"] = area
     out["reference_area"] = result.reference_area
+    # TPMC: standard errors as `<variable>_se`, and the molecules per attitude.
+    out.update({("tpmc_molecules" if k == "molecules" else f"{k}_se"): v for k, v in result.standard_error.items()})
     return out
 
 
@@ -457,6 +461,11 @@ def _variable_attrs(name: str, model: str | None = None, scale: str | None = Non
         return {"units": "m2", "long_name": f"area seen from the {name[15:]} direction, hidden parts excluded"}
     if name == "reference_area":
         return {"units": "m2", "long_name": "reference area of the coefficients"}
+    if name.endswith("_se"):
+        base = _variable_attrs(name[:-3])
+        return {**base, "long_name": f"standard error of the {base['long_name']} (TPMC)"}
+    if name == "tpmc_molecules":
+        return {"units": "1", "long_name": "test molecules traced per attitude (TPMC)"}
     return {"units": "1", "long_name": f"coefficient {name}"}
 
 
@@ -485,6 +494,8 @@ def _attributes(config, sweep, models, fixed_sun, sun, files, digest, descriptio
         "config_json": json.dumps(config.data, sort_keys=True),
         "models": ",".join(models),
         "gas_surface": config["models"]["gas_surface"],
+        "aero_method": config["models"]["aero_method"],
+        "radiation_bounces": config["radiation"]["bounces"],
         "sweep_kind": sweep.kind,
         "sweep_dims": json.dumps(list(sweep.dims)),
         "sweep": description,

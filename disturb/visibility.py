@@ -147,15 +147,18 @@ class Visibility:
         blockers = triangles if blockers is None else blockers
         flat = blockers.reshape(-1, 3)
         self.origin = 0.5 * (flat.min(axis=0) + flat.max(axis=0))
+        self.half_size = 0.5 * (flat.max(axis=0) - flat.min(axis=0))  # the bounding box is origin +- half_size
         scale = float(np.linalg.norm(flat.max(axis=0) - flat.min(axis=0)))
         self.normals = np.ascontiguousarray(normals, dtype=float)
         self.samples = samples
         self.threads = threads or os.cpu_count() or 1
         self._scene = rtcore_scene.EmbreeScene()
         TriangleMesh(scene=self._scene, vertices=(blockers - self.origin).astype(np.float32))
+        cross = np.cross(blockers[:, 1] - blockers[:, 0], blockers[:, 2] - blockers[:, 0])
+        self.blocker_normals = cross / np.linalg.norm(cross, axis=1)[:, None]
         self._triangles = np.ascontiguousarray(triangles, dtype=float)
         self._centroids = self._triangles.mean(axis=1)
-        self._offset = ORIGIN_OFFSET * scale
+        self.offset = ORIGIN_OFFSET * scale  # ray origins this far off their element, m
         self._sample_sets: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         sample_weights(samples)  # a bad count fails here, not at the first query
@@ -165,7 +168,7 @@ class Visibility:
         if samples not in self._sample_sets:
             weights = sample_weights(samples)
             points = np.einsum("sv,nvk->nsk", weights, self._triangles - self.origin)
-            origins = (points + self._offset * self.normals[:, None, :]).astype(np.float32)
+            origins = (points + self.offset * self.normals[:, None, :]).astype(np.float32)
             self._sample_sets[samples] = weights, origins
         return self._sample_sets[samples]
 
@@ -183,6 +186,24 @@ class Visibility:
         with single_threaded_blas():
             parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
         return np.concatenate(parts) != -1 if parts else np.zeros(0, bool)
+
+    def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance.
+
+        Arguments as for `occluded`; directions need not be unit (distances are in units
+        of their length).
+        """
+        bounds = range(0, len(origins), CHUNK)
+
+        def run(a: int) -> tuple[np.ndarray, np.ndarray]:
+            out = self._scene.run(origins[a : a + CHUNK], directions[a : a + CHUNK], output=1)
+            return out["primID"], out["tfar"]
+
+        with single_threaded_blas():
+            parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
+        if not parts:
+            return np.zeros(0, np.int32), np.zeros(0, np.float32)
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def rays(self, direction: np.ndarray, samples: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rays `lit` casts for one direction: front-facing element indices, origins, directions."""

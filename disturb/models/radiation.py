@@ -44,6 +44,14 @@ _TEMPERATURE = REEMISSION.index("temperature")
 _ISOTHERMAL = REEMISSION.index("isothermal")
 
 
+def diffuse_recoil(material: MaterialArrays) -> np.ndarray:
+    """(n,) normal recoil per unit incident momentum of what leaves diffusely, `(2/3)(delta + nu alpha)` (4.24).
+
+    `nu = 1` only for `reemission = "insulated"`; the other settings emit independently of the source.
+    """
+    return (2.0 / 3.0) * (material.diffuse + (material.reemission == _INSULATED) * material.absorbed)
+
+
 def surface_loads(
     normals: np.ndarray,
     areas: np.ndarray,
@@ -73,9 +81,8 @@ def surface_loads(
     """
     direction = np.asarray(direction, dtype=float)
     pressure = np.broadcast_to(np.asarray(pressure, dtype=float), direction.shape[:1])
-    e, delta, alpha = material.specular, material.diffuse, material.absorbed
-    kind = material.reemission
-    diffuse = (2.0 / 3.0) * (delta + (kind == _INSULATED) * alpha)  # nu = 1 only for "insulated"
+    e, alpha, kind = material.specular, material.absorbed, material.reemission
+    diffuse = diffuse_recoil(material)
 
     c = np.clip(lit.cos, 0.0, None)
     pc = pressure[:, None] * c * (lit.fraction * areas)

@@ -1,0 +1,362 @@
+"""Test-particle Monte Carlo (TPMC) free-molecular aerodynamics, with molecules that re-hit the spacecraft.
+
+The panel method (`aero.surface_loads`) gives each element the flux of the undisturbed
+free stream and lets every re-emitted molecule leave (seed 3.6.4). Here test molecules are
+followed through the Embree scene until they leave:
+
+- **Seeding** through a control box, the spacecraft's bounding box: a molecule of velocity
+  `v` from the drifting Maxwellian `f` (drift `U = V u`, most probable thermal speed
+  `c_m = sqrt(2 R T_i / M)`) crosses the box inwards at the rate `n f(v) sum_k |v_k| A_k`
+  (`A_k` the area of the box faces normal to axis k; every line meets a box at most once
+  inwards). Velocities are drawn from `f(v) sum_k |v_k| A_k` exactly, at any speed ratio,
+  by rejection from the proposal `(|U| + |c|) f` (a mixture of `f` and the speed-weighted
+  isotropic Maxwellian, `c = v - U`), accepted with probability
+  `sum_k |v_k| A_k / ((|U| + |c|) sqrt(sum_k A_k^2))` (<= 1 by Cauchy-Schwarz). The entry
+  face is axis k with probability `|v_k| A_k / sum`, the point uniform on it. Seeding only an
+  upstream plane would miss the thermal flux on lee and side faces (Parham & Barba 2014).
+- **Mass flow** through the box: `mdot = rho sum_k A_k E|v_k|`,
+  `E|v_k| = c_m [exp(-s_k^2)/sqrt(pi) + s_k erf(s_k)]`, `s_k = U_k / c_m`.
+- **Tracing**: each molecule goes to its closest hit, deposits `m (v_in - v_out)` on the
+  element hit, leaves with a velocity from the scattering kernel and is traced again until
+  it misses. `N` molecules each stand for `mdot / N` of mass flow: the force is
+  `mdot * mean(sum over hits of (v_in - v_out))`, the moment likewise with the hit points.
+- **Kernels**, in units of `beta_w = sqrt(2 R T_w / M)` at the element's wall temperature:
+  - "maxwell": a fraction `sigma_t` (the material's) re-emitted diffusely at `T_w`
+    (normal speed `sqrt(-ln U1)`, tangential components normal with variance 1/2), the rest
+    specularly. Its mean momentum transfer is Schaaf and Chambre's (3.164)-(3.165) with
+    `sigma_n = sigma_t`;
+  - "cll": Cercignani-Lampis-Lord, sampled as Lord (1991) with the normal energy
+    accommodation `alpha_n` = the material's `accommodation` and `alpha_t = sigma_t (2 - sigma_t)`:
+    `r = sqrt(-alpha_n ln U1)`, `w = u_n sqrt(1 - alpha_n)`, `u_n' = sqrt(r^2 + w^2 + 2 r w cos(2 pi U2))`;
+    along the incident tangent `sqrt(1 - alpha_t) u_t + r_t cos(2 pi U4)`, across it
+    `r_t sin(2 pi U4)`, `r_t = sqrt(-alpha_t ln U3)`;
+  - "specular": `v_out = v_in - 2 (v_in . n) n`.
+- **Standard errors** from the per-molecule variance (molecules are independent): the
+  covariance of the mean of `(dv, r x dv)` per molecule times `mdot^2`, so any linear
+  function (a torque about the centre of mass, the drag) gets its own standard error, and the
+  lift `|F x u|` one by linearisation.
+
+Molecules run in batches of `BATCH`, each with its own generator seeded by
+`(seed, attitude, batch)`, on a pool of threads (numpy and Embree release the GIL): the
+numbers depend only on the seed, the attitude's position in the batch of attitudes and the
+molecule count, not on the threads. With a standard-error target the batches run in
+rounds of `ROUND` and stop after the first round that reaches it.
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+from scipy.special import erf
+
+from ..loads import ElementLoads
+from ..materials import MaterialArrays
+from ..raytrace import TraceSettings, Tracer, tangent_frames
+from .aero import R_UNIVERSAL, SQRT_PI, FreeStream
+
+KERNELS = ("maxwell", "cll", "specular")
+# Molecules per batch: one Embree call each (below visibility.CHUNK), temporaries that stay in cache.
+BATCH = 32_768
+# Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
+ROUND = 8
+# A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
+MAX_INTERACTIONS = 200
+
+
+@dataclass
+class TpmcLoads:
+    """Loads of one attitude.
+
+    Attributes
+    ----------
+    force, moment : (3,)
+        Force (N) and its moment about the body origin (N m), body frame.
+    covariance : (6, 6)
+        Covariance of the estimate of (force, moment).
+    elements : ElementLoads
+        Per-element force and moment about the body origin, (n, 3).
+    molecules : int
+        Test molecules traced.
+    segments : int
+        Ray segments traced (closest-hit queries).
+    interactions : int
+        Molecule-surface interactions.
+    """
+
+    force: np.ndarray
+    moment: np.ndarray
+    covariance: np.ndarray
+    elements: ElementLoads
+    molecules: int
+    segments: int
+    interactions: int
+
+    def standard_errors(self, flow: np.ndarray, center_of_mass: np.ndarray) -> dict[str, np.ndarray]:
+        """Standard errors of the force (3,), the torque about `center_of_mass` (3,), the drag `F . u` and the lift `|F x u|`."""
+        u = np.asarray(flow, float)
+        c = self.covariance
+        # T = M - r_cg x F is linear in (F, M): its covariance is L C L^T.
+        lin = np.hstack([-_skew(center_of_mass), np.eye(3)])
+        lift = np.cross(self.force, u)
+        norm = np.linalg.norm(lift)
+        a = np.cross(u, lift / norm) if norm > 0 else np.zeros(3)
+        se = lambda v, cov: float(np.sqrt(max(v @ cov @ v, 0.0)))
+        return {
+            "force": np.sqrt(np.clip(np.diag(c)[:3], 0.0, None)),
+            "torque": np.sqrt(np.clip(np.diag(lin @ c @ lin.T), 0.0, None)),
+            "drag": se(u, c[:3, :3]),
+            "lift": se(a, c[:3, :3]),
+        }
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    x, y, z = r
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+class ControlBox:
+    """The box molecules enter through: the scene's bounding box, a little enlarged, scene coordinates.
+
+    Parameters
+    ----------
+    lo, hi : (3,)
+        Corners, m.
+    """
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.lo, self.hi = np.asarray(lo, float), np.asarray(hi, float)
+        size = self.hi - self.lo
+        self.areas = np.array([size[1] * size[2], size[0] * size[2], size[0] * size[1]])
+
+    def volume_rate(self, drift: np.ndarray, cm: float) -> float:
+        """Inward volume flow `sum_k A_k E|v_k|` of the drifting Maxwellian, m^3/s (times density: mass flow)."""
+        s = np.asarray(drift, float) / cm
+        return float(self.areas @ (cm * (np.exp(-(s**2)) / SQRT_PI + s * erf(s))))
+
+    def sample(self, count: int, drift: np.ndarray, cm: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Entry points (count, 3) and velocities (count, 3) of molecules crossing the box inwards.
+
+        Rejection from the proposal `f(c) sum_k A_k (|U_k| + |c_k|)` (module notes): a mixture of
+        `f` (weight `sum_k A_k |U_k|`) and, per axis k, `f` with `|c_k|`-weighted k component
+        (weight `A_k E|c_k| = A_k c_m / sqrt(pi)`; `c_k = +-c_m sqrt(-ln U)`), accepted with
+        probability `sum_k A_k |v_k| / sum_k A_k (|U_k| + |c_k|)`, near 1 at every speed ratio.
+        """
+        a = self.areas
+        weights = np.r_[a @ np.abs(drift), a * cm / SQRT_PI]
+        edges = np.cumsum(weights)[:-1] / weights.sum()
+        parts, todo, acceptance = [], count, 0.8
+        while todo > 0:
+            k = int(todo / acceptance * 1.05) + 64
+            c = rng.standard_normal((3, k)) * (cm / np.sqrt(2.0))
+            component = np.searchsorted(edges, rng.random(k))
+            for axis in range(3):
+                rows = np.flatnonzero(component == axis + 1)
+                c[axis, rows] = np.copysign(cm * np.sqrt(-np.log(1.0 - rng.random(len(rows)))), c[axis, rows])
+            v = c + drift[:, None]
+            flux = np.abs(v) * a[:, None]
+            bound = a @ (np.abs(drift)[:, None] + np.abs(c))
+            accept = np.flatnonzero(rng.random(k) * bound < flux[0] + flux[1] + flux[2])[:todo]
+            acceptance = max(len(accept) / k, 0.05)
+            parts.append((v[:, accept], flux[:, accept]))
+            todo -= len(accept)
+        v = np.concatenate([p[0] for p in parts], axis=1)
+        flux = np.concatenate([p[1] for p in parts], axis=1)
+        pick = rng.random(count) * (flux[0] + flux[1] + flux[2])
+        axis = (pick > flux[0]).astype(np.int64) + (pick > flux[0] + flux[1])
+        points = self.lo + rng.random((count, 3)) * (self.hi - self.lo)
+        rows = np.arange(count)
+        points[rows, axis] = np.where(v[axis, rows] > 0.0, self.lo[axis], self.hi[axis])
+        return points, np.ascontiguousarray(v.T)
+
+
+def scatter(kernel: str, v: np.ndarray, n: np.ndarray, beta: np.ndarray, sigma_t: np.ndarray, alpha_n: np.ndarray,
+            rng: np.random.Generator) -> np.ndarray:
+    """Velocities (r, 3) leaving faces of unit normal `n` (r, 3, facing the molecule) hit at `v` (r, 3).
+
+    `beta` (r,) is `sqrt(2 R T_w / M)` of each face, `sigma_t` and `alpha_n` its accommodation (module notes).
+    """
+    vn = np.einsum("rk,rk->r", v, n)
+    if kernel == "specular":
+        return v - 2.0 * vn[:, None] * n
+    r = len(v)
+    if kernel == "maxwell":
+        out = v - 2.0 * vn[:, None] * n
+        diffuse = np.flatnonzero(rng.random(r) < sigma_t)
+        nd, b = n[diffuse], beta[diffuse]
+        # An isotropic Gaussian projected on the tangent plane is the 2-D tangential Maxwellian
+        # (variance 1/2 per component): no tangent frame needed.
+        g = rng.standard_normal((len(diffuse), 3)) * np.sqrt(0.5)
+        normal = np.sqrt(-np.log(1.0 - rng.random(len(diffuse)))) - np.einsum("rk,rk->r", g, nd)
+        out[diffuse] = b[:, None] * (g + normal[:, None] * nd)
+        return out
+    # CLL (Lord 1991), in units of beta.
+    tangential = v - vn[:, None] * n
+    ut = np.linalg.norm(tangential, axis=1)
+    t1 = np.divide(tangential, ut[:, None], out=tangent_frames(n)[0], where=ut[:, None] > 0)
+    t2 = np.cross(n, t1)
+    un, ut = -vn / beta, ut / beta
+    alpha_t = sigma_t * (2.0 - sigma_t)
+    u = 1.0 - rng.random((r, 4))  # in (0, 1]: logs stay finite
+    rn, theta = np.sqrt(-alpha_n * np.log(u[:, 0])), 2.0 * np.pi * u[:, 1]
+    w = un * np.sqrt(1.0 - alpha_n)
+    un_out = np.sqrt(rn**2 + w**2 + 2.0 * rn * w * np.cos(theta))
+    rt, phi = np.sqrt(-alpha_t * np.log(u[:, 2])), 2.0 * np.pi * u[:, 3]
+    along = np.sqrt(1.0 - alpha_t) * ut + rt * np.cos(phi)
+    across = rt * np.sin(phi)
+    return beta[:, None] * (un_out[:, None] * n + along[:, None] * t1 + across[:, None] * t2)
+
+
+@dataclass
+class Evaluation:
+    """TPMC aerodynamics of m attitudes.
+
+    Attributes
+    ----------
+    elements : ElementLoads
+        Per-element force and moment about the body origin, (m, n, 3).
+    standard_error : dict
+        "force_aero", "torque_aero" (about the centre of mass) (m, 3), N and N m; "drag_aero",
+        "lift_aero" (m,), N; "molecules" (m,), the test molecules traced.
+    runs : list of TpmcLoads
+        Each attitude's run.
+    """
+
+    elements: ElementLoads
+    standard_error: dict[str, np.ndarray]
+    runs: list[TpmcLoads]
+
+
+def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream: FreeStream, settings: TraceSettings,
+             center_of_mass: np.ndarray) -> Evaluation:
+    """TPMC loads and standard errors of each attitude (flow directions `flows`, (m, 3), unit, body frame:
+    the velocity relative to the gas, as in `aero`)."""
+    flows = np.asarray(flows, float)
+    bar = _Bar(len(flows)) if settings.progress else None
+    runs = []
+    try:
+        for i, d in enumerate(flows):
+            runs.append(_attitude(tracer, material, -d / np.linalg.norm(d), stream, settings, i, bar))
+            if bar:
+                bar.advance()
+    finally:
+        if bar:
+            bar.close()
+    se = [r.standard_errors(-d / np.linalg.norm(d), center_of_mass) for r, d in zip(runs, flows)]
+    elements = ElementLoads(np.stack([r.elements.force for r in runs]), np.stack([r.elements.moment for r in runs]))
+    errors = {f"{k}_aero": np.array([e[k] for e in se]) for k in ("force", "torque", "drag", "lift")}
+    errors["molecules"] = np.array([r.molecules for r in runs])
+    return Evaluation(elements, errors, runs)
+
+
+def coefficient_errors(standard_error: dict[str, np.ndarray], q_area: np.ndarray, length: float) -> dict[str, np.ndarray]:
+    """Standard errors of CD, CL and Cmx, Cmy, Cmz from those of `evaluate`, with `q A_ref` (m,) and the reference length."""
+    out = {"CD": standard_error["drag_aero"] / q_area, "CL": standard_error["lift_aero"] / q_area}
+    for k, axis in enumerate("xyz"):
+        out[f"Cm{axis}"] = standard_error["torque_aero"][:, k] / (q_area * length)
+    return out
+
+
+def _attitude(tracer, material, u, stream, settings, case, bar) -> TpmcLoads:
+    n = len(material.specular)
+    box = _control_box(tracer)
+    cm = np.sqrt(2.0 * R_UNIVERSAL * stream.temperature / stream.molar_mass)
+    drift = stream.speed * u
+    mdot = stream.density * box.volume_rate(drift, cm)
+    if mdot == 0.0:  # a vacuum: no molecules, no load
+        zero = np.zeros((n, 3))
+        return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), ElementLoads(zero, zero.copy()), 0, 0, 0)
+    beta = np.sqrt(2.0 * R_UNIVERSAL * material.wall_temperature / stream.molar_mass)
+    target = settings.molecules or settings.max_molecules
+    sizes = [BATCH] * (target // BATCH) + ([target % BATCH] if target % BATCH else [])
+    total = np.zeros((n, 6))
+    s1, s2 = np.zeros(6), np.zeros((6, 6))
+    molecules = segments = interactions = 0
+    run = lambda b: _batch(tracer, material, box, drift, cm, beta, sizes[b], settings.kernel,
+                           np.random.default_rng([settings.seed, case, b]))
+    for first in range(0, len(sizes), ROUND):
+        for part in _pool(tracer.visibility.threads).map(run, range(first, min(first + ROUND, len(sizes)))):
+            total += part[0]
+            s1 += part[1]
+            s2 += part[2]
+            molecules += part[3]
+            segments += part[4]
+            interactions += part[5]
+        mean = s1 / molecules
+        covariance = (s2 / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
+        drag, drag_se = mdot * mean[:3] @ u, np.sqrt(max(u @ covariance[:3, :3] @ u, 0.0))
+        if bar:
+            bar.note(f"{molecules:,} molecules, drag SE {drag_se / abs(drag):.2%}" if drag else f"{molecules:,} molecules")
+        if settings.molecules is None and molecules >= 2 * BATCH and drag_se <= settings.standard_error * abs(drag):
+            break
+    scale = mdot / molecules
+    force = total[:, :3] * scale
+    return TpmcLoads(mdot * mean[:3], mdot * mean[3:], covariance, ElementLoads(force, total[:, 3:] * scale),
+                     molecules, segments, interactions)
+
+
+def _batch(tracer: Tracer, material: MaterialArrays, box: ControlBox, drift, cm, beta, count, kernel, rng):
+    """Trace `count` molecules: per-element sums (n, 6) of (dv, r x dv), the per-molecule first and
+    second moments of (dv, r x dv), and the counts of molecules, segments and interactions."""
+    n = len(material.specular)
+    pos, vel = box.sample(count, drift, cm, rng)
+    per_molecule = np.zeros((count, 6))
+    per_element = np.zeros((n, 6))
+    alive = np.arange(count)
+    segments = interactions = 0
+    for _ in range(MAX_INTERACTIONS):
+        if not len(alive):
+            break
+        speed = np.sqrt(np.einsum("rk,rk->r", vel, vel))
+        hits = tracer.trace(pos, vel / speed[:, None])
+        segments += len(alive)
+        interactions += len(hits.ray)
+        e = hits.element
+        v_in = vel[hits.ray]
+        v_out = scatter(kernel, v_in, hits.normal, beta[e], material.sigma_t[e], material.accommodation[e], rng)
+        dv = v_in - v_out
+        load = np.hstack([dv, np.cross(hits.point + tracer.origin, dv)])
+        per_molecule[alive[hits.ray]] += load
+        # One bincount over (element, component) pairs instead of six.
+        per_element += np.bincount((e[:, None] * 6 + np.arange(6)).ravel(), load.ravel(), 6 * n).reshape(n, 6)
+        alive = alive[hits.ray]
+        pos = hits.point + tracer.offset * hits.normal
+        vel = v_out
+    return per_element, per_molecule.sum(axis=0), per_molecule.T @ per_molecule, count, segments, interactions
+
+
+def _control_box(tracer: Tracer) -> ControlBox:
+    half = tracer.visibility.half_size
+    # Enlarged so that entry points lie off every face of the mesh.
+    half = half + 1e-3 * np.linalg.norm(half)
+    return ControlBox(-half, half)
+
+
+@cache
+def _pool(threads: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(threads, thread_name_prefix="tpmc")
+
+
+class _Bar:
+    """A progress bar on stderr over the attitudes, with the molecules and standard error of the current one."""
+
+    def __init__(self, total: int) -> None:
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self._progress = Progress(TextColumn("TPMC"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
+                                  TimeRemainingColumn(), console=Console(file=sys.stderr), transient=True)
+        self._task = self._progress.add_task("", total=total)
+        self._progress.start()
+
+    def note(self, text: str) -> None:
+        self._progress.update(self._task, description=text)
+
+    def advance(self) -> None:
+        self._progress.advance(self._task)
+
+    def close(self) -> None:
+        self._progress.stop()

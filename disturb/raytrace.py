@@ -1,0 +1,155 @@
+"""Closest-hit ray tracing on the spacecraft's Embree scene, for light and molecules that bounce.
+
+`Visibility` answers "is this ray blocked?" (occlusion). Multiple reflections need more:
+which element a ray meets first, where, and from which side. `Tracer` asks the same Embree
+scene (built once per mesh, coordinates recentred in float64 before the float32
+conversion) for closest hits and maps each hit triangle and side to the exposed element
+that carries the load: the front copy of a triangle, or the back copy of a two-sided
+sheet. A ray that meets the unexposed back of a one-sided sheet interacts with the sheet
+all the same (light and gas see the sheet, whatever the configuration exposes) and its
+load goes to the sheet's front element; only a hit on a face buried against another part
+(no exposed copy at all) ends the ray without a load.
+
+The settings of both reflection models (`TraceSettings`) live here too, read once from the
+configuration's `[radiation]`, `[tpmc]` and `models.aero_method` keys.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .visibility import Visibility
+
+
+@dataclass(frozen=True)
+class TraceSettings:
+    """How far the loads are traced beyond the panel method.
+
+    Attributes
+    ----------
+    bounces : int
+        Surface interactions followed per photon; 1 is the single-bounce panel model.
+    diffuse_rays : int
+        Cosine-weighted rays that carry a primary diffuse reflection on (bounces > 1).
+    min_power : float
+        A reflected ray carrying less than this fraction of its primary ray's power is not
+        traced on (counted as escaped).
+    radiation_seed : int
+        Seed of the diffuse-ray directions.
+    aero_method : str
+        "panel" (closed-form per element, no re-hits) or "tpmc" (test-particle Monte Carlo).
+    molecules : int or None
+        Test molecules per attitude; None: until `standard_error` is reached.
+    standard_error : float
+        Target standard error of the drag, relative to the drag.
+    max_molecules : int
+        Cap on the molecules per attitude when aiming at `standard_error`.
+    kernel : str
+        Gas-surface scattering kernel of the test molecules: "maxwell", "cll" or "specular".
+    seed : int
+        Seed of the test molecules (same seed, same attitudes: same numbers).
+    progress : bool
+        Show a progress bar on stderr while test molecules run.
+    """
+
+    bounces: int = 1
+    diffuse_rays: int = 4
+    min_power: float = 1e-3
+    radiation_seed: int = 0
+    aero_method: str = "panel"
+    molecules: int | None = None
+    standard_error: float = 0.005
+    max_molecules: int = 20_000_000
+    kernel: str = "maxwell"
+    seed: int = 0
+    progress: bool = False
+
+    @classmethod
+    def from_config(cls, config, progress: bool = False) -> "TraceSettings":
+        """The settings of a validated `Config`."""
+        r, t = config["radiation"], config["tpmc"]
+        return cls(r["bounces"], r["diffuse_rays"], r["min_power"], r["seed"], config["models"]["aero_method"],
+                   t["molecules"], t["standard_error"], t["max_molecules"], t["kernel"], t["seed"], progress)
+
+
+def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (r, 3) completing each unit normal (r, 3) to a right-handed frame."""
+    # Cross with the axis least aligned with n: never near-parallel, so never ill-conditioned.
+    axis = np.zeros_like(normals)
+    axis[np.arange(len(normals)), np.argmin(np.abs(normals), axis=1)] = 1.0
+    t1 = np.cross(normals, axis)
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    return t1, np.cross(normals, t1)
+
+
+def cosine_directions(normals: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One Lambertian (cosine-weighted) direction about each unit normal (r, 3)."""
+    u1, u2 = rng.random(len(normals)), rng.random(len(normals))
+    r, phi = np.sqrt(u1), 2.0 * np.pi * u2
+    t1, t2 = tangent_frames(normals)
+    return (r * np.cos(phi))[:, None] * t1 + (r * np.sin(phi))[:, None] * t2 + np.sqrt(1.0 - u1)[:, None] * normals
+
+
+@dataclass
+class Hits:
+    """Closest hits of a batch of rays (only the rays that hit, in their original order).
+
+    Attributes
+    ----------
+    ray : (h,) int
+        Index of the ray in the batch.
+    element : (h,) int
+        Exposed element that takes the load.
+    point : (h, 3) float64
+        Hit point, scene coordinates (body frame minus `Tracer.origin`), m.
+    normal : (h, 3) float64
+        Unit normal of the hit face on the side the ray came from.
+    """
+
+    ray: np.ndarray
+    element: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+
+
+class Tracer:
+    """Closest-hit queries on a spacecraft's Embree scene.
+
+    Parameters
+    ----------
+    visibility : Visibility
+        The scene (its blockers are the mesh triangles, each once).
+    blocker_of : (n,) int
+        For each exposed element, the blocker triangle it is a copy of.
+    back : (n,) bool
+        True for the back-face copies of two-sided sheets.
+    """
+
+    def __init__(self, visibility: Visibility, blocker_of: np.ndarray, back: np.ndarray) -> None:
+        self.visibility = visibility
+        self.origin = visibility.origin
+        self.offset = visibility.offset
+        k = len(visibility.blocker_normals)
+        self.normals = visibility.blocker_normals
+        side = np.full((k, 2), -1, int)  # exposed element of each triangle: [front, back]
+        side[blocker_of, back.astype(int)] = np.arange(len(blocker_of))
+        # An unexposed side takes the other side's element (module notes).
+        self.front = np.where(side[:, 0] >= 0, side[:, 0], side[:, 1])
+        self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
+
+    def trace(self, origins: np.ndarray, directions: np.ndarray) -> Hits:
+        """First element met by each ray from `origins` (r, 3) along unit `directions` (r, 3), scene coordinates, float64."""
+        prim, t = self.visibility.closest(origins.astype(np.float32), directions.astype(np.float32))
+        ray = np.flatnonzero(prim >= 0)
+        prim = prim[ray]
+        d = directions[ray]
+        n = self.normals[prim]
+        from_front = np.einsum("rk,rk->r", d, n) < 0.0
+        element = np.where(from_front, self.front[prim], self.rear[prim])
+        keep = element >= 0  # a buried face: the ray ends without a load
+        ray, element, from_front, d, n, t = ray[keep], element[keep], from_front[keep], d[keep], n[keep], t[ray][keep]
+        point = origins[ray] + t[:, None].astype(float) * d
+        normal = np.where(from_front[:, None], n, -n)
+        return Hits(ray, element, point, normal)
