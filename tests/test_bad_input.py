@@ -118,3 +118,18 @@ def test_undefined_material(capsys, write_config):
 def test_bad_attitude_flags(capsys, write_config, flags, words):
     path = write_config("", mesh="sphere.obj")
     assert words in _error(capsys, ["run", str(path), *flags])
+
+
+@pytest.mark.parametrize(
+    "setting, words",
+    [("radiation.bounces=0", "radiation.bounces = 0 is out of range [1, 100]"),
+     ("tpmc.molecules=0", "tpmc.molecules = 0 is out of range [1, inf]"),
+     ("tpmc.molecules=-100", "tpmc.molecules = -100 is out of range"),
+     ("tpmc.standard_error=0", "tpmc.standard_error = 0 is out of range (0, 1]"),
+     ("tpmc.standard_error=-0.01", "tpmc.standard_error = -0.01 is out of range"),
+     ("models.aero_method=dsmc", "expected one of panel, tpmc"),
+     ("tpmc.kernel=dria", "expected one of maxwell, cll, specular")],
+)
+def test_bad_reflection_settings(capsys, write_config, setting, words):
+    path = write_config("", mesh="sphere.obj")
+    assert words in _error(capsys, ["run", str(path), "--set", setting])

@@ -1,0 +1,119 @@
+"""SRP with multiple reflections (`models.bounces`): closed forms, bookkeeping, the single-bounce limit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from disturb.analysis import Cases, evaluate
+from disturb.config import load_config
+from disturb.environment import from_config
+from disturb.models import bounces, radiation
+from disturb.models.radiation import diffuse_recoil
+from disturb.raytrace import TraceSettings
+from disturb.spacecraft import build_spacecraft
+from disturb.visibility import sample_weights
+
+from .conftest import CONFIGS
+from .scenes import dihedral
+
+BISECTOR = np.array([[1.0, 0.0, 0.0]])
+
+
+@pytest.fixture(scope="module")
+def cubesat():
+    config = load_config(CONFIGS / "cubesat-3u.toml")
+    return config, build_spacecraft(config)
+
+
+def oblique_cases(n: int = 3) -> Cases:
+    """Sun directions that light the panels partly behind the bus (partly lit elements)."""
+    d = np.array([[1.0, 0.4, 0.7], [0.3, -0.8, 0.5], [-0.6, 0.2, 0.9]])[:n]
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    return Cases(d, d, np.tile([0.0, 0.0, 1.0], (n, 1)))
+
+
+def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
+    """`deposit` applied to the lit sample rays gives the seed's (4.23)-(4.25) on every element, force and moment, to 1e-12."""
+    _, sc = cubesat
+    s, vis = sc.surface, sc.visibility
+    d = oblique_cases().sun[0]
+    lit = vis.lit(d[None])
+    assert len(lit.partial[0]) > 0  # partly lit elements, whose force acts at the lit centroid
+    today = radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, lit, d[None], 1.0).elements(s.normals, s.centroids)
+    front, origins, dirs = vis.rays(d)
+    free = ~vis.occluded(origins, dirs)
+    element = np.repeat(front, vis.samples)[free]
+    points = np.einsum("sv,nvk->nsk", sample_weights(vis.samples), s.triangles[front]).reshape(-1, 3)[free]
+    w0 = (s.normals[element] @ d) * s.areas[element] / vis.samples
+    f = bounces.deposit(w0, np.broadcast_to(-d, (len(w0), 3)), s.normals[element], sc.material.specular[element],
+                        diffuse_recoil(sc.material)[element])
+    force = np.stack([np.bincount(element, f[:, k], len(s)) for k in range(3)], axis=1)
+    m = np.cross(points, f)
+    moment = np.stack([np.bincount(element, m[:, k], len(s)) for k in range(3)], axis=1)
+    scale = np.abs(today.force).max()
+    assert np.abs(force - today.force[0]).max() < 1e-12 * scale
+    assert np.abs(moment - today.moment[0]).max() < 1e-12 * scale * s.scale
+
+
+def test_one_bounce_is_todays_model_bit_for_bit(cubesat):
+    config, sc = cubesat
+    env, cases = from_config(config), oblique_cases()
+    default = evaluate(sc, env, cases, ["srp"])
+    one = evaluate(sc, env, cases, ["srp"], tracing=TraceSettings(bounces=1, diffuse_rays=7))
+    assert np.array_equal(default.by_model["srp"].force, one.by_model["srp"].force)
+    assert np.array_equal(default.by_model["srp"].torque, one.by_model["srp"].torque)
+
+
+@pytest.mark.parametrize("n, factor", [(1, 1.0), (2, 2.0), (3, 2.0)])
+def test_mirror_dihedral_retro_reflects_after_two_bounces(n, factor):
+    """Two perfect mirrors at 90 degrees lit along the bisector: sqrt(2) p A with one bounce, 2 sqrt(2) p A from two on."""
+    sc = dihedral(side=1.0, height=0.5)
+    material = sc.material(specular=1.0, diffuse=0.0, absorbed=0.0)
+    lit = sc.tracer.visibility.lit(BISECTOR)
+    primary = radiation.surface_loads(sc.normals, sc.areas, sc.centroids, material, lit, BISECTOR, 1.0)
+    extra, budget = bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, BISECTOR, np.ones(1), TraceSettings(bounces=n))
+    force = primary.elements(sc.normals, sc.centroids).force.sum(axis=(0, 1)) + extra.force.sum(axis=(0, 1))
+    area = 0.5  # each mirror
+    assert force == pytest.approx([-factor * np.sqrt(2.0) * area, 0.0, 0.0], rel=1e-9, abs=1e-12)
+    assert budget[0].incident == pytest.approx(np.sqrt(2.0) * area, rel=1e-12)
+
+
+def test_half_absorbing_dihedral_absorbs_three_quarters():
+    """Mirrors absorbing half: the first hit absorbs I/2, the second I/4, and I/4 leaves; absorbed + escaped = incident."""
+    sc = dihedral()
+    material = sc.material(specular=0.5, diffuse=0.0, absorbed=0.5)
+    _, (budget,) = bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, BISECTOR, np.ones(1), TraceSettings(bounces=4))
+    assert budget.absorbed == pytest.approx(0.75 * budget.incident, rel=1e-12)
+    assert budget.escaped == pytest.approx(0.25 * budget.incident, rel=1e-12)
+
+
+@pytest.mark.parametrize("min_power", [0.0, 0.05])
+def test_energy_bookkeeping_closes_on_the_cubesat(cubesat, min_power):
+    """Absorbed + escaped = incident to 1e-9 with specular and diffuse bounces, with and without the power cut-off."""
+    config, sc = cubesat
+    s = sc.surface
+    cases = oblique_cases()
+    settings = TraceSettings(bounces=3, diffuse_rays=4, min_power=min_power)
+    extra, budgets = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, np.ones(3), settings)
+    for b in budgets:
+        assert b.absorbed + b.escaped == pytest.approx(b.incident, rel=1e-9)
+        assert (b.cut > 0) == (min_power > 0)
+    assert np.abs(extra.force).sum() > 0  # light reflected by the panels lands on the bus, and back
+
+
+def test_bounced_light_shows_in_the_element_loads(cubesat):
+    """With bounces the per-element loads carry the secondary deposits and still sum to the totals."""
+    config, sc = cubesat
+    env, cases = from_config(config), oblique_cases(1)
+    one = evaluate(sc, env, cases, ["srp"], keep_elements=True)
+    three = evaluate(sc, env, cases, ["srp"], keep_elements=True, tracing=TraceSettings(bounces=3))
+    el = three.elements["srp"]
+    assert np.allclose(el.force.sum(axis=1), three.by_model["srp"].force, rtol=1e-12, atol=0)
+    torque = el.moment.sum(axis=1) - np.cross(sc.center_of_mass, el.force.sum(axis=1))
+    assert np.allclose(torque, three.by_model["srp"].torque, rtol=1e-10, atol=1e-22)
+    changed = np.linalg.norm(el.force - one.elements["srp"].force, axis=-1)[0] > 0
+    # Secondary light lands also on elements the Sun does not see directly.
+    assert (changed & (one.lit_fraction["sun"][0] == 0)).any()
+    difference = np.linalg.norm(three.by_model["srp"].force - one.by_model["srp"].force) / np.linalg.norm(one.by_model["srp"].force)
+    assert 1e-4 < difference < 0.1

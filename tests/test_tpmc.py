@@ -1,0 +1,188 @@
+"""TPMC aerodynamics (`models.aero_method = "tpmc"`): closed forms within standard errors, kernels, seeds, the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.special import erf
+
+from disturb import tables
+from disturb.analysis import Cases, evaluate
+from disturb.cli import main
+from disturb.config import load_config
+from disturb.environment import from_config
+from disturb.models import aero, tpmc
+from disturb.models.aero import R_UNIVERSAL, FreeStream
+from disturb.raytrace import TraceSettings
+from disturb.spacecraft import build_spacecraft
+
+from .conftest import CONFIGS
+from .scenes import dihedral, plate, scene
+
+MOLAR_MASS, TEMPERATURE = 16.0, 1000.0
+CM = np.sqrt(2.0 * R_UNIVERSAL * TEMPERATURE / MOLAR_MASS)
+X = np.array([[1.0, 0.0, 0.0]])
+
+
+def stream(s: float, temperature: float = TEMPERATURE) -> FreeStream:
+    return FreeStream(1e-12, temperature, MOLAR_MASS, s * np.sqrt(2.0 * R_UNIVERSAL * temperature / MOLAR_MASS))
+
+
+def run(sc, material, flow, st, **settings):
+    """One attitude: (force, standard errors) of `tpmc.evaluate`."""
+    out = tpmc.evaluate(sc.tracer, material, flow, st, TraceSettings(aero_method="tpmc", **settings), np.zeros(3))
+    return out.runs[0].force, {k.removesuffix("_aero"): v[0] for k, v in out.standard_error.items()}
+
+
+def sphere_cd(s: float, sn: float = 1.0, st: float = 1.0, t: float = 1.0) -> float:
+    """(3.201)."""
+    return ((2 - sn + st) / (2 * s**3) * ((4 * s**4 + 4 * s**2 - 1) * erf(s) / (2 * s) + (2 * s**2 + 1) * np.exp(-s**2) / np.sqrt(np.pi))
+            + (2 / 3) * (sn / s) * np.sqrt(np.pi) * t)
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    return scene(trimesh.creation.icosphere(subdivisions=4, radius=1.0).triangles)
+
+
+@pytest.mark.parametrize("kernel", ["maxwell", "cll"])
+@pytest.mark.parametrize("s", [2.0, 8.0])
+def test_sphere_with_diffuse_reemission_is_3_201(sphere, s, kernel):
+    """Full accommodation at T_w = T_i (Maxwell diffuse, or CLL with alpha_n = sigma_t = 1): C_D of (3.201) within 3 SE."""
+    material = sphere.material(sigma_n=1.0, sigma_t=1.0, accommodation=1.0, wall_temperature=TEMPERATURE)
+    st = stream(s)
+    force, se = run(sphere, material, X, st, molecules=200_000, kernel=kernel)
+    qa = st.dynamic_pressure * np.pi
+    cd, cd_se = -force[0] / qa, se["drag"] / qa
+    assert 0.001 < cd_se / cd < 0.005
+    assert abs(cd - sphere_cd(s)) < 3 * cd_se
+    # A convex body: no molecule comes back, so TPMC is the panel method on the same facets.
+    lit = sphere.tracer.visibility.lit(X)
+    panel = aero.surface_loads(sphere.normals, sphere.areas, sphere.centroids, material, lit, X, st, aero.SchaafChambre())
+    assert abs(cd - (-panel.elements(sphere.normals, sphere.centroids).force.sum(axis=(0, 1))[0] / qa)) < 3 * cd_se
+
+
+@pytest.mark.parametrize("incidence_deg", [0.0, 30.0, 60.0, 85.0])
+def test_flat_plate_is_schaaf_chambre(incidence_deg):
+    """A two-sided plate, sigma = 1, s = 3: both force components equal (3.164)-(3.165) on its two faces within 3 SE."""
+    sc = plate(np.radians(incidence_deg))
+    material = sc.material(sigma_n=1.0, sigma_t=1.0, wall_temperature=300.0)
+    st = stream(3.0)
+    force, se = run(sc, material, X, st, molecules=150_000)
+    u = -X[0]
+    t = np.sqrt(300.0 / TEMPERATURE)
+    expected = np.zeros(3)
+    for n in sc.normals[[0, 2]]:  # front and back faces, 1 m^2 each
+        p_n, p_u = aero.schaaf_chambre(np.array([X[0] @ n]), 3.0, t, 1.0, 1.0)
+        expected += st.dynamic_pressure * (p_n[0] * n + p_u[0] * u)
+    assert np.all(np.abs(force - expected) < 3 * se["force"] + 1e-3 * np.abs(expected).max())
+    assert se["force"][0] < 0.01 * abs(expected[0])
+
+
+@pytest.mark.parametrize("kernel, settings", [("specular", {}), ("cll", {"sigma_t": 0.0, "accommodation": 0.0})])
+def test_specular_hyperthermal_dihedral_retro_reflects(kernel, settings):
+    """s = 2000, specular walls (or CLL with no accommodation): every molecule turns back, F = 2 rho V^2 A_proj, twice the panel method."""
+    sc = dihedral(side=1.0, height=0.5)
+    material = sc.material(sigma_n=0.0, **({"sigma_t": 0.0} | settings))
+    st = stream(2000.0, temperature=1e-4)
+    force, se = run(sc, material, X, st, molecules=50_000, kernel=kernel)
+    a_proj = np.sqrt(2.0) * 0.5
+    expected = 2.0 * st.density * st.speed**2 * a_proj
+    assert -force[0] == pytest.approx(expected, rel=2e-3)
+    assert abs(-force[0] - expected) < 3 * se["drag"] + 1e-3 * expected
+    lit = sc.tracer.visibility.lit(X)
+    panel = aero.surface_loads(sc.normals, sc.areas, sc.centroids, material, lit, X, st, aero.SchaafChambre())
+    assert -force[0] / -panel.elements(sc.normals, sc.centroids).force.sum(axis=(0, 1))[0] == pytest.approx(2.0, rel=3e-3)
+
+
+def test_standard_error_shrinks_as_one_over_sqrt_n_and_seeds_repeat(sphere):
+    material = sphere.material(wall_temperature=TEMPERATURE)
+    st = stream(8.0)
+    few = run(sphere, material, X, st, molecules=50_000)
+    many = run(sphere, material, X, st, molecules=200_000)
+    assert few[1]["drag"] / many[1]["drag"] == pytest.approx(2.0, rel=0.1)
+    again = run(sphere, material, X, st, molecules=50_000)
+    other = run(sphere, material, X, st, molecules=50_000, seed=1)
+    assert np.array_equal(few[0], again[0])
+    assert not np.array_equal(few[0], other[0])
+    assert abs(few[0][0] - other[0][0]) < 5 * few[1]["drag"]
+
+
+def test_standard_error_target_is_met(sphere):
+    material = sphere.material(wall_temperature=TEMPERATURE)
+    force, se = run(sphere, material, X, stream(8.0), standard_error=0.004)
+    assert se["drag"] <= 0.004 * abs(force[0])
+    assert se["molecules"] < 10 * tpmc.BATCH * tpmc.ROUND
+
+
+def test_cll_sampling_moments():
+    """Lord's sampling: mean outgoing normal energy alpha_n + (1 - alpha_n) u_n^2, mean tangential velocity sqrt(1 - alpha_t) u_t (units of beta)."""
+    rng = np.random.default_rng(3)
+    r = 400_000
+    n = np.tile([0.0, 0.0, 1.0], (r, 1))
+    v = np.tile([1.5, 0.0, -2.0], (r, 1))
+    alpha_n, sigma_t = np.full(r, 0.4), np.full(r, 0.3)
+    out = tpmc.scatter("cll", v, n, np.ones(r), sigma_t, alpha_n, rng)
+    assert np.all(out[:, 2] > 0)
+    assert np.mean(out[:, 2] ** 2) == pytest.approx(0.4 + 0.6 * 4.0, rel=5e-3)
+    alpha_t = 0.3 * 1.7
+    assert np.mean(out[:, 0]) == pytest.approx(np.sqrt(1 - alpha_t) * 1.5, rel=5e-3)
+    assert abs(np.mean(out[:, 1])) < 5e-3
+
+
+def test_control_box_rate_is_the_maxwellian_flux():
+    """At s -> 0 the inward flux through a cube is n c_m/(2 sqrt(pi)) per unit area (effusion); the samples' mean
+    inward normal velocity through the +x face is the flux-weighted one, c_m sqrt(pi)/2."""
+    box = tpmc.ControlBox(-np.ones(3), np.ones(3))
+    assert box.volume_rate(np.zeros(3), CM) == pytest.approx(24.0 * CM / (2.0 * np.sqrt(np.pi)), rel=1e-12)
+    points, v = box.sample(300_000, np.zeros(3), CM, np.random.default_rng(0))
+    through = points[:, 0] == 1.0
+    assert through.mean() == pytest.approx(1.0 / 6.0, rel=0.02)
+    assert np.mean(-v[through, 0]) == pytest.approx(CM * np.sqrt(np.pi) / 2.0, rel=0.01)
+
+
+@pytest.fixture(scope="module")
+def cubesat():
+    config = load_config(CONFIGS / "cubesat-3u.toml")
+    return config, build_spacecraft(config)
+
+
+def test_cubesat_molecules_from_the_ram_face_land_on_the_forward_panel(cubesat):
+    """The deployed panel ahead of the ram face catches molecules it re-emits: less drag than the panel method,
+    a downward push on that panel; the element loads sum to the totals."""
+    config, sc = cubesat
+    env = from_config(config)
+    cases = Cases(X, X, np.array([[0.0, 0.0, 1.0]]))
+    panel = evaluate(sc, env, cases, ["aero"])
+    traced = evaluate(sc, env, cases, ["aero"], keep_elements=True, tracing=TraceSettings(aero_method="tpmc", molecules=200_000))
+    se = traced.standard_error
+    d_cd = traced.coefficients["CD"][0] - panel.coefficients["CD"][0]
+    assert d_cd < -3 * se["CD"][0]
+    px = traced.by_model["aero"].groups.index("panel_px")
+    assert traced.by_model["aero"].panel_force[0, px, 2] < -10 * abs(panel.by_model["aero"].panel_force[0, px, 2])
+    assert np.allclose(traced.elements["aero"].force.sum(axis=1), traced.by_model["aero"].force, rtol=1e-12)
+
+
+def test_run_json_and_sweep_table_carry_standard_errors(tmp_path, capsys):
+    config = CONFIGS / "cubesat-3u.toml"
+    flags = ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=20000", "--set", "models.srp=false"]
+    outs = []
+    for _ in range(2):
+        assert main(["run", str(config), "--json", *flags]) == 0
+        outs.append(json.loads(capsys.readouterr().out))
+    assert outs[0]["force"] == outs[1]["force"]  # same seed, same numbers
+    assert outs[0]["aero_method"] == "tpmc" and outs[0]["molecules"] == 20000
+    assert set(outs[0]["standard_error"]) >= {"force_aero", "torque_aero", "CD", "CL", "Cmy"}
+    assert 0 < outs[0]["standard_error"]["CD"] < 0.1 * outs[0]["coefficients"]["CD"]
+    table = tmp_path / "t.nc"
+    assert main(["sweep", str(config), "--aoa", "0:10:10", "--out", str(table), "--quiet", *flags]) == 0
+    capsys.readouterr()
+    t = tables.open_table(table)
+    assert t.attrs["aero_method"] == "tpmc"
+    assert np.all(t.tpmc_molecules.values == 20000)
+    assert t.CD_se.shape == t.CD.shape and np.all(t.CD_se.values > 0)
+    assert t.force_aero_se.attrs["units"] == "N"
+    assert t.CD.sel(aoa=0.0, aos=0.0) == pytest.approx(outs[0]["coefficients"]["CD"], rel=1e-12)
