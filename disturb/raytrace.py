@@ -84,12 +84,23 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, np.cross(normals, t1)
 
 
-def cosine_directions(normals: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """One Lambertian (cosine-weighted) direction about each unit normal (r, 3)."""
-    u1, u2 = rng.random(len(normals)), rng.random(len(normals))
-    r, phi = np.sqrt(u1), 2.0 * np.pi * u2
-    t1, t2 = tangent_frames(normals)
-    return (r * np.cos(phi))[:, None] * t1 + (r * np.sin(phi))[:, None] * t2 + np.sqrt(1.0 - u1)[:, None] * normals
+def cosine_directions(frames: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """`k` Lambertian (cosine-weighted) directions in each of r frames: (k r, 3) float32, copy by copy.
+
+    `frames` (3, 3, r) float32 holds each frame's two tangents and its normal, component-major
+    (`Tracer.frames`), precomputed per triangle rather than per ray; float32 is what Embree takes.
+    """
+    # Component by component over (k, r): numpy's inner loops then run over r, not over 3.
+    t1, t2, n = frames
+    r = frames.shape[-1]
+    u1 = rng.random((k, r), dtype=np.float32)
+    phi = rng.random((k, r), dtype=np.float32) * np.float32(2.0 * np.pi)
+    radius = np.sqrt(u1)
+    x, y, z = radius * np.cos(phi), radius * np.sin(phi), np.sqrt(1.0 - u1)
+    out = np.empty((k, r, 3), np.float32)
+    for c in range(3):
+        out[:, :, c] = x * t1[c] + y * t2[c] + z * n[c]
+    return out.reshape(-1, 3)
 
 
 @dataclass
@@ -106,12 +117,18 @@ class Hits:
         Hit point, scene coordinates (body frame minus `Tracer.origin`), m.
     normal : (h, 3) float64
         Unit normal of the hit face on the side the ray came from.
+    blocker : (h,) int
+        The hit triangle.
+    side : (h,) float
+        1 where the ray came from the triangle's front, -1 from its back.
     """
 
     ray: np.ndarray
     element: np.ndarray
     point: np.ndarray
     normal: np.ndarray
+    blocker: np.ndarray
+    side: np.ndarray
 
 
 class Tracer:
@@ -133,6 +150,10 @@ class Tracer:
         self.offset = visibility.offset
         k = len(visibility.blocker_normals)
         self.normals = visibility.blocker_normals
+        t1, t2 = tangent_frames(self.normals)
+        # (3 vectors, 3 components, k triangles) float32: what `cosine_directions` reads, per side.
+        self._frames = np.ascontiguousarray(np.stack([t1, t2, self.normals]).transpose(0, 2, 1), np.float32)
+        self.blocker_of = blocker_of
         side = np.full((k, 2), -1, int)  # exposed element of each triangle: [front, back]
         side[blocker_of, back.astype(int)] = np.arange(len(blocker_of))
         # An unexposed side takes the other side's element (module notes).
@@ -140,16 +161,25 @@ class Tracer:
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
 
     def trace(self, origins: np.ndarray, directions: np.ndarray) -> Hits:
-        """First element met by each ray from `origins` (r, 3) along unit `directions` (r, 3), scene coordinates, float64."""
-        prim, t = self.visibility.closest(origins.astype(np.float32), directions.astype(np.float32))
+        """First element met by each ray from `origins` (r, 3) along unit `directions` (r, 3), scene coordinates
+        (float32 arrays go to Embree as they are)."""
+        as32 = lambda x: x if x.dtype == np.float32 and x.flags.c_contiguous else np.ascontiguousarray(x, np.float32)
+        prim, t = self.visibility.closest(as32(origins), as32(directions))
         ray = np.flatnonzero(prim >= 0)
         prim = prim[ray]
-        d = directions[ray]
+        d = directions[ray].astype(float)
         n = self.normals[prim]
         from_front = np.einsum("rk,rk->r", d, n) < 0.0
         element = np.where(from_front, self.front[prim], self.rear[prim])
         keep = element >= 0  # a buried face: the ray ends without a load
         ray, element, from_front, d, n, t = ray[keep], element[keep], from_front[keep], d[keep], n[keep], t[ray][keep]
-        point = origins[ray] + t[:, None].astype(float) * d
+        point = origins[ray] + t[:, None] * d
         normal = np.where(from_front[:, None], n, -n)
-        return Hits(ray, element, point, normal)
+        return Hits(ray, element, point, normal, prim[keep], np.where(from_front, 1.0, -1.0))
+
+    def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
+        """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):
+        the normal points to that side (the tangents' handedness does not matter to isotropic sampling)."""
+        out = self._frames[:, :, blocker]
+        out[2] *= side.astype(np.float32)
+        return out

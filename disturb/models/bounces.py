@@ -54,18 +54,22 @@ class Budget:
         Left the spacecraft: missed rays, reflections of the last interaction, rays under `min_power`.
     cut : float
         The part of `escaped` stopped by `min_power`.
+    occlusion_rays, closest_rays : int
+        Rays cast: towards the Sun from the sample points, and traced after reflections.
     """
 
     incident: float = 0.0
     absorbed: float = 0.0
     escaped: float = 0.0
     cut: float = 0.0
+    occlusion_rays: int = 0
+    closest_rays: int = 0
 
 
 @dataclass
 class _Rays:
-    """Rays leaving a set of interactions: scene-coordinate origins, unit directions, weights (N)
-    and the weight of each ray's primary (for `min_power`)."""
+    """Rays leaving a set of interactions: scene-coordinate origins and unit directions (float32),
+    weights (N) and the weight of each ray's primary (for `min_power`)."""
 
     origin: np.ndarray
     direction: np.ndarray
@@ -120,57 +124,62 @@ def secondary_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, mate
 def _one_direction(tracer, normals, areas, material, d, p, settings, rng):
     n = len(normals)
     vis = tracer.visibility
-    force, moment = np.zeros((n, 3)), np.zeros((n, 3))
+    loads = np.zeros((n, 6))  # force and moment about the body origin per element
     budget = Budget()
     front, origins, dirs = vis.rays(d)
     if p <= 0.0 or len(front) == 0:
-        return force, moment, budget
+        return loads[:, :3], loads[:, 3:], budget
     free = ~vis.occluded(origins, dirs)
+    budget.occlusion_rays = len(origins)
     element = np.repeat(front, vis.samples)[free]
     w0 = p * (normals[element] @ d) * areas[element] / vis.samples
     budget.incident = float(w0.sum())
     budget.absorbed = float(w0 @ material.absorbed[element])
     if settings.bounces == 1:  # every reflection leaves
         budget.escaped = float(w0 @ (material.specular[element] + material.diffuse[element]))
-        return force, moment, budget
-    rays = _reflections(origins[free].astype(float), np.broadcast_to(-d, (len(w0), 3)), normals[element], element,
-                        w0, w0, material, settings, rng, True, budget)
+        return loads[:, :3], loads[:, 3:], budget
+    recoil = diffuse_recoil(material)
+    blocker = tracer.blocker_of[element]
+    side = np.sign(np.einsum("rk,rk->r", normals[element], tracer.normals[blocker]))  # -1 on back copies
+    rays = _reflections(origins[free], np.broadcast_to(-d, (len(w0), 3)), normals[element], tracer, blocker, side,
+                        element, w0, w0, material, settings, rng, True, budget)
     for level in range(2, settings.bounces + 1):
         hits = tracer.trace(rays.origin, rays.direction)
-        missed = np.ones(len(rays.weight), bool)
-        missed[hits.ray] = False
-        budget.escaped += float(rays.weight[missed].sum())
+        budget.closest_rays += len(rays.weight)
         w, v, e = rays.weight[hits.ray], rays.direction[hits.ray], hits.element
-        f = deposit(w, v, hits.normal, material.specular[e], diffuse_recoil(material)[e])
+        budget.escaped += float(rays.weight.sum() - w.sum())  # the rays that missed
+        f = deposit(w, v, hits.normal, material.specular[e], recoil[e])
         point = hits.point + tracer.origin
-        for k in range(3):
-            force[:, k] += np.bincount(e, f[:, k], n)
-        m = np.cross(point, f)
-        for k in range(3):
-            moment[:, k] += np.bincount(e, m[:, k], n)
+        # One bincount over (element, component) pairs instead of six.
+        both = np.hstack([f, np.cross(point, f)])
+        loads += np.bincount((e[:, None] * 6 + np.arange(6)).ravel(), both.ravel(), 6 * n).reshape(n, 6)
         budget.absorbed += float(w @ material.absorbed[e])
         if level == settings.bounces:
             budget.escaped += float(w @ (material.specular[e] + material.diffuse[e]))
             break
         start = hits.point + tracer.offset * hits.normal
-        rays = _reflections(start, v, hits.normal, e, w, rays.primary[hits.ray], material, settings, rng, False, budget)
-    return force, moment, budget
+        rays = _reflections(start, v, hits.normal, tracer, hits.blocker, hits.side, e, w, rays.primary[hits.ray],
+                            material, settings, rng, False, budget)
+    return loads[:, :3], loads[:, 3:], budget
 
 
-def _reflections(origin, incoming, normal, element, weight, primary, material, settings, rng, first, budget) -> _Rays:
-    """The specular ray and diffuse rays leaving interactions of `weight` at `origin` (already off the surface)."""
-    e, delta = material.specular[element], material.diffuse[element]
+def _reflections(origin, incoming, normal, tracer, blocker, side, element, weight, primary, material, settings, rng,
+                 first, budget) -> _Rays:
+    """The specular ray and diffuse rays leaving interactions of `weight` at `origin` (already off the surface);
+    only those above `min_power` of their primary, the rest counted as cut."""
     k = settings.diffuse_rays if first else 1
-    spec_dir = incoming - 2.0 * np.einsum("rk,rk->r", incoming, normal)[:, None] * normal
-    parts_o, parts_d, parts_w, parts_p = [origin], [spec_dir], [weight * e], [primary]
-    for _ in range(k):
-        parts_o.append(origin)
-        parts_d.append(cosine_directions(normal, rng))
-        parts_w.append(weight * delta / k)
-        parts_p.append(primary)
-    o, dirs, w, p0 = (np.concatenate(x) for x in (parts_o, parts_d, parts_w, parts_p))
-    traced = w > settings.min_power * p0
-    cut = w[~traced].sum()
-    budget.escaped += float(cut)
-    budget.cut += float(cut)
-    return _Rays(o[traced], dirs[traced], w[traced], p0[traced])
+    floor = settings.min_power * primary
+    w_spec = weight * material.specular[element]
+    w_diff = weight * (material.diffuse[element] / k)
+    spec = np.flatnonzero(w_spec > floor)
+    diff = np.flatnonzero(w_diff > floor)
+    cut = float(w_spec.sum() - w_spec[spec].sum() + k * (w_diff.sum() - w_diff[diff].sum()))
+    budget.escaped += cut
+    budget.cut += cut
+    v = incoming[spec]
+    n = normal[spec]
+    spec_dir = v - (2.0 * np.einsum("rk,rk->r", v, n))[:, None] * n
+    # Embree takes float32: the rays are built in it (half the memory traffic of float64).
+    origins = np.concatenate([origin[spec].astype(np.float32), np.tile(origin[diff].astype(np.float32), (k, 1))])
+    directions = np.concatenate([spec_dir.astype(np.float32), cosine_directions(tracer.frames(blocker[diff], side[diff]), k, rng)])
+    return _Rays(origins, directions, np.r_[w_spec[spec], np.tile(w_diff[diff], k)], np.r_[primary[spec], np.tile(primary[diff], k)])

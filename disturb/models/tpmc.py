@@ -151,14 +151,17 @@ class ControlBox:
         parts, todo, acceptance = [], count, 0.8
         while todo > 0:
             k = int(todo / acceptance * 1.05) + 64
-            c = rng.standard_normal((3, k)) * (cm / np.sqrt(2.0))
-            component = np.searchsorted(edges, rng.random(k))
+            # float32 normals: twice as fast to draw, and their 1e-7 resolution is far below the statistics.
+            c = rng.standard_normal((3, k), dtype=np.float32) * np.float32(cm / np.sqrt(2.0))
+            pick = rng.random(k)
             for axis in range(3):
-                rows = np.flatnonzero(component == axis + 1)
+                rows = np.flatnonzero((pick > edges[axis]) & (pick <= (edges[axis + 1] if axis < 2 else 1.0)))
                 c[axis, rows] = np.copysign(cm * np.sqrt(-np.log(1.0 - rng.random(len(rows)))), c[axis, rows])
             v = c + drift[:, None]
             flux = np.abs(v) * a[:, None]
-            bound = a @ (np.abs(drift)[:, None] + np.abs(c))
+            ac = np.abs(c)
+            # Written out: (3,) @ (3, k) takes numpy's slow strided path, several times slower.
+            bound = a @ np.abs(drift) + a[0] * ac[0] + a[1] * ac[1] + a[2] * ac[2]
             accept = np.flatnonzero(rng.random(k) * bound < flux[0] + flux[1] + flux[2])[:todo]
             acceptance = max(len(accept) / k, 0.05)
             parts.append((v[:, accept], flux[:, accept]))

@@ -1,0 +1,171 @@
+"""Benchmark of the multiple-reflection models against raw Embree closest-hit queries, in one run.
+
+    python scripts/bench_reflections.py [--directions 3] [--attitudes 0,30,60,90] [--threads 2]
+
+1. SRP with `radiation.bounces = 3` (4 diffuse rays per primary diffuse reflection) on the
+   box-wing refined to 86,002 elements (`visibility.max_edge = 0.04`), through
+   `analysis.evaluate` for `--directions` random Sun directions: every ray it casts (the
+   lit-fraction rays, the sample rays again, every reflected ray) per second, against raw
+   `Visibility.closest` on as many rays from the same sample points in cosine-weighted
+   directions.
+2. TPMC drag of the bundled 3U CubeSat (deployed panels) to 0.5 % standard error at each
+   angle of attack of `--attitudes`: seconds per attitude, molecule-segment rate against
+   raw `Visibility.closest` on as many molecule rays from the control box, the
+   TPMC-minus-panel differences with their standard errors, and a profile of one attitude
+   on one thread that says where the time goes.
+
+Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
+columns of each comparison are measured in the same run, on the same number of rays.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import time
+from pathlib import Path
+
+import numpy as np
+
+from disturb.analysis import Cases, evaluate
+from disturb.attitude import flow_direction, from_angles
+from disturb.config import load_config
+from disturb.environment import from_config
+from disturb.models import bounces, tpmc
+from disturb.models.aero import R_UNIVERSAL
+from disturb.raytrace import TraceSettings, cosine_directions
+from disturb.spacecraft import build_spacecraft
+from disturb.visibility import single_threaded_blas
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def units(n: int, seed: int) -> np.ndarray:
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
+    """Seconds of `Visibility.closest` alone on float32 rays."""
+    o, d = np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(directions, np.float32)
+    t = time.perf_counter()
+    vis.closest(o, d)
+    return time.perf_counter() - t
+
+
+def bench_srp(n_dirs: int, threads: int) -> None:
+    config = load_config(ROOT / "configs/box-wing.toml", ["visibility.max_edge=0.04", f"visibility.threads={threads}"])
+    sc = build_spacecraft(config)
+    env, vis, s = from_config(config), sc.visibility, sc.surface
+    settings = TraceSettings(bounces=3, diffuse_rays=4)
+    sun = units(n_dirs, 1)
+    cases = Cases(sun, sun, -sun)
+    evaluate(sc, env, cases[:1], ["srp"], tracing=settings)  # warm-up: scene, sample points
+    t = time.perf_counter()
+    one = evaluate(sc, env, cases, ["srp"])
+    t_one = time.perf_counter() - t
+    t = time.perf_counter()
+    three = evaluate(sc, env, cases, ["srp"], tracing=settings)
+    t_three = time.perf_counter() - t
+    with single_threaded_blas():
+        _, budgets = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, sun,
+                                             np.full(n_dirs, env.solar_pressure), settings)
+    lit_rays = sum(len(vis.rays(d)[1]) for d in sun)
+    rays = lit_rays + sum(b.occlusion_rays + b.closest_rays for b in budgets)
+    # Raw closest hits on as many rays: sample points of the lit elements, cosine-weighted directions.
+    raw, count = 0.0, 0
+    rng = np.random.default_rng(0)
+    for d, b in zip(sun, budgets):
+        front, origins, _ = vis.rays(d)
+        element = np.repeat(front, vis.samples)
+        blocker = sc.tracer.blocker_of[element]
+        side = np.sign(np.einsum("rk,rk->r", s.normals[element], sc.tracer.normals[blocker]))
+        k = max(1, round((b.occlusion_rays * 2 + b.closest_rays) / len(origins)))
+        directions = cosine_directions(sc.tracer.frames(blocker, side), k, rng)
+        raw += raw_closest(vis, np.tile(origins, (k, 1)), directions)
+        count += len(directions)
+    raw_rate = count / raw
+    rate = rays / t_three
+    change = np.linalg.norm(three.by_model["srp"].force - one.by_model["srp"].force, axis=1) / np.linalg.norm(one.by_model["srp"].force, axis=1)
+    print(f"SRP, box-wing {len(sc):,} elements, {n_dirs} Sun directions, {threads} threads")
+    print(f"  single bounce: {t_one / n_dirs:.3f} s per direction")
+    print(f"  3 bounces:     {t_three / n_dirs:.3f} s per direction, {rays / n_dirs / 1e6:.2f} M rays each "
+          f"({sum(b.closest_rays for b in budgets) / n_dirs / 1e6:.2f} M closest-hit)")
+    print(f"  ray rate {rate / 1e6:.2f} M/s vs raw closest-hit {raw_rate / 1e6:.2f} M/s on {count / n_dirs / 1e6:.2f} M rays "
+          f"per direction: {rate / raw_rate:.0%}")
+    print(f"  secondary light changes |F| by {', '.join(f'{c:.2%}' for c in change)}; "
+          f"bookkeeping |absorbed + escaped - incident| / incident <= "
+          f"{max(abs(b.absorbed + b.escaped - b.incident) / b.incident for b in budgets):.1e}")
+
+
+def bench_tpmc(attitudes: list[float], threads: int) -> None:
+    config = load_config(ROOT / "configs/cubesat-3u.toml", [f"visibility.threads={threads}"])
+    sc = build_spacecraft(config)
+    env, vis = from_config(config), sc.visibility
+    settings = TraceSettings(aero_method="tpmc", standard_error=0.005)
+    st = env.stream
+    print(f"\nTPMC drag, 3U CubeSat with deployed panels, {len(sc):,} elements, s = {st.speed_ratio:.2f}, "
+          f"target 0.5 % SE, {threads} threads")
+    evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"],
+             tracing=TraceSettings(aero_method="tpmc", molecules=50_000))  # warm-up
+    print("  aoa  s/attitude  molecules  segments  seg rate  raw rate  ratio    CD panel  CD tpmc +- SE     d(CD)/SE  Cmy panel  Cmy tpmc +- SE")
+    box = tpmc._control_box(sc.tracer)
+    cm = np.sqrt(2.0 * R_UNIVERSAL * st.temperature / st.molar_mass)
+    for aoa in attitudes:
+        flow = flow_direction_of(aoa)
+        cases = Cases(flow, flow, np.array([[0.0, 0.0, 1.0]]))
+        panel = evaluate(sc, env, cases, ["aero"])
+        t = time.perf_counter()
+        traced = evaluate(sc, env, cases, ["aero"], tracing=settings)
+        seconds = time.perf_counter() - t
+        with single_threaded_blas():
+            run = tpmc.evaluate(sc.tracer, sc.material, flow, st, settings, sc.center_of_mass).runs[0]
+        points, v = box.sample(run.segments, -st.speed * flow[0], cm, np.random.default_rng(0))
+        raw = run.segments / raw_closest(vis, points, v / np.linalg.norm(v, axis=1)[:, None])
+        rate = run.segments / seconds
+        se = traced.standard_error
+        cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
+        print(f"  {aoa:3.0f}  {seconds:10.2f}  {run.molecules:9,d}  {run.segments:8,d}  {rate / 1e6:6.2f} M  {raw / 1e6:6.2f} M  "
+              f"{rate / raw:5.0%}  {cd_p:9.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
+              f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
+
+    # Where the time goes: the batches of one attitude run on this thread, by function.
+    flow = flow_direction_of(attitudes[0])
+    beta = np.sqrt(2.0 * R_UNIVERSAL * sc.material.wall_temperature / st.molar_mass)
+    rng = np.random.default_rng(0)
+    profile = cProfile.Profile()
+    with single_threaded_blas():
+        profile.enable()
+        for _ in range(tpmc.ROUND):
+            tpmc._batch(sc.tracer, sc.material, box, -st.speed * flow[0], cm, beta, tpmc.BATCH, "maxwell", rng)
+        profile.disable()
+    stats = pstats.Stats(profile).stats
+    cumulative = lambda file, name: sum(v[3] for f, v in stats.items() if f[0].endswith(file) and f[2] == name)
+    whole = cumulative("tpmc.py", "_batch")
+    embree = cumulative("visibility.py", "run")
+    parts = {"Embree closest hit": embree, "seeding (drifting Maxwellian)": cumulative("tpmc.py", "sample"),
+             "scattering kernels": cumulative("tpmc.py", "scatter"),
+             "hit bookkeeping around Embree (Tracer.trace)": cumulative("raytrace.py", "trace") - embree}
+    print(f"  {tpmc.ROUND * tpmc.BATCH:,} molecules on one thread: {whole:.2f} s; "
+          + ", ".join(f"{k} {v / whole:.0%}" for k, v in parts.items())
+          + f", loads per molecule and element {1 - sum(parts.values()) / whole:.0%}")
+
+
+def flow_direction_of(aoa_deg: float) -> np.ndarray:
+    """(1, 3) flow direction at angle of attack `aoa_deg`, no sideslip."""
+    return flow_direction(from_angles(np.array([aoa_deg]), np.array([0.0]))).reshape(1, 3)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--directions", type=int, default=3)
+    p.add_argument("--attitudes", default="0,30,60,90", help="angles of attack, degrees")
+    p.add_argument("--threads", type=int, default=2)
+    args = p.parse_args()
+    bench_srp(args.directions, args.threads)
+    bench_tpmc([float(a) for a in args.attitudes.split(",")], args.threads)
+
+
+if __name__ == "__main__":
+    main()
