@@ -150,9 +150,10 @@ def cubesat():
     return config, build_spacecraft(config)
 
 
-def test_cubesat_molecules_from_the_ram_face_land_on_the_forward_panel(cubesat):
-    """The deployed panel ahead of the ram face catches molecules it re-emits: less drag than the panel method,
-    a downward push on that panel; the element loads sum to the totals."""
+def test_cubesat_differs_from_the_panel_method_where_parts_see_each_other(cubesat):
+    """Flow along +x: the edge-on panel in the bus's wake gets less thermal flux than the panel method gives it,
+    and the panel ahead of the ram face is pushed down by molecules the ram face re-emits; less drag overall.
+    The element loads sum to the totals."""
     config, sc = cubesat
     env = from_config(config)
     cases = Cases(X, X, np.array([[0.0, 0.0, 1.0]]))
@@ -161,8 +162,10 @@ def test_cubesat_molecules_from_the_ram_face_land_on_the_forward_panel(cubesat):
     se = traced.standard_error
     d_cd = traced.coefficients["CD"][0] - panel.coefficients["CD"][0]
     assert d_cd < -3 * se["CD"][0]
-    px = traced.by_model["aero"].groups.index("panel_px")
+    groups = traced.by_model["aero"].groups
+    px, mx = groups.index("panel_px"), groups.index("panel_mx")
     assert traced.by_model["aero"].panel_force[0, px, 2] < -10 * abs(panel.by_model["aero"].panel_force[0, px, 2])
+    assert traced.by_model["aero"].panel_force[0, mx, 0] > 0.8 * panel.by_model["aero"].panel_force[0, mx, 0]  # drag along -x: less
     assert np.allclose(traced.elements["aero"].force.sum(axis=1), traced.by_model["aero"].force, rtol=1e-12)
 
 
