@@ -121,7 +121,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         seconds = time.perf_counter() - t
         with single_threaded_blas():
             run = tpmc.evaluate(sc.tracer, sc.material, flow, st, settings, sc.center_of_mass).runs[0]
-        points, v = box.sample(run.segments, -st.speed * flow[0], cm, np.random.default_rng(0))
+        points, v, _, _ = box.sample(run.segments, -st.speed * flow[0], cm, np.random.default_rng(0))
         raw = run.segments / raw_closest(vis, points, v / np.linalg.norm(v, axis=1)[:, None])
         rate = run.segments / seconds
         se = traced.standard_error

@@ -138,10 +138,32 @@ def test_control_box_rate_is_the_maxwellian_flux():
     inward normal velocity through the +x face is the flux-weighted one, c_m sqrt(pi)/2."""
     box = tpmc.ControlBox(-np.ones(3), np.ones(3))
     assert box.volume_rate(np.zeros(3), CM) == pytest.approx(24.0 * CM / (2.0 * np.sqrt(np.pi)), rel=1e-12)
-    points, v = box.sample(300_000, np.zeros(3), CM, np.random.default_rng(0))
+    points, v, weight, _ = box.sample(300_000, np.zeros(3), CM, np.random.default_rng(0))
+    assert np.all(weight == 1.0)
     through = points[:, 0] == 1.0
     assert through.mean() == pytest.approx(1.0 / 6.0, rel=0.02)
     assert np.mean(-v[through, 0]) == pytest.approx(CM * np.sqrt(np.pi) / 2.0, rel=0.01)
+
+
+def test_importance_of_entry_cells_keeps_the_estimate_unbiased():
+    """A pilot with 100 times the momentum in ten cells of each face draws them tens of times more often: the
+    weighted face shares and the weighted mean entry point are those of the uniform seeding, within their sampling error."""
+    box = tpmc.ControlBox(-np.ones(3), np.ones(3))
+    cells = tpmc.CELLS**2
+    entries = np.full(6 * cells, 100.0)
+    sum_square = entries.copy()
+    sum_square.reshape(6, cells)[:, :10] = 1e6
+    q = box.importance(sum_square, entries)
+    assert q[0, 0] / q[0, -1] > 30
+    points, v, weight, cell = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, np.random.default_rng(1), q)
+    assert weight.max() / weight.min() > 30
+    uniform = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, np.random.default_rng(2))[0]
+    for k in range(3):
+        for side in (-1.0, 1.0):
+            on = points[:, k] == side
+            assert weight[on].sum() / weight.sum() == pytest.approx(np.mean(uniform[:, k] == side), abs=0.01)
+            other = (k + 1) % 3
+            assert abs(np.sum(weight[on] * points[on, other]) / weight[on].sum()) < 0.02
 
 
 @pytest.fixture(scope="module")

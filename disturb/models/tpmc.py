@@ -31,6 +31,12 @@ followed through the Embree scene until they leave:
     along the incident tangent `sqrt(1 - alpha_t) u_t + r_t cos(2 pi U4)`, across it
     `r_t sin(2 pi U4)`, `r_t = sqrt(-alpha_t ln U3)`;
   - "specular": `v_out = v_in - 2 (v_in . n) n`.
+- **Importance of entry points**: each box face is cut into `CELLS x CELLS` cells; a pilot run
+  of `PILOT` molecules (traced, then left out of the estimate) measures the momentum the
+  molecules entering each cell exchange, and the entry cell is then drawn with probability
+  `q ~ sqrt(E[|dv|^2 | cell])` (floored), the molecule weighing `(1/CELLS^2) / q`. Weighted
+  sums stay unbiased; far fewer molecules are spent on lines that miss the spacecraft (on
+  the CubeSat with deployed panels, 83 % of uniformly seeded molecules miss).
 - **Standard errors** from the per-molecule variance (molecules are independent): the
   covariance of the mean of `(dv, r x dv)` per molecule times `mdot^2`, so any linear
   function (a torque about the centre of mass, the drag) gets its own standard error, and the
@@ -60,11 +66,15 @@ from .aero import R_UNIVERSAL, SQRT_PI, FreeStream
 
 KERNELS = ("maxwell", "cll", "specular")
 # Molecules per batch: one Embree call each (below visibility.CHUNK), temporaries that stay in cache.
-BATCH = 32_768
+BATCH = 16_384
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
-ROUND = 8
+ROUND = 4
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
 MAX_INTERACTIONS = 200
+# Cells per side of each control-box face for the importance of entry points, and the molecules of the pilot
+# run that sets it (traced, then left out of the estimate).
+CELLS = 16
+PILOT = 16_384
 
 
 @dataclass
@@ -82,7 +92,7 @@ class TpmcLoads:
     molecules : int
         Test molecules traced.
     segments : int
-        Ray segments traced (closest-hit queries).
+        Ray segments traced (closest-hit queries), the pilot's included.
     interactions : int
         Molecule-surface interactions.
     """
@@ -132,13 +142,31 @@ class ControlBox:
         size = self.hi - self.lo
         self.areas = np.array([size[1] * size[2], size[0] * size[2], size[0] * size[1]])
 
+    def importance(self, sum_square: np.ndarray, entries: np.ndarray) -> np.ndarray:
+        """Cell probabilities (6, CELLS^2) per face from a pilot's per-cell sums of `|dv|^2` and entries.
+
+        `q_c ~ sqrt(E[|dv|^2 | c])` (the variance-minimising choice for one quantity), smoothed by
+        one prior molecule at the overall mean and floored at a tenth of the mean so that no cell
+        where a molecule could matter is left out.
+        """
+        prior = sum_square.sum() / max(entries.sum(), 1)
+        rms = np.sqrt((sum_square + prior) / (entries + 1.0)).reshape(6, -1)
+        q = np.maximum(rms, 0.1 * np.sqrt(prior))
+        return q / q.sum(axis=1, keepdims=True)
+
     def volume_rate(self, drift: np.ndarray, cm: float) -> float:
         """Inward volume flow `sum_k A_k E|v_k|` of the drifting Maxwellian, m^3/s (times density: mass flow)."""
         s = np.asarray(drift, float) / cm
         return float(self.areas @ (cm * (np.exp(-(s**2)) / SQRT_PI + s * erf(s))))
 
-    def sample(self, count: int, drift: np.ndarray, cm: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """Entry points (count, 3) and velocities (count, 3) of molecules crossing the box inwards.
+    def sample(self, count: int, drift: np.ndarray, cm: float, rng: np.random.Generator, importance: np.ndarray | None = None):
+        """Entry points (count, 3), velocities (count, 3), weights (count,) and entry cells (count,) of
+        molecules crossing the box inwards.
+
+        Each face is cut into CELLS x CELLS cells (index `face * CELLS^2 + cell`, face `2 axis + side`,
+        side 1 on the `hi` face). The entry point is uniform on the face, or, with `importance`
+        (`importance()`), in a cell drawn with those probabilities and uniform in it, the molecule
+        then weighing `(1 / CELLS^2) / q_cell` so that weighted sums stay unbiased.
 
         Rejection from the proposal `f(c) sum_k A_k (|U_k| + |c_k|)` (module notes): a mixture of
         `f` (weight `sum_k A_k |U_k|`) and, per axis k, `f` with `|c_k|`-weighted k component
@@ -170,10 +198,27 @@ class ControlBox:
         flux = np.concatenate([p[1] for p in parts], axis=1)
         pick = rng.random(count) * (flux[0] + flux[1] + flux[2])
         axis = (pick > flux[0]).astype(np.int64) + (pick > flux[0] + flux[1])
-        points = self.lo + rng.random((count, 3)) * (self.hi - self.lo)
         rows = np.arange(count)
-        points[rows, axis] = np.where(v[axis, rows] > 0.0, self.lo[axis], self.hi[axis])
-        return points, np.ascontiguousarray(v.T)
+        side = (v[axis, rows] < 0.0).astype(np.int64)  # moving down axis k: in through the hi face
+        face = 2 * axis + side
+        unit = rng.random((count, 3))  # position on the face, in units of its size
+        weight = np.ones(count)
+        cell = (np.minimum((unit * CELLS).astype(np.int64), CELLS - 1))
+        other = np.array([[1, 2], [0, 2], [0, 1]])[axis]  # the face's two in-plane axes
+        cell = cell[rows, other[:, 0]] * CELLS + cell[rows, other[:, 1]]
+        if importance is not None:
+            cdf = np.cumsum(importance, axis=1)
+            for f in range(6):
+                here = np.flatnonzero(face == f)
+                c = np.minimum(np.searchsorted(cdf[f], rng.random(len(here)) * cdf[f, -1]), CELLS**2 - 1)
+                cell[here] = c
+                weight[here] = 1.0 / (CELLS**2 * importance[f, c])
+            i, j = np.divmod(cell, CELLS)
+            unit[rows, other[:, 0]] = (i + unit[rows, other[:, 0]]) / CELLS
+            unit[rows, other[:, 1]] = (j + unit[rows, other[:, 1]]) / CELLS
+        points = self.lo + unit * (self.hi - self.lo)
+        points[rows, axis] = np.where(side == 1, self.hi[axis], self.lo[axis])
+        return points, np.ascontiguousarray(v.T), weight, face * CELLS**2 + cell
 
 
 def scatter(kernel: str, v: np.ndarray, n: np.ndarray, beta: np.ndarray, sigma_t: np.ndarray, alpha_n: np.ndarray,
@@ -277,9 +322,13 @@ def _attitude(tracer, material, u, stream, settings, case, bar) -> TpmcLoads:
     sizes = [BATCH] * (target // BATCH) + ([target % BATCH] if target % BATCH else [])
     total = np.zeros((n, 6))
     s1, s2 = np.zeros(6), np.zeros((6, 6))
-    molecules = segments = interactions = 0
+    # The pilot: where entering molecules carry momentum, for the importance of entry cells.
+    pilot = _batch(tracer, material, box, drift, cm, beta, PILOT, settings.kernel, np.random.default_rng([settings.seed, case, 2**32]))
+    importance = box.importance(pilot[6], pilot[7])
+    segments, interactions = pilot[4], pilot[5]
+    molecules = 0
     run = lambda b: _batch(tracer, material, box, drift, cm, beta, sizes[b], settings.kernel,
-                           np.random.default_rng([settings.seed, case, b]))
+                           np.random.default_rng([settings.seed, case, b]), importance)
     for first in range(0, len(sizes), ROUND):
         for part in _pool(tracer.visibility.threads).map(run, range(first, min(first + ROUND, len(sizes)))):
             total += part[0]
@@ -301,11 +350,12 @@ def _attitude(tracer, material, u, stream, settings, case, bar) -> TpmcLoads:
                      molecules, segments, interactions)
 
 
-def _batch(tracer: Tracer, material: MaterialArrays, box: ControlBox, drift, cm, beta, count, kernel, rng):
-    """Trace `count` molecules: per-element sums (n, 6) of (dv, r x dv), the per-molecule first and
-    second moments of (dv, r x dv), and the counts of molecules, segments and interactions."""
+def _batch(tracer: Tracer, material: MaterialArrays, box: ControlBox, drift, cm, beta, count, kernel, rng, importance=None):
+    """Trace `count` molecules: per-element sums (n, 6) of the weighted (dv, r x dv), the per-molecule
+    first and second moments of the weighted (dv, r x dv), the counts of molecules, segments and
+    interactions, and per entry cell the sum of `|dv|^2` and the entries (for `ControlBox.importance`)."""
     n = len(material.specular)
-    pos, vel = box.sample(count, drift, cm, rng)
+    pos, vel, weight, cell = box.sample(count, drift, cm, rng, importance)
     per_molecule = np.zeros((count, 6))
     per_element = np.zeros((n, 6))
     alive = np.arange(count)
@@ -320,7 +370,7 @@ def _batch(tracer: Tracer, material: MaterialArrays, box: ControlBox, drift, cm,
         e = hits.element
         v_in = vel[hits.ray]
         v_out = scatter(kernel, v_in, hits.normal, beta[e], material.sigma_t[e], material.accommodation[e], rng)
-        dv = v_in - v_out
+        dv = (v_in - v_out) * weight[alive[hits.ray], None]
         load = np.hstack([dv, np.cross(hits.point + tracer.origin, dv)])
         per_molecule[alive[hits.ray]] += load
         # One bincount over (element, component) pairs instead of six.
@@ -328,7 +378,10 @@ def _batch(tracer: Tracer, material: MaterialArrays, box: ControlBox, drift, cm,
         alive = alive[hits.ray]
         pos = hits.point + tracer.offset * hits.normal
         vel = v_out
-    return per_element, per_molecule.sum(axis=0), per_molecule.T @ per_molecule, count, segments, interactions
+    cells = 6 * CELLS**2
+    dv2 = np.einsum("rk,rk->r", per_molecule[:, :3], per_molecule[:, :3]) / weight**2  # unweighted |dv|^2
+    return (per_element, per_molecule.sum(axis=0), per_molecule.T @ per_molecule, count, segments, interactions,
+            np.bincount(cell, dv2, cells), np.bincount(cell, minlength=cells).astype(float))
 
 
 def _control_box(tracer: Tracer) -> ControlBox:
