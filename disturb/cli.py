@@ -299,6 +299,10 @@ def _table(out: dict) -> str:
         area = "undefined: edge-on, set spacecraft.reference_area" if out["reference_area"] is None else \
             f"{out['reference_area']:.5g} m^2, {out['reference_area_source']}"
         lines.append(f"{'coefficients':<{w}}{coeffs}  (reference area {area})")
+    if "standard_error" in out:  # TPMC aerodynamics
+        se = out["standard_error"]
+        lines.append(f"{'aero SE':<{w}}{fmt(se['force_aero'])}  N  ({out['molecules']:,} test molecules; "
+                     + "  ".join(f"{k} {number(se[k], '.2g')}" for k in ("CD", "CL", "Cmx", "Cmy", "Cmz")) + ")")
     f = out["flow"]
     lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"
                  f"  (length {f['length']:.4g} m)")
