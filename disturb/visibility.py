@@ -18,8 +18,6 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import cache, cached_property
 
 import numpy as np
-from embreex import rtcore_scene
-from embreex.mesh_construction import TriangleMesh
 from threadpoolctl import ThreadpoolController
 
 from .errors import DisturbError
@@ -82,22 +80,6 @@ class Lit:
         out[self.partial] = self.partial_centroid
         return out
 
-    def moment(self, force: np.ndarray) -> np.ndarray:
-        """Moment about the body origin of per-element forces (m, n, 3) applied at the lit centroids.
-
-        Computed as `centroid x F` with a correction on the partly lit elements only,
-        which avoids building the dense `centroid` array.
-        """
-        moment = np.cross(self.centroids, force)
-        if len(self.partial[0]):
-            moment[self.partial] = np.cross(self.partial_centroid, force[self.partial])
-        return moment
-
-    def __getitem__(self, i: int) -> "Lit":
-        rows = self.partial[0] == i
-        partial = (np.zeros(rows.sum(), int), self.partial[1][rows])
-        return Lit(self.cos[i : i + 1], self.fraction[i : i + 1], partial, self.partial_centroid[rows], self.centroids)
-
     def projected_area(self, areas: np.ndarray) -> np.ndarray:
         """(m,) area of the surface seen from each direction, m^2 (hidden parts excluded)."""
         return np.einsum("mn,mn,n->m", self.fraction, np.clip(self.cos, 0.0, None), areas)
@@ -144,6 +126,9 @@ class Visibility:
         samples: int = 16,
         threads: int | None = None,
     ) -> None:
+        from embreex import rtcore_scene  # deferred: the parser of `disturb --help` needs no ray tracer
+        from embreex.mesh_construction import TriangleMesh
+
         blockers = triangles if blockers is None else blockers
         flat = blockers.reshape(-1, 3)
         self.origin = 0.5 * (flat.min(axis=0) + flat.max(axis=0))

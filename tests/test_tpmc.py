@@ -212,4 +212,7 @@ def test_run_json_and_sweep_table_carry_standard_errors(tmp_path, capsys):
     assert np.all(t.tpmc_molecules.values == 20000)
     assert t.CD_se.shape == t.CD.shape and np.all(t.CD_se.values > 0)
     assert t.force_aero_se.attrs["units"] == "N"
-    assert t.CD.sel(aoa=0.0, aos=0.0) == pytest.approx(outs[0]["coefficients"]["CD"], rel=1e-12)
+    assert t.force_aero.sel(aoa=0.0, aos=0.0).values == pytest.approx(outs[0]["by_model"]["aero"]["force"], rel=1e-12)
+    assert t.drag_aero_se.sel(aoa=0.0, aos=0.0) == pytest.approx(outs[0]["standard_error"]["drag_aero"], rel=1e-12)
+    # The table's coefficients use its one reference area; their standard errors with it.
+    assert np.allclose(t.CD_se * t.dynamic_pressure * t.reference_area, t.drag_aero_se, rtol=1e-12)

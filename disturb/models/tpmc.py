@@ -301,10 +301,12 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
 
 
 def coefficient_errors(standard_error: dict[str, np.ndarray], q_area: np.ndarray, length: float) -> dict[str, np.ndarray]:
-    """Standard errors of CD, CL and Cmx, Cmy, Cmz from those of `evaluate`, with `q A_ref` (m,) and the reference length."""
-    out = {"CD": standard_error["drag_aero"] / q_area, "CL": standard_error["lift_aero"] / q_area}
-    for k, axis in enumerate("xyz"):
-        out[f"Cm{axis}"] = standard_error["torque_aero"][:, k] / (q_area * length)
+    """Standard errors of CD, CL and Cmx, Cmy, Cmz from those of `evaluate` ((...,) and (..., 3) arrays), with
+    `q A_ref` (broadcast against (...)) and the reference length; NaN where `q A_ref` is 0 (a vacuum)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = {"CD": standard_error["drag_aero"] / q_area, "CL": standard_error["lift_aero"] / q_area}
+        for k, axis in enumerate("xyz"):
+            out[f"Cm{axis}"] = standard_error["torque_aero"][..., k] / (q_area * length)
     return out
 
 
