@@ -57,7 +57,6 @@ from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
-from scipy.special import erf
 
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
@@ -156,6 +155,8 @@ class ControlBox:
 
     def volume_rate(self, drift: np.ndarray, cm: float) -> float:
         """Inward volume flow `sum_k A_k E|v_k|` of the drifting Maxwellian, m^3/s (times density: mass flow)."""
+        from scipy.special import erf  # deferred: scipy.special is not needed to start the command line
+
         s = np.asarray(drift, float) / cm
         return float(self.areas @ (cm * (np.exp(-(s**2)) / SQRT_PI + s * erf(s))))
 
