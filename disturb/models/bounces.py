@@ -37,6 +37,7 @@ import numpy as np
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
 from ..raytrace import TraceSettings, Tracer, cosine_directions
+from ..vectors import unit
 from .radiation import diffuse_recoil
 
 
@@ -113,9 +114,9 @@ def secondary_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, mate
     n = len(normals)
     force, moment = np.zeros((len(directions), n, 3)), np.zeros((len(directions), n, 3))
     budgets = []
-    for i, (d, p) in enumerate(zip(np.asarray(directions, float), np.asarray(pressure, float))):
+    for i, (d, p) in enumerate(zip(unit(directions, "Sun direction"), np.asarray(pressure, float))):
         rng = np.random.default_rng([settings.radiation_seed, i])
-        f, mo, budget = _one_direction(tracer, normals, areas, material, d / np.linalg.norm(d), p, settings, rng)
+        f, mo, budget = _one_direction(tracer, normals, areas, material, d, p, settings, rng)
         force[i], moment[i] = f, mo
         budgets.append(budget)
     return ElementLoads(force, moment), budgets

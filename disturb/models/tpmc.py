@@ -61,6 +61,7 @@ import numpy as np
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
 from ..raytrace import TraceSettings, Tracer, tangent_frames
+from ..vectors import unit
 from .aero import R_UNIVERSAL, SQRT_PI, FreeStream
 
 KERNELS = ("maxwell", "cll", "specular")
@@ -283,18 +284,18 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
              center_of_mass: np.ndarray) -> Evaluation:
     """TPMC loads and standard errors of each attitude (flow directions `flows`, (m, 3), unit, body frame:
     the velocity relative to the gas, as in `aero`)."""
-    flows = np.asarray(flows, float)
-    bar = _Bar(len(flows)) if settings.progress else None
+    u = -unit(flows, "flow direction")
+    bar = _Bar(len(u)) if settings.progress else None
     runs = []
     try:
-        for i, d in enumerate(flows):
-            runs.append(_attitude(tracer, material, -d / np.linalg.norm(d), stream, settings, i, bar))
+        for i, flow in enumerate(u):
+            runs.append(_attitude(tracer, material, flow, stream, settings, i, bar))
             if bar:
                 bar.advance()
     finally:
         if bar:
             bar.close()
-    se = [r.standard_errors(-d / np.linalg.norm(d), center_of_mass) for r, d in zip(runs, flows)]
+    se = [r.standard_errors(flow, center_of_mass) for r, flow in zip(runs, u)]
     elements = ElementLoads(np.stack([r.elements.force for r in runs]), np.stack([r.elements.moment for r in runs]))
     errors = {f"{k}_aero": np.array([e[k] for e in se]) for k in ("force", "torque", "drag", "lift")}
     errors["molecules"] = np.array([r.molecules for r in runs])
