@@ -19,6 +19,7 @@ from .environment import SPEED_OF_LIGHT, Environment
 from .errors import DisturbError
 from .loads import ElementLoads, Loads, SurfaceLoads, total, zero
 from .models import aero, bounces, earth, radiation, tpmc
+from .models.gas_surface import gas_surface_model
 from .models.gravity import gravity_gradient_torque
 from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
@@ -287,7 +288,7 @@ def _evaluate(sc: Spacecraft, env: Environment, cases: Cases, models: list[str],
                 elements["aero"] = traced.elements
         else:
             add("aero", aero.surface_loads(
-                s.normals, s.areas, s.centroids, sc.material, lit, cases.flow, env.stream, aero.GAS_SURFACE_MODELS[gas_surface],
+                s.normals, s.areas, s.centroids, sc.material, lit, cases.flow, env.stream, gas_surface_model(gas_surface),
             ))
     if "srp" in models:
         # The default Sun direction is the flow's: reuse its rays rather than cast them again.

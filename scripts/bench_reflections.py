@@ -33,7 +33,7 @@ from disturb.attitude import flow_direction, from_angles
 from disturb.config import load_config
 from disturb.environment import from_config
 from disturb.models import bounces, tpmc
-from disturb.models.aero import R_UNIVERSAL
+from disturb.atmosphere import R_UNIVERSAL
 from disturb.raytrace import TraceSettings, cosine_directions
 from disturb.spacecraft import build_spacecraft
 from disturb.visibility import single_threaded_blas

@@ -14,8 +14,9 @@ from disturb.analysis import Cases, evaluate
 from disturb.cli import main
 from disturb.config import load_config
 from disturb.environment import from_config
-from disturb.models import aero, tpmc
-from disturb.models.aero import R_UNIVERSAL, FreeStream
+from disturb.models import aero, gas_surface, tpmc
+from disturb.atmosphere import R_UNIVERSAL
+from disturb.models.aero import FreeStream
 from disturb.raytrace import TraceSettings
 from disturb.spacecraft import build_spacecraft
 
@@ -52,7 +53,7 @@ def sphere():
 @pytest.mark.parametrize("s", [2.0, 8.0])
 def test_sphere_with_diffuse_reemission_is_3_201(sphere, s, kernel):
     """Full accommodation at T_w = T_i (Maxwell diffuse, or CLL with alpha_n = sigma_t = 1): C_D of (3.201) within 3 SE."""
-    material = sphere.material(sigma_n=1.0, sigma_t=1.0, accommodation=1.0, wall_temperature=TEMPERATURE)
+    material = sphere.material(sigma_n=1.0, sigma_t=1.0, alpha_n=1.0, wall_temperature=TEMPERATURE)
     st = stream(s)
     force, se = run(sphere, material, X, st, molecules=200_000, kernel=kernel)
     qa = st.dynamic_pressure * np.pi
@@ -61,7 +62,7 @@ def test_sphere_with_diffuse_reemission_is_3_201(sphere, s, kernel):
     assert abs(cd - sphere_cd(s)) < 3 * cd_se
     # A convex body: no molecule comes back, so TPMC is the panel method on the same facets.
     lit = sphere.tracer.visibility.lit(X)
-    panel = aero.surface_loads(sphere.normals, sphere.areas, sphere.centroids, material, lit, X, st, aero.SchaafChambre())
+    panel = aero.surface_loads(sphere.normals, sphere.areas, sphere.centroids, material, lit, X, st, gas_surface.SchaafChambre())
     assert abs(cd - (-panel.elements(sphere.normals, sphere.centroids).force.sum(axis=(0, 1))[0] / qa)) < 3 * cd_se
 
 
@@ -76,13 +77,13 @@ def test_flat_plate_is_schaaf_chambre(incidence_deg):
     t = np.sqrt(300.0 / TEMPERATURE)
     expected = np.zeros(3)
     for n in sc.normals[[0, 2]]:  # front and back faces, 1 m^2 each
-        p_n, p_u = aero.schaaf_chambre(np.array([X[0] @ n]), 3.0, t, 1.0, 1.0)
+        p_n, p_u = gas_surface.schaaf_chambre(np.array([X[0] @ n]), 3.0, t, 1.0, 1.0)
         expected += st.dynamic_pressure * (p_n[0] * n + p_u[0] * u)
     assert np.all(np.abs(force - expected) < 3 * se["force"] + 1e-3 * np.abs(expected).max())
     assert se["force"][0] < 0.01 * abs(expected[0])
 
 
-@pytest.mark.parametrize("kernel, settings", [("specular", {}), ("cll", {"sigma_t": 0.0, "accommodation": 0.0})])
+@pytest.mark.parametrize("kernel, settings", [("specular", {}), ("cll", {"sigma_t": 0.0, "alpha_n": 0.0})])
 def test_specular_hyperthermal_dihedral_retro_reflects(kernel, settings):
     """s = 2000, specular walls (or CLL with no accommodation): every molecule turns back, F = 2 rho V^2 A_proj, twice the panel method."""
     sc = dihedral(side=1.0, height=0.5)
@@ -94,7 +95,7 @@ def test_specular_hyperthermal_dihedral_retro_reflects(kernel, settings):
     assert -force[0] == pytest.approx(expected, rel=2e-3)
     assert abs(-force[0] - expected) < 3 * se["drag"] + 1e-3 * expected
     lit = sc.tracer.visibility.lit(X)
-    panel = aero.surface_loads(sc.normals, sc.areas, sc.centroids, material, lit, X, st, aero.SchaafChambre())
+    panel = aero.surface_loads(sc.normals, sc.areas, sc.centroids, material, lit, X, st, gas_surface.SchaafChambre())
     assert -force[0] / -panel.elements(sc.normals, sc.centroids).force.sum(axis=(0, 1))[0] == pytest.approx(2.0, rel=3e-3)
 
 

@@ -26,7 +26,7 @@ followed through the Embree scene until they leave:
     specularly. Its mean momentum transfer is Schaaf and Chambre's (3.164)-(3.165) with
     `sigma_n = sigma_t`;
   - "cll": Cercignani-Lampis-Lord, sampled as Lord (1991) with the normal energy
-    accommodation `alpha_n` = the material's `accommodation` and `alpha_t = sigma_t (2 - sigma_t)`:
+    accommodation `alpha_n` (the material's `alpha_n`, as in the CLL gas-surface model) and `alpha_t = sigma_t (2 - sigma_t)`:
     `r = sqrt(-alpha_n ln U1)`, `w = u_n sqrt(1 - alpha_n)`, `u_n' = sqrt(r^2 + w^2 + 2 r w cos(2 pi U2))`;
     along the incident tangent `sqrt(1 - alpha_t) u_t + r_t cos(2 pi U4)`, across it
     `r_t sin(2 pi U4)`, `r_t = sqrt(-alpha_t ln U3)`;
@@ -62,7 +62,9 @@ from ..loads import ElementLoads
 from ..materials import MaterialArrays
 from ..raytrace import TraceSettings, Tracer, tangent_frames
 from ..vectors import unit
-from .aero import R_UNIVERSAL, SQRT_PI, FreeStream
+from ..atmosphere import R_UNIVERSAL
+from .aero import FreeStream
+from .gas_surface import SQRT_PI
 
 KERNELS = ("maxwell", "cll", "specular")
 # Molecules per batch: one Embree call each (below visibility.CHUNK), temporaries that stay in cache.
@@ -373,7 +375,7 @@ def _batch(tracer: Tracer, material: MaterialArrays, box: ControlBox, drift, cm,
         interactions += len(hits.ray)
         e = hits.element
         v_in = vel[hits.ray]
-        v_out = scatter(kernel, v_in, hits.normal, beta[e], material.sigma_t[e], material.accommodation[e], rng)
+        v_out = scatter(kernel, v_in, hits.normal, beta[e], material.sigma_t[e], material.alpha_n[e], rng)
         dv = (v_in - v_out) * weight[alive[hits.ray], None]
         load = np.hstack([dv, np.cross(hits.point + tracer.origin, dv)])
         per_molecule[alive[hits.ray]] += load
