@@ -260,6 +260,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = evaluate(sc, env, cases, models, config["models"]["gas_surface"],
                       tracing=TraceSettings.from_config(config, progress=sys.stderr.isatty()))
     out = result.to_dict(0)
+    if "molecules" in out:  # TPMC: its scattering kernel, not the gas-surface model, sets the aerodynamics
+        out["tpmc_kernel"] = config["tpmc"]["kernel"]
     regime = flow_regime(env, sc.length)
     out["flow"] = regime.to_dict()
     out["environment"] = {
@@ -305,7 +307,8 @@ def _table(out: dict) -> str:
         lines.append(f"{'coefficients':<{w}}{coeffs}  (reference area {area})")
     if "standard_error" in out:  # TPMC aerodynamics
         se = out["standard_error"]
-        lines.append(f"{'aero SE':<{w}}{fmt(se['force_aero'])}  N  ({out['molecules']:,} test molecules; "
+        lines.append(f"{'aero SE':<{w}}{fmt(se['force_aero'])}  N  (TPMC, {out['molecules']:,} test molecules, "
+                     f"kernel {out['tpmc_kernel']}; "
                      + "  ".join(f"{k} {number(se[k], '.2g')}" for k in ("CD", "CL", "Cmx", "Cmy", "Cmz")) + ")")
     f = out["flow"]
     lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"

@@ -204,7 +204,8 @@ def test_run_json_and_sweep_table_carry_standard_errors(tmp_path, capsys):
     assert set(outs[0]["standard_error"]) >= {"force_aero", "torque_aero", "CD", "CL", "Cmy"}
     assert 0 < outs[0]["standard_error"]["CD"] < 0.1 * outs[0]["coefficients"]["CD"]
     assert main(["run", str(config), *flags]) == 0
-    assert "(20,000 test molecules; CD " in capsys.readouterr().out
+    assert "(TPMC, 20,000 test molecules, kernel maxwell; CD " in capsys.readouterr().out
+    assert outs[0]["tpmc_kernel"] == "maxwell"
     table = tmp_path / "t.nc"
     assert main(["sweep", str(config), "--aoa", "0:10:10", "--out", str(table), "--quiet", *flags]) == 0
     capsys.readouterr()
