@@ -17,10 +17,13 @@ configuration's `[radiation]`, `[tpmc]` and `models.aero_method` keys.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .visibility import Visibility
+if TYPE_CHECKING:
+    from .visibility import Visibility
+
 
 
 @dataclass(frozen=True)
@@ -137,20 +140,36 @@ class Tracer:
     Parameters
     ----------
     visibility : Visibility
-        The scene (its blockers are the mesh triangles, each once).
+        The scenes (their blockers are the mesh triangles, each once; moving parts posed).
+    triangles, normals : (n, 3, 3), (n, 3)
+        The exposed elements where they are (posed), body frame.
     blocker_of : (n,) int
         For each exposed element, the blocker triangle it is a copy of.
     back : (n,) bool
         True for the back-face copies of two-sided sheets.
+
+    Attributes
+    ----------
+    normals : (k, 3)
+        Unit normal of each blocker triangle (its front element's), where it is.
+    lo, hi : (3,)
+        Bounding box of the exposed elements, scene coordinates.
     """
 
-    def __init__(self, visibility: Visibility, blocker_of: np.ndarray, back: np.ndarray) -> None:
+    def __init__(self, visibility: Visibility, triangles: np.ndarray, normals: np.ndarray, blocker_of: np.ndarray,
+                 back: np.ndarray) -> None:
         self.visibility = visibility
         self.origin = visibility.origin
         self.offset = visibility.offset
-        k = len(visibility.blocker_normals)
-        self.normals = visibility.blocker_normals
-        t1, t2 = tangent_frames(self.normals)
+        k = int(blocker_of.max()) + 1 if len(blocker_of) else 0
+        # Each blocker's normal from its exposed copies (a back copy's normal reversed): right
+        # for posed parts too, whose blockers the scene holds as meshed.
+        self.normals = np.zeros((k, 3))
+        self.normals[blocker_of] = np.where(back[:, None], -normals, normals)
+        flat = triangles.reshape(-1, 3) - self.origin
+        self.lo, self.hi = flat.min(axis=0), flat.max(axis=0)
+        # A triangle with no exposed copy (buried) has no normal and is never hit for a load: any frame does.
+        t1, t2 = tangent_frames(np.where(np.any(self.normals, axis=1)[:, None], self.normals, [0.0, 0.0, 1.0]))
         # (3 vectors, 3 components, k triangles) float32: what `cosine_directions` reads, per side.
         self._frames = np.ascontiguousarray(np.stack([t1, t2, self.normals]).transpose(0, 2, 1), np.float32)
         self.blocker_of = blocker_of

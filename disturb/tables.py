@@ -64,7 +64,7 @@ import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
 from scipy.sparse.linalg import spsolve
 
-from . import __version__, attitude
+from . import __version__, articulation, attitude
 from .analysis import BATCH_ELEMENTS, Cases, coefficient_values, enabled_models, evaluate
 from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
@@ -158,6 +158,8 @@ def files_digest(files: dict[str, bytes]) -> str:
 def _spacecraft_key(data: dict, digest: str) -> str:
     relevant = {k: data[k] for k in ("spacecraft", "materials", "groups", "visibility")}
     relevant["spacecraft"] = {**relevant["spacecraft"], "mesh": digest}
+    # A hinge angle axis moves parts of one spacecraft rather than making new ones.
+    relevant["groups"] = articulation.geometry_key(relevant["groups"])
     return hashlib.sha256(json.dumps(relevant, sort_keys=True).encode()).hexdigest()
 
 
@@ -192,11 +194,12 @@ def cached_spacecraft(config: Config, digest: str) -> Spacecraft:
 def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, sun: np.ndarray, nadir: np.ndarray) -> dict[str, np.ndarray]:
     """Evaluate one chunk of attitudes: the task a local loop or a Dask worker runs.
 
-    Returns per-attitude arrays: `force_<model>`, `torque_<model>` (m, 3) and
-    `projected_area_<source>` (m,); the coefficients are made from them for the whole table.
+    Returns per-attitude arrays: `force_<model>`, `torque_<model>` (m, 3),
+    `projected_area_<source>` and `hinge_angle_<group>` (m,); the coefficients are made from
+    them for the whole table.
     """
     config = _materialise(source, data, Path(path) if path else None)
-    sc = cached_spacecraft(config, source.digest)
+    sc = articulation.with_angles(cached_spacecraft(config, source.digest), config)
     env = from_config(config)
     result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"],
                       tracing=TraceSettings.from_config(config))
@@ -209,6 +212,8 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     # TPMC: standard errors of the loads as `<variable>_se` (of the coefficients: `_add_coefficients`), molecules per attitude.
     out.update({("tpmc_molecules" if k == "molecules" else f"{k}_se"): v for k, v in result.standard_error.items()
                 if k[:2] not in COEFFICIENT_SCALES})
+    for name, angles in result.hinge_angles.items():
+        out[f"hinge_angle_{name}"] = angles
     return out
 
 
@@ -299,6 +304,7 @@ def build_table(
             raise DisturbError(f"environment axis {key}: clashes with a sweep axis")
         if key.startswith("models."):
             raise DisturbError(f"environment axis {key}: the models cannot vary within one table")
+        articulation.check_axis(config, key)
     jobs = [
         from_dict(apply_overrides(config.data, [f"{k}={_toml(v)}" for k, v in zip(axes, combo)]), config.path)
         for combo in itertools.product(*axes.values())
@@ -434,7 +440,7 @@ def _run_on_cluster(client, source: Source, jobs: list[Config], todo, chunk: int
 def _assemble(sweep, axes, envs, tasks, results, m, flow, sun, nadir, sc) -> xr.Dataset:
     env_dims = tuple(axes)
     env_shape = tuple(len(v) for v in axes.values())
-    names = [n for n in results[tasks[0]] if n.startswith(("force_", "torque_", "projected_area_", "drag_", "lift_", "tpmc_"))]
+    names = [n for n in results[tasks[0]] if n.startswith(("force_", "torque_", "projected_area_", "drag_", "lift_", "tpmc_", "hinge_angle_"))]
     data_vars: dict[str, xr.Variable] = {}
     for name in names:
         trailing = results[tasks[0]][name].shape[1:]
@@ -545,6 +551,8 @@ def _variable_attrs(name: str, model: str | None = None, scale: str | None = Non
         return {**base, "long_name": f"standard error of the {base['long_name']} (TPMC)"}
     if name == "tpmc_molecules":
         return {"units": "1", "long_name": "test molecules traced per attitude (TPMC)"}
+    if name.startswith("hinge_angle_"):
+        return {"units": "deg", "long_name": f"angle of the hinge of group {name[12:]}, right hand about its axis, 0 = as meshed"}
     return {"units": "1", "long_name": f"coefficient {name}"}
 
 

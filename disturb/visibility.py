@@ -9,11 +9,18 @@ spacecraft unblocked, its lit centroid the mean of those rays' points.
 The Embree scene is built once per surface; only directions change. Coordinates are
 recentred in float64 before the conversion to float32, so a spacecraft placed far from
 the origin keeps millimetre accuracy.
+
+Moving parts (hinged groups, `disturb.articulation`) get a scene each, built once as
+meshed; `posed` moves the elements, and a ray is tested against a part turned by `R`
+about `p` by turning the ray the other way, `x' = R^T (x - p) + p`, `d' = R^T d`: the
+occlusion of the moved geometry without rebuilding any scene.
 """
 
 from __future__ import annotations
 
+import copy
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache, cached_property
 
@@ -85,6 +92,16 @@ class Lit:
         return np.einsum("mn,mn,n->m", self.fraction, np.clip(self.cos, 0.0, None), areas)
 
 
+def _scene(triangles: np.ndarray):
+    """An Embree scene of triangles (k, 3, 3) already recentred."""
+    from embreex import rtcore_scene  # deferred: the parser of `disturb --help` needs no ray tracer
+    from embreex.mesh_construction import TriangleMesh
+
+    scene = rtcore_scene.EmbreeScene()
+    TriangleMesh(scene=scene, vertices=triangles.astype(np.float32))
+    return scene
+
+
 def sample_weights(samples: int) -> np.ndarray:
     """Barycentric coordinates (samples, 3) of the centroids of k^2 equal-area sub-triangles."""
     k = int(round(np.sqrt(samples)))
@@ -116,6 +133,8 @@ class Visibility:
         Rays per element, a square number.
     threads : int, optional
         Threads calling Embree; default all cores.
+    parts : sequence of (k,) bool arrays, optional
+        Blockers of each moving part: each gets a scene of its own, the rest share one.
     """
 
     def __init__(
@@ -125,37 +144,122 @@ class Visibility:
         blockers: np.ndarray | None = None,
         samples: int = 16,
         threads: int | None = None,
+        parts: Sequence[np.ndarray] = (),
     ) -> None:
-        from embreex import rtcore_scene  # deferred: the parser of `disturb --help` needs no ray tracer
-        from embreex.mesh_construction import TriangleMesh
-
         blockers = triangles if blockers is None else blockers
         flat = blockers.reshape(-1, 3)
         self.origin = 0.5 * (flat.min(axis=0) + flat.max(axis=0))
-        self.half_size = 0.5 * (flat.max(axis=0) - flat.min(axis=0))  # the bounding box is origin +- half_size
         scale = float(np.linalg.norm(flat.max(axis=0) - flat.min(axis=0)))
         self.normals = np.ascontiguousarray(normals, dtype=float)
         self.samples = samples
         self.threads = threads or os.cpu_count() or 1
-        self._scene = rtcore_scene.EmbreeScene()
-        TriangleMesh(scene=self._scene, vertices=(blockers - self.origin).astype(np.float32))
-        cross = np.cross(blockers[:, 1] - blockers[:, 0], blockers[:, 2] - blockers[:, 0])
-        self.blocker_normals = cross / np.linalg.norm(cross, axis=1)[:, None]
+        rigid = np.ones(len(blockers), bool)
+        for part in parts:
+            rigid &= ~part
+        self._scene = _scene(blockers[rigid] - self.origin) if rigid.any() else None
+        # Blocker index of each scene's triangles, for closest hits: the rigid scene's, then each part's.
+        self._blocker_index = [np.flatnonzero(rigid), *(np.flatnonzero(part) for part in parts)]
+        # (scene, origin) of each moving part, in its own (meshed) coordinates.
+        self._parts = []
+        for part in parts:
+            part_flat = blockers[part].reshape(-1, 3)
+            origin = 0.5 * (part_flat.min(axis=0) + part_flat.max(axis=0))
+            self._parts.append((_scene(blockers[part] - origin), origin))
+        self._poses: list[tuple[np.ndarray, np.ndarray] | None] = [None] * len(self._parts)
         self._triangles = np.ascontiguousarray(triangles, dtype=float)
         self._centroids = self._triangles.mean(axis=1)
-        self.offset = ORIGIN_OFFSET * scale  # ray origins this far off their element, m
+        self._offset = ORIGIN_OFFSET * scale
         self._sample_sets: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._unposed: tuple[Visibility, np.ndarray] | None = None  # (as meshed, moved elements) of a posed copy
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         sample_weights(samples)  # a bad count fails here, not at the first query
+
+    def posed(self, surface, moved: np.ndarray, poses: Sequence[tuple[np.ndarray, np.ndarray] | None]) -> "Visibility":
+        """The same scenes with the elements where `surface` (a `geometry.Surface`) has them
+        and each moving part turned.
+
+        `moved` indexes the elements that differ from this object's; `poses` holds, per
+        part, `(R, p)`: the rotation (3, 3) about the point `p` (3,) that carries the part
+        from as meshed to where it is, or None where it is as meshed.
+        """
+        out = copy.copy(self)
+        out._triangles = np.ascontiguousarray(surface.triangles, dtype=float)
+        out._centroids = surface.centroids
+        out.normals = np.ascontiguousarray(surface.normals, dtype=float)
+        out._poses = list(poses)
+        out._sample_sets = {}
+        out._unposed = (self, moved)
+        return out
+
+    def _run(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """Embree's occlusion result over every scene: -1 where the ray is free, else 0."""
+        hit = self._scene.run(origins, directions, query="OCCLUDED") if self._scene else np.full(len(origins), -1, np.int32)
+        # In float32 (the precision of the origins already) the turned rays cost 4x less than in float64.
+        for scene, o, d in self._part_rays(origins, directions):
+            np.maximum(hit, scene.run(o, d, query="OCCLUDED"), out=hit)
+        return hit
+
+    @property
+    def offset(self) -> float:
+        """Distance of ray origins off their element along its normal, m."""
+        return self._offset
+
+    def _part_rays(self, origins: np.ndarray, directions: np.ndarray):
+        """Each moving part's scene and the rays carried into its meshed coordinates (`_run`)."""
+        for (scene, origin), pose in zip(self._parts, self._poses):
+            if pose is None:
+                yield scene, origins + (self.origin - origin).astype(np.float32), directions
+            else:
+                # Row vectors: x @ R is R^T x, the ray carried back to the part as meshed.
+                rotation, point = pose
+                r32 = rotation.astype(np.float32)
+                yield scene, origins @ r32 + ((self.origin - point) @ rotation + (point - origin)).astype(np.float32), directions @ r32
+
+    def _closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Embree's closest hit over every scene: blocker index (-1 for a miss) and distance."""
+        prim = np.full(len(origins), -1, np.int64)
+        tfar = np.full(len(origins), np.inf, np.float32)
+        scenes = ([(self._scene, origins, directions)] if self._scene else []) + list(self._part_rays(origins, directions))
+        index = self._blocker_index if self._scene else self._blocker_index[1:]
+        for (scene, o, d), blockers in zip(scenes, index):
+            out = scene.run(o, d, output=1)
+            # Rotations keep lengths: the distances of every scene compare.
+            better = (out["primID"] >= 0) & (out["tfar"] < tfar)
+            prim[better] = blockers[out["primID"][better]]
+            tfar[better] = out["tfar"][better]
+        return prim, tfar
+
+    def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance.
+
+        Arguments as for `occluded`; directions need not be unit (distances are in units
+        of their length).
+        """
+        bounds = range(0, len(origins), CHUNK)
+        run = lambda a: self._closest(origins[a : a + CHUNK], directions[a : a + CHUNK])
+        with single_threaded_blas():
+            parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
+        if not parts:
+            return np.zeros(0, np.int64), np.zeros(0, np.float32)
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def _samples(self, samples: int) -> tuple[np.ndarray, np.ndarray]:
         """Barycentric weights (s, 3) and float32 ray origins (n, s, 3) of `samples` rays per element."""
         if samples not in self._sample_sets:
             weights = sample_weights(samples)
-            points = np.einsum("sv,nvk->nsk", weights, self._triangles - self.origin)
-            origins = (points + self.offset * self.normals[:, None, :]).astype(np.float32)
+            if self._unposed is None:
+                origins = self._origins(weights, slice(None))
+            else:  # only the moved elements' rays start elsewhere
+                base, moved = self._unposed
+                origins = base._samples(samples)[1].copy()
+                origins[moved] = self._origins(weights, moved)
             self._sample_sets[samples] = weights, origins
         return self._sample_sets[samples]
+
+    def _origins(self, weights: np.ndarray, elements) -> np.ndarray:
+        """float32 ray origins (k, s, 3) of `elements`, recentred, at barycentric `weights` (s, 3)."""
+        points = np.matmul(weights, self._triangles[elements] - self.origin)  # (s, 3) @ (k, 3, 3): ~20x einsum's speed
+        return (points + self._offset * self.normals[elements][:, None, :]).astype(np.float32)
 
     def __len__(self) -> int:
         return len(self.normals)
@@ -167,28 +271,10 @@ class Visibility:
         recentred coordinates (subtract `origin`).
         """
         bounds = range(0, len(origins), CHUNK)
-        run = lambda a: self._scene.run(origins[a : a + CHUNK], directions[a : a + CHUNK], query="OCCLUDED")
+        run = lambda a: self._run(origins[a : a + CHUNK], directions[a : a + CHUNK])
         with single_threaded_blas():
             parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
         return np.concatenate(parts) != -1 if parts else np.zeros(0, bool)
-
-    def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance.
-
-        Arguments as for `occluded`; directions need not be unit (distances are in units
-        of their length).
-        """
-        bounds = range(0, len(origins), CHUNK)
-
-        def run(a: int) -> tuple[np.ndarray, np.ndarray]:
-            out = self._scene.run(origins[a : a + CHUNK], directions[a : a + CHUNK], output=1)
-            return out["primID"], out["tfar"]
-
-        with single_threaded_blas():
-            parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
-        if not parts:
-            return np.zeros(0, np.int32), np.zeros(0, np.float32)
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def rays(self, direction: np.ndarray, samples: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rays `lit` casts for one direction: front-facing element indices, origins, directions."""
@@ -217,7 +303,7 @@ class Visibility:
         origins, dirs = self._ray_arrays(elements, d, samples)
         # Embree writes -1 for rays that reach the source, 0 for blocked ones; as float32
         # the free-ray count is a BLAS product, several times faster than count_nonzero.
-        free = self._scene.run(origins, dirs, query="OCCLUDED").reshape(len(elements), samples).astype(np.float32)
+        free = self._run(origins, dirs).reshape(len(elements), samples).astype(np.float32)
         count = (free @ np.full(samples, -1.0, np.float32)).astype(np.int64)
         partial = np.flatnonzero((count > 0) & (count < samples))
         # The sum of the free sample points is (free @ weights) applied to the vertices:

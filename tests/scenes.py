@@ -43,7 +43,7 @@ def scene(triangles: np.ndarray, two_sided: bool = False, samples: int = 16) -> 
     vis = Visibility(exposed, normals, blockers=triangles, samples=samples, threads=2)
     blocker_of = np.r_[np.arange(k), np.arange(k)] if two_sided else np.arange(k)
     back = np.r_[np.zeros(k, bool), np.ones(k, bool)] if two_sided else np.zeros(k, bool)
-    return Scene(Tracer(vis, blocker_of, back), exposed, normals, areas, exposed.mean(axis=1))
+    return Scene(Tracer(vis, exposed, normals, blocker_of, back), exposed, normals, areas, exposed.mean(axis=1))
 
 
 def dihedral(side: float = 1.0, height: float = 1.0) -> Scene:

@@ -117,3 +117,27 @@ def test_bounced_light_shows_in_the_element_loads(cubesat):
     assert (changed & (one.lit_fraction["sun"][0] == 0)).any()
     difference = np.linalg.norm(three.by_model["srp"].force - one.by_model["srp"].force) / np.linalg.norm(one.by_model["srp"].force)
     assert 1e-4 < difference < 0.1
+
+
+def test_hinged_array_reflects_as_the_mesh_turned_beforehand(tmp_path):
+    """With the array turned by a hinge, the closest hits go through its posed scene: the light bounced
+    between bus and array (and TPMC's drag) equal those of the mesh turned beforehand."""
+    from .test_articulation import CASES, MESHES, box_wing_config, rotated_box_wing
+
+    axis, point, deg = [0, 1, 0], [0.3, 0.0, 0.2], 30.0
+    turned = box_wing_config(tmp_path, rotated_box_wing(tmp_path, axis, point, deg), name="turned.toml")
+    hinged = box_wing_config(tmp_path, MESHES / "box-wing.obj", f"\n[groups.array.hinge]\naxis = {axis}\npoint = {point}\nangle = {deg}\n",
+                             name="hinged.toml")
+    bounced = TraceSettings(bounces=3)
+    secondary = []
+    for config in (turned, hinged):
+        sc, env = build_spacecraft(config), from_config(config)
+        one, three = (evaluate(sc, env, CASES, ["srp"], tracing=t).by_model["srp"].force for t in (None, bounced))
+        secondary.append(three - one)
+    assert np.abs(secondary[0]).max() > 1e-3 * np.abs(one).max()  # the bus and array see each other
+    assert np.abs(secondary[1] - secondary[0]).max() < 0.02 * np.abs(secondary[0]).max()
+    tpmc_settings = TraceSettings(aero_method="tpmc", molecules=40_000)
+    runs = [evaluate(build_spacecraft(c), from_config(c), CASES[:1], ["aero"], tracing=tpmc_settings) for c in (turned, hinged)]
+    drag = [-(r.by_model["aero"].force[0] @ CASES.flow[0]) for r in runs]
+    se = [r.standard_error["drag_aero"][0] for r in runs]
+    assert abs(drag[1] - drag[0]) < 4 * np.hypot(*se)

@@ -391,10 +391,9 @@ def _batch(tracer: Tracer, material: MaterialArrays, box: ControlBox, drift, cm,
 
 
 def _control_box(tracer: Tracer) -> ControlBox:
-    half = tracer.visibility.half_size
     # Enlarged so that entry points lie off every face of the mesh.
-    half = half + 1e-3 * np.linalg.norm(half)
-    return ControlBox(-half, half)
+    margin = 1e-3 * np.linalg.norm(tracer.hi - tracer.lo)
+    return ControlBox(tracer.lo - margin, tracer.hi + margin)
 
 
 @cache
