@@ -143,7 +143,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     stats = pstats.Stats(profile).stats
     cumulative = lambda file, name: sum(v[3] for f, v in stats.items() if f[0].endswith(file) and f[2] == name)
     whole = cumulative("tpmc.py", "_batch")
-    embree = cumulative("visibility.py", "run")
+    embree = cumulative("visibility.py", "_closest")
     parts = {"Embree closest hit": embree, "seeding (drifting Maxwellian)": cumulative("tpmc.py", "sample"),
              "scattering kernels": cumulative("tpmc.py", "scatter"),
              "hit bookkeeping around Embree (Tracer.trace)": cumulative("raytrace.py", "trace") - embree}
