@@ -25,10 +25,10 @@ Frames: body (the mesh's axes), ECI (`disturb.orbit`). Units SI: s, m, N, N m, N
 
 from __future__ import annotations
 
-import csv
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from scipy.integrate import cumulative_trapezoid
 from scipy.spatial.transform import Rotation
 
-from . import laws
+from . import __version__, laws, table_files
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
 from .environment import Environment, atmosphere_state, free_stream, from_config, gas_surface_report
@@ -63,6 +63,8 @@ from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
 
 AXES = ("x", "y", "z")
+# The orbit plot's log panel shows torques down to this fraction of the largest.
+LOG_FLOOR = 1e-8
 
 
 def parse_epoch(text: str, name: str = "--epoch") -> np.datetime64:
@@ -227,18 +229,18 @@ def simulate(
     o, env_cfg = config["orbit"], config["environment"]
     result = evaluate(sc, envs, cases, enabled_models(config), config["models"]["gas_surface"], progress=progress,
                       keep_elements=recording is not None, tracing=TraceSettings.from_config(config))
-    if recording is not None:
-        from . import viz
-
-        labels = {"altitude_km": np.array([e.altitude for e in envs]) / 1000.0, "shadow": st.shadow}
-        viz.record(sc, result, recording, color=color, steps=labels, times=times, name="disturb orbit")
-
     names = [*result.by_model, "total"]
     loads = [*result.by_model.values(), result.total]
     force = np.stack([l.force for l in loads])
     torque = np.stack([l.torque for l in loads])
     h_body = cumulative_trapezoid(torque, times, axis=1, initial=0.0)
     h_inertial = cumulative_trapezoid(np.einsum("tji,mtj->mti", dcm, torque), times, axis=1, initial=0.0)
+    if recording is not None:
+        from . import viz
+
+        labels = {"altitude_km": np.array([e.altitude for e in envs]) / 1000.0, "sunlit_fraction": st.shadow}
+        momentum = {"inertial": h_inertial[-1], "body": h_body[-1]}  # H_I, H_B of all models together
+        viz.record(sc, result, recording, color=color, steps=labels, times=times, name="disturb orbit", series=momentum)
 
     # Quaternion of the rotation carrying ECI onto body axes (C^T), sign kept continuous.
     quat = Rotation.from_matrix(np.swapaxes(dcm, -1, -2)).as_quat(scalar_first=True)
@@ -251,15 +253,15 @@ def simulate(
     per_model = ("model", "time", "axis")
     data = {
         "position": (vec, r, "m", "spacecraft position, ECI"),
-        "velocity": (vec, v, "m/s", "inertial velocity, ECI"),
+        "velocity": (vec, v, "m s-1", "inertial velocity, ECI"),
         "altitude": ("time", np.array([e.altitude for e in envs]), "m", "altitude over the spherical Earth"),
-        "density": ("time", per_step("density"), "kg/m^3", "free-stream density"),
+        "density": ("time", per_step("density"), "kg m-3", "free-stream density"),
         "temperature": ("time", per_step("temperature"), "K", "free-stream kinetic temperature"),
-        "speed": ("time", st.speed, "m/s", "speed relative to the atmosphere"),
+        "speed": ("time", st.speed, "m s-1", "speed relative to the atmosphere"),
         "dynamic_pressure": ("time", per_step("dynamic_pressure"), "Pa", "rho v^2 / 2"),
-        "shadow": ("time", st.shadow, "1", f"fraction of the solar disc seen past the Earth ({o['eclipse']})"),
-        "solar_flux": ("time", np.array([e.solar_flux for e in envs]), "W/m^2", "solar flux at the spacecraft, eclipse included"),
-        "sun_distance": ("time", st.distance, "AU", "Earth-Sun distance"),
+        "sunlit_fraction": ("time", st.shadow, "1", f"fraction of the solar disc seen past the Earth ({o['eclipse']}): 1 in full Sun"),
+        "solar_flux": ("time", np.array([e.solar_flux for e in envs]), "W m-2", "solar flux at the spacecraft, eclipse included"),
+        "sun_distance": ("time", st.distance, "au", "Earth-Sun distance"),
         "flow_body": (vec, cases.flow, "1", "velocity relative to the air, body frame, unit"),
         "sun_body": (vec, cases.sun, "1", "spacecraft to Sun, body frame, unit"),
         "nadir_body": (vec, cases.nadir, "1", "spacecraft to Earth's centre, body frame, unit"),
@@ -288,6 +290,8 @@ def simulate(
     )
     ds.attrs = {
         "title": "disturb orbit: disturbance torques and accumulated angular momentum",
+        "tool": f"disturb {__version__}",
+        "history": f"{datetime.now(timezone.utc).isoformat(timespec='seconds')} made by disturb {__version__} orbit",
         "epoch": str(epoch.astype("datetime64[s]")),
         "attitude": law_name or type(law).__name__,
         "a_m": el.a, "e": el.e, "i_deg": np.degrees(el.i), "raan_deg": np.degrees(el.raan),
@@ -350,8 +354,7 @@ def summarise(ds: xr.Dataset) -> dict:
                 "cyclic_amplitude": (0.5 * (residual.max(axis=0) - residual.min(axis=0))).tolist(),
             }
         out["models"][str(m)] = entry
-    shadow = ds["shadow"].values
-    out["eclipse_fraction"] = float(np.mean(shadow < 1.0))
+    out["eclipse_fraction"] = float(np.mean(ds["sunlit_fraction"].values < 1.0))
     return out
 
 
@@ -381,46 +384,36 @@ def format_summary(summary: dict, ds: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
-def write(ds: xr.Dataset, path: str | Path) -> None:
-    """Write the dataset to NetCDF (.nc, h5netcdf) or CSV (.csv, one row per step), atomically."""
+def write(ds: xr.Dataset, path: str | Path) -> list[Path]:
+    """Write the dataset to CF NetCDF (.nc) or CSV (.csv, one row per step, sidecar PATH.json), atomically.
+
+    Returns the files written. In the NetCDF file `time` is "seconds since <epoch>" (xarray
+    decodes it into UTC datetimes), so the `utc` column of the CSV is left out there.
+    """
     path = Path(path)
     if not path.parent.is_dir():
         raise DisturbError(f"{path}: folder {path.parent} does not exist")
     if path.suffix == ".nc":
+        epoch = np.datetime_as_string(ds["utc"].values[0] - np.timedelta64(int(round(float(ds["time"][0]) * 1e9)), "ns"), unit="ms")
+        cf = ds.drop_vars("utc")
+        cf = cf.assign_coords(time=cf["time"].assign_attrs(units=f"seconds since {epoch.replace('T', ' ')}", calendar="standard",
+                                                           standard_name="time", axis="T"))
         with atomic_path(path) as tmp:
-            ds.to_netcdf(tmp, engine="h5netcdf")
-    elif path.suffix == ".csv":
-        with atomic_path(path) as tmp:
-            _write_csv(ds, tmp)
-    else:
-        raise DisturbError(f"--out {path}: expected a .nc or .csv file")
+            table_files.write_netcdf(cf, tmp)
+        return [path]
+    if path.suffix == ".csv":
+        meta = table_files.sidecar(path)
+        with atomic_path(meta) as tmp_meta, atomic_path(path) as tmp:
+            table_files.write_csv(ds, tmp, ["time"], tmp_meta)
+        return [path, meta]
+    raise DisturbError(f"--out {path}: expected a .nc or .csv file")
 
 
-def _write_csv(ds: xr.Dataset, path: Path) -> None:
-    """Wide CSV: `time [s]`, `utc`, then `name[_model][_axis] [unit]` per column."""
-    header, columns = ["time [s]", "utc"], [ds["time"].values, np.datetime_as_string(ds["utc"].values, unit="ms")]
-    for name, da in ds.data_vars.items():
-        unit = da.attrs["units"]
-        if da.dims == ("time",):
-            header.append(f"{name} [{unit}]")
-            columns.append(da.values)
-            continue
-        labels = ds["model"].values if "model" in da.dims else [None]
-        inner = next(d for d in da.dims if d not in ("time", "model"))  # axis, component, material, species
-        for m in labels:
-            sub = da.sel(model=m) if m is not None else da
-            for c in ds[inner].values:
-                header.append(f"{name}{'_' + str(m) if m is not None else ''}_{c} [{unit}]")
-                columns.append(sub.sel({inner: c}).values)
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        for row in zip(*columns):
-            w.writerow([x if isinstance(x, str) else repr(float(x)) for x in row])
+def plot(ds: xr.Dataset, path: str | Path):
+    """PNG of torque magnitude per model, total torque, and H_I and H_B components over time.
 
-
-def plot(ds: xr.Dataset, path: str | Path) -> None:
-    """PNG of torque magnitude per model, total torque, and H_I and H_B components over time."""
+    Returns the matplotlib Figure (its first axes is the log panel of |T|).
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -436,8 +429,12 @@ def plot(ds: xr.Dataset, path: str | Path) -> None:
     for m in ds["model"].values:
         mag = np.linalg.norm(ds["torque"].sel(model=m).values, axis=1)
         axes[0].plot(minutes, mag, label=str(m), lw=2.0 if m == "total" else 1.2)
-    if np.any(np.linalg.norm(ds["torque"].values, axis=-1) > 0):
+    peak = float(np.linalg.norm(ds["torque"].values, axis=-1).max())
+    if peak > 0:
+        # Round-off (a gravity-gradient torque of 1e-24 N m where it vanishes by symmetry)
+        # would stretch the log axis over twenty decades: clip below LOG_FLOOR of the peak.
         axes[0].set_yscale("log")
+        axes[0].set_ylim(bottom=LOG_FLOOR * peak, top=2.0 * peak)
     axes[0].set_ylabel("|T| (N m)")
     axes[0].legend(fontsize="small", ncol=3)
     panels = (("torque", "total torque, body (N m)"), ("momentum_inertial", "H_I, ECI (N m s)"), ("momentum_body", "H_B = ∫T_B dt (N m s)"))
@@ -447,7 +444,7 @@ def plot(ds: xr.Dataset, path: str | Path) -> None:
             ax.plot(minutes, values[:, k], label=c)
         ax.set_ylabel(label)
         ax.legend(fontsize="small", ncol=3)
-    dark = ds["shadow"].values < 1.0
+    dark = ds["sunlit_fraction"].values < 1.0
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.fill_between(minutes, 0, 1, where=dark, transform=ax.get_xaxis_transform(), color="0.85", zorder=0, lw=0)
@@ -455,3 +452,4 @@ def plot(ds: xr.Dataset, path: str | Path) -> None:
     fig.suptitle(f"{ds.attrs['attitude']}: disturbance torques and accumulated momentum")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
+    return fig

@@ -283,6 +283,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         out["gas_surface"] = gas_surface_report(config, env, sc.materials)
     if sc.articulation:
         out["hinges"] = articulation.report(sc, result.hinge_angles)
+    out["units"] = RUN_UNITS
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if "aero" in models and not regime.free_molecular:
@@ -295,17 +296,35 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+# Units of `disturb run --json`, by key (nested keys joined by "."; by_model and by_panel
+# entries have the units of "force" and "torque").
+RUN_UNITS = {
+    "force": "N", "torque": "N m", "by_model": "force N, torque N m", "by_panel": "force N, torque N m",
+    "coefficients": "1", "reference_area": "m2", "reference_length": "m", "projected_area": "m2", "directions": "1 (unit vectors, body frame)",
+    "flow.length": "m", "flow.mean_free_path": "m", "flow.knudsen": "1", "flow.mach": "1", "flow.speed_ratio": "1",
+    "environment.altitude_km": "km", "environment.density": "kg m-3", "environment.temperature": "K",
+    "environment.molar_mass": "g mol-1", "environment.speed": "m s-1", "environment.speed_ratio": "1",
+    "environment.dynamic_pressure": "Pa", "environment.solar_pressure": "Pa",
+}
+# Components below this fraction of the largest force (torque) component print as 0: round-off.
+ROUND_OFF = 1e-12
+
+
 def _table(out: dict) -> str:
-    fmt = lambda v: "  ".join(f"{x:+.4e}" for x in v)
+    panels = out["by_panel"].values()
+    scale = {kind: max([np.abs(v[kind]).max(initial=0.0) for v in [out, *out["by_model"].values(), *panels] if kind in v])
+             for kind in ("force", "torque")}
+    fmt = lambda v, kind: "  ".join(f"{x:+.4e}" for x in np.where(np.abs(v) < ROUND_OFF * scale[kind], 0.0, v) + 0.0)
     rows = []
     for name, loads in out["by_model"].items():
         if name != "gravity_gradient":  # a body torque: no force
-            rows.append((f"{name} force", loads["force"], "N"))
-        rows.append((f"{name} torque", loads["torque"], "N m"))
-    rows += [("total force", out["force"], "N"), ("total torque", out["torque"], "N m")]
+            rows.append((f"{name} force", loads["force"], "force"))
+        rows.append((f"{name} torque", loads["torque"], "torque"))
+    rows += [("total force", out["force"], "force"), ("total torque", out["torque"], "torque")]
+    unit = {"force": "N", "torque": "N m"}
     w = max(len("coefficients"), *(len(label) for label, _, _ in rows)) + 2
     lines = [f"{'':{w}}{'x':>11}  {'y':>11}  {'z':>11}"]
-    lines += [f"{label:<{w}}{fmt(v)}  {unit}" for label, v, unit in rows]
+    lines += [f"{label:<{w}}{fmt(v, kind)}  {unit[kind]}" for label, v, kind in rows]
     number = lambda v, spec: "-" if v is None else f"{v:{spec}}"  # None: undefined (no gas: q = 0, Kn infinite)
     if out["coefficients"]:
         coeffs = "  ".join(f"{k} {number(v, '.5g')}" for k, v in out["coefficients"].items())
@@ -314,21 +333,21 @@ def _table(out: dict) -> str:
         lines.append(f"{'coefficients':<{w}}{coeffs}  (reference area {area})")
     if "standard_error" in out:  # TPMC aerodynamics
         se = out["standard_error"]
-        lines.append(f"{'aero SE':<{w}}{fmt(se['force_aero'])}  N  (TPMC, {out['molecules']:,} test molecules, "
+        lines.append(f"{'aero SE':<{w}}{fmt(se['force_aero'], 'force')}  N  (TPMC, {out['molecules']:,} test molecules, "
                      f"kernel {out['tpmc_kernel']}; "
                      + "  ".join(f"{k} {number(se[k], '.2g')}" for k in ("CD", "CL", "Cmx", "Cmy", "Cmz")) + ")")
     f = out["flow"]
-    lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"
-                 f"  (length {f['length']:.4g} m)")
+    gas = "" if f["regime"] == "vacuum" else f"  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"  # no gas: no Mach number
+    lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}{gas}  (length {f['length']:.4g} m)")
     if "gas_surface" in out:
         lines.append(f"{'gas-surface':<{w}}{gas_summary(out['gas_surface'])}")
     if "hinges" in out:
         h = out["hinges"]
         lines.append("hinges:  " + "  ".join(f"{k} {v:.6g} deg" for k, v in h["angles_deg"].items()) + f"  (mass properties {h['mass_properties']})")
-    lines.append("by panel:")
+    lines.append("by panel (torque about the centre of mass):")
     p = max((len(name) for name in out["by_panel"]), default=0) + 2
     for name, loads in out["by_panel"].items():
-        lines.append(f"  {name:<{p}}F {fmt(loads['force'])}  T {fmt(loads['torque'])}")
+        lines.append(f"  {name:<{p}}F {fmt(loads['force'], 'force')} N  T {fmt(loads['torque'], 'torque')} N m")
     return "\n".join(lines)
 
 
@@ -381,7 +400,7 @@ def cmd_atmosphere(args: argparse.Namespace) -> int:
         lo, hi = (h[0], h[-1]) if h is not None and len(h) > 1 else (0.0, 200.0)  # Example 9.1: 0-200 km
         atmosphere.plot_profile(lo * 1000.0, hi * 1000.0, args.plot, model=args.model, **kwargs)
         print(f"wrote {args.plot}", file=sys.stderr)
-    if h is None:
+    if h is None or (args.plot is not None and not (args.table or args.json)):  # the plot was asked for, not the rows
         return 0
     single = args.altitude_km.count(":") == 0
     state = atmosphere.atmosphere(h[0] * 1000.0 if single else h * 1000.0, model=args.model, **kwargs)
@@ -419,10 +438,7 @@ def _atmosphere_table(out: dict, single: bool) -> str:
 
 
 def cmd_orbit(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    from . import budget, laws
+    from . import budget, laws, progress
     from .orbit import period
 
     for path in args.out or []:
@@ -462,18 +478,17 @@ def cmd_orbit(args: argparse.Namespace) -> int:
         raise DisturbError(f"--rrd: {len(times):,} steps x {len(sc):,} elements is too much to record "
                            f"(limit {MAX_VIEW_VALUES:,}); use a longer --step or a shorter --duration")
 
-    columns = (TextColumn("loads"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"), TimeRemainingColumn())
-    console = Console(stderr=True)
-    with Progress(*columns, console=console, transient=True, disable=not console.is_terminal) as bar:
-        task = bar.add_task("loads", total=len(times))
-        ds = budget.simulate(config, sc, law, epoch, times, lambda n: bar.advance(task, n), law_name=args.attitude,
+    with progress.bar("orbit loads", len(times), quiet=args.quiet) as advance:
+        ds = budget.simulate(config, sc, law, epoch, times, advance, law_name=args.attitude,
                              recording=args.rrd, color=args.color)
     summary = budget.summarise(ds)
-    for path in args.out or []:
-        budget.write(ds, path)
+    written = [f for path in args.out or [] for f in budget.write(ds, path)]
     if args.plot:
         budget.plot(ds, args.plot)
+        written.append(args.plot)
     print(json.dumps(summary, indent=2) if args.json else budget.format_summary(summary, ds))
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
     if args.rrd:
         print(f"wrote {args.rrd}: open it with `rerun {args.rrd}`", file=sys.stderr)
     return 0
@@ -497,7 +512,7 @@ def view_sweep(args: argparse.Namespace) -> attitude.Sweep:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from . import viz
+    from . import plots, progress, viz
 
     sweep = view_sweep(args)  # flags and outputs are checked before the mesh is read
     if args.sun:
@@ -505,6 +520,9 @@ def cmd_view(args: argparse.Namespace) -> int:
     path = None if args.spawn else (args.rrd or args.config.with_suffix(".rrd"))
     if path is not None and path.suffix != ".rrd":
         raise DisturbError(f"--rrd {path}: expected a .rrd file name")
+    if args.rrd is None and path is not None and path.exists() and not args.force:
+        raise DisturbError(f"{path} exists (the default recording beside the configuration): give --force to overwrite it, "
+                           "or --rrd FILE.rrd")
     if path is not None:
         check_writable(path, "--rrd")
     if args.plot:
@@ -518,16 +536,19 @@ def cmd_view(args: argparse.Namespace) -> int:
     dcm = sweep.flat_dcm
     flow = attitude.flow_direction(dcm)
     cases = Cases(flow, sun_from_args(args, config, flow), attitude.nadir_direction(dcm))
-    result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"], keep_elements=True,
-                      tracing=TraceSettings.from_config(config, progress=sys.stderr.isatty()))
+    with progress.bar("loads", len(cases), quiet=args.quiet) as advance:
+        result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"],
+                          keep_elements=True, progress=advance, tracing=TraceSettings.from_config(config))
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     # The colouring is checked before anything is written or spawned.
     scale = viz.coloring(sc, result, args.color)
     if args.plot:
-        viz.plot_sweep(result, sweep, args.plot)
+        plots.plot_sweep(result, sweep, args.plot)
         print(f"wrote {args.plot}")
-    viz.record(sc, result, path, spawn=args.spawn, color=args.color, steps=viz.sweep_labels(sweep), attitudes=dcm)
+    with progress.bar("recording", len(cases), quiet=args.quiet) as advance:
+        viz.record(sc, result, path, spawn=args.spawn, color=args.color, steps=viz.sweep_labels(sweep), attitudes=dcm,
+                   progress=advance)
     where = "the viewer" if args.spawn else path
     print(f"{'sent to' if args.spawn else 'wrote'} {where}: {len(cases)} steps x {len(sc):,} elements, "
           f"coloured by {scale.label}" + ("" if scale.categories else f" from {scale.vmin:.4g} to {scale.vmax:.4g}"))
@@ -576,7 +597,7 @@ def _axis(text: str) -> tuple[str, list[float]]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     import time
 
-    from . import tables
+    from . import table_files, tables
 
     config = _load_config(args)
     sweep, shown = sweep_from_args(args)
@@ -595,6 +616,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"warning: {w}", file=sys.stderr)
     count = len(sweep) * int(np.prod([len(v) for v in axes.values()]))
     print(f"wrote {args.out}: {count:,} attitudes in {elapsed:.1f} s ({count / elapsed:,.1f} attitudes/s)")
+    if args.out.suffix.lower() == ".csv":
+        print(f"wrote {table_files.sidecar(args.out)}: the CSV's metadata (units, attributes, axes)")
     return 0
 
 
@@ -608,7 +631,13 @@ def cmd_lookup(args: argparse.Namespace) -> int:
         if len(values) != 1:
             raise DisturbError(f"--at {item!r}: expected one value")
         at[key] = values[0]
+    # An axis with one value (--euler ZYX:0:90:10,0,0 gives one euler2 and euler3) is taken as given.
+    at |= {d: float(table[d].values[0]) for d in table.dims if d not in at and d in table.coords and table.sizes[d] == 1
+           and table[d].dtype.kind == "f"}
     out = tables.lookup(table, method=args.method, **at)
+    models = [m for m in out["by_model"].values() if None not in m["force"] + m["torque"]]
+    out["total"] = {k: np.sum([m[k] for m in models], axis=0).tolist() for k in ("force", "torque")} if models else {}
+    out["units"] |= {"total force": "N", "total torque": "N m"}
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -618,6 +647,8 @@ def cmd_lookup(args: argparse.Namespace) -> int:
     for model, loads in out["by_model"].items():
         for key, value in loads.items():
             print(f"{model + ' ' + key:<22}{fmt(value)}  {out['units'][model + ' ' + key]}")
+    for key, value in out["total"].items():
+        print(f"{'total ' + key:<22}{fmt(value)}  {out['units']['total ' + key]}")
     if out["coefficients"]:
         print("coefficients          " + "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in out["coefficients"].items()))
     for key, value in out["projected_area"].items():
@@ -684,6 +715,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rrd", type=Path, metavar="FILE.rrd", help="also write a Rerun recording: elements coloured by load over the orbit")
     p.add_argument("--color", default="pressure", metavar="QUANTITY", help="what colours the elements in --rrd (as for disturb view)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = command("view", cmd_view, "a Rerun recording of the loads over a sweep: elements coloured by load, arrows, series",
                 "disturb view configs/cubesat-3u.toml --aoa 0:90:5 --aos 20 --color pressure")
@@ -701,6 +733,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="element colours: pressure (default), force, torque, lit, lit:sun, material or model:NAME (e.g. model:srp)")
     p.add_argument("--plot", type=Path, metavar="FILE.png",
                    help="also plot the coefficients against the angle (one varying axis) or heat maps (two)")
+    p.add_argument("--force", action="store_true", help="overwrite the default recording CONFIG.rrd if it exists")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
 
     p = command("atmosphere", cmd_atmosphere, "atmosphere state and flow numbers at an altitude or over a range",
                 "disturb atmosphere --altitude-km 0:700:10 --model seed")
@@ -709,6 +743,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object (lists for a range)")
     p.add_argument("--plot", type=Path, metavar="FILE.png",
                    help="plot density, pressure and temperature over the range (default 0-200 km, the seed's Example 9.1)")
+    p.add_argument("--table", action="store_true", help="with --plot: print the rows too")
     p.add_argument("--speed", type=float, metavar="M/S", help="vehicle speed: adds Mach, Knudsen, Reynolds, s, regime")
     p.add_argument("--length", type=float, metavar="M", help="characteristic length l_c for Knudsen and Reynolds, m")
     msis = p.add_argument_group("NRLMSIS (--model nrlmsis; F10.7, F10.7a and Ap are required, nothing is downloaded)")
@@ -732,7 +767,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sun", metavar="X,Y,Z", help="fix the Sun direction, body frame")
     p.add_argument("--axis", action="append", metavar="KEY=V1,V2,...", help="a configuration axis, e.g. environment.altitude_km=300,400,500 "
                    "or groups.array.hinge.angle=0:90:15")
-    p.add_argument("--out", required=True, type=Path, metavar="FILE", help="output: .nc (NetCDF), .csv (long format) or .xml (Basilisk SRP lookup)")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE", help="output: .nc (CF NetCDF), .csv (one row per attitude, metadata in FILE.csv.json) or .xml (Basilisk SRP lookup)")
     p.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask scheduler at ADDRESS, or on a new local cluster")
     p.add_argument("--chunk", type=int, metavar="N", help="attitudes per task (default: by mesh size)")
     p.add_argument("--no-resume", action="store_true", help="do not keep or reuse finished chunks in FILE.partial/")

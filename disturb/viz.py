@@ -1,4 +1,4 @@
-"""Seeing the loads: Rerun recordings of a sweep or orbit, and static matplotlib plots.
+"""Seeing the loads: Rerun recordings of a sweep or orbit, and the element colours they (and `disturb.plots`) use.
 
 The mesh never moves: it is drawn once in body frame, and each step of a sweep or orbit
 sends only the element colours, the arrows (flow, Sun, force, torque) and the scalars.
@@ -57,6 +57,11 @@ PANEL_TABLE = "panels/table"
 PANEL_BARS = "panels/force"
 SCALE = "colors/scale"
 SCALE_MAX = "colors/max"
+COLOR_BAR = "colors/bar"  # an image: the colour map with its numbers and units
+MOMENTUM = f"{SERIES}/momentum"
+# The Sun arrow is moved sideways by this fraction of its length when it would hide the flow's.
+SAME_SOURCE = 0.999
+SOURCE_OFFSET = 0.12
 
 
 @dataclass
@@ -234,6 +239,8 @@ def record(
     attitudes: np.ndarray | None = None,
     cmap: str = CMAP,
     name: str = "disturb",
+    series: Mapping[str, np.ndarray] | None = None,
+    progress=None,
 ) -> Path | None:
     """Write a Rerun recording of `result` to `path` (.rrd, atomically) or stream it to a viewer.
 
@@ -246,6 +253,9 @@ def record(
     steps : labels of each step, e.g. {"aoa": (m,) degrees, "aos": ...}, logged as scalar series.
     times : (m,) s since the start, for an orbit: adds a "time" timeline beside "step".
     attitudes : (m, 3, 3) reference -> body DCMs; default rebuilt from the flow and nadir.
+    series : more series per step, name -> (m, 3) in N m s, logged under `MOMENTUM`/name with
+        x, y, z and magnitude (an orbit's accumulated momentum).
+    progress : called with 1 after each step is logged.
 
     Everything is in body frame, where the mesh sits still; the reference frame (+x velocity,
     +z nadir) turns with the attitude as the transform of `REFERENCE`.
@@ -259,13 +269,14 @@ def record(
     dcm = attitude_matrices(result) if attitudes is None else np.asarray(attitudes, float)
     steps |= {f"hinge_{name}_deg": angles for name, angles in result.hinge_angles.items()}
 
+    series = {k: np.asarray(v, float) for k, v in (series or {}).items()}
     rec = rr.RecordingStream(name)
     rec.set_log_time_enabled(False)  # wall-clock time of logging is noise here
-    blueprint = _blueprint(result)
+    blueprint = _blueprint(result, bool(series))
 
     def log() -> None:
-        _log_static(rec, sc, result, col, cmap)
-        _log_steps(rec, sc, result, rgba, col, steps, times, dcm)
+        _log_static(rec, sc, result, col, cmap, series)
+        _log_steps(rec, sc, result, rgba, col, steps, times, dcm, series, progress)
         rec.flush()
         rec.disconnect()
 
@@ -294,10 +305,12 @@ def check_viewer() -> None:
         raise DisturbError("--spawn: the `rerun` viewer is not on PATH; write a recording with --rrd FILE.rrd instead")
 
 
-def _blueprint(result: Result):
+def _blueprint(result: Result, momentum: bool = False):
     import rerun.blueprint as rrb
 
     tabs = [rrb.TimeSeriesView(origin=f"{SERIES}/force", name="force (N)"), rrb.TimeSeriesView(origin=f"{SERIES}/torque", name="torque (N m)")]
+    if momentum:
+        tabs.append(rrb.TimeSeriesView(origin=MOMENTUM, name="momentum (N m s)"))
     if result.coefficients:
         tabs.append(rrb.TimeSeriesView(origin=f"{SERIES}/coefficients", name="coefficients"))
     tabs.append(rrb.TimeSeriesView(origin=f"{SERIES}/attitude", name="attitude"))
@@ -305,12 +318,14 @@ def _blueprint(result: Result):
         rrb.Horizontal(
             rrb.Spatial3DView(origin="body", name="loads (body frame)"),
             rrb.Vertical(
+                rrb.Spatial2DView(origin=COLOR_BAR, name="colour scale"),
                 rrb.Tabs(*tabs),
                 rrb.Tabs(
                     rrb.TextDocumentView(origin=PANEL_TABLE, name="per panel"),
-                    rrb.BarChartView(origin=PANEL_BARS, name="|F| per panel"),
-                    rrb.TextDocumentView(origin=SCALE, name="colour scale"),
+                    rrb.BarChartView(origin=PANEL_BARS, name="|F| per panel (N)"),
+                    rrb.TextDocumentView(origin=SCALE, name="colour legend"),
                 ),
+                row_shares=[1, 3, 3],
             ),
             column_shares=[3, 2],
         ),
@@ -318,7 +333,7 @@ def _blueprint(result: Result):
     )
 
 
-def _log_static(rec, sc: Spacecraft, result: Result, col: Coloring, cmap: str) -> None:
+def _log_static(rec, sc: Spacecraft, result: Result, col: Coloring, cmap: str, series: dict) -> None:
     import rerun as rr
 
     s = sc.surface
@@ -340,13 +355,17 @@ def _log_static(rec, sc: Spacecraft, result: Result, col: Coloring, cmap: str) -
     for key, rgb in ARROW_COLORS.items():
         rec.log(ARROWS[key], rr.Arrows3D.from_fields(colors=[rgb], show_labels=True), static=True)
     rec.log(SCALE, rr.TextDocument(col.describe(cmap), media_type="text/markdown"), static=True)
+    rec.log(COLOR_BAR, rr.Image(color_bar_image(col, cmap)), static=True)
+    for name in series:
+        rec.log(f"{MOMENTUM}/{name}", rr.SeriesLines(names=[f"{name} {a}" for a in ("x", "y", "z", "magnitude")]), static=True)
     for kind in ("force", "torque"):
         for model in [*result.by_model, "total"]:
             axes_names = ["x", "y", "z", "magnitude"]
             rec.log(f"{SERIES}/{kind}/{model}", rr.SeriesLines(names=[f"{model} {a}" for a in axes_names]), static=True)
 
 
-def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Coloring, steps: dict, times, dcm: np.ndarray) -> None:
+def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Coloring, steps: dict, times, dcm: np.ndarray,
+               series: dict, progress) -> None:
     import rerun as rr
 
     s = sc.surface
@@ -380,10 +399,8 @@ def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Color
             v = vec[i]
             rec.log(ARROWS[kind], rr.Arrows3D(origins=[com], vectors=[v / peak[kind] * length],
                                               labels=[f"{kind} {np.linalg.norm(v):.3e} {unit}"]))
-        for src, direction in (("flow", result.cases.flow[i]), ("sun", result.cases.sun[i])):
-            # Drawn arriving: from the source side towards the centre of mass.
-            rec.log(ARROWS[src], rr.Arrows3D(origins=[com + 1.6 * length * direction], vectors=[-0.8 * length * direction],
-                                            labels=["flow" if src == "flow" else "sunlight"]))
+        for src, origin, vector in source_arrows(result.cases.flow[i], result.cases.sun[i], com, length):
+            rec.log(ARROWS[src], rr.Arrows3D(origins=[origin], vectors=[vector], labels=["flow" if src == "flow" else "sunlight"]))
         rec.log(ARROWS["nadir"], rr.Arrows3D(origins=[com], vectors=[0.6 * length * result.cases.nadir[i]], labels=["nadir"]))
         rec.log(REFERENCE, rr.Transform3D(translation=com, mat3x3=dcm[i]))
         for model, l in [*result.by_model.items(), ("total", total)]:
@@ -394,8 +411,56 @@ def _log_steps(rec, sc: Spacecraft, result: Result, rgba: np.ndarray, col: Color
                 rec.log(f"{SERIES}/coefficients/{k}", rr.Scalars(float(v[i])))
         for k, v in steps.items():
             rec.log(f"{SERIES}/attitude/{k}", rr.Scalars(float(v[i])))
-        rec.log(PANEL_BARS, rr.BarChart(np.linalg.norm(total.panel_force[i], axis=-1)))
+        for g, (panel, f) in enumerate(zip(groups, np.linalg.norm(total.panel_force[i], axis=-1))):
+            rec.log(f"{PANEL_BARS}/{panel}", rr.BarChart([f], abscissa=[float(g)]))
+        for k, v in series.items():
+            rec.log(f"{MOMENTUM}/{k}", rr.Scalars([*v[i], np.linalg.norm(v[i])]))
+        if progress is not None:
+            progress(1)
         rec.log(PANEL_TABLE, rr.TextDocument(_panel_table(total, i, groups, steps, result), media_type="text/markdown"))
+
+
+def source_arrows(flow: np.ndarray, sun: np.ndarray, com: np.ndarray, length: float) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, origin, vector) of the flow and sunlight arrows, drawn arriving at the centre of mass.
+
+    When the two directions (nearly) coincide the sunlight arrow is moved sideways, by
+    `SOURCE_OFFSET` of the length, so that both arrows and their labels show.
+    """
+    out = []
+    for name, direction in (("flow", flow), ("sun", sun)):
+        origin = com + 1.6 * length * direction
+        if name == "sun" and float(flow @ sun) > SAME_SOURCE:
+            side = np.cross(direction, [0.0, 0.0, 1.0] if abs(direction[2]) < 0.9 else [1.0, 0.0, 0.0])
+            origin = origin + SOURCE_OFFSET * length * side / np.linalg.norm(side)
+        out.append((name, origin, -0.8 * length * direction))
+    return out
+
+
+def color_bar_image(col: Coloring, cmap: str = CMAP, size: tuple[int, int] = (520, 110), dpi: int = 100) -> np.ndarray:
+    """(h, w, 3) uint8: the colour map with its numbers and the quantity's units, or the material legend.
+
+    The no-load and back-face greys are shown beside the scale, as they are not in the map.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Patch
+
+    from .plots import figure
+
+    fig = figure(size, dpi)
+    canvas = FigureCanvasAgg(fig)
+    greys = [Patch(color=SHADOW / 255.0, label=col.dark_means.split(" (")[0]), Patch(color=BACKSIDE / 255.0, label="back of a sheet")]
+    if col.categories is not None:
+        handles = [Patch(color=c / 255.0, label=n) for n, c in zip(col.categories, categorical_colors(np.arange(len(col.categories))))]
+        fig.legend(handles=handles + greys[1:], loc="center", ncols=min(len(handles) + 1, 4), fontsize="small", title=col.label)
+    else:
+        ax, key = fig.subplots(1, 2, width_ratios=[4, 1])
+        fig.colorbar(ScalarMappable(Normalize(col.vmin, col.vmax), cmap), cax=ax, orientation="horizontal", label=col.label)
+        key.axis("off")
+        key.legend(handles=greys, loc="center", fontsize="x-small", frameon=False)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
 def _panel_table(total, i: int, groups: list[str], steps: dict, result: Result) -> str:
@@ -413,168 +478,6 @@ def _panel_table(total, i: int, groups: list[str], steps: dict, result: Result) 
     return "\n".join(lines)
 
 
-# --- static plots (matplotlib, PNG) -------------------------------------------------------
-
-
-def _figure(size: tuple[int, int], dpi: int):
-    from matplotlib.figure import Figure
-
-    w, h = size
-    if w < 50 or h < 50:
-        raise DisturbError(f"plot size {w}x{h} px is too small (at least 50x50)")
-    return Figure(figsize=(w / dpi, h / dpi), dpi=dpi, layout="constrained")
-
-
-def _save_png(fig, path: str | Path) -> Path:
-    """Write `fig` as a PNG of exactly its pixel size, atomically."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=fig.dpi)
-    return path
-
-
-def plot_coefficients(
-    x: np.ndarray,
-    curves: Mapping[str, np.ndarray],
-    path: str | Path,
-    *,
-    xlabel: str = "angle (deg)",
-    title: str | None = None,
-    size: tuple[int, int] = (800, 500),
-    dpi: int = 100,
-) -> Path:
-    """Coefficient-versus-angle curves of a 1-D sweep as a PNG of `size` pixels.
-
-    Moment coefficients (names starting "Cm") get their own lower axes when force
-    coefficients (CD, CL, CR, ...) are plotted too: their scales differ.
-    """
-    x = np.asarray(x, float)
-    if not curves:
-        raise DisturbError("no coefficients to plot: enable models.aero or models.srp")
-    moments = {k: v for k, v in curves.items() if k.startswith("Cm")}
-    forces = {k: v for k, v in curves.items() if not k.startswith("Cm")}
-    fig = _figure(size, dpi)
-    groups = [g for g in (forces, moments) if g]
-    axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
-    for ax, group, ylabel in zip(axes, groups, ["coefficient" if forces else "moment coefficient", "moment coefficient"]):
-        for name, y in group.items():
-            ax.plot(x, np.asarray(y, float), marker="o" if len(x) < 40 else None, ms=3, label=name)
-        ax.set_ylabel(ylabel)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize="small", ncols=min(len(group), 4))
-    axes[-1].set_xlabel(xlabel)
-    if title:
-        axes[0].set_title(title)
-    return _save_png(fig, path)
-
-
-def plot_heatmap(
-    data,
-    path: str | Path,
-    *,
-    title: str | None = None,
-    size: tuple[int, int] = (900, 400),
-    cmap: str = CMAP,
-    dpi: int = 100,
-) -> Path:
-    """Heat maps of 2-D xarray DataArrays (one panel each) as a PNG of `size` pixels.
-
-    The first dimension runs up the panel, the second across; axis labels come from the
-    dimension names and their coordinates' `units` attribute, the colour-bar label from
-    the array's name and `units`.
-    """
-    arrays = [data] if hasattr(data, "dims") else list(data)
-    if not arrays:
-        raise DisturbError("plot_heatmap: nothing to plot")
-    fig = _figure(size, dpi)
-    axes = fig.subplots(1, len(arrays), squeeze=False)[0]
-    for ax, da in zip(axes, arrays):
-        if da.ndim != 2:
-            raise DisturbError(f"plot_heatmap: {da.name!r} has dimensions {tuple(da.dims)}; a heat map needs exactly two")
-        ydim, xdim = da.dims
-        xs, ys = (np.asarray(da[d].values if d in da.coords else np.arange(da.sizes[d]), float) for d in (xdim, ydim))
-        mesh = ax.pcolormesh(xs, ys, np.asarray(da.values, float), shading="nearest", cmap=cmap)
-        label = lambda name, obj: f"{name} ({obj.attrs['units']})" if "units" in obj.attrs else str(name)
-        ax.set_xlabel(label(xdim, da[xdim]) if xdim in da.coords else xdim)
-        ax.set_ylabel(label(ydim, da[ydim]) if ydim in da.coords else ydim)
-        fig.colorbar(mesh, ax=ax, label=label(da.name or "value", da))
-    if title:
-        fig.suptitle(title)
-    return _save_png(fig, path)
-
-
-def render_loads_png(
-    sc: Spacecraft,
-    result: Result,
-    path: str | Path,
-    *,
-    color: str = "pressure",
-    step: int = 0,
-    size: tuple[int, int] = (800, 600),
-    elev: float = 25.0,
-    azim: float = -55.0,
-    cmap: str = CMAP,
-    title: str | None = None,
-    dpi: int = 100,
-) -> Path:
-    """The elements coloured by load at one step, drawn with mplot3d, with a colour bar.
-
-    Orthographic view from elevation `elev` and azimuth `azim` (degrees, matplotlib's
-    convention, body frame). Faces turned away from the eye are culled, which draws the
-    right face of each two-sided sheet; the flow and sunlight are drawn as arriving arrows.
-    """
-    from matplotlib.cm import ScalarMappable
-    from matplotlib.colors import Normalize
-    from matplotlib.patches import Patch
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    if not 0 <= step < len(result.cases):
-        raise DisturbError(f"step {step} is outside the result's {len(result.cases)} steps")
-    s = sc.surface
-    col = coloring(sc, result, color)
-    rgba = col.colors(cmap)[step] / 255.0
-    e, a = np.radians(elev), np.radians(azim)
-    eye = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
-    front = s.normals @ eye > 0.0
-    backs = _one_sided_backs(sc)
-    if len(backs):
-        bn = np.cross(backs[:, 1] - backs[:, 0], backs[:, 2] - backs[:, 0])
-        backs = backs[bn @ eye > 0.0]
-    polys = np.concatenate([s.triangles[front], backs])
-    colors = np.concatenate([rgba[front], np.tile(BACKSIDE / 255.0, (len(backs), 1))])
-
-    fig = _figure(size, dpi)
-    ax = fig.add_subplot(projection="3d", proj_type="ortho")
-    # Edges in the face colour hide the hairline seams antialiasing leaves between triangles.
-    ax.add_collection3d(Poly3DCollection(polys, facecolors=colors, edgecolors=colors, linewidths=0.3))
-    lo, hi = s.bounds
-    com = sc.center_of_mass
-    length = 0.5 * s.scale
-    sources = [(result.cases.flow[step], "flow", "tab:blue"), (result.cases.sun[step], "sunlight", "orange")]
-    if sources[0][0] @ sources[1][0] > 0.999:  # one arrow, or the labels overprint
-        sources = [(sources[0][0], "flow, sunlight", "tab:blue")]
-    for d, label, c in sources:
-        start = com + 1.1 * length * d
-        ax.quiver(*start, *(-0.5 * length * d), color=c, linewidth=2, arrow_length_ratio=0.25)
-        ax.text(*(start + 0.08 * length * d), label, color=c, fontsize="small")
-        lo, hi = np.minimum(lo, start), np.maximum(hi, start)
-    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]), xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
-    ax.set_box_aspect(hi - lo)
-    ax.view_init(elev=elev, azim=azim)
-    ax.tick_params(labelsize="x-small")
-    if col.categories is not None:
-        handles = [Patch(color=c / 255.0, label=n) for n, c in zip(col.categories, categorical_colors(np.arange(len(col.categories))))]
-    else:
-        fig.colorbar(ScalarMappable(Normalize(col.vmin, col.vmax), cmap), ax=ax, shrink=0.7, label=col.label)
-        handles = [Patch(color=SHADOW / 255.0, label=col.dark_means.split(" (")[0])] if col.dark[step].any() else []
-    if len(backs):
-        handles.append(Patch(color=BACKSIDE / 255.0, label="back of one-sided sheet"))
-    if handles:
-        ax.legend(handles=handles, loc="upper left", fontsize="small")
-    fig.suptitle(title or f"{col.label}, step {step}", fontsize="medium")
-    return _save_png(fig, path)
-
-
 def sweep_labels(sweep) -> dict[str, np.ndarray]:
     """The coordinates of an `attitude.Sweep` at each of its attitudes, flat (m,) in C order."""
     out = {}
@@ -582,30 +485,3 @@ def sweep_labels(sweep) -> dict[str, np.ndarray]:
         shape = [sweep.shape[k] if d in dims else 1 for k, d in enumerate(sweep.dims)]
         out[name] = np.broadcast_to(np.reshape(values, shape), sweep.shape).ravel()
     return out
-
-
-def plot_sweep(result: Result, sweep, path: str | Path, *, size: tuple[int, int] | None = None) -> Path:
-    """Coefficient curves of a sweep along one axis, or heat maps over two (CD, CL, CR and |torque|).
-
-    `result` holds the attitudes of `sweep` in its C order (as `Sweep.flat_dcm`).
-    """
-    import xarray as xr
-
-    varying = [k for k, n in enumerate(sweep.shape) if n > 1]
-    if not varying or len(varying) > 2:
-        raise DisturbError(f"a plot needs a sweep along one or two axes (this one has {len(varying)}): give e.g. --aoa 0:90:5")
-    unit = "deg" if sweep.kind in ("angles", "sphere", "euler") else ""
-    axis = lambda k: sweep.coords[sweep.dims[k]][1] if sweep.dims[k] in sweep.coords else np.arange(sweep.shape[k])
-    keep = tuple(slice(None) if k in varying else 0 for k in range(len(sweep.shape)))
-    if len(varying) == 1:
-        (k,) = varying
-        curves = {name: v.reshape(sweep.shape)[keep] for name, v in result.coefficients.items()}
-        return plot_coefficients(axis(k), curves, path, xlabel=f"{sweep.dims[k]} ({unit})" if unit else sweep.dims[k],
-                                 size=size or (800, 500))
-    dims = [sweep.dims[k] for k in varying]
-    coords = {d: xr.Variable(d, axis(k), attrs={"units": unit} if unit else {}) for d, k in zip(dims, varying)}
-    arrays = [xr.DataArray(result.coefficients[name].reshape(sweep.shape)[keep], dims=dims, coords=coords, name=name)
-              for name in ("CD", "CL", "CR") if name in result.coefficients]
-    torque = np.linalg.norm(result.total.torque, axis=-1).reshape(sweep.shape)[keep]
-    arrays.append(xr.DataArray(torque, dims=dims, coords=coords, name="|torque|", attrs={"units": "N m"}))
-    return plot_heatmap(arrays, path, size=size or (380 * len(arrays), 360))

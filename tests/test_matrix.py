@@ -97,14 +97,14 @@ def test_orbit_every_model_subset(models, capsys, tmp_path):
                         "--out", out, "--json")
     assert rc == 0, err
     summary = json.loads(text)
-    import xarray as xr
+    from disturb import table_files
 
-    with xr.open_dataset(out) as ds:
-        assert list(ds["model"].values) == [*models, "total"]
-        for kind in ("force", "torque", "momentum_body"):
-            values = ds[kind].values
-            assert values.shape == (len(models) + 1, 3, 3) and np.all(np.isfinite(values)), kind
-            np.testing.assert_allclose(values[-1], values[:-1].sum(axis=0), rtol=1e-12, atol=1e-30)
+    ds = table_files.read_netcdf(out)  # the model names are the CF label coordinate model_label in the file
+    assert list(ds["model"].values) == [*models, "total"]
+    for kind in ("force", "torque", "momentum_body"):
+        values = ds[kind].values
+        assert values.shape == (len(models) + 1, 3, 3) and np.all(np.isfinite(values)), kind
+        np.testing.assert_allclose(values[-1], values[:-1].sum(axis=0), rtol=1e-12, atol=1e-30)
     assert set(summary["models"]) >= set(models)
 
 

@@ -11,7 +11,7 @@ import pytest
 import rerun as rr
 import xarray as xr
 
-from disturb import attitude, viz
+from disturb import attitude, plots, viz
 from disturb.analysis import Cases, evaluate
 from disturb.cli import main
 from disturb.config import load_config
@@ -148,6 +148,50 @@ def _rgba(packed):
     return np.stack([(p >> 24) & 255, (p >> 16) & 255, (p >> 8) & 255, p & 255], axis=-1).astype(np.uint8)
 
 
+def test_recording_holds_a_colour_bar_image_with_its_scale(cubesat, tmp_path):
+    """A static image at COLOR_BAR: the colour map's own colours run across it, from its bottom to its top colour."""
+    sc, env = cubesat
+    result = sweep(sc, env, np.array([0.0, 40.0]))
+    path = viz.record(sc, result, tmp_path / "bar.rrd")
+    chunks = _chunks(path)
+    image = chunks[("/" + viz.COLOR_BAR, True)]
+    fmt = _column(image, "Image:format")[0][0]
+    pixels = np.frombuffer(bytes(_column(image, "Image:buffer")[0][0]), np.uint8).reshape(fmt["height"], fmt["width"], 3)
+    expected = viz.color_bar_image(viz.coloring(sc, result))
+    assert np.array_equal(pixels, expected)
+    lut = np.round(np.asarray(matplotlib.colormaps[viz.CMAP](np.linspace(0, 1, 256)))[:, :3] * 255)
+    # The bar: a row of pixels whose colours are the map's (within antialiasing), both ends present.
+    row = pixels[pixels.shape[0] // 3].astype(float)
+    distance = np.abs(row[:, None, :] - lut[None]).sum(axis=-1)
+    on_map = distance.min(axis=1) <= 6
+    assert on_map.sum() > 0.5 * pixels.shape[1]
+    hits = distance[on_map].argmin(axis=1)
+    assert hits.min() <= 8 and hits.max() >= 247
+
+
+def test_sweep_plots_say_what_was_held_fixed_and_name_euler_axes(cubesat, tmp_path, monkeypatch):
+    labels, fixed = plots.sweep_axis_names(attitude.parse_euler_grid("ZYX:0:90:30,20,-10:10:10"))
+    assert labels == {"euler1": "yaw (Z) [deg]", "euler2": "pitch (Y) [deg]", "euler3": "roll (X) [deg]"} and fixed == "pitch (Y) = 20 deg"
+    labels, fixed = plots.sweep_axis_names(attitude.parse_euler_grid("XYZ:0,0:90:30,0"))
+    assert labels["euler2"] == "euler2 about Y [deg]" and fixed == "euler1 about X = 0 deg, euler3 about Z = 0 deg"
+    sc, env = cubesat
+    grid = attitude.angle_grid(attitude.parse_range("0:60:20", "--aoa"), np.array([20.0]))
+    seen = {}
+    monkeypatch.setattr(plots, "plot_coefficients", lambda x, curves, path, **kw: seen.update(kw))
+    plots.plot_sweep(sweep(sc, env, grid.coords["aoa"][1]), grid, tmp_path / "c.png")
+    assert seen["title"] == "held fixed: aos = 20 deg" and seen["xlabel"] == "aoa [deg]"
+
+
+def test_flow_and_sun_arrows_are_apart_when_they_coincide():
+    com, length = np.zeros(3), 1.0
+    d = np.array([1.0, 0.0, 0.0])
+    (_, o_flow, v_flow), (_, o_sun, v_sun) = viz.source_arrows(d, d, com, length)
+    assert np.allclose(v_flow, v_sun)  # same direction, drawn side by side
+    assert np.linalg.norm(o_sun - o_flow) == pytest.approx(viz.SOURCE_OFFSET * length)
+    (_, o_flow, _), (_, o_sun, _) = viz.source_arrows(d, np.array([0.0, 1.0, 0.0]), com, length)
+    assert np.allclose(o_flow, 1.6 * d) and np.allclose(o_sun, [0.0, 1.6, 0.0])  # distinct: not moved
+
+
 def test_recording_holds_mesh_colours_arrows_and_series(cubesat, tmp_path):
     sc, env = cubesat
     aoa = np.array([0.0, 20.0, 40.0, 60.0])
@@ -188,13 +232,16 @@ def test_recording_holds_mesh_colours_arrows_and_series(cubesat, tmp_path):
     values = np.array(_column(series, "Scalars:scalars"))[order]
     assert np.allclose(values[:, :3], total) and np.allclose(values[:, 3], np.linalg.norm(total, axis=1))
     for key in ("/series/force/aero", "/series/torque/aero", "/series/torque/total", "/series/coefficients/CD",
-                "/" + viz.PANEL_TABLE, "/" + viz.PANEL_BARS, "/" + viz.REFERENCE, "/" + viz.SCALE_MAX):
+                "/" + viz.PANEL_TABLE, "/" + viz.REFERENCE, "/" + viz.SCALE_MAX):
         assert len(_column(chunks[(key, False)], "step")) == m, key
     angles = chunks[("/series/attitude/aoa", False)]
     assert sorted(np.array(_column(angles, "Scalars:scalars"))[:, 0]) == aoa.tolist()
-    bars = chunks[("/" + viz.PANEL_BARS, False)]
-    first = _column(bars, "BarChart:values")[int(np.argmin(_column(bars, "step")))][0]["buffer"]
-    assert np.allclose(first, np.linalg.norm(result.total.panel_force[0], axis=-1))
+    # One bar chart per panel, named by the panel's group, each at its own abscissa.
+    for g, panel in enumerate(result.total.groups):
+        bars = chunks[(f"/{viz.PANEL_BARS}/{panel}", False)]
+        first = int(np.argmin(_column(bars, "step")))
+        assert np.allclose(_column(bars, "BarChart:values")[first][0]["buffer"], np.linalg.norm(result.total.panel_force[0, g]))
+        assert _column(bars, "BarChart:abscissa")[first][0]["buffer"] == [float(g)]
     scale = _column(chunks[("/" + viz.SCALE, True)], "TextDocument:text")[0][0]
     assert f"top = {viz.coloring(sc, result).vmax:.4g}" in scale
 
@@ -227,16 +274,16 @@ def test_plots_are_images_of_the_requested_size(cubesat, l_shape, tmp_path):
     sc, env = cubesat
     aoa = np.linspace(0.0, 90.0, 7)
     result = sweep(sc, env, aoa)
-    _png(viz.plot_coefficients(aoa, result.coefficients, tmp_path / "c.png", xlabel="aoa (deg)", size=(640, 480)), (640, 480))
+    _png(plots.plot_coefficients(aoa, result.coefficients, tmp_path / "c.png", xlabel="aoa (deg)", size=(640, 480)), (640, 480))
 
     aos = np.array([-10.0, 0.0, 10.0])
     table = xr.DataArray(np.add.outer(aoa, aos), dims=("aoa", "aos"), coords={"aoa": aoa, "aos": aos}, name="CD")
-    _png(viz.plot_heatmap(table, tmp_path / "h.png", size=(500, 300)), (500, 300))
+    _png(plots.plot_heatmap(table, tmp_path / "h.png", size=(500, 300)), (500, 300))
     with pytest.raises(viz.DisturbError, match="exactly two"):
-        viz.plot_heatmap(table.isel(aos=0), tmp_path / "bad.png")
+        plots.plot_heatmap(table.isel(aos=0), tmp_path / "bad.png")
 
     sc_l, result_l = l_shape
-    image = _png(viz.render_loads_png(sc_l, result_l, tmp_path / "l.png", size=(400, 300)), (400, 300))
+    image = _png(plots.render_loads_png(sc_l, result_l, tmp_path / "l.png", size=(400, 300)), (400, 300))
     # The shadowed floor shows: the shadow colour covers a visible part of the picture.
     grey = np.all(np.abs(image[..., :3] - viz.SHADOW[:3] / 255.0) < 2 / 255.0, axis=-1)
     assert grey.mean() > 0.01
@@ -260,3 +307,26 @@ def test_view_command_writes_recording_beside_config(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("disturb: error: ") for e in err)
     assert not (tmp_path / "x.png").exists()
+
+
+def test_screenshot_script_reads_the_recordings_own_colours(cubesat, tmp_path):
+    """scripts/render_recording.py takes the colours, arrows and colour bar of a step from the .rrd itself."""
+    import importlib.util
+
+    from .conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location("render_recording", ROOT / "scripts" / "render_recording.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    sc, env = cubesat
+    aoa = np.array([0.0, 30.0, 60.0])
+    result = sweep(sc, env, aoa)
+    path = viz.record(sc, result, tmp_path / "r.rrd")
+    data = script.read_recording(path, 1)
+    assert np.allclose(data["triangles"], sc.surface.triangles, atol=1e-6)
+    assert np.array_equal(np.round(data["rgba"] * 255).astype(np.uint8), viz.coloring(sc, result).colors()[1])
+    origin, vector, label = data["arrows"]["flow"]
+    assert np.allclose(-vector / np.linalg.norm(vector), result.cases.flow[1], atol=1e-6) and label == "flow"
+    assert np.array_equal(data["color_bar"], viz.color_bar_image(viz.coloring(sc, result)))
+    png = script.render(data, tmp_path / "shot.png")
+    assert matplotlib.image.imread(png).shape[:2] == (720, 800)

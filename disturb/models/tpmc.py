@@ -51,7 +51,6 @@ rounds of `ROUND` and stop after the first round that reaches it.
 
 from __future__ import annotations
 
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
@@ -60,6 +59,7 @@ import numpy as np
 
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
+from ..progress import bar
 from ..raytrace import TraceSettings, Tracer, tangent_frames
 from ..vectors import unit
 from ..atmosphere import R_UNIVERSAL
@@ -287,16 +287,11 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     """TPMC loads and standard errors of each attitude (flow directions `flows`, (m, 3), unit, body frame:
     the velocity relative to the gas, as in `aero`)."""
     u = -unit(flows, "flow direction")
-    bar = _Bar(len(u)) if settings.progress else None
     runs = []
-    try:
+    with bar("TPMC", len(u), unit="attitudes", quiet=not settings.progress) as advance:
         for i, flow in enumerate(u):
-            runs.append(_attitude(tracer, material, flow, stream, settings, i, bar))
-            if bar:
-                bar.advance()
-    finally:
-        if bar:
-            bar.close()
+            runs.append(_attitude(tracer, material, flow, stream, settings, i))
+            advance(1)
     se = [r.standard_errors(flow, center_of_mass) for r, flow in zip(runs, u)]
     elements = ElementLoads(np.stack([r.elements.force for r in runs]), np.stack([r.elements.moment for r in runs]))
     errors = {f"{k}_aero": np.array([e[k] for e in se]) for k in ("force", "torque", "drag", "lift")}
@@ -314,7 +309,7 @@ def coefficient_errors(standard_error: dict[str, np.ndarray], q_area: np.ndarray
     return out
 
 
-def _attitude(tracer, material, u, stream, settings, case, bar) -> TpmcLoads:
+def _attitude(tracer, material, u, stream, settings, case) -> TpmcLoads:
     n = len(material.specular)
     box = _control_box(tracer)
     cm = np.sqrt(2.0 * R_UNIVERSAL * stream.temperature / stream.molar_mass)
@@ -346,8 +341,6 @@ def _attitude(tracer, material, u, stream, settings, case, bar) -> TpmcLoads:
         mean = s1 / molecules
         covariance = (s2 / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
         drag, drag_se = mdot * mean[:3] @ u, np.sqrt(max(u @ covariance[:3, :3] @ u, 0.0))
-        if bar:
-            bar.note(f"{molecules:,} molecules, drag SE {drag_se / abs(drag):.2%}" if drag else f"{molecules:,} molecules")
         if settings.molecules is None and molecules >= 2 * BATCH and drag_se <= settings.standard_error * abs(drag):
             break
     scale = mdot / molecules
@@ -399,25 +392,3 @@ def _control_box(tracer: Tracer) -> ControlBox:
 @cache
 def _pool(threads: int) -> ThreadPoolExecutor:
     return ThreadPoolExecutor(threads, thread_name_prefix="tpmc")
-
-
-class _Bar:
-    """A progress bar on stderr over the attitudes, with the molecules and standard error of the current one."""
-
-    def __init__(self, total: int) -> None:
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self._progress = Progress(TextColumn("TPMC"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
-                                  TimeRemainingColumn(), console=Console(file=sys.stderr), transient=True)
-        self._task = self._progress.add_task("", total=total)
-        self._progress.start()
-
-    def note(self, text: str) -> None:
-        self._progress.update(self._task, description=text)
-
-    def advance(self) -> None:
-        self._progress.advance(self._task)
-
-    def close(self) -> None:
-        self._progress.stop()
