@@ -284,6 +284,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if sc.articulation:
         out["hinges"] = articulation.report(sc, result.hinge_angles)
     out["units"] = RUN_UNITS
+    if "standard_error" in out:  # TPMC
+        out["units"] = {**RUN_UNITS, "standard_error": "force_aero, drag_aero, lift_aero N; torque_aero N m; coefficients 1"}
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if "aero" in models and not regime.free_molecular:

@@ -201,6 +201,7 @@ def test_run_json_and_sweep_table_carry_standard_errors(tmp_path, capsys):
         outs.append(json.loads(capsys.readouterr().out))
     assert outs[0]["force"] == outs[1]["force"]  # same seed, same numbers
     assert outs[0]["aero_method"] == "tpmc" and outs[0]["molecules"] == 20000
+    assert "torque_aero N m" in outs[0]["units"]["standard_error"]
     assert set(outs[0]["standard_error"]) >= {"force_aero", "torque_aero", "CD", "CL", "Cmy"}
     assert 0 < outs[0]["standard_error"]["CD"] < 0.1 * outs[0]["coefficients"]["CD"]
     assert main(["run", str(config), *flags]) == 0
