@@ -114,3 +114,25 @@ def test_view_model_subsets(models, capsys, tmp_path):
     rc, _, err = cli(capsys, "view", CONFIGS / "cubesat-3u.toml", "--aoa", "0:20:10", *flags(models), "--rrd", rrd)
     assert rc == 0, err
     assert rrd.stat().st_size > 0
+
+
+METHODS = {
+    "tpmc": ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000"],
+    "bounces": ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2"],
+}
+MIXED = [(method, s) for method in METHODS for s in SUBSETS
+         if (method == "tpmc" and "aero" in s) or (method == "bounces" and "srp" in s)]
+
+
+@pytest.mark.parametrize("method, models", MIXED, ids=[f"{m}-" + "+".join(s) for m, s in MIXED])
+def test_run_every_model_subset_with_each_method(method, models, capsys):
+    """The test-particle aerodynamics and the SRP bounces beside every other model: finite, total = sum."""
+    out = run_json(capsys, models, *METHODS[method])
+    assert set(out["by_model"]) == set(models)
+    force = np.sum([v["force"] for v in out["by_model"].values()], axis=0)
+    torque = np.sum([v["torque"] for v in out["by_model"].values()], axis=0)
+    assert np.all(np.isfinite(out["force"])) and np.all(np.isfinite(out["torque"]))
+    np.testing.assert_allclose(out["force"], force, rtol=1e-12, atol=1e-30)
+    np.testing.assert_allclose(out["torque"], torque, rtol=1e-12, atol=1e-30)
+    if method == "tpmc":
+        assert np.all(np.isfinite(out["standard_error"]["force_aero"])) and np.all(np.array(out["standard_error"]["force_aero"]) > 0)
