@@ -20,10 +20,11 @@ from . import articulation
 from .config import Config
 from .environment import Environment, Environments
 from .errors import DisturbError
-from .loads import ElementLoads, Loads, SurfaceLoads, zero
-from .models import aero, earth, radiation
+from .loads import ElementLoads, Loads, SurfaceLoads, total, zero
+from .models import aero, bounces, earth, radiation, tpmc
 from .models.gas_surface import gas_surface_model
 from .models.gravity import gravity_gradient_torque
+from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
 from .visibility import single_threaded_blas
 
@@ -85,6 +86,9 @@ class Result:
         Lit fraction of every element towards the flow ("flow") and the Sun ("sun"), with `keep_elements`.
     reference_area_source : str
         Where `reference_area` comes from (see `reference_area`).
+    standard_error : dict of (m,) or (m, 3) float
+        Monte Carlo standard errors (TPMC aerodynamics): "force_aero", "torque_aero" and
+        "CD", "CL", "Cmx", "Cmy", "Cmz"; with "molecules", the test molecules per attitude.
     hinge_angles : dict of (m,) float
         Angle of each hinge (by its group's name) in each case, degrees; empty without hinges.
     """
@@ -99,6 +103,7 @@ class Result:
     elements: dict[str, ElementLoads] = field(default_factory=dict)
     lit_fraction: dict[str, np.ndarray] = field(default_factory=dict)
     reference_area_source: str = "spacecraft.reference_area"
+    standard_error: dict[str, np.ndarray] = field(default_factory=dict)
     hinge_angles: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
@@ -124,6 +129,7 @@ class Result:
             "projected_area": {k: float(v[i]) for k, v in self.projected_area.items()},
             "by_panel": t.by_panel((i,)),
             "directions": {"flow": self.cases.flow[i].tolist(), "sun": self.cases.sun[i].tolist(), "nadir": self.cases.nadir[i].tolist()},
+            **_standard_error_dict(self.standard_error, i),
             **({"hinge_angles": {k: float(v[i]) for k, v in self.hinge_angles.items()}} if self.hinge_angles else {}),
         }
 
@@ -186,6 +192,7 @@ def evaluate(
     gas_surface: str = "schaaf-chambre",
     keep_elements: bool = False,
     progress: Callable[[int], None] | None = None,
+    tracing: TraceSettings | None = None,
 ) -> Result:
     """Loads of every model in `models` for each attitude in `cases`.
 
@@ -194,23 +201,25 @@ def evaluate(
     rays cast together, each case with its own free stream, solar pressure and radius. With
     `keep_elements`, the per-element loads and lit fractions are kept too (memory grows as
     attitudes x elements: meant for viewing, not for large sweeps). `progress`, if given, is
-    called with the number of attitudes finished after each batch.
+    called with the number of attitudes finished after each batch. `tracing` selects multiple
+    reflections (SRP bounces, TPMC aerodynamics); default: the single-bounce panel models.
     """
     if not models:
         raise DisturbError("no model is enabled: set at least one of models.aero, models.srp, ...")
     envs = Environments.of(env, len(cases))
+    tracing = tracing or TraceSettings()
     with single_threaded_blas():
         if sc.articulation is not None:
-            return _evaluate_per_pose(sc, envs, cases, models, gas_surface, keep_elements, progress)
-        return _evaluate_batches(sc, envs, cases, models, gas_surface, keep_elements, progress)
+            return _evaluate_per_pose(sc, envs, cases, models, gas_surface, keep_elements, progress, tracing)
+        return _evaluate_batches(sc, envs, cases, models, gas_surface, keep_elements, progress, tracing)
 
 
-def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface, keep_elements, progress) -> Result:
+def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface, keep_elements, progress, tracing) -> Result:
     batch = max(1, BATCH_ELEMENTS // max(len(sc), 1))
     parts = []
     for a in range(0, len(cases), batch):
         rows = slice(a, a + batch)
-        parts.append(_evaluate(sc, envs.take(np.arange(len(cases))[rows]), cases[rows], models, gas_surface, keep_elements))
+        parts.append(_evaluate(sc, envs.take(np.arange(len(cases))[rows]), cases[rows], models, gas_surface, keep_elements, tracing))
         if progress:
             progress(len(cases[rows]))
     by_model = {m: _concat([p[0][m] for p in parts]) for m in models}
@@ -220,22 +229,26 @@ def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface,
         for k in parts[0][2]
     }
     lit_fraction = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
+    standard_error = {k: np.concatenate([p[4][k] for p in parts]) for k in parts[0][4]}
 
     ref, ref_source = reference_area(sc, area, len(cases))
     # (4.33) with the sunlight pressure of (4.4)-(4.5), eclipse not applied: in the
     # penumbra CR carries the visible share of the Sun, in the umbra it is ~0.
     p_s = envs.unobstructed_solar_pressure
     coefficients = coefficient_values(by_model, cases.flow, cases.sun, envs.dynamic_pressure, p_s, ref, sc.length)
-    return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, ref_source)
+    if "force_aero" in standard_error:
+        standard_error.update(tpmc.coefficient_errors(standard_error, envs.dynamic_pressure * ref, sc.length))
+    return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, ref_source,
+                  standard_error)
 
 
-def _evaluate_per_pose(sc, envs: Environments, cases: Cases, models, gas_surface, keep, progress) -> Result:
+def _evaluate_per_pose(sc, envs: Environments, cases: Cases, models, gas_surface, keep, progress, tracing) -> Result:
     """`evaluate` of a spacecraft with hinges: each set of cases sharing the hinge angles is
     evaluated on the geometry moved to them (`articulation.posed`)."""
     angles = sc.articulation.angles(cases)
     poses, inverse = np.unique(angles, axis=0, return_inverse=True)
     index = [np.flatnonzero(inverse.ravel() == k) for k in range(len(poses))]
-    results = [evaluate(articulation.posed(sc, pose), envs.take(idx), cases[idx], models, gas_surface, keep, progress)
+    results = [evaluate(articulation.posed(sc, pose), envs.take(idx), cases[idx], models, gas_surface, keep, progress, tracing)
                for pose, idx in zip(poses, index)]
     result = _merge(results, index, cases)
     result.hinge_angles = {name: angles[:, k] for k, name in enumerate(sc.articulation.names)}
@@ -258,20 +271,27 @@ def _merge(results: list[Result], index: list[np.ndarray], cases: Cases) -> Resu
     elements = {k: ElementLoads(join([r.elements[k].force for r in results]), join([r.elements[k].moment for r in results])) for k in first.elements}
     ref = join([r.reference_area for r in results])
     return Result(by_model, ref, first.reference_length, pick("projected_area"),
-                  pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"), first.reference_area_source)
+                  pick("coefficients"), cases, first.warnings, elements, pick("lit_fraction"), first.reference_area_source,
+                  pick("standard_error"))
 
 
-def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str], gas_surface: str, keep: bool):
+def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str], gas_surface: str, keep: bool,
+              tracing: TraceSettings):
     s, vis = sc.surface, sc.visibility
+    standard_error: dict[str, np.ndarray] = {}
     by_model: dict[str, Loads] = {}
     area: dict[str, np.ndarray] = {}
     elements: dict[str, ElementLoads] = {}
     fractions: dict[str, np.ndarray] = {}
 
-    def add(name: str, loads: SurfaceLoads) -> None:
+    def add(name: str, loads: SurfaceLoads, extra: ElementLoads | None = None) -> None:
+        """Store a model's loads: its surface loads plus, if given, per-element loads (m, n, 3) traced beyond them."""
         by_model[name] = sc.total(loads)
+        if extra is not None:
+            by_model[name] = by_model[name] + total(extra, s.group, s.group_names, sc.center_of_mass)
         if keep:
-            elements[name] = loads.elements(s.normals, s.centroids)
+            kept = loads.elements(s.normals, s.centroids)
+            elements[name] = kept if extra is None else kept + extra
 
     if "aero" in models:
         lit = vis.lit(cases.flow)
@@ -283,6 +303,12 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         parts = []
         for k, stream in enumerate(envs.streams):
             rows = np.flatnonzero(envs.stream_index == k)
+            if tracing.aero_method == "tpmc":
+                traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow[rows], stream, tracing, sc.center_of_mass)
+                parts.append((rows, total(traced.elements, s.group, s.group_names, sc.center_of_mass), traced.elements))
+                for name, v in traced.standard_error.items():
+                    standard_error.setdefault(name, np.zeros((len(cases),) + v.shape[1:], v.dtype))[rows] = v
+                continue
             sub = lit if len(envs.streams) == 1 else lit.rows(rows)
             loads = aero.surface_loads(s.normals, s.areas, s.centroids, sc.material, sub, cases.flow[rows], stream, model)
             parts.append((rows, sc.total(loads), loads.elements(s.normals, s.centroids) if keep else None))
@@ -296,9 +322,13 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         area["sun"] = sun.projected_area(s.areas)
         if keep:
             fractions["sun"] = sun.fraction
-        add("srp", radiation.surface_loads(
-            s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, envs.eclipsed_solar_pressure * envs.visible_sun(cases.nadir, cases.sun),
-        ))
+        pressure = envs.eclipsed_solar_pressure * envs.visible_sun(cases.nadir, cases.sun)
+        primary = radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, pressure)
+        if tracing.bounces > 1:
+            pressure = np.broadcast_to(pressure, (len(cases),))
+            add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, pressure, tracing)[0])
+        else:
+            add("srp", primary)
     if "albedo" in models or "earth_ir" in models:
         # The Earth cap's geometry depends on the radius: one pass per distinct altitude.
         parts = []
@@ -315,7 +345,20 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         gg = zero(s.group_names, (len(cases),))
         gg.torque = gravity_gradient_torque(-cases.nadir, envs.radius, sc.inertia, envs[0].mu)
         by_model["gravity_gradient"] = gg
-    return by_model, area, elements, fractions
+    return by_model, area, elements, fractions, standard_error
+
+
+def _standard_error_dict(standard_error: dict[str, np.ndarray], i: int) -> dict:
+    """The JSON `"standard_error"` (and `"molecules"`) of attitude `i`, when there are Monte Carlo results."""
+    if not standard_error:
+        return {}
+    finite = lambda x: float(x) if np.isfinite(x) else None  # a vacuum's undefined coefficients: null
+    value = lambda v: [finite(x) for x in v[i]] if v.ndim > 1 else finite(v[i])
+    return {
+        "aero_method": "tpmc",
+        "molecules": int(standard_error["molecules"][i]),
+        "standard_error": {k: value(v) for k, v in standard_error.items() if k != "molecules"},
+    }
 
 
 def _scatter(parts: list[tuple[np.ndarray, Loads]], m: int) -> Loads:

@@ -59,6 +59,7 @@ from .orbit import (
     utc_datetime64,
 )
 from .models.gas_surface import gas_surface_model
+from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
 
 AXES = ("x", "y", "z")
@@ -222,7 +223,7 @@ def simulate(
     el, times, stamps, r, v, dcm, cases, envs = st.elements, st.times, st.stamps, st.r, st.v, st.dcm, st.cases, st.envs
     o, env_cfg = config["orbit"], config["environment"]
     result = evaluate(sc, envs, cases, enabled_models(config), config["models"]["gas_surface"], progress=progress,
-                      keep_elements=recording is not None)
+                      keep_elements=recording is not None, tracing=TraceSettings.from_config(config))
     names = [*result.by_model, "total"]
     loads = [*result.by_model.values(), result.total]
     force = np.stack([l.force for l in loads])

@@ -33,6 +33,7 @@ from .mass import principal_axes
 from .materials import LIBRARY, library_material
 from .models.mixture import summary as gas_summary
 from .orbit import circular_speed
+from .raytrace import TraceSettings
 from .spacecraft import Spacecraft, build_spacecraft
 from .vectors import parse_direction, parse_vector
 
@@ -222,8 +223,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     env = from_config(config)
     cases = Cases(*(d[None] for d in attitude.case_directions(dcm, args.sun, config["environment"]["sun"])))
     models = enabled_models(config)
-    result = evaluate(sc, env, cases, models, config["models"]["gas_surface"])
+    result = evaluate(sc, env, cases, models, config["models"]["gas_surface"],
+                      tracing=TraceSettings.from_config(config, progress=sys.stderr.isatty()))
     out = result.to_dict(0)
+    if "molecules" in out:  # TPMC: its scattering kernel, not the gas-surface model, sets the aerodynamics
+        out["tpmc_kernel"] = config["tpmc"]["kernel"]
     regime = flow_regime(env, sc.length)
     out["flow"] = regime.to_dict()
     out["environment"] = {
@@ -241,6 +245,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if sc.articulation:
         out["hinges"] = articulation.report(sc, result.hinge_angles)
     out["units"] = RUN_UNITS
+    if "standard_error" in out:  # TPMC
+        out["units"] = {**RUN_UNITS, "standard_error": "force_aero, drag_aero, lift_aero N; torque_aero N m; coefficients 1"}
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if "aero" in models and not regime.free_molecular:
@@ -288,6 +294,11 @@ def _table(out: dict) -> str:
         area = "undefined: edge-on, set spacecraft.reference_area" if out["reference_area"] is None else \
             f"{out['reference_area']:.5g} m^2, {out['reference_area_source']}"
         lines.append(f"{'coefficients':<{w}}{coeffs}  (reference area {area})")
+    if "standard_error" in out:  # TPMC aerodynamics
+        se = out["standard_error"]
+        lines.append(f"{'aero SE':<{w}}{fmt(se['force_aero'], 'force')}  N  (TPMC, {out['molecules']:,} test molecules, "
+                     f"kernel {out['tpmc_kernel']}; "
+                     + "  ".join(f"{k} {number(se[k], '.2g')}" for k in ("CD", "CL", "Cmx", "Cmy", "Cmz")) + ")")
     f = out["flow"]
     gas = "" if f["regime"] == "vacuum" else f"  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"  # no gas: no Mach number
     lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}{gas}  (length {f['length']:.4g} m)")
@@ -472,7 +483,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     cases = Cases(*attitude.case_directions(dcm, args.sun, config["environment"]["sun"]))
     with progress.bar("loads", len(cases), quiet=args.quiet) as advance:
         result = evaluate(sc, from_config(config), cases, enabled_models(config), config["models"]["gas_surface"],
-                          keep_elements=True, progress=advance)
+                          keep_elements=True, progress=advance, tracing=TraceSettings.from_config(config))
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     # The colouring is checked before anything is written or spawned.

@@ -32,6 +32,7 @@ from .geometry import Surface, buried, default_max_edge, load_surface, refine, s
 from .loads import GroupSums, Loads, SurfaceLoads, total_surface
 from .mass import mass_properties
 from .materials import Material, MaterialArrays
+from .raytrace import Tracer
 from .visibility import Visibility
 
 
@@ -52,6 +53,8 @@ class Spacecraft:
         Triangles that cast shadows (each mesh triangle once).
     closed : (n,) bool
         True for elements of a part that encloses a volume (found before refinement).
+    blocker_of : (n,) int
+        The blocker triangle each element is a copy of (for closest-hit tracing).
     center_of_mass : (3,) float64
         Body frame, m.
     mass : float
@@ -84,6 +87,7 @@ class Spacecraft:
     reference_area: float | None = None
     reference_length: float | None = None
     closed: np.ndarray | None = None
+    blocker_of: np.ndarray | None = None
     samples: int = 16
     earth_samples: int = 4
     threads: int | None = None
@@ -103,6 +107,15 @@ class Spacecraft:
         s = self.surface
         parts = self.articulation.blockers if self.articulation else ()
         return Visibility(s.triangles, s.normals, self.blockers, samples=self.samples, threads=self.threads, parts=parts)
+
+    @property
+    def tracer(self) -> Tracer:
+        """Closest-hit queries on the visibility scenes, built on first use (and anew for a posed copy)."""
+        cached = self.__dict__.get("_tracer")
+        if cached is None or cached.visibility is not self.visibility:
+            s = self.surface
+            cached = self.__dict__["_tracer"] = Tracer(self.visibility, s.triangles, s.normals, self.blocker_of, self.back)
+        return cached
 
     @cached_property
     def group_sums(self) -> GroupSums:
@@ -190,10 +203,12 @@ def build_spacecraft(config: Config) -> Spacecraft:
     index = np.concatenate([front_index, back_material])
     back = np.r_[np.zeros(len(surface), bool), np.ones(len(back_elements), bool)]
     exposed_closed = np.r_[closed, np.zeros(len(back_elements), bool)]
+    blocker_of = np.r_[np.arange(len(surface)), back_elements]
     keep = ~buried(exposed, bodies)
     if not keep.all():
         warnings.append(f"{int((~keep).sum()):,} elements lie against another closed part (touching bodies) and are not exposed")
         exposed, index, back, exposed_closed = exposed.subset(keep), index[keep], back[keep], exposed_closed[keep]
+        blocker_of = blocker_of[keep]
     material = MaterialArrays.from_materials([materials[n] for n in names], index)
     if len(exposed) > LARGE_MESH:
         warnings.append(f"{len(exposed):,} elements: expect about {len(exposed) * BYTES_PER_ELEMENT / 1e9:.1f} GB of memory "
@@ -222,6 +237,7 @@ def build_spacecraft(config: Config) -> Spacecraft:
         back=back,
         blockers=blockers,
         closed=exposed_closed,
+        blocker_of=blocker_of,
         center_of_mass=com,
         mass=sc_cfg["mass"],
         inertia=inertia,

@@ -33,6 +33,7 @@ import xarray as xr
 
 from . import __version__, articulation, attitude, tables
 from .progress import sweep_bar
+from .raytrace import TraceSettings
 from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
 from .attitude import Sweep
 from .config import Config, apply_overrides, from_dict
@@ -140,13 +141,17 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     config = _materialise(source, data, Path(path) if path else None)
     sc = articulation.with_angles(cached_spacecraft(config, source.digest), config)
     env = from_config(config)
-    result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"])
+    result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"],
+                      tracing=TraceSettings.from_config(config))
     out: dict[str, np.ndarray] = {}
     for name, loads in result.by_model.items():
         out[f"force_{name}"] = loads.force
         out[f"torque_{name}"] = loads.torque
     for name, area in result.projected_area.items():
         out[f"projected_area_{name}"] = area
+    # TPMC: standard errors of the loads as `<variable>_se` (of the coefficients: `tables`), molecules per attitude.
+    out.update({("tpmc_molecules" if k == "molecules" else f"{k}_se"): v for k, v in result.standard_error.items()
+                if k[:2] not in tables.COEFFICIENT_SCALES})
     for name, angles in result.hinge_angles.items():
         out[f"hinge_angle_{name}"] = angles
     return out

@@ -58,6 +58,7 @@ from .constants import SPEED_OF_LIGHT
 from .environment import Environment, from_config, gas_surface_report
 from .errors import DisturbError
 from .files import atomic_path, check_writable
+from .models import tpmc
 from .spacecraft import Spacecraft
 
 
@@ -146,7 +147,7 @@ def assemble(sweep, axes, envs, tasks, results, m, flow, sun, nadir, sc) -> xr.D
     environment scalars, normalised loads, coefficients, directions and coordinates."""
     env_dims = tuple(axes)
     env_shape = tuple(len(v) for v in axes.values())
-    names = [n for n in results[tasks[0]] if n.startswith(("force_", "torque_", "projected_area_", "hinge_angle_"))]
+    names = [n for n in results[tasks[0]] if n.startswith(("force_", "torque_", "projected_area_", "drag_", "lift_", "tpmc_", "hinge_angle_"))]
     data_vars: dict[str, xr.Variable] = {}
     for name in names:
         trailing = results[tasks[0]][name].shape[1:]
@@ -218,6 +219,11 @@ def _add_coefficients(data_vars: dict, scalars: dict, env_shape: tuple, sweep: S
     scale = lambda name: scalars[name].reshape(env_shape + lead)
     values = coefficient_values(loads, flow.reshape(shape), sun.reshape(shape), scale("dynamic_pressure"),
                                 scale("solar_pressure"), area, sc.length)
+    if "drag_aero_se" in data_vars:  # TPMC
+        errors = {k: data_vars[f"{k}_aero_se"].values for k in ("drag", "lift", "torque")}
+        errors = {f"{k}_aero": v for k, v in errors.items()}
+        values.update({f"{k}_se": v for k, v in
+                       tpmc.coefficient_errors(errors, scale("dynamic_pressure") * area, sc.length).items()})
     for name, v in values.items():
         attrs = _variable_attrs(name)
         attrs["undefined_where"] = f"{COEFFICIENT_SCALES[name[:2]]} = 0"
@@ -245,6 +251,13 @@ def _variable_attrs(name: str, model: str | None = None, scale: str | None = Non
         return {"units": "m2", "long_name": f"area seen from the {name[15:]} direction, hidden parts excluded"}
     if name == "reference_area":
         return {"units": "m2", "long_name": "reference area of the coefficients"}
+    if name.startswith(("drag_", "lift_")):
+        return {"units": "N", "model": name[5:], "long_name": f"{name[5:]} {name[:4]} force"}
+    if name.endswith("_se"):
+        base = _variable_attrs(name[:-3])
+        return {**base, "long_name": f"standard error of the {base['long_name']} (TPMC)"}
+    if name == "tpmc_molecules":
+        return {"units": "1", "long_name": "test molecules traced per attitude (TPMC)"}
     if name.startswith("hinge_angle_"):
         return {"units": "deg", "long_name": f"angle of the hinge of group {name[12:]}, right hand about its axis, 0 = as meshed"}
     return {"units": "1", "long_name": f"coefficient {name}"}
@@ -277,6 +290,8 @@ def attributes(config, sweep, models, fixed_sun, sun, files, digest, description
         "config_json": json.dumps(config.data, sort_keys=True),
         "models": ",".join(models),
         "gas_surface": config["models"]["gas_surface"],
+        "aero_method": config["models"]["aero_method"],
+        "radiation_bounces": config["radiation"]["bounces"],
         **({"gas_surface_json": json.dumps(gas_surface_report(config, from_config(config), sc.materials))} if "aero" in models else {}),
         "sweep_kind": sweep.kind,
         "sweep_dims": json.dumps(list(sweep.dims)),

@@ -168,6 +168,8 @@ class Visibility:
         for part in parts:
             rigid &= ~part
         self._scene = _scene(blockers[rigid] - self.origin) if rigid.any() else None
+        # Blocker index of each scene's triangles, for closest hits: the rigid scene's, then each part's.
+        self._blocker_index = [np.flatnonzero(rigid), *(np.flatnonzero(part) for part in parts)]
         # (scene, origin) of each moving part, in its own (meshed) coordinates.
         self._parts = []
         for part in parts:
@@ -203,18 +205,54 @@ class Visibility:
     def _run(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Embree's occlusion result over every scene: -1 where the ray is free, else 0."""
         hit = self._scene.run(origins, directions, query="OCCLUDED") if self._scene else np.full(len(origins), -1, np.int32)
-        for (scene, origin), pose in zip(self._parts, self._poses):
-            if pose is None:
-                o, d = origins + (self.origin - origin).astype(np.float32), directions
-            else:
-                # Row vectors: x @ R is R^T x, the ray carried back to the part as meshed. In
-                # float32 (the precision of the origins already) it is 4x faster than in float64.
-                rotation, point = pose
-                r32 = rotation.astype(np.float32)
-                o = origins @ r32 + ((self.origin - point) @ rotation + (point - origin)).astype(np.float32)
-                d = directions @ r32
+        # In float32 (the precision of the origins already) the turned rays cost 4x less than in float64.
+        for scene, o, d in self._part_rays(origins, directions):
             np.maximum(hit, scene.run(o, d, query="OCCLUDED"), out=hit)
         return hit
+
+    @property
+    def offset(self) -> float:
+        """Distance of ray origins off their element along its normal, m."""
+        return self._offset
+
+    def _part_rays(self, origins: np.ndarray, directions: np.ndarray):
+        """Each moving part's scene and the rays carried into its meshed coordinates (`_run`)."""
+        for (scene, origin), pose in zip(self._parts, self._poses):
+            if pose is None:
+                yield scene, origins + (self.origin - origin).astype(np.float32), directions
+            else:
+                # Row vectors: x @ R is R^T x, the ray carried back to the part as meshed.
+                rotation, point = pose
+                r32 = rotation.astype(np.float32)
+                yield scene, origins @ r32 + ((self.origin - point) @ rotation + (point - origin)).astype(np.float32), directions @ r32
+
+    def _closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Embree's closest hit over every scene: blocker index (-1 for a miss) and distance."""
+        prim = np.full(len(origins), -1, np.int64)
+        tfar = np.full(len(origins), np.inf, np.float32)
+        scenes = ([(self._scene, origins, directions)] if self._scene else []) + list(self._part_rays(origins, directions))
+        index = self._blocker_index if self._scene else self._blocker_index[1:]
+        for (scene, o, d), blockers in zip(scenes, index):
+            out = scene.run(o, d, output=1)
+            # Rotations keep lengths: the distances of every scene compare.
+            better = (out["primID"] >= 0) & (out["tfar"] < tfar)
+            prim[better] = blockers[out["primID"][better]]
+            tfar[better] = out["tfar"][better]
+        return prim, tfar
+
+    def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance.
+
+        Arguments as for `occluded`; directions need not be unit (distances are in units
+        of their length).
+        """
+        bounds = range(0, len(origins), CHUNK)
+        run = lambda a: self._closest(origins[a : a + CHUNK], directions[a : a + CHUNK])
+        with single_threaded_blas():
+            parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
+        if not parts:
+            return np.zeros(0, np.int64), np.zeros(0, np.float32)
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def _samples(self, samples: int) -> tuple[np.ndarray, np.ndarray]:
         """Barycentric weights (s, 3) and float32 ray origins (n, s, 3) of `samples` rays per element."""

@@ -1,0 +1,204 @@
+"""Closest-hit ray tracing on the spacecraft's Embree scene, for light and molecules that bounce.
+
+`Visibility` answers "is this ray blocked?" (occlusion). Multiple reflections need more:
+which element a ray meets first, where, and from which side. `Tracer` asks the same Embree
+scene (built once per mesh, coordinates recentred in float64 before the float32
+conversion) for closest hits and maps each hit triangle and side to the exposed element
+that carries the load: the front copy of a triangle, or the back copy of a two-sided
+sheet. A ray that meets the unexposed back of a one-sided sheet interacts with the sheet
+all the same (light and gas see the sheet, whatever the configuration exposes) and its
+load goes to the sheet's front element; only a hit on a face buried against another part
+(no exposed copy at all) ends the ray without a load.
+
+The settings of both reflection models (`TraceSettings`) live here too, read once from the
+configuration's `[radiation]`, `[tpmc]` and `models.aero_method` keys.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .visibility import Visibility
+
+
+
+@dataclass(frozen=True)
+class TraceSettings:
+    """How far the loads are traced beyond the panel method.
+
+    Attributes
+    ----------
+    bounces : int
+        Surface interactions followed per photon; 1 is the single-bounce panel model.
+    diffuse_rays : int
+        Cosine-weighted rays that carry a primary diffuse reflection on (bounces > 1).
+    min_power : float
+        A reflected ray carrying less than this fraction of its primary ray's power is not
+        traced on (counted as escaped).
+    radiation_seed : int
+        Seed of the diffuse-ray directions.
+    aero_method : str
+        "panel" (closed-form per element, no re-hits) or "tpmc" (test-particle Monte Carlo).
+    molecules : int or None
+        Test molecules per attitude; None: until `standard_error` is reached.
+    standard_error : float
+        Target standard error of the drag, relative to the drag.
+    max_molecules : int
+        Cap on the molecules per attitude when aiming at `standard_error`.
+    kernel : str
+        Gas-surface scattering kernel of the test molecules: "maxwell", "cll" or "specular".
+    seed : int
+        Seed of the test molecules (same seed, same attitudes: same numbers).
+    progress : bool
+        Show a progress bar on stderr while test molecules run.
+    """
+
+    bounces: int = 1
+    diffuse_rays: int = 4
+    min_power: float = 1e-3
+    radiation_seed: int = 0
+    aero_method: str = "panel"
+    molecules: int | None = None
+    standard_error: float = 0.005
+    max_molecules: int = 20_000_000
+    kernel: str = "maxwell"
+    seed: int = 0
+    progress: bool = False
+
+    @classmethod
+    def from_config(cls, config, progress: bool = False) -> "TraceSettings":
+        """The settings of a validated `Config`."""
+        r, t = config["radiation"], config["tpmc"]
+        return cls(r["bounces"], r["diffuse_rays"], r["min_power"], r["seed"], config["models"]["aero_method"],
+                   t["molecules"], t["standard_error"], t["max_molecules"], t["kernel"], t["seed"], progress)
+
+
+def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (r, 3) completing each unit normal (r, 3) to a right-handed frame."""
+    # Cross with the axis least aligned with n: never near-parallel, so never ill-conditioned.
+    axis = np.zeros_like(normals)
+    axis[np.arange(len(normals)), np.argmin(np.abs(normals), axis=1)] = 1.0
+    t1 = np.cross(normals, axis)
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    return t1, np.cross(normals, t1)
+
+
+def cosine_directions(frames: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """`k` Lambertian (cosine-weighted) directions in each of r frames: (k r, 3) float32, copy by copy.
+
+    `frames` (3, 3, r) float32 holds each frame's two tangents and its normal, component-major
+    (`Tracer.frames`), precomputed per triangle rather than per ray; float32 is what Embree takes.
+    """
+    # Component by component over (k, r): numpy's inner loops then run over r, not over 3.
+    t1, t2, n = frames
+    r = frames.shape[-1]
+    u1 = rng.random((k, r), dtype=np.float32)
+    phi = rng.random((k, r), dtype=np.float32) * np.float32(2.0 * np.pi)
+    radius = np.sqrt(u1)
+    x, y, z = radius * np.cos(phi), radius * np.sin(phi), np.sqrt(1.0 - u1)
+    out = np.empty((k, r, 3), np.float32)
+    for c in range(3):
+        out[:, :, c] = x * t1[c] + y * t2[c] + z * n[c]
+    return out.reshape(-1, 3)
+
+
+@dataclass
+class Hits:
+    """Closest hits of a batch of rays (only the rays that hit, in their original order).
+
+    Attributes
+    ----------
+    ray : (h,) int
+        Index of the ray in the batch.
+    element : (h,) int
+        Exposed element that takes the load.
+    point : (h, 3) float64
+        Hit point, scene coordinates (body frame minus `Tracer.origin`), m.
+    normal : (h, 3) float64
+        Unit normal of the hit face on the side the ray came from.
+    blocker : (h,) int
+        The hit triangle.
+    side : (h,) float
+        1 where the ray came from the triangle's front, -1 from its back.
+    """
+
+    ray: np.ndarray
+    element: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    blocker: np.ndarray
+    side: np.ndarray
+
+
+class Tracer:
+    """Closest-hit queries on a spacecraft's Embree scene.
+
+    Parameters
+    ----------
+    visibility : Visibility
+        The scenes (their blockers are the mesh triangles, each once; moving parts posed).
+    triangles, normals : (n, 3, 3), (n, 3)
+        The exposed elements where they are (posed), body frame.
+    blocker_of : (n,) int
+        For each exposed element, the blocker triangle it is a copy of.
+    back : (n,) bool
+        True for the back-face copies of two-sided sheets.
+
+    Attributes
+    ----------
+    normals : (k, 3)
+        Unit normal of each blocker triangle (its front element's), where it is.
+    lo, hi : (3,)
+        Bounding box of the exposed elements, scene coordinates.
+    """
+
+    def __init__(self, visibility: Visibility, triangles: np.ndarray, normals: np.ndarray, blocker_of: np.ndarray,
+                 back: np.ndarray) -> None:
+        self.visibility = visibility
+        self.origin = visibility.origin
+        self.offset = visibility.offset
+        k = int(blocker_of.max()) + 1 if len(blocker_of) else 0
+        # Each blocker's normal from its exposed copies (a back copy's normal reversed): right
+        # for posed parts too, whose blockers the scene holds as meshed.
+        self.normals = np.zeros((k, 3))
+        self.normals[blocker_of] = np.where(back[:, None], -normals, normals)
+        flat = triangles.reshape(-1, 3) - self.origin
+        self.lo, self.hi = flat.min(axis=0), flat.max(axis=0)
+        # A triangle with no exposed copy (buried) has no normal and is never hit for a load: any frame does.
+        t1, t2 = tangent_frames(np.where(np.any(self.normals, axis=1)[:, None], self.normals, [0.0, 0.0, 1.0]))
+        # (3 vectors, 3 components, k triangles) float32: what `cosine_directions` reads, per side.
+        self._frames = np.ascontiguousarray(np.stack([t1, t2, self.normals]).transpose(0, 2, 1), np.float32)
+        self.blocker_of = blocker_of
+        side = np.full((k, 2), -1, int)  # exposed element of each triangle: [front, back]
+        side[blocker_of, back.astype(int)] = np.arange(len(blocker_of))
+        # An unexposed side takes the other side's element (module notes).
+        self.front = np.where(side[:, 0] >= 0, side[:, 0], side[:, 1])
+        self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
+
+    def trace(self, origins: np.ndarray, directions: np.ndarray) -> Hits:
+        """First element met by each ray from `origins` (r, 3) along unit `directions` (r, 3), scene coordinates
+        (float32 arrays go to Embree as they are)."""
+        as32 = lambda x: x if x.dtype == np.float32 and x.flags.c_contiguous else np.ascontiguousarray(x, np.float32)
+        prim, t = self.visibility.closest(as32(origins), as32(directions))
+        ray = np.flatnonzero(prim >= 0)
+        prim = prim[ray]
+        d = directions[ray].astype(float)
+        n = self.normals[prim]
+        from_front = np.einsum("rk,rk->r", d, n) < 0.0
+        element = np.where(from_front, self.front[prim], self.rear[prim])
+        keep = element >= 0  # a buried face: the ray ends without a load
+        ray, element, from_front, d, n, t = ray[keep], element[keep], from_front[keep], d[keep], n[keep], t[ray][keep]
+        point = origins[ray] + t[:, None] * d
+        normal = np.where(from_front[:, None], n, -n)
+        return Hits(ray, element, point, normal, prim[keep], np.where(from_front, 1.0, -1.0))
+
+    def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
+        """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):
+        the normal points to that side (the tangents' handedness does not matter to isotropic sampling)."""
+        out = self._frames[:, :, blocker]
+        out[2] *= side.astype(np.float32)
+        return out
