@@ -400,7 +400,7 @@ def _atmosphere_table(out: dict, single: bool) -> str:
 
 
 def cmd_orbit(args: argparse.Namespace) -> int:
-    from . import budget, laws, progress
+    from . import attitude_laws, orbit_budget, progress
     from .orbit import period
 
     for path in args.out or []:
@@ -413,9 +413,9 @@ def cmd_orbit(args: argparse.Namespace) -> int:
                 raise DisturbError(f"{flag} {path}: expected a {suffix} file name")
             check_writable(path, flag)
     config = _load_config(args)
-    epoch = budget.parse_epoch(args.epoch) if args.epoch else budget.parse_epoch(config["orbit"]["epoch"], config.where("orbit.epoch"))
-    elements = budget.orbit_elements(config)
-    times = budget.time_grid(budget.parse_duration(args.duration, float(period(elements.a))), args.step)
+    epoch = orbit_budget.parse_epoch(args.epoch) if args.epoch else orbit_budget.parse_epoch(config["orbit"]["epoch"], config.where("orbit.epoch"))
+    elements = orbit_budget.orbit_elements(config)
+    times = orbit_budget.time_grid(orbit_budget.parse_duration(args.duration, float(period(elements.a))), args.step)
     if args.offset_euler and args.quat:
         raise DisturbError("give one rotation: --offset-euler or --quat")
     rotation = None
@@ -428,8 +428,8 @@ def cmd_orbit(args: argparse.Namespace) -> int:
         if getattr(args, flag):
             sun_pointing[key] = parse_direction(getattr(args, flag), "--" + flag.replace("_", "-"))
     if args.align_to:
-        sun_pointing["align_to"] = args.align_to if args.align_to in laws.REFERENCES else parse_vector(args.align_to, 3, "--align-to")
-    law = laws.law(args.attitude, rotation, **sun_pointing)
+        sun_pointing["align_to"] = args.align_to if args.align_to in attitude_laws.REFERENCES else parse_vector(args.align_to, 3, "--align-to")
+    law = attitude_laws.law(args.attitude, rotation, **sun_pointing)
     sc = build_spacecraft(config)
     for w in sc.warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -438,14 +438,14 @@ def cmd_orbit(args: argparse.Namespace) -> int:
                            f"(limit {MAX_VIEW_VALUES:,}); use a longer --step or a shorter --duration")
 
     with progress.bar("orbit loads", len(times), quiet=args.quiet) as advance:
-        ds = budget.simulate(config, sc, law, epoch, times, advance, law_name=args.attitude,
+        ds = orbit_budget.simulate(config, sc, law, epoch, times, advance, law_name=args.attitude,
                              recording=args.rrd, color=args.color)
-    summary = budget.summarise(ds)
-    written = [f for path in args.out or [] for f in budget.write(ds, path)]
+    summary = orbit_budget.summarise(ds)
+    written = [f for path in args.out or [] for f in orbit_budget.write(ds, path)]
     if args.plot:
-        budget.plot(ds, args.plot)
+        orbit_budget.plot(ds, args.plot)
         written.append(args.plot)
-    print(json.dumps(summary, indent=2) if args.json else budget.format_summary(summary, ds))
+    print(json.dumps(summary, indent=2) if args.json else orbit_budget.format_summary(summary, ds))
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
     if args.rrd:

@@ -5,7 +5,7 @@ its `[groups.*.hinge]` tables), best of `--repeat` runs, rigid and hinged runs a
 so that both see the same load on a shared machine; wall-clock and process CPU time (all
 threads), the second less sensitive to other work on the machine:
 
-- an orbit (`budget.simulate`, LVLH, 557 steps over one orbit): every step has its own
+- an orbit (`orbit_budget.simulate`, LVLH, 557 steps over one orbit): every step has its own
   tracking angle, so every step moves the arrays;
 - a sweep (`sweeps.build_table`) of aoa x aos with a 7-value hinge angle axis
   (`groups.array.hinge.angle=0:90:15`) against a 7-value `environment.altitude_km` axis on
@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from disturb import articulation, attitude, budget, laws, sweep as sweeps
+from disturb import articulation, attitude, attitude_laws, orbit_budget, sweep as sweeps
 from disturb.config import from_dict
 from disturb.orbit import period
 from disturb.spacecraft import build_spacecraft
@@ -73,9 +73,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=557)
     args = parser.parse_args()
     tracking, fixed, rigid = configs()
-    epoch = budget.parse_epoch("2026-06-21T00:00:00")
-    times = np.linspace(0.0, float(period(budget.orbit_elements(tracking).a)), args.steps)
-    law = laws.law("lvlh")
+    epoch = orbit_budget.parse_epoch("2026-06-21T00:00:00")
+    times = np.linspace(0.0, float(period(orbit_budget.orbit_elements(tracking).a)), args.steps)
+    law = attitude_laws.law("lvlh")
 
     t0 = time.perf_counter()
     sc_rigid = build_spacecraft(rigid)
@@ -91,13 +91,13 @@ def main() -> None:
 
     def orbit(cfg, sc):
         sc.articulation and sc.articulation.poses.clear()  # every repeat moves the arrays anew
-        return budget.simulate(cfg, sc, law, epoch, times)
+        return orbit_budget.simulate(cfg, sc, law, epoch, times)
 
     t_rigid, t_track = best([lambda: orbit(rigid, sc_rigid), lambda: orbit(tracking, sc_track)], args.repeat)
     print(line(f"orbit, {len(times)} steps (LVLH, tracking)", t_rigid, t_track))
 
     # Where the orbit's extra time goes.
-    steps = budget.orbit_steps(tracking, law, epoch, times)
+    steps = orbit_budget.orbit_steps(tracking, law, epoch, times)
     angles = sc_track.articulation.angles(steps.cases)
 
     def pose_all():

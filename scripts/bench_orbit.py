@@ -3,9 +3,9 @@
 Enables aero, SRP, albedo, Earth IR and gravity gradient (each one the installed
 `analysis.evaluate` supports; the others are reported as not available), then times
 
-- the orbit, attitude and environment of every step (`budget.orbit_steps`),
+- the orbit, attitude and environment of every step (`orbit_budget.orbit_steps`),
 - each model alone over a sample of the steps (`analysis.evaluate(..., [model])`),
-- the whole run with every available model (`budget.simulate`, one `evaluate` call).
+- the whole run with every available model (`orbit_budget.simulate`, one `evaluate` call).
 
 Usage: python scripts/bench_orbit.py [--config configs/cubesat-3u.toml] [--step 10]
        [--sample 60] [--attitude lvlh] [--epoch 2026-06-21T00:00:00] [--set KEY=VALUE ...]
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from disturb import budget, laws
+from disturb import attitude_laws, orbit_budget
 from disturb.analysis import MODELS, evaluate
 from disturb.config import load_config
 from disturb.orbit import period
@@ -47,14 +47,14 @@ def main() -> None:
     sc = build_spacecraft(config)
     sc.visibility
     setup = time.perf_counter() - t0
-    epoch = budget.parse_epoch(args.epoch)
-    times = budget.time_grid(float(period(budget.orbit_elements(config).a)), args.step)
-    law = laws.law(args.attitude)
+    epoch = orbit_budget.parse_epoch(args.epoch)
+    times = orbit_budget.time_grid(float(period(orbit_budget.orbit_elements(config).a)), args.step)
+    law = attitude_laws.law(args.attitude)
     print(f"{Path(args.config).name}: {len(sc)} elements, {sc.samples} rays each; {os.cpu_count()} cores; "
           f"one orbit = {len(times)} steps of {args.step:g} s; attitude {args.attitude}; spacecraft + BVH {setup:.2f} s")
 
     t0 = time.perf_counter()
-    steps = budget.orbit_steps(config, law, epoch, times)
+    steps = orbit_budget.orbit_steps(config, law, epoch, times)
     per_step_env = (time.perf_counter() - t0) / len(times)
     print(f"{'orbit + attitude + environment':<32}{1e3 * per_step_env:>10.3f} ms/step")
 
@@ -81,10 +81,10 @@ def main() -> None:
     enabled = {f"models.{m}={'true' if m in available else 'false'}" for m in MODELS}
     config = load_config(args.config, overrides + sorted(enabled))
     t0 = time.perf_counter()
-    ds = budget.simulate(config, sc, law, epoch, times, law_name=args.attitude)
+    ds = orbit_budget.simulate(config, sc, law, epoch, times, law_name=args.attitude)
     wall = time.perf_counter() - t0
     print(f"{'whole orbit, ' + ' + '.join(available):<32}{1e3 * wall / len(times):>10.3f} ms/step  ({wall:.1f} s in all)")
-    print(budget.format_summary(budget.summarise(ds), ds))
+    print(orbit_budget.format_summary(orbit_budget.summarise(ds), ds))
 
 
 if __name__ == "__main__":

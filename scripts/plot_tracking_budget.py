@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from disturb import budget, laws
+from disturb import attitude_laws, orbit_budget
 from disturb.config import load_config
 from disturb.orbit import period
 from disturb.spacecraft import build_spacecraft
@@ -28,8 +28,8 @@ CONFIG = ROOT / "configs" / "box-wing-tracking.toml"
 
 def orbit(overrides: list[str], epoch: str, step: float):
     config = load_config(CONFIG, overrides)
-    times = budget.time_grid(float(period(budget.orbit_elements(config).a)), step)
-    return budget.simulate(config, build_spacecraft(config), laws.law("lvlh"), budget.parse_epoch(epoch), times)
+    times = orbit_budget.time_grid(float(period(orbit_budget.orbit_elements(config).a)), step)
+    return orbit_budget.simulate(config, build_spacecraft(config), attitude_laws.law("lvlh"), orbit_budget.parse_epoch(epoch), times)
 
 
 def main() -> None:

@@ -11,7 +11,7 @@ import pytest
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
-from disturb import articulation, budget, laws, sweep as sweeps
+from disturb import articulation, attitude_laws, orbit_budget, sweep as sweeps
 from disturb.analysis import Cases, evaluate
 from disturb.attitude import angle_grid
 from disturb.cli import main
@@ -215,8 +215,8 @@ def test_sweep_hinge_axis_equals_runs_at_each_angle(tmp_path):
 def test_orbit_tracks_every_step_and_reads_an_angle_law(tmp_path):
     cfg = load_config(TRACKING)
     sc = build_spacecraft(cfg)
-    epoch, times = budget.parse_epoch("2026-06-21T00:00:00"), np.linspace(0.0, 600.0, 5)
-    ds = budget.simulate(cfg, sc, laws.law("lvlh"), epoch, times)
+    epoch, times = orbit_budget.parse_epoch("2026-06-21T00:00:00"), np.linspace(0.0, 600.0, 5)
+    ds = orbit_budget.simulate(cfg, sc, attitude_laws.law("lvlh"), epoch, times)
     want = articulation.tracking_angle(sc.articulation.hinges[0], ds["sun_body"].values)
     np.testing.assert_allclose(ds["hinge_angle_array"].values, want)
     assert np.ptp(want) > 1.0 and ds["hinge_angle_array"].attrs["units"] == "deg"
@@ -224,7 +224,7 @@ def test_orbit_tracks_every_step_and_reads_an_angle_law(tmp_path):
     shutil.copy(TRACKING, tmp_path / "t.toml")
     law_cfg = load_config(tmp_path / "t.toml", [f'spacecraft.mesh="{(MESHES / "box-wing.obj").as_posix()}"',
                                                 "groups.array.hinge.track=none", 'groups.array.hinge.law="law.csv"'])
-    ds = budget.simulate(law_cfg, build_spacecraft(law_cfg), laws.law("lvlh"), epoch, times)
+    ds = orbit_budget.simulate(law_cfg, build_spacecraft(law_cfg), attitude_laws.law("lvlh"), epoch, times)
     np.testing.assert_allclose(ds["hinge_angle_array"].values, [10.0, 25.0, 40.0, 10.0, -20.0])
 
 

@@ -183,13 +183,13 @@ def test_orbit_csv_reads_with_plain_pandas_and_back(lvlh, setup):
 
 def test_orbit_plot_log_panel_clips_round_off(lvlh, tmp_path):
     """The |T| panel spans LOG_FLOOR of the peak to twice the peak, whatever round-off lies below."""
-    from disturb import budget
+    from disturb import orbit_budget
 
     peak = np.linalg.norm(lvlh["torque"].values, axis=-1).max()
     noisy = lvlh.copy(deep=True)
     noisy["torque"].loc[{"model": "gravity_gradient"}] = 1e-24  # round-off where a torque vanishes by symmetry
-    bottom, top = budget.plot(noisy, tmp_path / "p.png").axes[0].get_ylim()
-    assert bottom == pytest.approx(budget.LOG_FLOOR * peak, rel=1e-12) and top == pytest.approx(2 * peak, rel=1e-12)
+    bottom, top = orbit_budget.plot(noisy, tmp_path / "p.png").axes[0].get_ylim()
+    assert bottom == pytest.approx(orbit_budget.LOG_FLOOR * peak, rel=1e-12) and top == pytest.approx(2 * peak, rel=1e-12)
 
 
 def test_sun_pointing_puts_the_axis_on_the_sun(setup, tmp_path):
@@ -252,7 +252,7 @@ def test_malformed_attitude_csv_is_a_one_line_error(setup, tmp_path, capsys):
 def test_eccentric_orbit_has_one_environment_per_step(setup):
     """e = 0.02, seed atmosphere: each step's density is the model's at that altitude, altitude spans
     perigee to apogee, and the one batched `evaluate` equals evaluating each step alone (to 1e-14)."""
-    from disturb import atmosphere, budget, laws
+    from disturb import atmosphere, attitude_laws, orbit_budget
     from disturb.analysis import evaluate
     from disturb.config import load_config
     from disturb.spacecraft import build_spacecraft
@@ -263,9 +263,9 @@ def test_eccentric_orbit_has_one_environment_per_step(setup):
     eccentric.write_text(text + "e = 0.02\naltitude_km = 500.0\n")
     cfg = load_config(eccentric)
     sc = build_spacecraft(cfg)
-    el = budget.orbit_elements(cfg)
+    el = orbit_budget.orbit_elements(cfg)
     times = np.linspace(0.0, float(period(el.a)), 41)
-    steps = budget.orbit_steps(cfg, laws.Lvlh(), np.datetime64("2026-03-20T00:00:00", "ns"), times)
+    steps = orbit_budget.orbit_steps(cfg, attitude_laws.Lvlh(), np.datetime64("2026-03-20T00:00:00", "ns"), times)
     heights = np.array([e.altitude for e in steps.envs])
     # 41 samples come within 1 km of perigee and apogee (137.6 km apart from the mean).
     assert heights.min() == pytest.approx(el.a * (1 - el.e) - EARTH_EQUATORIAL_RADIUS, abs=1e3)
@@ -323,7 +323,7 @@ def test_nrlmsis_orbit_steps_use_geodetic_coordinates(setup):
     geocentric latitude, as before, the density was up to 1.42x too high near the poles."""
     import pymsis
 
-    from disturb import budget, laws
+    from disturb import attitude_laws, orbit_budget
     from disturb.config import load_config
     from disturb.orbit import earth_rotation_angle
 
@@ -336,7 +336,7 @@ def test_nrlmsis_orbit_steps_use_geodetic_coordinates(setup):
     cfg = load_config(polar)
     epoch = np.datetime64("2026-03-20T00:00:00", "ns")
     times = np.linspace(0.0, PERIOD, 25)
-    steps = budget.orbit_steps(cfg, laws.Lvlh(), epoch, times)
+    steps = orbit_budget.orbit_steps(cfg, attitude_laws.Lvlh(), epoch, times)
 
     # Geodetic coordinates by a fixed-point iteration of their definition, independent of
     # the closed form in the code: r = (N + h) cos(lat) in the equator plane, (N (1 - e^2) + h) sin(lat) on the axis.

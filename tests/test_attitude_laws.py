@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from disturb import attitude
 from disturb.errors import DisturbError
-from disturb.laws import Inertial, Lvlh, SunPointing, Tabulated, directions, law
+from disturb.attitude_laws import Inertial, Lvlh, SunPointing, Tabulated, directions, law
 from disturb.constants import EARTH_EQUATORIAL_RADIUS, EARTH_ROTATION_RATE
 from disturb.orbit import Elements, propagate, sun_position
 

@@ -2,7 +2,7 @@
 
 `simulate` propagates the `[orbit]` elements (two-body), finds at each step the
 environment (altitude, free stream of the configured atmosphere, Sun direction and distance,
-Earth's shadow) and the attitude of a law from `disturb.laws`, evaluates every enabled
+Earth's shadow) and the attitude of a law from `disturb.attitude_laws`, evaluates every enabled
 model through `analysis.evaluate` (one call, one environment per step) and integrates the
 torque into angular momentum:
 
@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from scipy.integrate import cumulative_trapezoid
 from scipy.spatial.transform import Rotation
 
-from . import __version__, laws, table_files
+from . import __version__, attitude_laws, table_files
 from .analysis import Cases, enabled_models, evaluate
 from .config import Config
 from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_ROTATION_RATE
@@ -140,7 +140,7 @@ class Steps:
     envs: Environments
 
 
-def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, times: NDArray[np.float64]) -> Steps:
+def orbit_steps(config: Config, law: attitude_laws.AttitudeLaw, epoch: np.datetime64, times: NDArray[np.float64]) -> Steps:
     """Orbit state, attitude, directions and environment at `times` s after `epoch`.
 
     The `[environment]` section gives the atmosphere model, the solar flux at 1 AU and the
@@ -157,7 +157,7 @@ def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, tim
     distance = sun_distance_au(stamps)
     shadow = np.ones(len(times)) if o["eclipse"] == "none" else shadow_fraction(r, r_sun, o["eclipse"])
     dcm = law.dcm(times, r, v, r_sun)
-    cases = laws.directions(dcm, r, v, r_sun, o["corotating"])
+    cases = attitude_laws.directions(dcm, r, v, r_sun, o["corotating"])
     cases.time = times  # for hinge angle laws
 
     speed = np.linalg.norm(relative_velocity(r, v, EARTH_ROTATION_RATE if o["corotating"] else 0.0), axis=1)
@@ -189,7 +189,7 @@ def orbit_steps(config: Config, law: laws.AttitudeLaw, epoch: np.datetime64, tim
 def simulate(
     config: Config,
     sc: Spacecraft,
-    law: laws.AttitudeLaw,
+    law: attitude_laws.AttitudeLaw,
     epoch: np.datetime64,
     times: NDArray[np.float64],
     progress: Callable[[int], None] | None = None,
@@ -204,7 +204,7 @@ def simulate(
     config : Config
         `[orbit]` (elements, co-rotation, eclipse), `[environment]` (as `orbit_steps`), `[models]`.
     sc : Spacecraft
-    law : attitude law (`disturb.laws`).
+    law : attitude law (`disturb.attitude_laws`).
     epoch : UTC instant of the elements.
     times : (m,) s since the epoch, increasing.
     progress : called with the number of steps finished.
