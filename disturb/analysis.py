@@ -310,7 +310,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
                     standard_error.setdefault(name, np.zeros((len(cases),) + v.shape[1:], v.dtype))[rows] = v
                 continue
             sub = lit if len(envs.streams) == 1 else lit.rows(rows)
-            loads = aero.surface_loads(s.normals, s.areas, s.centroids, sc.material, sub, cases.flow[rows], stream, model)
+            loads = aero.surface_loads(s.normals, s.areas, s.centroids, sc.material, sub, cases.flow[rows], stream, model, sc.threads)
             parts.append((rows, sc.total(loads), loads.elements(s.normals, s.centroids) if keep else None))
         by_model["aero"] = _scatter([(rows, total) for rows, total, _ in parts], len(cases))
         if keep:

@@ -454,3 +454,25 @@ def test_force_is_continuous_at_grazing_incidence():
     scale = np.abs(loads[1, :3]).max(), np.abs(loads[1, 3:]).max()
     assert np.abs(loads[:, :3] - loads[1, :3]).max() < 1e-6 * scale[0]
     assert np.abs(loads[:, 3:] - loads[1, 3:]).max() < 1e-6 * scale[1]
+
+
+def test_aero_blocks_use_the_configured_thread_count():
+    """`visibility.threads = 1` runs the element blocks in the calling thread (no pool), with the
+    same numbers as every core: the blocks are independent."""
+    from disturb.analysis import Cases, evaluate
+    from disturb.config import load_config
+    from disturb.environment import from_config
+    from disturb.models import aero
+    from disturb.spacecraft import build_spacecraft
+
+    from .conftest import CONFIGS
+
+    assert aero._pool(1) is None and aero._pool(2) is not None
+    flow = np.array([[np.cos(0.3), 0.2, np.sin(0.3)]]) / np.linalg.norm([np.cos(0.3), 0.2, np.sin(0.3)])
+    out = {}
+    for threads in (1, 2):
+        config = load_config(CONFIGS / "box-wing.toml", [f"visibility.threads={threads}", "models.srp=false"])
+        sc = build_spacecraft(config)
+        assert sc.threads == threads
+        out[threads] = evaluate(sc, from_config(config), Cases(flow, flow, np.array([[0.0, 0.0, 1.0]])), ["aero"]).by_model["aero"]
+    np.testing.assert_array_equal(out[1].force, out[2].force)

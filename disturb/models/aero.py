@@ -109,6 +109,7 @@ def surface_loads(
     direction: np.ndarray,
     stream: FreeStream,
     model: GasSurfaceModel,
+    threads: int | None = None,
 ) -> SurfaceLoads:
     """Free-molecular force on every element for m flow directions, as `dF = a n + b u`.
 
@@ -126,6 +127,8 @@ def surface_loads(
         Density, temperature, molar mass and speed.
     model : GasSurfaceModel
         Gas-surface interaction, summed over the stream's species (`mixture.Pressures`).
+    threads : int, optional
+        Threads for the element blocks (`visibility.threads`); default every core.
 
     Notes
     -----
@@ -164,8 +167,9 @@ def surface_loads(
 
     starts = range(0, n, step)
     # numpy releases the GIL inside each operation: blocks on every core, as the rays are.
-    if len(starts) > 1 and _pool() is not None:
-        list(_pool().map(block, starts))
+    pool = _pool(threads or os.cpu_count() or 1)
+    if len(starts) > 1 and pool is not None:
+        list(pool.map(block, starts))
     else:
         for start in starts:
             block(start)
@@ -206,6 +210,6 @@ def element_loads(
 
 
 @cache
-def _pool() -> ThreadPoolExecutor | None:
-    cores = os.cpu_count() or 1
-    return ThreadPoolExecutor(cores, thread_name_prefix="aero") if cores > 1 else None
+def _pool(threads: int) -> ThreadPoolExecutor | None:
+    """One pool per thread count, as `visibility.threads` asks (none for one thread)."""
+    return ThreadPoolExecutor(threads, thread_name_prefix="aero") if threads > 1 else None
