@@ -87,6 +87,17 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, np.cross(normals, t1)
 
 
+def direction_seed(seed: int, direction: np.ndarray) -> list[int]:
+    """Entropy for the random draws of one source direction: `seed` and the direction itself.
+
+    Keyed to the direction (rounded to 1e-12, below the last-bit differences of one attitude
+    computed in two batches), not to its place in a batch, so a table point, `disturb run`
+    and an orbit step at the same attitude draw the same molecules and rays.
+    """
+    rounded = np.round(np.asarray(direction, float), 12) + 0.0  # + 0.0: -0.0 and 0.0 alike
+    return [int(seed), *np.frombuffer(rounded.tobytes(), np.uint32).tolist()]
+
+
 def cosine_directions(frames: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
     """`k` Lambertian (cosine-weighted) directions in each of r frames: (k r, 3) float32, copy by copy.
 

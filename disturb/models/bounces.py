@@ -36,7 +36,7 @@ import numpy as np
 
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
-from ..raytrace import TraceSettings, Tracer, cosine_directions
+from ..raytrace import TraceSettings, Tracer, cosine_directions, direction_seed
 from ..vectors import unit
 from .radiation import diffuse_recoil
 
@@ -115,7 +115,7 @@ def secondary_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, mate
     force, moment = np.zeros((len(directions), n, 3)), np.zeros((len(directions), n, 3))
     budgets = []
     for i, (d, p) in enumerate(zip(unit(directions, "Sun direction"), np.asarray(pressure, float))):
-        rng = np.random.default_rng([settings.radiation_seed, i])
+        rng = np.random.default_rng(direction_seed(settings.radiation_seed, d))
         f, mo, budget = _one_direction(tracer, normals, areas, material, d, p, settings, rng)
         force[i], moment[i] = f, mo
         budgets.append(budget)

@@ -43,9 +43,10 @@ followed through the Embree scene until they leave:
   lift `|F x u|` one by linearisation.
 
 Molecules run in batches of `BATCH`, each with its own generator seeded by
-`(seed, attitude, batch)`, on a pool of threads (numpy and Embree release the GIL): the
-numbers depend only on the seed, the attitude's position in the batch of attitudes and the
-molecule count, not on the threads. With a standard-error target the batches run in
+`(seed, flow direction, batch)` (`raytrace.direction_seed`), on a pool of threads (numpy
+and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
+molecule count, not on the threads nor on which other attitudes share the call, so a table
+point equals `disturb run` at that attitude. With a standard-error target the batches run in
 rounds of `ROUND` and stop after the first round that reaches it.
 """
 
@@ -60,7 +61,7 @@ import numpy as np
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
 from ..progress import bar
-from ..raytrace import TraceSettings, Tracer, tangent_frames
+from ..raytrace import TraceSettings, Tracer, direction_seed, tangent_frames
 from ..vectors import unit
 from ..constants import UNIVERSAL_GAS_CONSTANT
 from .aero import FreeStream
@@ -289,8 +290,8 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     u = -unit(flows, "flow direction")
     runs = []
     with bar("TPMC", len(u), unit="attitudes", quiet=not settings.progress) as advance:
-        for i, flow in enumerate(u):
-            runs.append(_attitude(tracer, material, flow, stream, settings, i))
+        for flow in u:
+            runs.append(_attitude(tracer, material, flow, stream, settings))
             advance(1)
     se = [r.standard_errors(flow, center_of_mass) for r, flow in zip(runs, u)]
     elements = ElementLoads(np.stack([r.elements.force for r in runs]), np.stack([r.elements.moment for r in runs]))
@@ -309,7 +310,7 @@ def coefficient_errors(standard_error: dict[str, np.ndarray], q_area: np.ndarray
     return out
 
 
-def _attitude(tracer, material, u, stream, settings, case) -> TpmcLoads:
+def _attitude(tracer, material, u, stream, settings) -> TpmcLoads:
     n = len(material.specular)
     box = _control_box(tracer)
     cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * stream.temperature / stream.molar_mass)
@@ -324,12 +325,12 @@ def _attitude(tracer, material, u, stream, settings, case) -> TpmcLoads:
     total = np.zeros((n, 6))
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     # The pilot: where entering molecules carry momentum, for the importance of entry cells.
-    pilot = _batch(tracer, material, box, drift, cm, beta, PILOT, settings.kernel, np.random.default_rng([settings.seed, case, 2**32]))
+    pilot = _batch(tracer, material, box, drift, cm, beta, PILOT, settings.kernel, np.random.default_rng([*direction_seed(settings.seed, u), 2**32]))
     importance = box.importance(pilot[6], pilot[7])
     segments, interactions = pilot[4], pilot[5]
     molecules = 0
     run = lambda b: _batch(tracer, material, box, drift, cm, beta, sizes[b], settings.kernel,
-                           np.random.default_rng([settings.seed, case, b]), importance)
+                           np.random.default_rng([*direction_seed(settings.seed, u), b]), importance)
     for first in range(0, len(sizes), ROUND):
         for part in _pool(tracer.visibility.threads).map(run, range(first, min(first + ROUND, len(sizes)))):
             total += part[0]
