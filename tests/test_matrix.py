@@ -16,6 +16,7 @@ import pytest
 from disturb import tables
 from disturb.analysis import MODELS
 from disturb.cli import main
+from disturb.models.gas_surface import MODELS as GAS_MODELS
 
 from .conftest import CONFIGS
 
@@ -51,15 +52,19 @@ def run_json(capsys, models, *extra) -> dict:
     return json.loads(out)
 
 
+def assert_total_is_the_sum(out: dict, models) -> None:
+    """`run --json` output: exactly `models`, finite, and the total their sum to 1e-12."""
+    assert set(out["by_model"]) == set(models)
+    for key in ("force", "torque"):
+        parts = np.sum([v[key] for v in out["by_model"].values()], axis=0)
+        assert np.all(np.isfinite(out[key])), key
+        np.testing.assert_allclose(out[key], parts, rtol=1e-12, atol=1e-30)
+
+
 @pytest.mark.parametrize("models", SUBSETS, ids=["+".join(s) for s in SUBSETS])
 def test_run_every_model_subset(models, capsys):
     out = run_json(capsys, models)
-    assert set(out["by_model"]) == set(models)
-    force = np.sum([v["force"] for v in out["by_model"].values()], axis=0)
-    torque = np.sum([v["torque"] for v in out["by_model"].values()], axis=0)
-    assert np.all(np.isfinite(out["force"])) and np.all(np.isfinite(out["torque"]))
-    np.testing.assert_allclose(out["force"], force, rtol=1e-12, atol=1e-30)
-    np.testing.assert_allclose(out["torque"], torque, rtol=1e-12, atol=1e-30)
+    assert_total_is_the_sum(out, models)
     # Each model's loads do not depend on which others run beside it.
     for m in models:
         single = run_json(capsys, (m,))["by_model"][m]
@@ -128,11 +133,37 @@ MIXED = [(method, s) for method in METHODS for s in SUBSETS
 def test_run_every_model_subset_with_each_method(method, models, capsys):
     """The test-particle aerodynamics and the SRP bounces beside every other model: finite, total = sum."""
     out = run_json(capsys, models, *METHODS[method])
-    assert set(out["by_model"]) == set(models)
-    force = np.sum([v["force"] for v in out["by_model"].values()], axis=0)
-    torque = np.sum([v["torque"] for v in out["by_model"].values()], axis=0)
-    assert np.all(np.isfinite(out["force"])) and np.all(np.isfinite(out["torque"]))
-    np.testing.assert_allclose(out["force"], force, rtol=1e-12, atol=1e-30)
-    np.testing.assert_allclose(out["torque"], torque, rtol=1e-12, atol=1e-30)
+    assert_total_is_the_sum(out, models)
     if method == "tpmc":
         assert np.all(np.isfinite(out["standard_error"]["force_aero"])) and np.all(np.array(out["standard_error"]["force_aero"]) > 0)
+
+
+# Every gas-surface model, a Sun-tracking hinge and SRP bounces through sweep -> lookup:
+# each option was validated on its own; here it crosses the table and interpolation paths.
+OPTIONS = {
+    **{f"gas-{name}": (CONFIGS / "cubesat-3u.toml", ["--set", f"models.gas_surface={name}"]) for name in GAS_MODELS},
+    "hinge-tracking": (CONFIGS / "box-wing-tracking.toml", ["--set", "models.gravity_gradient=false"]),
+    "bounces": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2"]),
+    "tpmc": (CONFIGS / "cubesat-3u.toml", ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000"]),
+}
+
+
+@pytest.mark.parametrize("option", list(OPTIONS))
+def test_each_option_table_point_equals_run_and_both_lookups(option, capsys, tmp_path):
+    config, extra = OPTIONS[option]
+    extra = [*FAST, *extra]
+    out = tmp_path / "t.nc"
+    rc, _, err = cli(capsys, "sweep", config, "--aoa", "-30:60:30", "--aos", "-20:20:10", *extra, "--out", out, "--quiet")
+    assert rc == 0, err
+    rc, text, err = cli(capsys, "run", config, "--aoa", 30, "--aos", 10, *extra, "--json")
+    assert rc == 0, err
+    run = json.loads(text)
+    for method in ("linear", "cubic"):
+        rc, text, err = cli(capsys, "lookup", out, "--aoa", 30, "--aos", 10, "--method", method, "--json")
+        assert rc == 0, err
+        looked = json.loads(text)
+        for model, loads in run["by_model"].items():
+            for key in ("force", "torque"):
+                expected = np.array(loads[key])
+                np.testing.assert_allclose(looked["by_model"][model][key], expected, rtol=0,
+                                           atol=1e-9 * np.abs(expected).max(), err_msg=(method, model, key))
