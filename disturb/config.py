@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .errors import DisturbError
-from .geometry import UNITS, load_surface, sheet_groups
+from .geometry import UNITS, file_bounds, load_surface, sheet_groups
 from .materials import REEMISSION, Material, library_material
 from .models.accommodation import ACCOMMODATION, Accommodation
 from .models.gas_surface import MODELS as GAS_SURFACE_MODELS
@@ -434,16 +434,7 @@ def guess_units(diagonal: float) -> UnitGuess:
 
 def guess_mesh_units(mesh_path: str | Path) -> UnitGuess:
     """`guess_units` for a mesh file."""
-    # The bounding box alone is read ~20 times faster than a full load_surface, which is
-    # left to name the problem with a file trimesh cannot read.
-    import trimesh  # deferred: trimesh costs `disturb --help` ~0.4 s
-
-    try:
-        bounds = np.asarray(trimesh.load_scene(mesh_path, process=False).bounds, dtype=float)
-    except Exception:  # trimesh raises many types for unreadable files
-        bounds = np.full((2, 3), np.nan)
-    if bounds.shape != (2, 3):  # no geometry at all (an empty or truncated file)
-        bounds = np.full((2, 3), np.nan)
+    bounds = file_bounds(mesh_path)  # NaN for a file it cannot read: load_surface names the problem
     diagonal = float(np.linalg.norm(bounds[1] - bounds[0]))
     if not (np.isfinite(diagonal) and diagonal > 0):
         diagonal = load_surface(mesh_path, "m").scale

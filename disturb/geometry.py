@@ -10,16 +10,14 @@ import itertools
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from . import mesh_files
 from .attitude import fibonacci_directions, flow_direction
 from .errors import DisturbError
+from .mesh_topology import consistent_winding, components, inside, is_watertight, is_winding_consistent, merge_vertices, signed_volume
 from .visibility import Visibility
-
-if TYPE_CHECKING:
-    import trimesh
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
@@ -29,6 +27,8 @@ MAX_REFINED_ELEMENTS = 3_000_000
 # Open pieces of one group tried for closed unions (pairwise: a CAD body of thousands of
 # loose pieces is left as it is).
 MAX_MERGED_PIECES = 64
+# Directions from which `sheet_parts` looks at the back of each open part.
+SHEET_DIRECTIONS = 32
 
 
 @dataclass
@@ -95,6 +95,20 @@ class Surface:
         return Surface(self.triangles[mask], self.group[mask], self.group_names, self.group_materials, self.warnings)
 
     @cached_property
+    def parts(self) -> list[np.ndarray]:
+        """Element indices of the edge-connected parts of each group, in group order.
+
+        Parts are taken within a group because panels hinged on a bus share its edges: over the
+        whole mesh the bus would not look closed. Faces are connected through edges that no
+        third face uses (`mesh_topology`).
+        """
+        parts = []
+        for g in np.unique(self.group):
+            members = np.flatnonzero(self.group == g)
+            parts += [members[c] for c in components(merge_vertices(self.triangles[members])[0])]
+        return parts
+
+    @cached_property
     def closed_parts(self) -> list[np.ndarray]:
         """Element indices of each connected part of a group that encloses a volume.
 
@@ -103,8 +117,8 @@ class Surface:
         share vertices and together are watertight are taken as one closed part.
         """
         closed, pieces = [], []
-        for part in _parts(self):
-            (closed if as_trimesh(self.subset(part)).is_watertight else pieces).append(part)
+        for part in self.parts:
+            (closed if _watertight(self.triangles[part]) else pieces).append(part)
         for g in np.unique(self.group):
             group = [p for p in pieces if self.group[p[0]] == g]
             if 1 < len(group) <= MAX_MERGED_PIECES:
@@ -119,15 +133,14 @@ class Surface:
             mask[part] = True
         return mask
 
+    @cached_property
+    def sheets(self) -> tuple[np.ndarray, list[np.ndarray]]:
+        """`sheet_parts` of this surface, computed once."""
+        return sheet_parts(self)
 
-def as_trimesh(surface: Surface) -> trimesh.Trimesh:
-    """A trimesh with merged vertices and the same faces in the same order."""
-    import trimesh  # deferred in every function: trimesh pulls in scipy and networkx (~0.4 s), not needed by `disturb --help`
 
-    n = len(surface)
-    mesh = trimesh.Trimesh(surface.triangles.reshape(-1, 3), np.arange(3 * n).reshape(n, 3), process=False)
-    mesh.merge_vertices()
-    return mesh
+def _watertight(triangles: np.ndarray) -> bool:
+    return is_watertight(merge_vertices(triangles)[0])
 
 
 def _watertight_unions(surface: Surface, pieces: list[np.ndarray]) -> list[np.ndarray]:
@@ -140,29 +153,12 @@ def _watertight_unions(surface: Surface, pieces: list[np.ndarray]) -> list[np.nd
         merged = False
         for i, j in itertools.combinations(range(len(left)), 2):
             (a, va), (b, vb) = left[i], left[j]
-            if not va.isdisjoint(vb) and as_trimesh(surface.subset(np.concatenate([a, b]))).is_watertight:
+            if not va.isdisjoint(vb) and _watertight(surface.triangles[np.concatenate([a, b])]):
                 found.append(np.concatenate([a, b]))
                 del left[j], left[i]
                 merged = True
                 break
     return found
-
-
-def _parts(surface: Surface) -> list[np.ndarray]:
-    """Element indices of the edge-connected parts of each group.
-
-    Parts are taken within a group because panels hinged on a bus share its edges: over the
-    whole mesh the bus would not look closed.
-    """
-    import trimesh
-
-    parts = []
-    for g in np.unique(surface.group):
-        members = np.flatnonzero(surface.group == g)
-        mesh = as_trimesh(surface.subset(members))
-        nodes = np.arange(len(members))
-        parts += [members[c] for c in trimesh.graph.connected_components(mesh.face_adjacency, nodes=nodes, min_len=1)]
-    return parts
 
 
 def load_surface(path: str | Path, units: str = "m") -> Surface:
@@ -184,31 +180,16 @@ def load_surface(path: str | Path, units: str = "m") -> Surface:
         raise DisturbError(f"{path}: mesh file not found")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise DisturbError(f"{path}: not a mesh file (expected one of {' '.join(MESH_SUFFIXES)})")
-    import trimesh
-
-    try:
-        scene = trimesh.load_scene(path, split_objects=True, group_material=False, process=False)
-    except Exception as exc:  # trimesh raises many types for unreadable files
-        raise DisturbError(f"{path}: cannot read as a mesh ({type(exc).__name__}: {exc})") from None
-
-    parts, names, materials = [], [], {}
-    # The scene lists geometry in reverse file order; nodes_geometry keeps the file's order
-    # for OBJ only when reversed, so sort by the order geometry was added to the scene.
-    nodes = list(scene.graph.nodes_geometry)
-    order = {name: i for i, name in enumerate(scene.geometry)}
-    nodes.sort(key=lambda node: -order[scene.graph[node][1]])
-    for node in nodes:
-        transform, geom_name = scene.graph[node]
-        geom = scene.geometry[geom_name]
-        if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
-            continue
-        tri = trimesh.transform_points(np.asarray(geom.vertices, float), transform)[geom.faces]
-        name = str(geom_name if node == geom_name or node in ("", None) else node)
-        parts.append(tri)
-        names.append(name)
-        material = getattr(getattr(geom.visual, "material", None), "name", None)
-        if material:
-            materials[name] = str(material)
+    if path.suffix.lower() in mesh_files.SUFFIXES:
+        try:
+            groups = mesh_files.read_groups(path)
+        except (OSError, mesh_files.MeshFileError) as exc:
+            raise DisturbError(f"{path}: cannot read as a mesh ({type(exc).__name__}: {exc})") from None
+    else:
+        groups = _trimesh_groups(path)
+    parts = [tri for _, tri, _ in groups]
+    names = [name for name, _, _ in groups]
+    materials = {name: material for name, _, material in groups if material}
     if not parts:
         raise DisturbError(f"{path}: the mesh has no triangles")
 
@@ -230,13 +211,55 @@ def load_surface(path: str | Path, units: str = "m") -> Surface:
     return orient_outwards(surface)
 
 
+def _trimesh_groups(path: Path) -> list[tuple[str, np.ndarray, str | None]]:
+    """(name, triangles, material) of each geometry trimesh reads from a file (PLY, glTF, OFF; any format in tests).
+
+    The scene lists OBJ geometry in reverse file order and STL solids in file order; the
+    loader sorts the nodes by the order their geometry was added, latest first.
+    """
+    import trimesh  # deferred: trimesh pulls in scipy and networkx (~1 s), only for the formats mesh_files does not read
+
+    try:
+        scene = trimesh.load_scene(path, split_objects=True, group_material=False, process=False)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise DisturbError(f"{path}: cannot read as a mesh ({type(exc).__name__}: {exc})") from None
+    groups = []
+    nodes = list(scene.graph.nodes_geometry)
+    order = {name: i for i, name in enumerate(scene.geometry)}
+    nodes.sort(key=lambda node: -order[scene.graph[node][1]])
+    for node in nodes:
+        transform, geom_name = scene.graph[node]
+        geom = scene.geometry[geom_name]
+        if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
+            continue
+        tri = trimesh.transform_points(np.asarray(geom.vertices, float), transform)[geom.faces]
+        name = str(geom_name if node == geom_name or node in ("", None) else node)
+        material = getattr(getattr(geom.visual, "material", None), "name", None)
+        groups.append((name, tri, str(material) if material else None))
+    return groups
+
+
+def file_bounds(path: str | Path) -> np.ndarray:
+    """(2, 3) bounding box of a mesh file's triangles in its own units; NaN where it cannot be read."""
+    path = Path(path)
+    try:
+        if path.suffix.lower() in mesh_files.SUFFIXES:
+            flat = np.concatenate([tri.reshape(-1, 3) for _, tri, _ in mesh_files.read_groups(path)])
+            return np.array([flat.min(axis=0), flat.max(axis=0)])
+        import trimesh  # deferred, as in _trimesh_groups
+
+        bounds = np.asarray(trimesh.load_scene(path, process=False).bounds, dtype=float)
+    except Exception:  # any unreadable file: load_surface names the problem
+        return np.full((2, 3), np.nan)
+    return bounds if bounds.shape == (2, 3) else np.full((2, 3), np.nan)
+
+
 def _duplicates(surface: Surface) -> np.ndarray:
     """(n,) True for every face with the same vertices, in the same turning order, as an earlier one.
 
     A face and its reverse (a sheet modelled as two faces back to back) are not duplicates.
     """
-    mesh = as_trimesh(surface)
-    faces = mesh.faces
+    faces = merge_vertices(surface.triangles)[0]
     # Rotate each face so its smallest vertex comes first: same cyclic order, same key.
     first = np.argmin(faces, axis=1)
     key = np.take_along_axis(faces, (first[:, None] + np.arange(3)) % 3, axis=1)
@@ -261,22 +284,23 @@ def orient_outwards(surface: Surface) -> Surface:
 
     A closed part with inconsistent winding (some faces in, some out) is rewound first.
     """
-    import trimesh
-
     triangles = surface.triangles.copy()
-    for part in _parts(surface):
-        mesh = as_trimesh(surface.subset(part))
-        if not mesh.is_watertight:
+    for part in surface.parts:
+        faces, vertices = merge_vertices(surface.triangles[part])
+        if not is_watertight(faces):
             continue
-        if not mesh.is_winding_consistent:
-            trimesh.repair.fix_winding(mesh)
-            triangles[part] = mesh.vertices[mesh.faces]
-        if mesh.volume < 0:
+        if not is_winding_consistent(faces):
+            # The repaired faces take the shared vertices' coordinates (those of their first corner).
+            faces = np.where(consistent_winding(faces)[:, None], faces[:, ::-1], faces)
+            triangles[part] = vertices[faces]
+        if signed_volume(vertices[faces]) < 0:
             triangles[part] = triangles[part][:, ::-1]
-    return Surface(triangles, surface.group, surface.group_names, surface.group_materials, surface.warnings)
+    out = Surface(triangles, surface.group, surface.group_names, surface.group_materials, surface.warnings)
+    out.__dict__["parts"] = surface.parts  # turning faces keeps their edges: the same parts
+    return out
 
 
-def sheet_parts(surface: Surface, directions: int = 32) -> tuple[np.ndarray, list[np.ndarray]]:
+def sheet_parts(surface: Surface, directions: int = SHEET_DIRECTIONS) -> tuple[np.ndarray, list[np.ndarray]]:
     """Which open parts (edge-connected, per group) are single sheets, seen from behind.
 
     A part qualifies when it is not closed and the back faces of (by area) 99 % of it are
@@ -303,7 +327,7 @@ def sheet_parts(surface: Surface, directions: int = 32) -> tuple[np.ndarray, lis
     seen = np.zeros(len(surface), bool)
     seen[members] = (vis.lit(d).fraction > 0.0).any(axis=0)
     wrapping = []
-    for part in _parts(surface):
+    for part in surface.parts:
         if closed[part].all():
             continue
         area = surface.areas[part]
@@ -314,9 +338,9 @@ def sheet_parts(surface: Surface, directions: int = 32) -> tuple[np.ndarray, lis
     return sheet, wrapping
 
 
-def sheet_groups(surface: Surface, directions: int = 32) -> list[str]:
+def sheet_groups(surface: Surface) -> list[str]:
     """Names of the groups that are single sheets: no closed part, and every part a sheet (`sheet_parts`)."""
-    sheet, _ = sheet_parts(surface, directions)
+    sheet, _ = surface.sheets
     return [name for g, name in enumerate(surface.group_names)
             if (surface.group == g).any() and sheet[surface.group == g].all()]
 
@@ -387,15 +411,8 @@ def buried(surface: Surface, bodies: list[np.ndarray]) -> np.ndarray:
     bodies : list of (k, 3, 3) arrays
         Triangles of each closed part, outward normals.
     """
-    import trimesh
-
     probe = surface.centroids + 1e-4 * surface.scale * surface.normals
     out = np.zeros(len(surface), bool)
     for tri in bodies:
-        lo, hi = tri.reshape(-1, 3).min(axis=0), tri.reshape(-1, 3).max(axis=0)
-        near = np.flatnonzero(np.all((probe >= lo) & (probe <= hi), axis=1))
-        if len(near):
-            body = trimesh.Trimesh(tri.reshape(-1, 3), np.arange(3 * len(tri)).reshape(-1, 3), process=False)
-            body.merge_vertices()
-            out[near] |= body.contains(probe[near])
+        out |= inside(tri, probe)
     return out

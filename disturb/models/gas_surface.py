@@ -22,6 +22,7 @@ from typing import Protocol
 
 import numpy as np
 from ..errors import DisturbError
+from ..special import erf
 from ..materials import MaterialArrays
 
 SQRT_PI = np.sqrt(np.pi)
@@ -57,8 +58,6 @@ def schaaf_chambre(c, s, t, sigma_n, sigma_t):
 
     `t = sqrt(T_w / T_i)`. Valid for every element, lee side (`c < 0`) included.
     """
-    from scipy.special import erf  # deferred: scipy.special is not needed to start the command line
-
     sc = s * c
     e = np.exp(-(sc**2))
     f = 1.0 + erf(sc)
@@ -188,8 +187,6 @@ class CLL:
     parameters: tuple[str, ...] = ("alpha_n", "sigma_t", "wall_temperature")
 
     def pressures(self, c, s, molar_mass, temperature, material):
-        from scipy.special import erf  # deferred, as in schaaf_chambre
-
         alpha_n, sigma_t = material.alpha_n, material.sigma_t
         ratio = material.wall_temperature / temperature
         x = s * c

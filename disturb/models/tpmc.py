@@ -159,7 +159,7 @@ class ControlBox:
 
     def volume_rate(self, drift: np.ndarray, cm: float) -> float:
         """Inward volume flow `sum_k A_k E|v_k|` of the drifting Maxwellian, m^3/s (times density: mass flow)."""
-        from scipy.special import erf  # deferred: scipy.special is not needed to start the command line
+        from ..special import erf
 
         s = np.asarray(drift, float) / cm
         return float(self.areas @ (cm * (np.exp(-(s**2)) / SQRT_PI + s * erf(s))))

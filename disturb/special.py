@@ -1,0 +1,71 @@
+"""The error function in numpy, so the gas-surface models need no scipy.special (~0.3 s to import).
+
+W. J. Cody, "Rational Chebyshev approximations for the error function", Mathematics of
+Computation 23 (1969) 631-637, with the coefficients of his CALERF routine (SPECFUN,
+netlib): a rational function of x^2 for |x| <= 0.46875, and erfc(|x|) = exp(-x^2) R(|x|)
+for 0.46875 < |x| <= 4 and exp(-x^2) (1/sqrt(pi) - R(1/x^2) / x^2) / |x| above, with
+exp(-x^2) split as exp(-t^2) exp(-(|x| - t)(|x| + t)), t = |x| rounded down to 1/16, to
+keep its relative accuracy. Measured against scipy.special.erf over [-30, 30]: within
+7e-16 relative, 3 units in the last place (tests/test_special.py checks 1e-15).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+_A = (3.16112374387056560e00, 1.13864154151050156e02, 3.77485237685302021e02, 3.20937758913846947e03,
+      1.85777706184603153e-1)
+_B = (2.36012909523441209e01, 2.44024637934444173e02, 1.28261652607737228e03, 2.84423683343917062e03)
+_C = (5.64188496988670089e-1, 8.88314979438837594e00, 6.61191906371416295e01, 2.98635138197400131e02,
+      8.81952221241769090e02, 1.71204761263407058e03, 2.05107837782607147e03, 1.23033935479799725e03,
+      2.15311535474403846e-8)
+_D = (1.57449261107098347e01, 1.17693950891312499e02, 5.37181101862009858e02, 1.62138957456669019e03,
+      3.29079923573345963e03, 4.36261909014324716e03, 3.43936767414372164e03, 1.23033935480374942e03)
+_P = (3.05326634961232344e-1, 3.60344899949804439e-1, 1.25781726111229246e-1, 1.60837851487422766e-2,
+      6.58749161529837803e-4, 1.63153871373020978e-2)
+_Q = (2.56852019228982242e00, 1.87295284992346725e00, 5.27905102951428412e-1, 6.05183413124413191e-2,
+      2.33520497626869185e-3)
+_ONE_OVER_SQRT_PI = 5.6418958354775628695e-1
+# Cody's interval bounds; above _BIG erfc underflows and erf is 1.
+_SMALL, _BIG = 0.46875, 26.543
+
+
+def erf(x: ArrayLike) -> NDArray[np.float64] | float:
+    """Error function `2/sqrt(pi) int_0^x exp(-t^2) dt`, elementwise (a float for a scalar)."""
+    x = np.asarray(x, dtype=float)
+    y = np.abs(x)
+    out = np.empty_like(y)
+
+    small = y <= _SMALL
+    z = y[small] ** 2
+    num, den = _A[4] * z, z
+    for a, b in zip(_A[:3], _B[:3]):
+        num, den = (num + a) * z, (den + b) * z
+    out[small] = y[small] * (num + _A[3]) / (den + _B[3])
+
+    middle = ~small & (y <= 4.0)
+    z = y[middle]
+    num, den = _C[8] * z, z
+    for c, d in zip(_C[:7], _D[:7]):
+        num, den = (num + c) * z, (den + d) * z
+    out[middle] = 1.0 - _gauss(z) * (num + _C[7]) / (den + _D[7])
+
+    large = (y > 4.0) & (y < _BIG)
+    z = y[large]
+    w = 1.0 / z**2
+    num, den = _P[5] * w, w
+    for p, q in zip(_P[:4], _Q[:4]):
+        num, den = (num + p) * w, (den + q) * w
+    out[large] = 1.0 - _gauss(z) * (_ONE_OVER_SQRT_PI - w * (num + _P[4]) / (den + _Q[4])) / z
+
+    out[y >= _BIG] = 1.0
+    out[np.isnan(y)] = np.nan
+    out = np.copysign(out, x)
+    return float(out) if out.ndim == 0 else out
+
+
+def _gauss(y: np.ndarray) -> np.ndarray:
+    """exp(-y^2) as exp(-t^2) exp(-(y - t)(y + t)), t = y rounded down to 1/16: no rounding error in t^2."""
+    t = np.trunc(y * 16.0) / 16.0
+    return np.exp(-t * t) * np.exp(-(y - t) * (y + t))
