@@ -5,8 +5,8 @@ the same parts and counts as closed exactly when it did:
 
 - vertices are shared when their coordinates agree to 1e-8 (rounded to 8 decimals);
 - two faces are adjacent when they share an edge that no third face uses;
-- a set of faces is watertight when every edge is used by exactly two faces, and its
-  winding is consistent when each such edge is traversed once in each direction;
+- a set of faces is watertight when every edge is used by exactly two faces; its winding
+  is consistent when each edge used twice is traversed once in each direction;
 - the signed volume is the divergence-theorem sum over the faces (positive for outward
   normals), summed as trimesh sums it so a sheet modelled as two faces back to back (volume
   zero but for rounding) turns the same way.
@@ -62,23 +62,28 @@ def is_watertight(faces: np.ndarray) -> bool:
     return len(faces) > 0 and bool((_edge_uses(faces)[1] == 2).all())
 
 
-def _pairs(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Adjacent faces: (f, g, same) for each edge used by exactly two faces, `same` where both
-    traverse it in the same direction (one of them is wound the other way)."""
+def _twice(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The two uses (directed-edge indices) of each edge used exactly twice, and whether both
+    traverse it in the same direction (one of the faces is wound the other way)."""
     index, uses = _edge_uses(faces)
     shared = np.flatnonzero(uses == 2)
     order = shared[np.argsort(index[shared], kind="stable")]
     first, second = order[0::2], order[1::2]
     edges = _edges(faces)
-    same = edges[first, 0] == edges[second, 0]
+    return first, second, edges[first, 0] == edges[second, 0]
+
+
+def _pairs(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Adjacent faces: (f, g, same) for each edge used by exactly two different faces (`_twice`)."""
+    first, second, same = _twice(faces)
     f, g = first // 3, second // 3
     keep = f != g
     return f[keep], g[keep], same[keep]
 
 
 def is_winding_consistent(faces: np.ndarray) -> bool:
-    """Watertight, and each edge traversed once in each direction."""
-    return is_watertight(faces) and not _pairs(faces)[2].any()
+    """At least one face, and every edge used twice traversed once in each direction."""
+    return len(faces) > 0 and not _twice(faces)[2].any()
 
 
 def _labels(count: int, f: np.ndarray, g: np.ndarray) -> np.ndarray:

@@ -11,6 +11,10 @@ same run, interleaved, under the same load. The machine is shared: compare the c
 one run, not figures from different runs; the CPU seconds (user + system of the process)
 are the steadier figure under load. Goals (issue 12): `--help` <= 0.25 s, `run` <= 0.45 s.
 
+The children run without PYTHONDONTWRITEBYTECODE (which this environment sets), so they
+write and then use .pyc caches as an installed package does: without them every run
+recompiles the package, which users never see.
+
 Usage: python scripts/bench_startup.py [--repeat 5] [--baseline DIR]
 See also `python -X importtime -m disturb.cli --help` for where the import time goes.
 """
@@ -32,10 +36,12 @@ COMMANDS = {
     "disturb run configs/cubesat-3u.toml": ["run", str(ROOT / "configs" / "cubesat-3u.toml")],
 }
 GOALS = {"disturb --help": 0.25, "disturb run configs/cubesat-3u.toml": 0.45}
-# Floors, timed alongside: what `--help` (argparse and numpy) and `run` (trimesh reads the
-# mesh and imports scipy with it at once; Embree) cannot go below.
+# Floors, timed alongside: what `--help` (argparse and numpy) and `run` (numpy and Embree:
+# the mesh, its topology and erf need nothing else) cannot go below.
 FLOORS = {"python -c 'import numpy'": "import argparse, numpy",
-          "python -c 'import trimesh, embreex'": "import trimesh, embreex.rtcore_scene, scipy.special"}
+          "python -c 'import numpy, embreex'": "import numpy, embreex.rtcore_scene"}
+# The environment of every child: caches written and used, as users have them.
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def children_cpu() -> float:
@@ -47,7 +53,7 @@ def children_cpu() -> float:
 def once(tree: Path, args: list[str]) -> tuple[float, float]:
     """Wall-clock and CPU seconds of one `python -m disturb.cli ARGS` run on `tree`'s package."""
     # `-m` puts the working directory first on sys.path: run in the tree, not in ROOT.
-    env = {**os.environ, "PYTHONPATH": str(tree)}
+    env = {**ENV, "PYTHONPATH": str(tree)}
     cpu, start = children_cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "disturb.cli", *args], cwd=tree, env=env, check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -57,7 +63,7 @@ def once(tree: Path, args: list[str]) -> tuple[float, float]:
 def floor(code: str) -> tuple[float, float]:
     """Wall-clock and CPU seconds of one `python -c CODE`."""
     cpu, start = children_cpu(), time.perf_counter()
-    subprocess.run([sys.executable, "-c", code], check=True)
+    subprocess.run([sys.executable, "-c", code], env=ENV, check=True)
     return time.perf_counter() - start, children_cpu() - cpu
 
 

@@ -34,9 +34,21 @@ def test_help_imports_no_heavy_package():
     assert imported(code, OPTIONAL + MESH_AND_MODELS) == []
 
 
+def _run(*args: str) -> str:
+    """Code that runs `disturb run CUBESAT ARGS` in the probe's interpreter."""
+    argv = ["run", str(CONFIGS / "cubesat-3u.toml"), *args]
+    return ("import contextlib, io\nfrom disturb.cli import main\n"
+            f"with contextlib.redirect_stdout(io.StringIO()):\n    assert main({argv!r}) == 0")
+
+
 def test_run_imports_no_optional_package():
-    """`disturb run` on the CubeSat loads the mesh and the models but no viewer, cluster, table or plot
-    package (the seed atmosphere needs no NRLMSIS); the check itself can fail: the mesh packages are there."""
-    code = ("import contextlib, io\nfrom disturb.cli import main\n"
-            f"with contextlib.redirect_stdout(io.StringIO()):\n    assert main(['run', {str(CONFIGS / 'cubesat-3u.toml')!r}]) == 0")
-    assert imported(code, OPTIONAL + MESH_AND_MODELS) == MESH_AND_MODELS
+    """`disturb run` on the CubeSat loads the mesh and the models with numpy and Embree alone: no
+    trimesh, scipy or networkx (numpy readers, topology and erf), and no viewer, cluster, table or
+    plot package (the seed atmosphere needs no NRLMSIS). The check can fail: Embree is there."""
+    assert imported(_run(), OPTIONAL + MESH_AND_MODELS) == ["embreex"]
+    assert imported(_run("--aoa", "10"), OPTIONAL + MESH_AND_MODELS) == ["embreex"]
+
+
+def test_quaternion_attitude_may_use_scipy():
+    """`--quat` turns through scipy's Rotation, imported then only (the probe sees it, so it can see trimesh)."""
+    assert imported(_run("--quat", "1,0,0,0"), ["scipy", "trimesh"]) == ["scipy"]
