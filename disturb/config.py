@@ -11,7 +11,7 @@ import copy
 import json
 import math
 import tomllib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -186,10 +186,14 @@ class Config:
         Every section with defaults filled in.
     path : Path or None
         The TOML file it came from; relative paths in it are relative to its folder.
+    mesh_read : (Path, str, Surface) or None
+        The mesh file, units and `Surface` read to make this configuration (a bare mesh):
+        building the spacecraft takes it rather than reading and classifying the mesh again.
     """
 
     data: dict[str, Any]
     path: Path | None = None
+    mesh_read: tuple | None = field(default=None, repr=False, compare=False)
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.data[section]
@@ -510,8 +514,11 @@ def default_config_for_mesh(mesh_path: str | Path, units: str | None = None, com
     if units is None:
         units = guess_mesh_units(mesh_path).units
     raw: dict[str, Any] = {"spacecraft": {"mesh": str(Path(mesh_path).resolve())}}
-    sheets = sheet_groups(load_surface(mesh_path, units))
+    surface = load_surface(mesh_path, units)
+    sheets = sheet_groups(surface)
     if sheets:
         raw["groups"] = {name: {"two_sided": True} for name in sheets}
-    return from_dict(apply_overrides(raw, [*common_overrides(units, com, altitude_km, material), *overrides]))
+    config = from_dict(apply_overrides(raw, [*common_overrides(units, com, altitude_km, material), *overrides]))
+    config.mesh_read = (Path(mesh_path).resolve(), units, surface)
+    return config
 

@@ -147,8 +147,9 @@ def inside(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
 
     Counts the crossings of a ray from each point (Embree, float32 after recentring): odd is
     inside. Rays the other way must agree; where they do not and both cross something (a ray
-    through an edge or a vertex), a third direction decides. Points on the surface are
-    undefined.
+    through an edge or a vertex), a third direction decides. A point that either ray finds
+    on the surface (within 1e-6 of the diagonal) is outside, as trimesh's test found such
+    points (an element straddling the edge of a face it touches stays exposed).
     """
     flat = triangles.reshape(-1, 3)
     lo, hi = flat.min(axis=0), flat.max(axis=0)
@@ -162,26 +163,28 @@ def inside(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
     scene = _scene(triangles - centre)
     step = 1e-6 * max(float(np.linalg.norm(hi - lo)), 1e-300)
     p = points[box] - centre
-    forward, backward = (_crossings(scene, p, d, step) for d in (_RAY, -_RAY))
+    (forward, near_f), (backward, near_b) = (_crossings(scene, p, d, step) for d in (_RAY, -_RAY))
     agree = forward % 2 == backward % 2
     out[box[agree]] = forward[agree] % 2 == 1
     broken = ~agree & (forward > 0) & (backward > 0)
-    out[box[broken]] = _crossings(scene, p[broken], _RAY_AGAIN, step) % 2 == 1
+    out[box[broken]] = _crossings(scene, p[broken], _RAY_AGAIN, step)[0] % 2 == 1
+    out[box[(near_f < step) | (near_b < step)]] = False
     return out
 
 
-def _crossings(scene, points: np.ndarray, direction: np.ndarray, step: float) -> np.ndarray:
-    """Surfaces a ray from each point along `direction` crosses: closest hits, each ray moved `step` past its hit."""
+def _crossings(scene, points: np.ndarray, direction: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Surfaces a ray from each point along `direction` crosses (closest hits, each ray moved `step`
+    past its hit), and the distance to the first (inf for none)."""
     count = np.zeros(len(points), np.int64)
+    first = np.full(len(points), np.inf)
     origin = points.astype(np.float32)
     d = np.tile(direction.astype(np.float32), (len(points), 1))
     live = np.arange(len(points))
-    for _ in range(10_000):
-        if not len(live):
-            break
+    while len(live):
         hit = scene.run(origin[live], d[live], output=1)
         ok = hit["primID"] >= 0
-        live = live[ok]
+        live, tfar = live[ok], hit["tfar"][ok]
+        first[live[count[live] == 0]] = tfar[count[live] == 0]
         count[live] += 1
-        origin[live] += (hit["tfar"][ok, None] + np.float32(step)) * d[live]
-    return count
+        origin[live] += (tfar[:, None] + np.float32(step)) * d[live]
+    return count, first

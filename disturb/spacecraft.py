@@ -28,7 +28,7 @@ from . import articulation
 from .articulation import Articulation
 from .config import Config, material_of
 from .errors import DisturbError
-from .geometry import Surface, buried, default_max_edge, load_surface, refine, sheet_parts
+from .geometry import Surface, buried, default_max_edge, load_surface, refine
 from .loads import GroupSums, Loads, SurfaceLoads, total_surface
 from .mass import mass_properties
 from .materials import Material, MaterialArrays
@@ -136,7 +136,11 @@ class Spacecraft:
 def build_spacecraft(config: Config) -> Spacecraft:
     """Build the `Spacecraft` a validated configuration describes."""
     sc_cfg, vis_cfg = config["spacecraft"], config["visibility"]
-    surface = load_surface(config.mesh_path, sc_cfg["units"])
+    read = config.mesh_read
+    if read and read[:2] == (config.mesh_path, sc_cfg["units"]):
+        surface = read[2]
+    else:
+        surface = load_surface(config.mesh_path, sc_cfg["units"])
     warnings: list[str] = list(surface.warnings)
     surface = _select_groups(surface, config)
 
@@ -148,7 +152,7 @@ def build_spacecraft(config: Config) -> Spacecraft:
     if max_edge == "auto":
         max_edge = default_max_edge(surface)
     coarse = surface
-    sheet, wrapping = sheet_parts(coarse)
+    sheet, wrapping = coarse.sheets
     if max_edge > 0:
         surface, parent = refine(surface, max_edge)
         closed, sheet = closed[parent], sheet[parent]
@@ -353,4 +357,6 @@ def _select_groups(surface: Surface, config: Config) -> Surface:
         if name not in names:
             names.append(name)
         group[mask] = names.index(name)
+    if names == surface.group_names and np.array_equal(group, surface.group):
+        return surface  # nothing carved: keep its parts and sheets, found once
     return Surface(surface.triangles, group, names, surface.group_materials)

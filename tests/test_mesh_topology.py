@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from disturb.geometry import Surface, buried, load_surface, orient_outwards
+from disturb.geometry import Surface, buried, default_max_edge, load_surface, orient_outwards, refine
 from disturb.mass import mass_properties
 from disturb.mesh_files import read_groups
 from disturb.mesh_topology import (components, consistent_winding, inside, is_watertight, is_winding_consistent,
@@ -137,3 +137,18 @@ def test_buried_faces_of_touching_boxes():
     centroids_x = surface.centroids[:, 0]
     assert np.array_equal(out, np.isclose(centroids_x, 0.5))
     assert out.sum() == 4
+
+
+@pytest.mark.parametrize("mesh", ["l-shape.obj", "box-wing.obj"])
+def test_buried_elements_as_trimesh_found_them(mesh):
+    """Refined elements of touching boxes, probes just off each: the same ones buried as with trimesh's
+    `contains`, including elements straddling the edge of the face they touch (probe on the other box's
+    surface: outside)."""
+    surface = load_surface(MESHES / mesh)
+    refined, _ = refine(surface, default_max_edge(surface))
+    bodies = [surface.triangles[part] for part in surface.closed_parts]
+    probe = refined.centroids + 1e-4 * refined.scale * refined.normals
+    expected = np.zeros(len(refined), bool)
+    for tri in bodies:
+        expected |= _trimesh(tri).contains(probe)
+    assert np.array_equal(buried(refined, bodies), expected) and expected.any()
