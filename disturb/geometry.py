@@ -94,6 +94,12 @@ class Surface:
         """The elements where `mask` is true, keeping the group table."""
         return Surface(self.triangles[mask], self.group[mask], self.group_names, self.group_materials, self.warnings)
 
+    @property
+    def present_groups(self) -> np.ndarray:
+        """Indices of the groups that have elements, ascending."""
+        # Not np.unique: without return_index it imports numpy.ma (~40 ms of the start-up).
+        return np.flatnonzero(np.bincount(self.group, minlength=len(self.group_names)))
+
     @cached_property
     def parts(self) -> list[np.ndarray]:
         """Element indices of the edge-connected parts of each group, in group order.
@@ -103,7 +109,7 @@ class Surface:
         third face uses (`mesh_topology`).
         """
         parts = []
-        for g in np.unique(self.group):
+        for g in self.present_groups:
             members = np.flatnonzero(self.group == g)
             parts += [members[c] for c in components(merge_vertices(self.triangles[members])[0])]
         return parts
@@ -119,7 +125,7 @@ class Surface:
         closed, pieces = [], []
         for part in self.parts:
             (closed if _watertight(self.triangles[part]) else pieces).append(part)
-        for g in np.unique(self.group):
+        for g in self.present_groups:
             group = [p for p in pieces if self.group[p[0]] == g]
             if 1 < len(group) <= MAX_MERGED_PIECES:
                 closed += _watertight_unions(self, group)

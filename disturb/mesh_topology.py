@@ -120,7 +120,8 @@ def consistent_winding(faces: np.ndarray) -> np.ndarray:
     f, g, same = _pairs(faces)
     u, v, s = np.r_[f, g], np.r_[g, f], np.r_[same, same]
     flip = np.full(len(faces), -1, np.int8)
-    flip[np.unique(_labels(len(faces), f, g))] = 0
+    label = _labels(len(faces), f, g)
+    flip[label == np.arange(len(faces))] = 0  # each component's first face
     while True:  # breadth first, one level of faces at a time
         step = (flip[u] >= 0) & (flip[v] < 0)
         if not step.any():

@@ -296,7 +296,7 @@ def _mass_properties(config: Config, surface: Surface, closed: np.ndarray, warni
     parts = {name: bool(closed[(label == name) & keep].all()) for name in masses}
     com, inertia = mass_properties(surface.triangles[keep], None, parts, label[keep], masses)
 
-    groups_of = lambda mask: [surface.group_names[g] for g in np.unique(surface.group[mask])]
+    groups_of = lambda mask: [surface.group_names[g] for g in np.flatnonzero(np.bincount(surface.group[mask], minlength=1))]
     lines = [
         f"{' + '.join(groups_of(rest & keep)) if name == _REST else name} {m:g} kg {'solid' if parts[name] else 'thin shell'}"
         for name, m in masses.items()
