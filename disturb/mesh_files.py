@@ -24,6 +24,8 @@ and `disturb init` keep naming the same groups and every load sums in the same o
 
 from __future__ import annotations
 
+import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +35,8 @@ SUFFIXES = (".stl", ".obj")
 # Binary STL: an 80-byte header, a uint32 triangle count, then 50 bytes per triangle.
 _STL_RECORD = np.dtype([("normal", "<f4", 3), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 _STL_HEADER = 84
+# Lines that open trimesh's block of faces in an OBJ file.
+DIRECTIVES = ("usemtl ", "o ", "f ", "g ", "s ")
 
 
 class MeshFileError(ValueError):
@@ -83,7 +87,7 @@ def _decode(data: bytes) -> str:
         return data.decode("latin-1")
 
 
-def _floats(tokens: list[str], what: str) -> np.ndarray:
+def _floats(tokens: list, what: str) -> np.ndarray:
     try:
         return np.array(tokens, dtype=float)
     except ValueError:
@@ -123,54 +127,131 @@ def _stl(data: bytes, file_name: str) -> list[tuple[str, np.ndarray, str | None]
 
 
 def _obj(data: bytes, path: Path) -> list[tuple[str, np.ndarray, str | None]]:
-    text = _decode(data).replace("\r\n", "\n").replace("\\\n", "")
-    lines = text.strip().split("\n")
-    materials = _mtl_names(text, path.parent)
-    vertices: list[list[str]] = []
-    textures = 0
-    # Per group (object name or None): polygons (vertex index lists), material, texture indices of every corner.
-    groups: dict[str | None, list] = {}
-    obj = material = None
-    started = False
-    last_face = max((i for i, line in enumerate(lines) if line.startswith("f ")), default=-1)
-    for i, line in enumerate(lines):
-        if line.startswith("v "):
-            vertices.append(line.split()[1:4])
-            continue
-        textures += line.startswith("vt ")
-        started = started or line.startswith(("usemtl ", "o ", "f ", "g ", "s "))
-        if not started or i > last_face:
-            continue
-        if line.startswith("o "):
-            if line[2:].strip() or not _blank_until_split(lines, i + 1, last_face):
-                obj = line[2:].strip()
-        elif "usemtl " in line:
-            material = line[line.index("usemtl ") + 6 :].strip()
-        elif line[:1] == "f" and line[1:2].isspace():
-            group = groups.setdefault(obj, [[], None, [], set()])
-            face, uv = _face(line[1:].split(), len(vertices))
-            group[0].append(face)
-            group[1] = material
-            group[2].append(uv)
-            group[3].add(len(line[1:].replace("/", " ").split()))
-    if not vertices:
+    text = _decode(data).replace("\r\n", "\n").replace("\\\n", "").strip()
+    lines = text.split("\n")
+    # Line kinds from the first characters, vectorised: files run to millions of lines.
+    head = np.array([line[:7] for line in lines], dtype="U7")
+    is_v = np.strings.startswith(head, "v ")
+    f_at = np.flatnonzero(np.strings.startswith(head, "f ") | np.strings.startswith(head, "f\t"))
+    last_face = int(f_at[np.strings.startswith(head[f_at], "f ")].max(initial=-1))
+    f_at = f_at[f_at <= last_face]
+    if not is_v.any() or not len(f_at):
         return []
-    v = _floats(vertices, "v")
-    if v.ndim != 2 or v.shape[1] != 3:
-        raise MeshFileError("every v line needs three coordinates")
+    v_at = np.flatnonzero(is_v)
+    v = _vertices("\n".join([lines[i][2:] for i in v_at.tolist()]), len(v_at))
+    # Directives count from the first directive line to the last face (trimesh's face block).
+    start = int(np.flatnonzero(np.logical_or.reduce([np.strings.startswith(head, d) for d in DIRECTIVES]))[0])
+    o_at = np.flatnonzero(np.strings.startswith(head, "o "))
+    objects = [(i, lines[i][2:].strip()) for i in o_at if start <= i <= last_face]
+    objects = [(i, name) for i, name in objects if name or not _blank_until_split(lines, i + 1, last_face)]
+    m_at = np.flatnonzero(np.strings.startswith(head, "usemtl "))
+    if text.count("usemtl ") > len(m_at):  # `usemtl` inside a line also counts for trimesh
+        m_at = [i for i, line in enumerate(lines) if "usemtl " in line and not line.startswith("o ")]
+    usemtl = [(i, lines[i][lines[i].index("usemtl ") + 6 :].strip()) for i in m_at if start <= i <= last_face]
+    keys = [None] + [name for _, name in objects]
+    key = np.searchsorted([i for i, _ in objects], f_at)
+    mtl = np.searchsorted([i for i, _ in usemtl], f_at) - 1
+
+    faces = [lines[i][1:] for i in f_at.tolist()]
+    corners = "\n".join(faces)
+    size = _token_counts(corners, len(faces))
+    # The vertex index is each corner's first number: drop what follows a slash.
+    index = _numbers(re.sub(r"/\S*", "", corners) if "/" in corners else corners, np.int64, "f lines: vertex indices")
+    if len(index) != size.sum():
+        raise MeshFileError("f lines: expected vertex indices")
+    if (index == 0).any():
+        raise MeshFileError("f lines: vertex indices count from 1 (or back from -1)")
+    # Negative indices count back from the vertices read before their face line.
+    before = np.repeat(np.searchsorted(v_at, f_at), size)
+    index = np.where(index > 0, index - 1, before + index)
+    first_corner = np.cumsum(size) - size
+
+    materials = _mtl_names(text + "\n", path.parent)
+    textures = int(np.strings.startswith(head, "vt ").sum())
+    # Face rows of each object, objects in order of their first face (two `o` of one name are one object).
+    ids = {name: n for n, name in enumerate(dict.fromkeys(keys))}
+    names = list(ids)
+    key = np.array([ids[k] for k in keys])[key]
+    by_key = np.argsort(key, kind="stable")
+    groups = sorted(((names[key[r[0]]], r) for r in np.split(by_key, np.flatnonzero(np.diff(key[by_key])) + 1)),
+                    key=lambda item: item[1][0])
     named: list[tuple[str, np.ndarray, str | None]] = []
     taken: set[str] = set()
     # trimesh names the groups from the last one back: that order decides `_N` suffixes.
-    for key, (faces, mtl, uvs, columns) in reversed(groups.items()):
-        name = unique_name(path.name if key is None else key, taken)
+    for group, rows in reversed(groups):
+        name = unique_name(path.name if group is None else group, taken)
         taken.add(name)
-        corners = _triangulate(faces, len(columns) == 1)
-        if corners.size and (corners.max() >= len(v) or corners.min() < 0):
+        last = usemtl[mtl[rows[-1]]][1] if mtl[rows[-1]] >= 0 else None
+        rows = rows[size[rows] >= 3]
+        if not len(rows):
+            continue
+        alike = bool((size[rows] == 4).all()) and len({len(faces[r].replace("/", " ").split()) for r in rows}) == 1
+        triangles = index[_triangles(first_corner[rows], size[rows], alike)]
+        if triangles.max() >= len(v) or triangles.min() < 0:
             raise MeshFileError(f"group {name!r}: a face refers to a vertex the file does not have ({len(v)} vertices)")
-        if len(corners):
-            textured = textures and all(uv is not None and all(-textures <= k < textures for k in uv) for uv in uvs)
-            named.append((name, v[corners], mtl if mtl in materials else "material_0" if textured else None))
+        textured = textures and _textured([faces[r] for r in rows], textures)
+        material = last if last in materials else "material_0" if textured else None
+        named.append((name, v[triangles], material))
     return named[::-1]
+
+
+def _numbers(text: str, dtype, what: str) -> np.ndarray:
+    """The whitespace-separated numbers of `text`, all of them or an error."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy warns where it stops before the end
+        try:
+            return np.fromstring(text, dtype=dtype, sep=" ") if text.strip() else np.zeros(0, dtype)
+        except (ValueError, DeprecationWarning):
+            raise MeshFileError(f"{what}: expected numbers") from None
+
+
+def _token_counts(text: str, lines: int) -> np.ndarray:
+    """(lines,) number of whitespace-separated tokens on each line of `text`."""
+    b = np.frombuffer(text.encode(), np.uint8)
+    space = np.isin(b, np.frombuffer(b" \t\n\v\f\r", np.uint8))
+    starts = ~space & np.r_[True, space[:-1]]
+    return np.bincount(np.cumsum(b == 10)[starts], minlength=lines)
+
+
+def _vertices(rows: str, count: int) -> np.ndarray:
+    """(n, 3) coordinates from the text after each `v ` (one line each): its first three numbers
+    (colours or w after them are dropped)."""
+    flat = _numbers(rows, float, "v")
+    counts = _token_counts(rows, count)
+    if counts.min() < 3:
+        raise MeshFileError("every v line needs three coordinates")
+    if (counts == 3).all():
+        return flat.reshape(-1, 3)
+    return flat[(np.cumsum(counts) - counts)[:, None] + np.arange(3)]
+
+
+def _triangles(first: np.ndarray, size: np.ndarray, alike: bool) -> np.ndarray:
+    """(m, 3) corner positions of the triangles of faces with corners `first` to `first + size`.
+
+    Fans from the first corner, quads as (0, 1, 2), (2, 3, 0); `alike` quads (trimesh's
+    vectorised path) give every first triangle, then every second one.
+    """
+    if alike:
+        return np.concatenate([first[:, None] + [0, 1, 2], first[:, None] + [2, 3, 0]])
+    count = size - 2
+    face = np.repeat(np.arange(len(size)), count)
+    k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count) + 1
+    s = first[face]
+    triangles = np.stack([s, s + k, s + k + 1], axis=1)
+    second = (size[face] == 4) & (k == 2)
+    triangles[second] = np.stack([s[second] + 2, s[second] + 3, s[second]], axis=1)
+    return triangles
+
+
+def _textured(faces: list[str], textures: int) -> bool:
+    """Every corner gives a texture index trimesh can use (`v/vt...`, within the `vt` lines)."""
+    if not textures:
+        return False
+    try:
+        uv = [int(t.split("/")[1]) for face in faces for t in face.split()]
+    except (IndexError, ValueError):
+        return False
+    return all(-textures <= (k - 1 if k > 0 else k) < textures for k in uv)
 
 
 def _blank_until_split(lines: list[str], start: int, last_face: int) -> bool:
@@ -182,38 +263,6 @@ def _blank_until_split(lines: list[str], start: int, last_face: int) -> bool:
         if line.strip():
             return False
     return True
-
-
-def _face(tokens: list[str], count: int) -> tuple[list[int], list[int] | None]:
-    """0-based vertex indices of one `f` line (`count` vertices read so far), and its texture
-    indices as trimesh indexes them (None unless every corner gives one)."""
-    fields = [t.split("/") for t in tokens]
-    try:
-        index = [int(f[0]) for f in fields]
-    except ValueError:
-        raise MeshFileError(f"f {' '.join(tokens)}: expected vertex indices") from None
-    if 0 in index:
-        raise MeshFileError(f"f {' '.join(tokens)}: vertex indices count from 1 (or back from -1)")
-    try:
-        uv = [k - 1 if k > 0 else k for k in (int(f[1]) for f in fields)]
-    except (IndexError, ValueError):
-        uv = None
-    return [k - 1 if k > 0 else count + k for k in index], uv
-
-
-def _triangulate(faces: list[list[int]], alike: bool) -> np.ndarray:
-    """Corner indices (m, 3) of a group's faces: fans, quads split; `alike` lines of quads first halves first."""
-    faces = [f for f in faces if len(f) >= 3]
-    if alike and faces and len(faces[0]) == 4:
-        quads = np.array(faces)
-        return np.concatenate([quads[:, [0, 1, 2]], quads[:, [2, 3, 0]]])
-    triangles = []
-    for f in faces:
-        if len(f) == 4:
-            triangles += [[f[0], f[1], f[2]], [f[2], f[3], f[0]]]
-        else:
-            triangles += [[f[0], f[k], f[k + 1]] for k in range(1, len(f) - 1)]
-    return np.array(triangles, dtype=np.int64).reshape(-1, 3)
 
 
 def _mtl_names(text: str, folder: Path) -> set[str]:
