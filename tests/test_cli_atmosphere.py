@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from disturb import atmosphere as atm
-from disturb.cli import ATMOSPHERE_COLUMNS, FLOW_COLUMNS, main
+from disturb.cli import main
+from disturb.commands.atmosphere import ATMOSPHERE_COLUMNS, FLOW_COLUMNS
 from disturb.flow import flow_parameters
 
 MSIS = ["--model", "nrlmsis", "--f107", "150", "--f107a", "140", "--ap", "7", "--date", "2024-03-20T12:00:00",

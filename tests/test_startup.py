@@ -11,6 +11,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from .conftest import CONFIGS, ROOT
 
 # Optional heavy packages: the viewer, the cluster, tables, plots, NRLMSIS.
@@ -25,6 +27,40 @@ def imported(code: str, names: list[str]) -> list[str]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.splitlines()[-1])
+
+
+COMMANDS = ["info", "init", "run", "orbit", "view", "atmosphere", "sweep", "lookup"]
+
+
+def imported_by_help(argv: list[str]) -> list[str]:
+    """The modules numpy, disturb.* and the heavy packages that `disturb ARGV` (a --help) imports."""
+    code = (f"import contextlib, io, sys\nfrom disturb.cli import main\n"
+            f"with contextlib.redirect_stdout(io.StringIO()) as out:\n    assert main({argv!r}) == 0\n"
+            "assert 'usage: disturb' in out.getvalue()\n"
+            "print(__import__('json').dumps(sorted(m for m in sys.modules if m.split('.')[0] in "
+            f"{['numpy', 'disturb'] + OPTIONAL + MESH_AND_MODELS!r})))")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+@pytest.mark.parametrize("argv", [["--help"], *([c, "--help"] for c in COMMANDS)], ids=" ".join)
+def test_help_imports_no_numpy(argv):
+    """`disturb --help` and every `disturb COMMAND --help` import no numpy and none of disturb's
+    model modules: only the parser, its names (cli_choices) and the error type."""
+    assert imported_by_help(argv) == ["disturb", "disturb.cli", "disturb.cli_choices", "disturb.errors"]
+
+
+def test_help_names_are_the_packages():
+    """The names the help offers before anything heavy is imported are those the package accepts."""
+    from disturb import atmosphere, cli_choices, geometry, materials
+    from disturb.config import SCHEMA
+
+    assert cli_choices.MESH_UNITS == tuple(geometry.UNITS)
+    assert cli_choices.MESH_SUFFIXES == geometry.MESH_SUFFIXES
+    assert cli_choices.MATERIALS == tuple(materials.LIBRARY)
+    assert cli_choices.ATMOSPHERE_MODELS == tuple(atmosphere.MODELS)
+    assert cli_choices.DEFAULT_DATE == SCHEMA["environment"]["date"].default
 
 
 def test_help_imports_no_heavy_package():

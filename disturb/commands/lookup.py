@@ -1,0 +1,46 @@
+"""`disturb lookup TABLE`: interpolate a lookup table written by `disturb sweep` at an attitude."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from .. import interpolation, tables
+from ..errors import DisturbError
+from .sweep import axis_values
+
+
+def command(args: argparse.Namespace) -> int:
+    """Print the loads a table interpolates at one attitude (and its other axes' --at values)."""
+    table = tables.open_table(args.table)
+    at = {k: getattr(args, k) for k in ("aoa", "aos") if getattr(args, k) is not None}
+    for item in args.at or []:
+        key, values = axis_values(item)
+        if len(values) != 1:
+            raise DisturbError(f"--at {item!r}: expected one value")
+        at[key] = values[0]
+    # An axis with one value (--euler ZYX:0:90:10,0,0 gives one euler2 and euler3) is taken as given.
+    at |= {d: float(table[d].values[0]) for d in table.dims if d not in at and d in table.coords and table.sizes[d] == 1
+           and table[d].dtype.kind == "f"}
+    out = interpolation.lookup(table, method=args.method, **at)
+    models = [m for m in out["by_model"].values() if None not in m["force"] + m["torque"]]
+    out["total"] = {k: np.sum([m[k] for m in models], axis=0).tolist() for k in ("force", "torque")} if models else {}
+    out["units"] |= {"total force": "N", "total torque": "N m"}
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    number = lambda x, spec: f"{'-':>13}" if x is None else f"{x:{spec}}"  # None: undefined (aero normalised in a vacuum)
+    fmt = lambda v: "  ".join(number(x, "+.6e") for x in v)
+    print("at  " + "  ".join(f"{k} {v:g}" for k, v in out["at"].items()) + f"  ({args.method})")
+    for model, loads in out["by_model"].items():
+        for key, value in loads.items():
+            print(f"{model + ' ' + key:<22}{fmt(value)}  {out['units'][model + ' ' + key]}")
+    for key, value in out["total"].items():
+        print(f"{'total ' + key:<22}{fmt(value)}  {out['units']['total ' + key]}")
+    if out["coefficients"]:
+        print("coefficients          " + "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in out["coefficients"].items()))
+    for key, value in out["projected_area"].items():
+        print(f"{'projected area ' + key:<22}{value:.6g} m^2")
+    return 0

@@ -1,0 +1,53 @@
+"""`disturb sweep CONFIG`: a lookup table over an attitude sweep (NetCDF, CSV or Basilisk XML)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from .. import attitude, sweep as sweeps, table_files, tables
+from ..analysis import enabled_models
+from ..errors import DisturbError
+from ..vectors import parse_direction
+from .loading import load_configuration
+
+
+def axis_values(text: str) -> tuple[str, list[float]]:
+    key, sep, values = text.partition("=")
+    if sep and key.strip() and ":" in values:
+        return key.strip(), attitude.parse_range(values, f"--axis {key.strip()}=", unit="the key's unit", example="0:90:15").tolist()
+    try:
+        numbers = [float(v) for v in values.split(",")] if sep and key.strip() else []
+    except ValueError:
+        numbers = []
+    if not numbers:
+        raise DisturbError(f"--axis {text!r}: expected dotted.key=V1,V2,... or START:STOP:STEP with numbers, "
+                           "e.g. environment.altitude_km=300,400,500 or groups.array.hinge.angle=0:90:15")
+    return key.strip(), numbers
+
+
+def command(args: argparse.Namespace) -> int:
+    """Write the lookup table of an attitude sweep (and configuration axes) to --out."""
+    config = load_configuration(args)
+    sweep, shown = attitude.sweep_from_flags(**{f: getattr(args, f) for f in attitude.SWEEP_FLAGS})
+    sun = parse_direction(args.sun, "--sun") if args.sun else None
+    axes = dict(axis_values(a) for a in args.axis or [])
+    fixed_sun = sun is not None or config["environment"]["sun"] is not None
+    tables.check_output(args.out, enabled_models(config), fixed_sun, axes)
+    if args.chunk is not None and args.chunk < 1:
+        raise DisturbError(f"--chunk {args.chunk}: expected a positive number of attitudes")
+    start = time.perf_counter()
+    with sweeps.dask_client(args.dask) as client:
+        table = sweeps.sweep_to_file(config, sweep, args.out, resume=not args.no_resume, sun=sun, axes=axes,
+                                     chunk=args.chunk, client=client, progress=not args.quiet, description=shown)
+    elapsed = time.perf_counter() - start
+    for w in filter(None, table.attrs["warnings"].split("\n")):
+        print(f"warning: {w}", file=sys.stderr)
+    count = len(sweep) * int(np.prod([len(v) for v in axes.values()]))
+    print(f"wrote {args.out}: {count:,} attitudes in {elapsed:.1f} s ({count / elapsed:,.1f} attitudes/s)")
+    if args.out.suffix.lower() == ".csv":
+        print(f"wrote {table_files.sidecar(args.out)}: the CSV's metadata (units, attributes, axes)")
+    return 0
