@@ -18,7 +18,7 @@ from .arrays import positive, scalarise
 from .constants import AVOGADRO, BOLTZMANN
 
 if TYPE_CHECKING:
-    from .atmosphere import AtmosphereState
+    from .atmosphere_state import AtmosphereState
 
 COLLISION_DIAMETER_M: float = 3.65e-10
 """Effective collision diameter of an air molecule (seed 000, eq. 45) [m]."""

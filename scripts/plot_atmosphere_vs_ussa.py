@@ -24,7 +24,7 @@ import ussa1976
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from disturb import atmosphere as atm
+from disturb import atmosphere as atm, atmosphere_seed
 
 REPO = Path(__file__).resolve().parents[1]
 TABLE_KM = [0, 11, 20, 50, 86, 100, 150, 200, 300, 400, 500, 600, 700]
@@ -40,7 +40,7 @@ def main() -> None:
     h = np.unique(np.concatenate([np.linspace(0.0, 1000e3, 401), atm.LAYER_BASE_M]))
     ref = ussa1976.compute(z=h, variables=["rho"])["rho"].values
     seed = atm.standard_atmosphere(h).density
-    _, _, naive = atm._seed_profile(h, atm.TABLE_GAS_CONSTANT)
+    _, _, naive = atmosphere_seed._seed_profile(h, atm.TABLE_GAS_CONSTANT)
     km = h / 1e3
 
     fig = Figure(figsize=(10.0, 5.2), layout="constrained")
@@ -79,7 +79,7 @@ def main() -> None:
     z = np.array(TABLE_KM, dtype=float) * 1e3
     ref_t = ussa1976.compute(z=z, variables=["rho"])["rho"].values
     seed_t = atm.standard_atmosphere(z).density
-    _, _, naive_t = atm._seed_profile(z, atm.TABLE_GAS_CONSTANT)
+    _, _, naive_t = atmosphere_seed._seed_profile(z, atm.TABLE_GAS_CONSTANT)
     print("| h [km] | USSA 1976 [kg/m^3] | seed [kg/m^3] | seed/USSA | naive/USSA |")
     print("|---:|---:|---:|---:|---:|")
     for k, r, s, n in zip(TABLE_KM, ref_t, seed_t, naive_t):

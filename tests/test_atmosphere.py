@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from disturb import atmosphere as atm
+from disturb import atmosphere as atm, atmosphere_seed
 from disturb.constants import STANDARD_GRAVITY, UNIVERSAL_GAS_CONSTANT
 from disturb.flow import flow_parameters
 from disturb.plots import plot_profile
@@ -99,7 +99,7 @@ def test_consistent_pairing_is_used_not_the_table_r_column(ussa):
     # The naive pairing (table R with T_M) is ~1.9x denser at 400 km and ~7x at
     # 700 km (docs/theory.md, Atmosphere); ours is 2.3-3.0x the USSA 1976 at 400 km,
     # the naive one more than 4.5x.
-    _, _, naive = atm._seed_profile(h, atm.TABLE_GAS_CONSTANT)
+    _, _, naive = atmosphere_seed._seed_profile(h, atm.TABLE_GAS_CONSTANT)
     ratio = naive / state.density
     assert ratio[0] == pytest.approx(1.9, rel=0.05)
     assert ratio[1] == pytest.approx(7.0, rel=0.05)

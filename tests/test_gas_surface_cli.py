@@ -10,7 +10,7 @@ import pytest
 import xarray as xr
 
 from disturb import table_files
-from disturb.atmosphere import SPECIES_MOLAR_MASS
+from disturb.atmosphere_nrlmsis import SPECIES_MOLAR_MASS
 from disturb.constants import AVOGADRO
 from disturb.cli import main
 from disturb.models.accommodation import goodman, langmuir

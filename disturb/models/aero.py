@@ -17,7 +17,7 @@ from functools import cache
 
 import numpy as np
 
-from ..atmosphere import SPECIES_MOLAR_MASS
+from ..atmosphere_nrlmsis import SPECIES_MOLAR_MASS
 from ..constants import UNIVERSAL_GAS_CONSTANT
 from ..loads import ElementLoads, SurfaceLoads
 from ..materials import MaterialArrays

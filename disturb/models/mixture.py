@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..atmosphere import SPECIES_MOLAR_MASS
+from ..atmosphere_nrlmsis import SPECIES_MOLAR_MASS
 from ..constants import AVOGADRO, UNIVERSAL_GAS_CONSTANT
 from ..errors import DisturbError
 from ..materials import Material, MaterialArrays
