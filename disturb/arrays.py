@@ -7,6 +7,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import DisturbError
 
+# What a scalar-in, scalar-out function returns: a NumPy scalar for a scalar, else an array.
+Float = float | NDArray[np.float64]
+
 
 def positive(value: ArrayLike, name: str, unit: str) -> NDArray[np.float64]:
     """Return ``value`` as a float array, or raise naming ``name`` if not finite and > 0."""

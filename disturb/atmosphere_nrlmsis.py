@@ -10,11 +10,12 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from .arrays import positive, scalarise
 from .atmosphere_state import AtmosphereState, build_state, validate_altitude
 from .constants import AVOGADRO, BOLTZMANN
+from .epochs import utc_datetime64
 from .errors import DisturbError
 
 
@@ -32,13 +33,6 @@ SPECIES_MOLAR_MASS = {
 _MSIS_SPECIES_MOLAR_MASS = dict(enumerate(SPECIES_MOLAR_MASS.values(), start=1))
 # Column 9 (NO) is left out on purpose: MSIS's total mass density does not
 # count it, and mixing it in would break rho = n m.  It is < 0.04 % by mass.
-
-
-def _to_datetime64(date: Any) -> NDArray[np.datetime64]:
-    """Dates as UTC datetime64[ms] for pymsis (`orbit.utc_datetime64`)."""
-    from .orbit import utc_datetime64
-
-    return utc_datetime64(date, "ms")
 
 
 SPACE_WEATHER: tuple[str, ...] = ("f107", "f107a", "ap")
@@ -127,7 +121,7 @@ def nrlmsis(
     if np.any(~np.isfinite(ap_arr) | (ap_arr < 0.0)):
         raise DisturbError("ap must be finite and >= 0")
     full_ap = ap_arr.ndim >= 1 and ap_arr.shape[-1] == 7
-    dates = _to_datetime64(date)
+    dates = utc_datetime64(date, "ms")
 
     shape = np.broadcast_shapes(
         h.shape, dates.shape, lat.shape, lon.shape, f107.shape, f107a.shape,

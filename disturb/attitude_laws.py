@@ -1,9 +1,9 @@
 """Attitude laws over an orbit: the body attitude at each time, and the body-frame directions.
 
 Every law gives, at each time, the direction-cosine matrix ``C`` (ECI -> body) with
-``v_body = C @ v_eci``, the convention of `disturb.attitude` and `disturb.orbit`:
+``v_body = C @ v_eci``, the convention of `disturb.attitude` and `disturb.frames`:
 
-- `Lvlh`: the body fixed in the LVLH frame of `orbit.lvlh_frame` (+x along-track,
+- `Lvlh`: the body fixed in the LVLH frame of `frames.lvlh_frame` (+x along-track,
   +z nadir, +y against the orbit normal), the reference frame of `disturb.attitude`,
   optionally turned by an offset ``C_off``: ``C = C_off @ A_lvlh``. With no offset,
   `disturb orbit --attitude lvlh` is `disturb run --aoa 0 --aos 0` whenever the velocity
@@ -31,7 +31,7 @@ from .analysis import Cases
 from .attitude import read_quaternion_csv
 from .errors import DisturbError
 from .constants import EARTH_ROTATION_RATE
-from .orbit import lvlh_frame, relative_velocity
+from .frames import lvlh_frame, relative_velocity
 from .vectors import unit
 
 REFERENCES = ("north", "nadir", "zenith", "velocity", "orbit-normal")
@@ -188,7 +188,7 @@ def directions(dcm: NDArray, r: NDArray, v: NDArray, r_sun: NDArray, corotating:
         ECI position (m), inertial velocity (m/s), Sun position from the Earth's centre (m).
     corotating : bool
         The atmosphere turns with the Earth: the flow source is ``v - omega_E z x r``
-        (`orbit.relative_velocity`), else the inertial velocity.
+        (`frames.relative_velocity`), else the inertial velocity.
 
     Returns
     -------

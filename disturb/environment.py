@@ -22,7 +22,8 @@ from .models.aero import FreeStream
 from .materials import Material
 from .models.gas_surface import gas_surface_model
 from .models.mixture import describe, from_number_densities
-from .orbit import circular_speed, shadow_fraction
+from .orbit import circular_speed
+from .sun import shadow_fraction
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ class Environment:
         applied to `solar_flux`.
     eclipse : str
         Earth's shadow found per case from its Sun and nadir directions and the altitude:
-        "none", "cylindrical" or "conical" (`orbit.shadow_fraction`). Leave "none" when
+        "none", "cylindrical" or "conical" (`sun.shadow_fraction`). Leave "none" when
         `shadow` comes from an orbit, or the shadow is applied twice.
     albedo : float
         Earth's global albedo `a` (5.2).
@@ -95,7 +96,7 @@ class Environment:
 
         `nadir` and `sun` are (m, 3) unit directions in body axes: the spacecraft sits at
         `-nadir * radius` from the Earth's centre and the Sun `sun_distance_au` beyond it
-        along `sun`; `orbit.shadow_fraction` does the geometry.
+        along `sun`; `sun.shadow_fraction` does the geometry.
         """
         if self.eclipse == "none":
             return 1.0

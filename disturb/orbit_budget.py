@@ -43,24 +43,14 @@ from .config import Config
 from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_ROTATION_RATE
 from .environment import Environment, Environments, atmosphere_state, free_stream, from_config, gas_surface_report
 from .errors import DisturbError
+from .epochs import utc_datetime64
 from .files import atomic_path
-from .orbit import (
-    Elements,
-    altitude,
-    check_elements,
-    geocentric_latitude_longitude,
-    geodetic,
-    period,
-    propagate,
-    relative_velocity,
-    shadow_fraction,
-    sun_distance_au,
-    sun_position,
-    utc_datetime64,
-)
+from .frames import altitude, geocentric_latitude_longitude, geodetic, relative_velocity
 from .models.gas_surface import gas_surface_model
+from .orbit import Elements, check_elements, period, propagate
 from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
+from .sun import shadow_fraction, sun_distance_au, sun_position
 
 AXES = ("x", "y", "z")
 # The orbit plot's log panel shows torques down to this fraction of the largest.

@@ -1,4 +1,4 @@
-"""Unit vectors, checked: the one place a direction given by a user or an orbit is normalised."""
+"""Vectors, checked: 3-vectors, and the one place a direction given by a user or an orbit is normalised."""
 
 from __future__ import annotations
 
@@ -6,6 +6,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import DisturbError
+
+
+def three_vectors(x: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Float array whose last axis has length 3, or a one-line error naming ``name``."""
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 0 or a.shape[-1] != 3:
+        raise DisturbError(f"{name}: expected 3-vectors (shape (..., 3)), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise DisturbError(f"{name}: expected finite values")
+    return a
 
 
 def unit(vectors: ArrayLike, name: str) -> NDArray[np.float64]:

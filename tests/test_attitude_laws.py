@@ -8,7 +8,8 @@ from disturb import attitude
 from disturb.errors import DisturbError
 from disturb.attitude_laws import Inertial, Lvlh, SunPointing, Tabulated, directions, law
 from disturb.constants import EARTH_EQUATORIAL_RADIUS, EARTH_ROTATION_RATE
-from disturb.orbit import Elements, propagate, sun_position
+from disturb.orbit import Elements, propagate
+from disturb.sun import sun_position
 
 EPOCH = np.datetime64("2026-06-21T00:00:00", "ns")
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from disturb.constants import ASTRONOMICAL_UNIT, EARTH_EQUATORIAL_RADIUS, SOLAR_RADIUS
-from disturb.orbit import Elements, period, propagate, shadow_fraction
+from disturb.orbit import Elements, period, propagate
+from disturb.sun import shadow_fraction
 
 ORBIT = Elements.circular(400e3)  # equatorial, so a Sun on +x lies in the orbit plane
 RADIUS = ORBIT.a

@@ -7,27 +7,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from disturb.constants import ASTRONOMICAL_UNIT, EARTH_EQUATORIAL_RADIUS, EARTH_FLATTENING, EARTH_GM, EARTH_ROTATION_RATE
-from disturb.orbit import (
-    Elements,
-    altitude,
-    circular_speed,
-    elements_to_state,
-    geodetic_altitude,
-    lvlh_frame,
-    mean_to_true_anomaly,
-    orbital_frame,
-    period,
-    propagate,
-    relative_velocity,
-    rot_x,
-    rot_y,
-    rot_z,
-    solve_kepler,
-    sun_declination,
-    sun_distance_au,
-    sun_position,
-    true_to_mean_anomaly,
-)
+from disturb.frames import altitude, geodetic_altitude, lvlh_frame, orbital_frame, relative_velocity, rot_x, rot_y, rot_z
+from disturb.orbit import (Elements, circular_speed, elements_to_state, mean_to_true_anomaly, period, propagate, solve_kepler,
+                           true_to_mean_anomaly)
+from disturb.sun import sun_declination, sun_distance_au, sun_position
 
 ECCENTRIC = Elements(a=EARTH_EQUATORIAL_RADIUS + 1200e3, e=0.1, i=np.deg2rad(51.6), raan=1.0, argp=2.0, nu=0.5)
 

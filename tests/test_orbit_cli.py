@@ -325,7 +325,7 @@ def test_nrlmsis_orbit_steps_use_geodetic_coordinates(setup):
 
     from disturb import attitude_laws, orbit_budget
     from disturb.config import load_config
-    from disturb.orbit import earth_rotation_angle
+    from disturb.frames import earth_rotation_angle
 
     config, _, _ = setup
     text = config.read_text().replace("density = 3e-12\ntemperature = 1000.0\nmolar_mass = 16.0\n",
