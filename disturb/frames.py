@@ -29,8 +29,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .arrays import Float
 from .constants import EARTH_EQUATORIAL_RADIUS, EARTH_FLATTENING, EARTH_ROTATION_RATE
-from .vectors import three_vectors, unit
 from .epochs import julian_centuries
+from .vectors import three_vectors, unit
 
 
 def rot_x(theta: ArrayLike) -> NDArray[np.float64]:

@@ -13,9 +13,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .arrays import Float
 from .constants import ASTRONOMICAL_UNIT, EARTH_EQUATORIAL_RADIUS, SOLAR_RADIUS
+from .epochs import julian_centuries
 from .errors import DisturbError
 from .vectors import three_vectors
-from .epochs import julian_centuries
 
 
 def _sun_ecliptic(epoch: datetime | np.datetime64 | ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
