@@ -119,7 +119,6 @@ def validate_altitude(altitude_m: ArrayLike) -> NDArray[np.float64]:
     return h
 
 
-
 def _thermal_conductivity(t: NDArray[np.float64]) -> NDArray[np.float64]:
     """Thermal conductivity of air, empirical law (44) [W/(m K)]."""
     return 2.64638e-3 * t**1.5 / (t + 245.4 * 10.0 ** (-12.0 / t))
