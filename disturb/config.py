@@ -1,4 +1,4 @@
-"""TOML configuration: schema, defaults, `--set` overrides and validation.
+"""TOML configuration: schema, defaults, `--set` overrides and validation (a bare mesh's is in `bare_mesh`).
 
 A configuration is a nested dict. Every key the tool knows is declared in `SCHEMA` with
 its type, default, allowed range and meaning; anything else is an error that names the
@@ -8,18 +8,15 @@ key, so a misspelt setting is never silently ignored.
 from __future__ import annotations
 
 import copy
-import json
 import math
 import tomllib
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from .cli_choices import DEFAULT_DATE, MESH_UNITS
 from .errors import DisturbError
-from .geometry import UNITS, load_surface, sheet_groups
-from .materials import REEMISSION, Material, library_material
+from .materials import REEMISSION, Material
 from .models.accommodation import ACCOMMODATION, Accommodation
 from .models.gas_surface import MODELS as GAS_SURFACE_MODELS
 from .models.mixture import mean_molar_mass, parse_composition
@@ -89,7 +86,7 @@ SUBTABLES = {"hinge": HINGE}
 SCHEMA: dict[str, dict[str, Key]] = {
     "spacecraft": {
         "mesh": Key("str", None, "mesh file, relative to the configuration file"),
-        "units": Key("str", "m", "length unit of the mesh", choices=("m", "cm", "mm", "in")),
+        "units": Key("str", "m", "length unit of the mesh", choices=MESH_UNITS),
         "center_of_mass": Key("vec3", None, "centre of mass, body frame, m; default the mesh's mass-properties centre of mass"),
         "mass": Key("float", 1.0, "total mass, kg", 0, 1e7, open_lo=True),
         "inertia": Key("mat3", None, "inertia matrix about the centre of mass, body axes, kg m^2; default from the mesh and the masses"),
@@ -111,7 +108,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                              "Goodman's, or Langmuir atomic-oxygen coverage over Goodman's", choices=ACCOMMODATION),
         "goodman_ks": Key("float", Accommodation.goodman_ks, "Goodman's K_s (2.4 ADBSat, 3.6 Walker 2014)", 2.4, 3.6),
         "langmuir_k": Key("float", Accommodation.langmuir_k, "Langmuir constant of atomic-oxygen adsorption, 1/Torr", 0, 1e12, True),
-        "date": Key("str", "2026-01-01T00:00:00", "UTC date and time (ISO 8601), for NRLMSIS"),
+        "date": Key("str", DEFAULT_DATE, "UTC date and time (ISO 8601), for NRLMSIS"),
         "latitude_deg": Key("float", 0.0, "geodetic latitude for NRLMSIS, degrees", -90, 90),
         "longitude_deg": Key("float", 0.0, "longitude for NRLMSIS, degrees", -360, 360),
         "f107": Key("float", None, "daily F10.7 solar flux, sfu (required by NRLMSIS)", 0, 1e3),
@@ -378,149 +375,3 @@ def material_of(config: Config, name: str) -> Material:
         return Material()
     known = ", ".join(sorted(config["materials"])) or "none defined"
     raise DisturbError(f"{config.where('groups')}: material {name!r} is not defined (materials: {known})")
-
-
-# A configuration for a bare mesh ---------------------------------------------------------
-
-# Bounding-box diagonals a spacecraft plausibly has, m. A unit guess picks between metres
-# and millimetres, the units mesh and CAD tools export by default; a size that fits neither
-# is reported as ambiguous rather than guessed silently.
-PLAUSIBLE_DIAGONAL = (0.05, 20.0)
-UNIT_NAMES = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "in": "inches"}
-
-
-@dataclass(frozen=True)
-class UnitGuess:
-    """Length unit of a mesh guessed from its size (see `guess_units`).
-
-    Attributes
-    ----------
-    units : str
-        "m" or "mm".
-    diagonal : float
-        Bounding-box diagonal in the file's own units.
-    ambiguous : bool
-        The size fits neither metres nor millimetres: `units` is only the nearer of the two.
-    """
-
-    units: str
-    diagonal: float
-    ambiguous: bool
-
-    def describe(self) -> str:
-        if not self.ambiguous:
-            size = self.diagonal * UNITS[self.units]
-            return (f"{self.units}, guessed from the size: the bounding-box diagonal is {self.diagonal:.4g} "
-                    f"in the file's units, {size:.3g} m if they are {UNIT_NAMES[self.units]}")
-        sizes = ", ".join(f"{self.diagonal * UNITS[u]:.3g} m in {u}" for u in UNITS)
-        return (f"the mesh units are ambiguous: its bounding-box diagonal of {self.diagonal:.4g} is "
-                f"{sizes}; took {self.units}: pass --units {'|'.join(UNITS)} to say")
-
-
-def guess_units(diagonal: float) -> UnitGuess:
-    """Guess a mesh's length unit from its bounding-box diagonal in file units.
-
-    Metres when the diagonal is 0.05-20 (a spacecraft 5 cm to 20 m across), millimetres
-    when it is 50-20,000; otherwise ambiguous, taking whichever of the two gives a size
-    nearer that range (by ratio).
-    """
-    lo, hi = PLAUSIBLE_DIAGONAL
-    for units in ("m", "mm"):
-        if lo <= diagonal * UNITS[units] <= hi:
-            return UnitGuess(units, diagonal, False)
-    miss = lambda units: max(lo / (diagonal * UNITS[units]), diagonal * UNITS[units] / hi)
-    return UnitGuess(min(("m", "mm"), key=miss), diagonal, True)
-
-
-def guess_mesh_units(mesh_path: str | Path) -> UnitGuess:
-    """`guess_units` for a mesh file."""
-    # The bounding box alone is read ~20 times faster than a full load_surface, which is
-    # left to name the problem with a file trimesh cannot read.
-    import trimesh  # deferred: trimesh costs `disturb --help` ~0.4 s
-
-    try:
-        bounds = np.asarray(trimesh.load_scene(mesh_path, process=False).bounds, dtype=float)
-    except Exception:  # trimesh raises many types for unreadable files
-        bounds = np.full((2, 3), np.nan)
-    if bounds.shape != (2, 3):  # no geometry at all (an empty or truncated file)
-        bounds = np.full((2, 3), np.nan)
-    diagonal = float(np.linalg.norm(bounds[1] - bounds[0]))
-    if not (np.isfinite(diagonal) and diagonal > 0):
-        diagonal = load_surface(mesh_path, "m").scale
-    return guess_units(diagonal)
-
-
-def unit_hint(diagonal_m: float, units: str) -> str | None:
-    """A hint when a mesh read in `units` is implausibly sized but fits another unit clearly.
-
-    Parameters
-    ----------
-    diagonal_m : float
-        Bounding-box diagonal of the mesh in metres, read in `units`.
-    """
-    lo, hi = PLAUSIBLE_DIAGONAL
-    if lo <= diagonal_m <= hi:
-        return None
-    guess = guess_units(diagonal_m / UNITS[units])
-    if guess.ambiguous or guess.units == units:
-        return None
-    return (f"the spacecraft is {diagonal_m:.4g} m across with units = {units!r}: "
-            f"units look like {UNIT_NAMES[guess.units]}: pass --units {guess.units}")
-
-
-def toml_value(value: Any) -> str:
-    """`value` (number, bool, string or nested list of numbers) written as TOML."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(int(value))
-    if isinstance(value, float):
-        return repr(float(value))  # round-trips exactly; float() drops numpy's repr
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)  # a TOML basic string
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(toml_value(v) for v in value) + "]"
-    raise TypeError(f"no TOML form for {value!r}")
-
-
-def common_overrides(units: str | None = None, com=None, altitude_km: float | None = None,
-                     material: str | None = None) -> list[str]:
-    """`--set` strings for the common flags `--units`, `--com`, `--altitude-km`, `--material`.
-
-    `material` names a built-in material (`materials.LIBRARY`) that becomes
-    `[materials.default]`: the material of every group no `[groups.NAME]` table assigns.
-    `com` is the centre of mass, body frame, m.
-    """
-    out = []
-    if units is not None:
-        out.append(f"spacecraft.units={toml_value(units)}")
-    if com is not None:
-        out.append(f"spacecraft.center_of_mass={toml_value([float(c) for c in com])}")
-    if altitude_km is not None:
-        out.append(f"environment.altitude_km={toml_value(float(altitude_km))}")
-    if material is not None:
-        out += [f"materials.default.{k}={toml_value(v)}" for k, v in asdict(library_material(material)).items()]
-    return out
-
-
-def default_config_for_mesh(mesh_path: str | Path, units: str | None = None, com=None,
-                            altitude_km: float | None = None, material: str | None = None,
-                            overrides: list[str] | tuple[str, ...] = ()) -> Config:
-    """The configuration a command runs with when it is given a bare mesh.
-
-    Every key takes its `SCHEMA` default (400 km, seed atmosphere, circular-orbit speed,
-    Sun along the flow, aero and SRP) with one material, `Material()` or the built-in
-    `material`, on every group and the centre of mass from the mesh, except what the
-    arguments give. Groups that are single sheets (`geometry.sheet_groups`: a solar array as
-    one layer of triangles) are two-sided, since a sheet seen from behind is still a surface.
-    `units=None` guesses them from the size (`guess_units`). A relative `mesh_path` is
-    taken from the current folder. `overrides` are `--set` strings.
-    """
-    if units is None:
-        units = guess_mesh_units(mesh_path).units
-    raw: dict[str, Any] = {"spacecraft": {"mesh": str(Path(mesh_path).resolve())}}
-    sheets = sheet_groups(load_surface(mesh_path, units))
-    if sheets:
-        raw["groups"] = {name: {"two_sided": True} for name in sheets}
-    return from_dict(apply_overrides(raw, [*common_overrides(units, com, altitude_km, material), *overrides]))
-

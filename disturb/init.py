@@ -17,12 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from .config import (GROUP, MATERIAL, SCHEMA, UNIT_NAMES, Config, UnitGuess, default_config_for_mesh, guess_mesh_units,
-                     material_of, toml_value)
+from .bare_mesh import default_config_for_mesh, toml_value
+from .config import GROUP, MATERIAL, SCHEMA, Config, material_of
 from .environment import from_config
 from .errors import DisturbError
 from .files import atomic_path, check_writable
 from .geometry import UNITS
+from .mesh_units import UNIT_NAMES, UnitGuess, guess_mesh_units
 from .materials import LIBRARY, LIBRARY_NOTES
 from .spacecraft import Spacecraft, build_spacecraft
 
@@ -45,7 +46,7 @@ def starter_config(mesh_path: str | Path, config_path: str | Path, units: str | 
         The mesh, relative to the current folder; the file names it relative to
         `config_path`'s folder.
     units, com, altitude_km, material
-        As for `config.default_config_for_mesh`; `units=None` guesses them from the size.
+        As for `bare_mesh.default_config_for_mesh`; `units=None` guesses them from the size.
 
     Returns
     -------

@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 from disturb.cli import build_parser, main
-from disturb.config import guess_mesh_units, guess_units
+from disturb.mesh_units import guess_mesh_units, guess_units
 from disturb.constants import SPEED_OF_LIGHT
 from disturb.materials import LIBRARY
 

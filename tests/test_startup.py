@@ -54,13 +54,11 @@ def test_help_imports_no_numpy(argv):
 def test_help_names_are_the_packages():
     """The names the help offers before anything heavy is imported are those the package accepts."""
     from disturb import atmosphere, cli_choices, geometry, materials
-    from disturb.config import SCHEMA
 
     assert cli_choices.MESH_UNITS == tuple(geometry.UNITS)
     assert cli_choices.MESH_SUFFIXES == geometry.MESH_SUFFIXES
     assert cli_choices.MATERIALS == tuple(materials.LIBRARY)
     assert cli_choices.ATMOSPHERE_MODELS == tuple(atmosphere.MODELS)
-    assert cli_choices.DEFAULT_DATE == SCHEMA["environment"]["date"].default
 
 
 def test_help_imports_no_heavy_package():

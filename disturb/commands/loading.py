@@ -13,12 +13,13 @@ from dataclasses import asdict
 import numpy as np
 
 from ..analysis import enabled_models
-from ..config import (Config, UnitGuess, common_overrides, default_config_for_mesh, guess_mesh_units, load_config,
-                      material_of, unit_hint)
+from ..bare_mesh import common_overrides, default_config_for_mesh
+from ..config import Config, load_config, material_of
 from ..constants import EARTH_EQUATORIAL_RADIUS
 from ..errors import DisturbError
 from ..geometry import MESH_SUFFIXES
 from ..materials import LIBRARY, library_material
+from ..mesh_units import UnitGuess, guess_mesh_units, unit_hint
 from ..orbit import circular_speed
 from ..spacecraft import Spacecraft, build_spacecraft
 from ..vectors import parse_vector
