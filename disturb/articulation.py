@@ -41,6 +41,7 @@ from .config import HINGE, Config
 from .errors import DisturbError
 from .geometry import Surface
 from .loads import GroupSums
+from .lru_cache import LruCache
 from .mass import mass_properties
 
 # Faces of a group within this angle (radians) of each other count as one flat face.
@@ -415,7 +416,7 @@ def _posed(sc, art: Articulation, key: tuple[float, ...]):
     out.blockers = art.moved(sc.blockers, art.blockers, key)
     out.__dict__["visibility"] = sc.visibility.posed(surface, moved, art.poses_of(key))
     out.__dict__["group_sums"] = _moved_sums(sc.group_sums, surface, moved)
-    out.earth_cache = {}
+    out.earth_cache = LruCache(sc.earth_cache.size)  # the posed geometry casts its own rays
     out.articulation = None
     out.reference_length = sc.length  # coefficients keep the meshed reference
     moved_mass = art.mass_at(key)

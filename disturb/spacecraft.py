@@ -30,10 +30,14 @@ from .config import Config, material_of
 from .errors import DisturbError
 from .geometry import Surface, buried, default_max_edge, load_surface, refine, sheet_parts
 from .loads import GroupSums, Loads, SurfaceLoads, total_surface
+from .lru_cache import LruCache
 from .mass import mass_properties
 from .materials import Material, MaterialArrays
 from .raytrace import Tracer
 from .visibility import Visibility
+
+# Nadir and altitude cases whose Earth-cap loads a spacecraft keeps: one Earth-pointing orbit needs one.
+EARTH_CACHE_CASES = 64
 
 
 @dataclass
@@ -70,9 +74,9 @@ class Spacecraft:
         Where the inertia came from: "configuration", or the mesh parts and their masses.
     warnings : list of str
         Things the user should know about the model (printed by the command line).
-    earth_cache : dict
+    earth_cache : LruCache
         Albedo and infrared loads per Earth element at unit pressure, by nadir and altitude
-        (`models.earth.unit_cap_loads`).
+        (`models.earth.unit_cap_loads`), for the last `EARTH_CACHE_CASES` of them.
     articulation : Articulation or None
         Hinged groups (`disturb.articulation`); `evaluate` moves them case by case.
     """
@@ -95,7 +99,7 @@ class Spacecraft:
     group_material: dict[str, tuple[str, str | None]] = field(default_factory=dict)
     mass_model: str = "configuration"
     warnings: list[str] = field(default_factory=list)
-    earth_cache: dict = field(default_factory=dict, repr=False, compare=False)
+    earth_cache: LruCache = field(default_factory=lambda: LruCache(EARTH_CACHE_CASES), repr=False, compare=False)
     articulation: Articulation | None = None
 
     def __len__(self) -> int:

@@ -53,8 +53,6 @@ if TYPE_CHECKING:
 EARTH_MODELS = ("albedo", "earth_ir")
 # Element-direction pairs per visibility call: bounds the (k, n, 3) arrays to ~25 MB each.
 PAIRS = 1_000_000
-# Cases kept in `Spacecraft.earth_cache`: one Earth-pointing orbit needs one.
-CACHE_CASES = 64
 # Values of one block of unit loads (m, e, 2, g, 3): about 40 MB.
 UNIT_VALUES = 5_000_000
 
@@ -274,10 +272,7 @@ def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r
             values[c[rows], 0], values[c[rows], 1] = per_direction.panel_force[rows], per_direction.panel_torque[rows]
             done[c[rows]] = True
     for key_, entry in zip(keys, entries):
-        sc.earth_cache.pop(key_, None)
-        sc.earth_cache[key_] = entry  # most recent last
-    while len(sc.earth_cache) > CACHE_CASES:
-        sc.earth_cache.pop(next(iter(sc.earth_cache)))
+        sc.earth_cache.put(key_, entry)
     values = np.stack([values for values, _ in entries])[index]
     return np.where(need[:, :, None, None, None], values, 0.0)
 
