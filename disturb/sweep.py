@@ -7,7 +7,7 @@ Execution: attitudes are evaluated in chunks, each chunk one `evaluate` call (al
 directions cast through the one Embree scene). Locally the chunks run in turn, each using
 every core; with a dask.distributed client they run as tasks, the mesh files shipped once
 per worker (`Client.scatter(..., broadcast=True)`) and the Spacecraft built once per worker
-process. Finished chunks are kept in `OUT.partial/` so an interrupted sweep resumes.
+process (its copy of the shipped `Source` keeps it). Finished chunks are kept in `OUT.partial/` so an interrupted sweep resumes.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import threading
 import zipfile
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -40,21 +40,41 @@ from .config import Config, apply_overrides, from_dict
 from .environment import from_config
 from .errors import DisturbError
 from .files import atomic_path
+from .lru_cache import LruCache
 from .spacecraft import Spacecraft, build_spacecraft
 from .vectors import unit
 
 
 @dataclass(frozen=True)
 class Source:
-    """Where a chunk's spacecraft comes from.
+    """Where a chunk's spacecraft comes from, and the spacecraft built from it.
 
     Locally `files` is None and the configuration's own paths are used. For a cluster the
     mesh (and the OBJ's material libraries) travel as bytes, `files` maps each relative
     path to its content, and a worker writes them once to a folder named by `digest`.
+    `built` holds the spacecraft made from it where it is (`spacecraft`): a sweep's own
+    source locally, a worker's copy of the scattered one on a cluster, so each is built
+    once there and goes when the sweep lets its source go; it does not travel.
     """
 
     digest: str
     files: dict[str, bytes] | None = None
+    built: LruCache = field(default_factory=lambda: LruCache(SPACECRAFT_KEPT), compare=False, repr=False)
+
+    def __reduce__(self):
+        return Source, (self.digest, self.files)
+
+    def spacecraft(self, config: Config, built: Spacecraft | None = None) -> Spacecraft:
+        """The Spacecraft of `config` (whose mesh this source is), built here once per geometry
+        settings; `built`, that spacecraft made already (a bare mesh's, for its header), is kept instead."""
+        key = _spacecraft_key(config.data, self.digest)
+        with _LOCK:
+            sc = self.built.get(key)
+            if sc is None:
+                sc = built or build_spacecraft(config)
+                sc.visibility  # build the Embree scene now, under the lock
+                self.built.put(key, sc)
+            return sc
 
 
 # Chunks evaluated at once locally (each already casts its rays on every core).
@@ -63,12 +83,11 @@ LOCAL_CHUNKS = 2
 # In OUT.partial/: held locked (and naming its process) while a sweep writes OUT.
 LOCK_FILE = "lock"
 
-# Spacecraft built in this process, by configuration key: a worker builds each once.
-_SPACECRAFT: dict[str, Spacecraft] = {}
-
+# Geometry settings (`_spacecraft_key`) whose spacecraft a source keeps built: a table axis of a
+# material or a group setting makes one per value.
+SPACECRAFT_KEPT = 4
+# Held while a source builds a spacecraft: the chunks run in threads.
 _LOCK = threading.Lock()
-
-_CACHED = 4
 
 
 def mesh_files(config: Config) -> dict[str, bytes]:
@@ -118,19 +137,6 @@ def _materialise(source: Source, data: dict, path: Path | None) -> Config:
     return Config({**data, "spacecraft": {**data["spacecraft"], "mesh": mesh}}, folder / "config.toml")
 
 
-def cached_spacecraft(config: Config, digest: str) -> Spacecraft:
-    """The Spacecraft of `config`, built once per process for each mesh and geometry settings."""
-    key = _spacecraft_key(config.data, digest)
-    with _LOCK:
-        if key not in _SPACECRAFT:
-            sc = build_spacecraft(config)
-            sc.visibility  # build the Embree scene now, under the lock
-            while len(_SPACECRAFT) >= _CACHED:
-                _SPACECRAFT.pop(next(iter(_SPACECRAFT)))
-            _SPACECRAFT[key] = sc
-        return _SPACECRAFT[key]
-
-
 def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, sun: np.ndarray, nadir: np.ndarray) -> dict[str, np.ndarray]:
     """Evaluate one chunk of attitudes: the task a local loop or a Dask worker runs.
 
@@ -139,7 +145,7 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     them for the whole table.
     """
     config = _materialise(source, data, Path(path) if path else None)
-    sc = articulation.with_angles(cached_spacecraft(config, source.digest), config)
+    sc = articulation.with_angles(source.spacecraft(config), config)
     env = from_config(config)
     result = evaluate(sc, env, Cases(flow, sun, nadir), enabled_models(config), config["models"]["gas_surface"],
                       tracing=TraceSettings.from_config(config))
@@ -173,6 +179,7 @@ def build_table(
     progress: bool = False,
     description: str = "",
     out: str | Path | None = None,
+    spacecraft: Spacecraft | None = None,
 ) -> xr.Dataset:
     """Evaluate every attitude of `sweep` into a lookup table.
 
@@ -202,6 +209,9 @@ def build_table(
         How the sweep was asked for (stored in the attributes).
     out : path, optional
         Write the table there (`write_table`) before the lock is released, then remove `partial`.
+    spacecraft : Spacecraft, optional
+        The spacecraft of `config`, when the caller built it already (the command line does,
+        for a bare mesh's header): it is not built again.
     """
     axes = {k: list(v) for k, v in (axes or {}).items()}
     for key, values in axes.items():
@@ -232,8 +242,9 @@ def build_table(
 
     files = mesh_files(config)
     digest = files_digest(files)
+    source = Source(digest) if client is None else Source(digest, files)
     # On a cluster the workers cast the rays: here only the geometry is needed (CoM, length).
-    sc = cached_spacecraft(config, digest) if client is None else build_spacecraft(config)
+    sc = source.spacecraft(config, spacecraft) if client is None else spacecraft or build_spacecraft(config)
     chunk = chunk or default_chunk(len(sc))
     if chunk < 1:
         raise DisturbError(f"--chunk {chunk}: expected a positive number of attitudes")
@@ -270,11 +281,10 @@ def build_table(
             if damaged:
                 bar.note(f"{damaged} damaged chunk files in {partial} are computed again")
             if client is None:
-                source = Source(digest)
                 run = lambda j, a: run_chunk(source, jobs[j].data, _str(jobs[j].path), flow[a : a + chunk], sun_b[a : a + chunk], nadir[a : a + chunk])
                 _run_locally(run, todo, finish)
             else:
-                _run_on_cluster(client, Source(digest, files), jobs, todo, chunk, flow, sun_b, nadir, finish)
+                _run_on_cluster(client, source, jobs, todo, chunk, flow, sun_b, nadir, finish)
 
         envs = [from_config(j) for j in jobs]
         table = tables.assemble(sweep, axes, envs, tasks, results, m, flow, sun_b, nadir, sc)

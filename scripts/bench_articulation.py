@@ -115,7 +115,6 @@ def main() -> None:
     sweep = attitude.angle_grid(attitude.parse_range("-180:170:10", "--aoa"), attitude.parse_range("-60:60:30", "--aos"))
     hinge_axis = {"groups.array.hinge.angle": list(np.arange(0.0, 91.0, 15.0))}
     env_axis = {"environment.altitude_km": list(np.linspace(400.0, 700.0, 7))}
-    sweeps._SPACECRAFT.clear()
     t_sweep_rigid, t_sweep_hinge = best([lambda: sweeps.build_table(rigid, sweep, axes=env_axis),
                                          lambda: sweeps.build_table(fixed, sweep, axes=hinge_axis)], args.repeat)
     print(line(f"sweep, {len(sweep) * 7:,} cases (7-value axis)", t_sweep_rigid, t_sweep_hinge))

@@ -72,14 +72,14 @@ def main() -> None:
 
         t0 = time.perf_counter()
         files = sweeps.mesh_files(config)
-        sc = sweeps.cached_spacecraft(config, sweeps.files_digest(files))
+        sc = sweeps.Source(sweeps.files_digest(files)).spacecraft(config)
         build = time.perf_counter() - t0
         vis = sc.visibility
         print(f"mesh: box-wing, {len(sc):,} exposed elements, {len(sc.blockers):,} in the scene, "
               f"{vis.samples} rays each, {vis.threads} threads; build {build:.2f} s")
 
         wall, cpu = time.perf_counter(), time.process_time()
-        table = sweeps.build_table(config, sweep, progress=True)
+        table = sweeps.build_table(config, sweep, progress=True, spacecraft=sc)  # built above, timed apart
         sweep_time = (time.perf_counter() - wall, time.process_time() - cpu)
 
         rays, setup, occlusion = 0, np.zeros(2), np.zeros(2)

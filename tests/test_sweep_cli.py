@@ -10,6 +10,7 @@ import pytest
 from disturb import tables
 from disturb.cli import main
 
+from .conftest import MESHES
 from .test_tables import CUBESAT, close
 
 
@@ -175,3 +176,25 @@ def test_bad_lookups_are_one_line_errors(config, out_dir, capsys):
     a = json.loads(cli(capsys, "lookup", table, "--aoa", 270, "--aos", 10, "--json")[1])
     b = json.loads(cli(capsys, "lookup", table, "--aoa", -90, "--aos", 10, "--json")[1])
     assert a["by_model"] == b["by_model"]
+
+
+@pytest.mark.parametrize("command", [["sweep", "--aoa", "0:90:45", "--out", "{out}/t.nc"],
+                                     ["orbit", "--duration", "60", "--step", "30", "--out", "{out}/o.nc"]], ids=lambda c: c[0])
+def test_bare_mesh_is_built_once(command, out_dir, capsys, monkeypatch):
+    """`disturb sweep MESH` and `disturb orbit MESH` build the spacecraft of a bare mesh once (for the
+    header of defaults and the loads alike) and read the whole mesh twice: once for its sheets
+    (`bare_mesh.default_config_for_mesh`), once for the spacecraft."""
+    from disturb import bare_mesh, spacecraft
+    from disturb.spacecraft import Spacecraft
+
+    builds, reads = [], []
+    init = Spacecraft.__init__
+    monkeypatch.setattr(Spacecraft, "__init__", lambda self, *a, **k: builds.append(1) or init(self, *a, **k))
+    for module in (bare_mesh, spacecraft):
+        load = module.load_surface
+        monkeypatch.setattr(module, "load_surface", lambda *a, _load=load, **k: reads.append(1) or _load(*a, **k))
+    argv = [command[0], MESHES / "cubesat-3u.obj", *(a.format(out=out_dir) for a in command[1:]), "--quiet"]
+    rc, _, err = cli(capsys, *argv)
+    assert rc == 0, err
+    assert "a bare mesh, run with these defaults" in err
+    assert (len(builds), len(reads)) == (1, 2)

@@ -508,7 +508,6 @@ def test_dask_local_cluster_gives_identical_numbers(cubesat, monkeypatch):
     builds = []
     build = sweeps.build_spacecraft
     monkeypatch.setattr(sweeps, "build_spacecraft", lambda config: builds.append(1) or build(config))
-    monkeypatch.setattr(sweeps, "_SPACECRAFT", {})
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         remote = sweeps.build_table(cubesat, sweep, chunk=9, client=client)

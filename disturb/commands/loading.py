@@ -38,15 +38,19 @@ def load_spacecraft(args: argparse.Namespace) -> tuple[Config, Spacecraft]:
     return config, sc
 
 
-def load_configuration(args: argparse.Namespace) -> Config:
-    """`load_spacecraft` for commands that build the spacecraft later or elsewhere (orbit, sweep).
+def load_configuration(args: argparse.Namespace) -> tuple[Config, Spacecraft | None]:
+    """`load_spacecraft` for commands that check more flags before they build the spacecraft
+    (orbit, sweep): the configuration, and a bare mesh's spacecraft (else None).
 
-    A bare mesh's spacecraft is built here once more, for the centre of mass in its header.
+    A bare mesh's spacecraft is built here for the centre of mass in its header; the command
+    uses it rather than building it again.
     """
     config, guess = _configure(args)
-    if is_bare_mesh(args):
-        _report(args, config, build_spacecraft(config), guess)
-    return config
+    if not is_bare_mesh(args):
+        return config, None
+    sc = build_spacecraft(config)
+    _report(args, config, sc, guess)
+    return config, sc
 
 
 def is_bare_mesh(args: argparse.Namespace) -> bool:

@@ -27,7 +27,7 @@ def command(args: argparse.Namespace) -> int:
             if path.suffix.lower() != suffix:
                 raise DisturbError(f"{flag} {path}: expected a {suffix} file name")
             check_writable(path, flag)
-    config = load_configuration(args)
+    config, sc = load_configuration(args)
     epoch = orbit_budget.parse_epoch(args.epoch) if args.epoch else orbit_budget.parse_epoch(config["orbit"]["epoch"], config.where("orbit.epoch"))
     elements = orbit_budget.orbit_elements(config)
     times = orbit_budget.time_grid(orbit_budget.parse_duration(args.duration, float(period(elements.a))), args.step)
@@ -45,7 +45,7 @@ def command(args: argparse.Namespace) -> int:
     if args.align_to:
         sun_pointing["align_to"] = args.align_to if args.align_to in attitude_laws.REFERENCES else parse_vector(args.align_to, 3, "--align-to")
     law = attitude_laws.law(args.attitude, rotation, **sun_pointing)
-    sc = build_spacecraft(config)
+    sc = sc or build_spacecraft(config)
     for w in sc.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if args.rrd and len(times) * len(sc) > MAX_VIEW_VALUES:

@@ -31,7 +31,7 @@ def axis_values(text: str) -> tuple[str, list[float]]:
 
 def command(args: argparse.Namespace) -> int:
     """Write the lookup table of an attitude sweep (and configuration axes) to --out."""
-    config = load_configuration(args)
+    config, sc = load_configuration(args)
     sweep, shown = attitude.sweep_from_flags(**{f: getattr(args, f) for f in attitude.SWEEP_FLAGS})
     sun = parse_direction(args.sun, "--sun") if args.sun else None
     axes = dict(axis_values(a) for a in args.axis or [])
@@ -42,7 +42,8 @@ def command(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     with sweeps.dask_client(args.dask) as client:
         table = sweeps.sweep_to_file(config, sweep, args.out, resume=not args.no_resume, sun=sun, axes=axes,
-                                     chunk=args.chunk, client=client, progress=not args.quiet, description=shown)
+                                     chunk=args.chunk, client=client, progress=not args.quiet, description=shown,
+                                     spacecraft=sc)
     elapsed = time.perf_counter() - start
     for w in filter(None, table.attrs["warnings"].split("\n")):
         print(f"warning: {w}", file=sys.stderr)
