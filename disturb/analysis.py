@@ -310,7 +310,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
                     standard_error.setdefault(name, np.zeros((len(cases),) + v.shape[1:], v.dtype))[rows] = v
                 continue
             sub = lit if len(envs.streams) == 1 else lit.rows(rows)
-            loads = aero.surface_loads(s.normals, s.areas, s.centroids, sc.material, sub, cases.flow[rows], stream, model, sc.threads)
+            loads = aero.surface_loads(s.areas, s.centroids, sc.material, sub, cases.flow[rows], stream, model, sc.threads)
             parts.append((rows, sc.total(loads), loads.elements(s.normals, s.centroids) if keep else None))
         by_model["aero"] = _scatter([(rows, total) for rows, total, _ in parts], len(cases))
         if keep:
@@ -323,7 +323,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         if keep:
             fractions["sun"] = sun.fraction
         pressure = envs.eclipsed_solar_pressure * envs.visible_sun(cases.nadir, cases.sun)
-        primary = radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, sun, cases.sun, pressure)
+        primary = radiation.surface_loads(s.areas, s.centroids, sc.material, sun, cases.sun, pressure)
         if tracing.bounces > 1:
             pressure = np.broadcast_to(pressure, (len(cases),))
             add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, pressure, tracing)[0])

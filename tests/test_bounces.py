@@ -40,7 +40,7 @@ def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
     d = oblique_cases().sun[0]
     lit = vis.lit(d[None])
     assert len(lit.partial[0]) > 0  # partly lit elements, whose force acts at the lit centroid
-    today = radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, lit, d[None], 1.0).elements(s.normals, s.centroids)
+    today = radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d[None], 1.0).elements(s.normals, s.centroids)
     front, origins, dirs = vis.rays(d)
     free = ~vis.occluded(origins, dirs)
     element = np.repeat(front, vis.samples)[free]
@@ -71,7 +71,7 @@ def test_mirror_dihedral_retro_reflects_after_two_bounces(n, factor):
     sc = dihedral(side=1.0, height=0.5)
     material = sc.material(specular=1.0, diffuse=0.0, absorbed=0.0)
     lit = sc.tracer.visibility.lit(BISECTOR)
-    primary = radiation.surface_loads(sc.normals, sc.areas, sc.centroids, material, lit, BISECTOR, 1.0)
+    primary = radiation.surface_loads(sc.areas, sc.centroids, material, lit, BISECTOR, 1.0)
     extra, budget = bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, BISECTOR, np.ones(1), TraceSettings(bounces=n))
     force = primary.elements(sc.normals, sc.centroids).force.sum(axis=(0, 1)) + extra.force.sum(axis=(0, 1))
     area = 0.5  # each mirror

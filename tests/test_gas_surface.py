@@ -230,7 +230,7 @@ def test_hidden_part_gets_the_lee_side_value(name):
     fraction = np.array([[0.25, 0.6, 0.0]])
     lit = Lit.from_arrays(cos, fraction, np.zeros((1, 3, 3)), centroids)
     d = np.array([[np.sqrt(1 - 0.09), 0.0, 0.3]])
-    loads = aero.surface_loads(normals, np.ones(3), centroids, mat, lit, d, fs, model)
+    loads = aero.surface_loads(np.ones(3), centroids, mat, lit, d, fs, model)
     p_n, p_u = model.pressures(cos[0], fs.speed_ratio, 16.0, T_I, mat)
     h_n, h_u = model.pressures(-cos[0], fs.speed_ratio, 16.0, T_I, mat)
     f = np.where(cos[0] > 0, fraction[0], 1.0)

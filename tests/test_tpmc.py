@@ -62,7 +62,7 @@ def test_sphere_with_diffuse_reemission_is_3_201(sphere, s, kernel):
     assert abs(cd - sphere_cd(s)) < 3 * cd_se
     # A convex body: no molecule comes back, so TPMC is the panel method on the same facets.
     lit = sphere.tracer.visibility.lit(X)
-    panel = aero.surface_loads(sphere.normals, sphere.areas, sphere.centroids, material, lit, X, st, gas_surface.SchaafChambre())
+    panel = aero.surface_loads(sphere.areas, sphere.centroids, material, lit, X, st, gas_surface.SchaafChambre())
     assert abs(cd - (-panel.elements(sphere.normals, sphere.centroids).force.sum(axis=(0, 1))[0] / qa)) < 3 * cd_se
 
 
@@ -95,7 +95,7 @@ def test_specular_hyperthermal_dihedral_retro_reflects(kernel, settings):
     assert -force[0] == pytest.approx(expected, rel=2e-3)
     assert abs(-force[0] - expected) < 3 * se["drag"] + 1e-3 * expected
     lit = sc.tracer.visibility.lit(X)
-    panel = aero.surface_loads(sc.normals, sc.areas, sc.centroids, material, lit, X, st, gas_surface.SchaafChambre())
+    panel = aero.surface_loads(sc.areas, sc.centroids, material, lit, X, st, gas_surface.SchaafChambre())
     assert -force[0] / -panel.elements(sc.normals, sc.centroids).force.sum(axis=(0, 1))[0] == pytest.approx(2.0, rel=3e-3)
 
 

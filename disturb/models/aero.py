@@ -101,7 +101,6 @@ class FreeStream:
 
 
 def surface_loads(
-    normals: np.ndarray,
     areas: np.ndarray,
     centroids: np.ndarray,
     material: MaterialArrays,
@@ -115,7 +114,7 @@ def surface_loads(
 
     Parameters
     ----------
-    normals, areas, centroids : (n, 3), (n,), (n, 3)
+    areas, centroids : (n,), (n, 3)
         Element geometry, body frame.
     material : MaterialArrays
         Per-element properties.
@@ -205,7 +204,7 @@ def element_loads(
     flat = lambda x, *tail: np.asarray(x, dtype=float).reshape((-1,) + tail)
     lit = Lit.from_arrays(flat(cos, n), flat(fraction, n), flat(lit_centroid, n, 3), centroids)
     d = flat(np.broadcast_to(direction, lead + (3,)), 3)
-    loads = surface_loads(normals, areas, centroids, material, lit, d, stream, model).elements(normals, centroids)
+    loads = surface_loads(areas, centroids, material, lit, d, stream, model).elements(normals, centroids)
     return ElementLoads(loads.force.reshape(lead + (n, 3)), loads.moment.reshape(lead + (n, 3)))
 
 

@@ -265,7 +265,7 @@ def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r
         k, c = key[a : a + step], cell[a : a + step]
         d = direction[case_of[k], c]
         lit = sc.visibility.lit(d, samples=sc.earth_samples)
-        per_direction = sc.total(radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False))
+        per_direction = sc.total(radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False))
         for j in np.unique(k):
             values, done = entries[j]
             rows = k == j
@@ -289,7 +289,7 @@ def _element_loads(sc: "Spacecraft", src: EarthSources, pressure: dict[str, np.n
         c, e = case[a : a + step], cell[a : a + step]
         d = src.direction[c, e]
         lit = sc.visibility.lit(d, samples=sc.earth_samples)
-        el = radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False).elements(s.normals, s.centroids)
+        el = radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False).elements(s.normals, s.centroids)
         cases, row = np.unique(c, return_inverse=True)
         weight = np.zeros((len(names), len(cases), len(c)))
         for j, k in enumerate(names):

@@ -52,7 +52,6 @@ def diffuse_recoil(material: MaterialArrays) -> np.ndarray:
 
 
 def surface_loads(
-    normals: np.ndarray,
     areas: np.ndarray,
     centroids: np.ndarray,
     material: MaterialArrays,
@@ -65,7 +64,7 @@ def surface_loads(
 
     Parameters
     ----------
-    normals, areas, centroids : (n, 3), (n,), (n, 3)
+    areas, centroids : (n,), (n, 3)
         Element geometry, body frame, m.
     material : MaterialArrays
         Per-element optical properties and re-emission setting.
