@@ -14,7 +14,7 @@ Rotation matrices
     :func:`rot_y`, :func:`rot_z` are the seed's (1.3)-(1.5).
 Earth
     A sphere of radius ``EARTH_EQUATORIAL_RADIUS`` (the WGS84 equatorial radius) for altitude, perigee checks
-    and shadows; :func:`geodetic_altitude` gives the WGS84 ellipsoidal height instead.
+    and shadows; :func:`geodetic` gives the WGS84 ellipsoidal height instead.
     Altitude over the sphere is up to 21.4 km below the geodetic altitude near the poles.
 
 Units are SI: metres, seconds, radians.
@@ -126,11 +126,6 @@ def altitude(r: ArrayLike) -> Float:
     ``r`` is a position in any Earth-centred frame, shape (..., 3), in m.
     """
     return np.linalg.norm(three_vectors(r, "r"), axis=-1) - EARTH_EQUATORIAL_RADIUS
-
-
-def geodetic_altitude(r: ArrayLike) -> Float:
-    """Height (m) above the WGS84 ellipsoid of Earth-centred positions `r` (m); see `geodetic`."""
-    return geodetic(r)[0]
 
 
 def geodetic(r: ArrayLike) -> tuple[Float, Float]:

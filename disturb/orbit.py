@@ -167,11 +167,6 @@ def _state_at(el: Elements, nu: NDArray[np.float64], mu: float) -> tuple[NDArray
     return r_pf @ q.T, v_pf @ q.T
 
 
-def elements_to_state(el: Elements, mu: float = EARTH_GM) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """ECI position (m) and velocity (m/s), each shape (3,), at the true anomaly ``el.nu``."""
-    return _state_at(el, np.asarray(el.nu, dtype=float), mu)
-
-
 def propagate(
     el: Elements, t: ArrayLike, mu: float = EARTH_GM
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

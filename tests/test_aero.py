@@ -1,7 +1,7 @@
 """Free-molecular aerodynamics against the closed forms of Carrara 2013, ch. 3 (docs/theory.md, Free-molecular aerodynamics).
 
 Every body is a mesh run through the same path as `disturb run`: `Visibility.lit` for the lit
-fraction and lit centroid, `aero.element_loads` per element, `loads.total` for the sums.
+fraction and lit centroid, `aero.surface_loads(...).elements` per element, `loads.total` for the sums.
 Faceted spheres and cylinders have less surface than the smooth bodies they approximate; they
 are compared with the smooth body of the *same surface area* (radius `R_eff`), which removes the
 faceting's area deficit, and the error must shrink as the mesh is refined.
@@ -94,8 +94,8 @@ def aero_loads(triangles, direction, fs, mat, model=gs.SchaafChambre(), blockers
     """Element loads and totals about the origin for one or many directions (m, 3)."""
     surface = Surface(triangles, np.zeros(len(triangles), int), ["body"])
     lit = Visibility(triangles, surface.normals, blockers, samples=1, threads=1).lit(direction)
-    el = aero.element_loads(surface.normals, surface.areas, surface.centroids, mat, lit.cos, lit.fraction,
-                            lit.centroid, np.atleast_2d(direction), fs, model)
+    el = aero.surface_loads(surface.areas, surface.centroids, mat, lit, np.atleast_2d(direction), fs, model).elements(
+        surface.normals, surface.centroids)
     return surface, el, loads.total(el, surface.group, ["body"], np.zeros(3))
 
 

@@ -7,10 +7,16 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from disturb.constants import ASTRONOMICAL_UNIT, EARTH_EQUATORIAL_RADIUS, EARTH_FLATTENING, EARTH_GM, EARTH_ROTATION_RATE
-from disturb.frames import altitude, geodetic_altitude, lvlh_frame, orbital_frame, relative_velocity, rot_x, rot_y, rot_z
-from disturb.orbit import (Elements, circular_speed, elements_to_state, mean_to_true_anomaly, period, propagate, solve_kepler,
+from disturb.frames import altitude, geodetic, lvlh_frame, orbital_frame, relative_velocity, rot_x, rot_y, rot_z
+from disturb.orbit import (Elements, circular_speed, mean_to_true_anomaly, period, propagate, solve_kepler,
                            true_to_mean_anomaly)
 from disturb.sun import sun_declination, sun_distance_au, sun_position
+
+def state_at_epoch(el: Elements) -> tuple[np.ndarray, np.ndarray]:
+    """ECI position and velocity (3,) at the epoch of `el`."""
+    r, v = propagate(el, 0.0)
+    return r[0], v[0]
+
 
 ECCENTRIC = Elements(a=EARTH_EQUATORIAL_RADIUS + 1200e3, e=0.1, i=np.deg2rad(51.6), raan=1.0, argp=2.0, nu=0.5)
 
@@ -26,7 +32,7 @@ def test_geostationary_period_is_one_sidereal_day():
 def test_circular_state_has_circular_speed_and_returns_after_one_period():
     """400 km circular: |v| = sqrt(mu/r) = 7.67 km/s, v normal to r, back to start after T (1 mm)."""
     el = Elements.circular(400e3, i=np.deg2rad(97.0), raan=0.3, nu=1.0)
-    r, v = elements_to_state(el)
+    r, v = state_at_epoch(el)
     assert np.linalg.norm(r) == pytest.approx(EARTH_EQUATORIAL_RADIUS + 400e3, rel=1e-15)
     assert np.linalg.norm(v) == pytest.approx(circular_speed(EARTH_EQUATORIAL_RADIUS + 400e3), rel=1e-14)
     assert circular_speed(EARTH_EQUATORIAL_RADIUS + 400e3) == pytest.approx(7668.6, abs=0.1)
@@ -51,7 +57,7 @@ def test_energy_and_angular_momentum_conserved_over_ten_orbits():
 
 def test_propagation_solves_the_equations_of_motion():
     """Kepler propagation agrees with a numerical integration of r'' = -mu r/|r|^3 to 1 cm over 2 orbits."""
-    r0, v0 = elements_to_state(ECCENTRIC)
+    r0, v0 = state_at_epoch(ECCENTRIC)
     t = np.linspace(0.0, 2.0 * period(ECCENTRIC.a), 50)
 
     def rhs(_, y):
@@ -60,13 +66,6 @@ def test_propagation_solves_the_equations_of_motion():
     sol = solve_ivp(rhs, (0.0, t[-1]), np.concatenate([r0, v0]), t_eval=t, method="DOP853", rtol=1e-13, atol=1e-6)
     r, _ = propagate(ECCENTRIC, t)
     assert np.abs(sol.y[:3].T - r).max() <= 1e-2
-
-
-def test_propagate_at_zero_equals_elements_to_state():
-    r, v = propagate(ECCENTRIC, 0.0)
-    r0, v0 = elements_to_state(ECCENTRIC)
-    np.testing.assert_allclose(r[0], r0, rtol=1e-14)
-    np.testing.assert_allclose(v[0], v0, rtol=1e-13)
 
 
 @pytest.mark.parametrize("e", [0.0, 0.1, 0.5, 0.9, 0.99])
@@ -123,11 +122,11 @@ def test_lvlh_frame_is_nadir_pointing_with_x_along_velocity():
 def test_relative_velocity_of_an_equatorial_prograde_orbit():
     """Equatorial prograde circular orbit: the air moves with omega r, |v_rel| = v - omega r (1e-9)."""
     el = Elements.circular(300e3)
-    r, v = elements_to_state(el)
+    r, v = state_at_epoch(el)
     v_rel = relative_velocity(r, v)
     assert np.linalg.norm(v_rel) == pytest.approx(np.linalg.norm(v) - EARTH_ROTATION_RATE * el.a, rel=1e-12)
     polar = Elements.circular(300e3, i=np.pi / 2)
-    r, v = elements_to_state(polar)
+    r, v = state_at_epoch(polar)
     # Over the equator of a polar orbit the air crosses the track at omega r.
     cross = relative_velocity(r, v) - v
     assert np.linalg.norm(cross) == pytest.approx(EARTH_ROTATION_RATE * polar.a, rel=1e-12)
@@ -142,9 +141,9 @@ def test_spherical_and_geodetic_altitude():
     for h in (0.0, 400e3, 36000e3):
         n = a / np.sqrt(1.0 - e2 * np.sin(lat) ** 2)
         r = np.stack([(n + h) * np.cos(lat), np.zeros_like(lat), (n * (1.0 - e2) + h) * np.sin(lat)], axis=1)
-        np.testing.assert_allclose(geodetic_altitude(r), h, atol=1e-3)
+        np.testing.assert_allclose(geodetic(r)[0], h, atol=1e-3)
     b = a * (1.0 - EARTH_FLATTENING)
-    assert geodetic_altitude([0.0, 0.0, b + 500e3]) == pytest.approx(500e3, abs=1e-3)
+    assert geodetic([0.0, 0.0, b + 500e3])[0] == pytest.approx(500e3, abs=1e-3)
 
 
 # --------------------------------------------------------------------------- Sun

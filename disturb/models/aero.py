@@ -19,14 +19,14 @@ import numpy as np
 
 from ..atmosphere_nrlmsis import SPECIES_MOLAR_MASS
 from ..constants import UNIVERSAL_GAS_CONSTANT
-from ..loads import ElementLoads, SurfaceLoads
+from ..loads import SurfaceLoads
 from ..materials import MaterialArrays
 from ..visibility import Lit
 from .accommodation import Accommodation
 from .gas_surface import GasSurfaceModel
 from .mixture import Composition, Pressures, number_density
 
-# Element-direction pairs per block of `element_loads`: a block's temporaries stay small
+# Element-direction pairs per block of `surface_loads`: a block's temporaries stay small
 # enough to be reused from the heap (and cache) instead of being mapped afresh on every
 # operation, which made the unblocked version 2-3x slower on 100k-element sweeps.
 BLOCK_PAIRS = 65_536
@@ -181,31 +181,6 @@ def surface_loads(
     w = q * areas[cols] * f
     return SurfaceLoads(a, b, -np.asarray(direction, dtype=float), lit.partial, lit.partial_centroid - centroids[cols],
                         w * (p_n - h_n), w * (p_u - h_u))
-
-
-def element_loads(
-    normals: np.ndarray,
-    areas: np.ndarray,
-    centroids: np.ndarray,
-    material: MaterialArrays,
-    cos: np.ndarray,
-    fraction: np.ndarray,
-    lit_centroid: np.ndarray,
-    direction: np.ndarray,
-    stream: FreeStream,
-    model: GasSurfaceModel,
-) -> ElementLoads:
-    """`surface_loads` as per-element forces and moments about the body origin, (..., n, 3).
-
-    `cos`, `fraction` (..., n) and `lit_centroid` (..., n, 3) are the dense arrays of a
-    `Lit`; `direction` (..., 3).
-    """
-    lead, n = cos.shape[:-1], cos.shape[-1]
-    flat = lambda x, *tail: np.asarray(x, dtype=float).reshape((-1,) + tail)
-    lit = Lit.from_arrays(flat(cos, n), flat(fraction, n), flat(lit_centroid, n, 3), centroids)
-    d = flat(np.broadcast_to(direction, lead + (3,)), 3)
-    loads = surface_loads(areas, centroids, material, lit, d, stream, model).elements(normals, centroids)
-    return ElementLoads(loads.force.reshape(lead + (n, 3)), loads.moment.reshape(lead + (n, 3)))
 
 
 @cache
