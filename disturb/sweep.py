@@ -1,4 +1,4 @@
-"""Attitude sweeps into lookup tables: chunks, the chunk store, local and Dask runners.
+"""Attitude sweeps into lookup tables: chunks, local and Dask runners.
 
 `build_table` evaluates every attitude of a `Sweep` (and every value of optional environment
 axes) and assembles the table (`disturb.tables`); `sweep_to_file` also writes it.
@@ -7,21 +7,19 @@ Execution: attitudes are evaluated in chunks, each chunk one `evaluate` call (al
 directions cast through the one Embree scene). Locally the chunks run in turn, each using
 every core; with a dask.distributed client they run as tasks, the mesh files shipped once
 per worker (`Client.scatter(..., broadcast=True)`) and the Spacecraft built once per worker
-process (its copy of the shipped `Source` keeps it). Finished chunks are kept in `OUT.partial/` so an interrupted sweep resumes.
+process (its copy of the shipped `Source` keeps it). Finished chunks are kept in `OUT.partial/`
+(`chunk_store.ChunkStore`) so an interrupted sweep resumes.
 """
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import itertools
 import json
 import logging
-import os
 import signal
 import tempfile
 import threading
-import zipfile
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -36,6 +34,7 @@ from .progress import sweep_bar
 from .raytrace import TraceSettings
 from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
 from .attitude import Sweep
+from .chunk_store import ChunkStore
 from .config import Config, apply_overrides, from_dict
 from .environment import from_config
 from .errors import DisturbError
@@ -79,9 +78,6 @@ class Source:
 
 # Chunks evaluated at once locally (each already casts its rays on every core).
 LOCAL_CHUNKS = 2
-
-# In OUT.partial/: held locked (and naming its process) while a sweep writes OUT.
-LOCK_FILE = "lock"
 
 # Geometry settings (`_spacecraft_key`) whose spacecraft a source keeps built: a table axis of a
 # material or a group setting makes one per value.
@@ -255,7 +251,7 @@ def build_table(
     key = hashlib.sha256(json.dumps([__version__, digest, chunk, [j.data for j in jobs]], sort_keys=True).encode())
     for array in (flow, sun_b, nadir):
         key.update(np.ascontiguousarray(array).tobytes())
-    store = _ChunkStore(Path(partial), key.hexdigest()) if partial else None
+    store = ChunkStore(Path(partial), key.hexdigest()) if partial else None
     try:
         results: dict[tuple[int, int], dict[str, np.ndarray]] = {}
         damaged = 0
@@ -392,79 +388,6 @@ def dask_client(address: str | None):
         raise DisturbError(f"--dask {address}: cannot connect to a Dask scheduler ({exc})") from None
     with client:
         yield client
-
-
-class _ChunkStore:
-    """Finished chunks of a sweep in a folder, valid for one configuration and sweep (`key`).
-
-    The store holds an exclusive lock on the folder while it is open: a second sweep onto
-    the same output (another configuration, say) would otherwise mix its chunks into this one's.
-    """
-
-    def __init__(self, folder: Path, key: str) -> None:
-        self.folder = folder
-        folder.mkdir(parents=True, exist_ok=True)
-        self._lock = open(folder / LOCK_FILE, "a+")
-        try:
-            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self._lock.seek(0)
-            holder = self._lock.read().strip() or "unknown"
-            self._lock.close()
-            out = folder.with_name(folder.name.removesuffix(".partial"))
-            raise DisturbError(f"{out}: another sweep (process {holder}) is writing this table; wait for it to finish "
-                               "or choose another --out") from None
-        self._lock.seek(0)
-        self._lock.truncate()
-        self._lock.write(str(os.getpid()))
-        self._lock.flush()
-        stamp = folder / "key"
-        if not stamp.is_file() or stamp.read_text() != key:
-            _remove_chunks(folder)
-        stamp.write_text(key)
-
-    def close(self) -> None:
-        self._lock.close()
-
-    def _path(self, task: tuple[int, int]) -> Path:
-        return self.folder / f"chunk-{task[0]:05d}-{task[1]:09d}.npz"
-
-    def has(self, task: tuple[int, int]) -> bool:
-        return self._path(task).is_file()
-
-    def load(self, task: tuple[int, int], rows: int) -> dict[str, np.ndarray] | None:
-        """The chunk's arrays, or None (and the file removed) if it is damaged or not `rows` long."""
-        try:
-            with np.load(self._path(task)) as f:
-                out = {k: f[k] for k in f.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError):
-            out = None
-        if out is None or not out or any(len(v) != rows for v in out.values()):
-            self._path(task).unlink(missing_ok=True)
-            return None
-        return out
-
-    def save(self, task: tuple[int, int], out: dict[str, np.ndarray]) -> None:
-        with atomic_path(self._path(task)) as tmp:
-            with open(tmp, "wb") as f:
-                np.savez(f, **out)
-
-    def discard(self) -> None:
-        """Remove the chunks and the folder (only the files a store writes), then unlock."""
-        _remove_chunks(self.folder)
-        (self.folder / "key").unlink(missing_ok=True)
-        (self.folder / LOCK_FILE).unlink(missing_ok=True)
-        self.close()
-        try:
-            self.folder.rmdir()
-        except OSError:
-            pass
-
-
-def _remove_chunks(folder: Path) -> None:
-    """Chunk files and the temporary files of chunks whose writing was cut off."""
-    for old in [*folder.glob("chunk-*.npz"), *folder.glob(".chunk-*.npz")]:
-        old.unlink(missing_ok=True)
 
 
 def _toml(value) -> str:

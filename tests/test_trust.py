@@ -22,6 +22,7 @@ import trimesh
 
 from disturb import interpolation, sweep as sweeps, table_files, tables
 from disturb.analysis import Cases, evaluate
+from disturb.chunk_store import ChunkStore
 from disturb.cli import main
 from disturb.config import load_config
 from disturb.environment import from_config
@@ -228,7 +229,7 @@ def test_damaged_netcdf_is_one_line_error(table_nc, tmp_path, capsys):
 
 def test_second_sweep_on_the_same_output_is_refused_while_the_first_runs(tmp_path, capsys):
     out = tmp_path / "r.nc"
-    holder = sweeps._ChunkStore(sweeps.partial_folder(out), "another configuration")
+    holder = ChunkStore(sweeps.partial_folder(out), "another configuration")
     try:
         rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:30:10", "--out", out, "--quiet", *FAST)
     finally:
