@@ -74,3 +74,13 @@ def test_run_imports_no_optional_package():
     code = ("import contextlib, io\nfrom disturb.cli import main\n"
             f"with contextlib.redirect_stdout(io.StringIO()):\n    assert main(['run', {str(CONFIGS / 'cubesat-3u.toml')!r}]) == 0")
     assert imported(code, OPTIONAL + MESH_AND_MODELS) == MESH_AND_MODELS
+
+
+def test_every_package_is_installed():
+    """pyproject.toml lists every package of disturb/ (the command handlers are one): an installed
+    `disturb` would otherwise fail at its first command."""
+    import tomllib
+
+    listed = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "disturb").rglob("__init__.py")}
+    assert sorted(listed) == sorted(found)
