@@ -71,7 +71,7 @@ def starter_config(mesh_path: str | Path, config_path: str | Path, units: str | 
     ]
     lines += _spacecraft(config, sc, mesh, guess, com is not None)
     name = material or "default"
-    lines += _groups(config, sc, mesh_path, name)
+    lines += _groups(sc, mesh_path, name)
     lines += _materials(config, sc, mesh_path, name)
     lines += _other_sections(config)
     return "\n".join(lines).rstrip("\n") + "\n", guess
@@ -122,7 +122,7 @@ def _spacecraft(config: Config, sc: Spacecraft, mesh: str, guess: UnitGuess | No
     return [f"# Mass model: {sc.mass_model}."] + _table("[spacecraft]", SCHEMA["spacecraft"], values, notes, hints, hint_notes)
 
 
-def _groups(config: Config, sc: Spacecraft, mesh_path: Path, material: str) -> list[str]:
+def _groups(sc: Spacecraft, mesh_path: Path, material: str) -> list[str]:
     s = sc.surface
     lines = ["# Groups of the mesh (OBJ objects, STL solids, glTF nodes), each with its material."]
     unnamed = []
