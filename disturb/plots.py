@@ -3,7 +3,7 @@ the atmosphere profile.
 
 Figures are made without pyplot (no global backend, safe in threads) and written
 atomically, each of exactly the pixel size asked for. The colours are those of the Rerun
-recordings (`disturb.viz`), so a PNG and a recording of one result agree.
+recordings (`disturb.element_colors`), so a PNG and a recording of one result agree.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from .atmosphere import atmosphere, validate_altitude
 from .errors import DisturbError
 from .files import atomic_path
 from .spacecraft import Spacecraft
-from .viz import BACKSIDE, CMAP, SHADOW, _one_sided_backs, categorical_colors, coloring
+from .element_colors import BACKSIDE, CMAP, SHADOW, categorical_colors, coloring, one_sided_backs
 
 
 def figure(size: tuple[int, int], dpi: int):
@@ -141,7 +141,7 @@ def render_loads_png(
     e, a = np.radians(elev), np.radians(azim)
     eye = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
     front = s.normals @ eye > 0.0
-    backs = _one_sided_backs(sc)
+    backs = one_sided_backs(sc)
     if len(backs):
         bn = np.cross(backs[:, 1] - backs[:, 0], backs[:, 2] - backs[:, 0])
         backs = backs[bn @ eye > 0.0]

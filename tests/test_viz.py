@@ -11,7 +11,7 @@ import pytest
 import rerun as rr
 import xarray as xr
 
-from disturb import attitude, plots, viz
+from disturb import attitude, element_colors, plots, viz
 from disturb.analysis import Cases, evaluate
 from disturb.cli import main
 from disturb.config import load_config
@@ -49,26 +49,26 @@ def l_shape(tmp_path_factory):
 
 
 def _cmap(t):
-    return np.round(np.asarray(matplotlib.colormaps[viz.CMAP](np.asarray(t, float))) * 255).astype(np.uint8)
+    return np.round(np.asarray(matplotlib.colormaps[element_colors.CMAP](np.asarray(t, float))) * 255).astype(np.uint8)
 
 
 def test_colour_map_ends_clipping_and_shadow():
     values = np.array([0.0, 0.5, 1.0, 2.0, 0.7])
     dark = np.array([False, False, False, False, True])
-    rgba = viz.map_colors(values, dark, 0.0, 1.0)
+    rgba = element_colors.map_colors(values, dark, 0.0, 1.0)
     assert np.array_equal(rgba[0], _cmap(0.0)) and np.array_equal(rgba[2], _cmap(1.0))
     assert np.array_equal(rgba[3], _cmap(1.0))  # above the range: clipped to the top
     assert np.array_equal(rgba[1], _cmap(0.5))
-    assert np.array_equal(rgba[4], viz.SHADOW)
+    assert np.array_equal(rgba[4], element_colors.SHADOW)
     # The shadow colour is no colour of the map: at least 40 units from each of its 256 entries.
     table = _cmap(np.linspace(0, 1, 256)).astype(int)
-    assert np.abs(table[:, :3] - viz.SHADOW[:3].astype(int)).max(axis=1).min() >= 40
+    assert np.abs(table[:, :3] - element_colors.SHADOW[:3].astype(int)).max(axis=1).min() >= 40
 
 
 def test_colour_follows_pressure_and_shadow(l_shape):
     sc, result = l_shape
     s = sc.surface
-    col = viz.coloring(sc, result, "pressure")
+    col = element_colors.coloring(sc, result, "pressure")
     force = result.elements["aero"].force[0]
     assert np.allclose(col.values[0], np.linalg.norm(force, axis=1) / s.areas, rtol=1e-12)
     rgba = col.colors()[0]
@@ -85,19 +85,19 @@ def test_colour_follows_pressure_and_shadow(l_shape):
     lit = top_face & (x.min(axis=1) > edge + 1e-3)
     assert shaded.sum() > 100 and lit.sum() > 10
     assert np.all(result.lit_fraction["flow"][0, shaded] == 0.0)
-    assert np.all(rgba[shaded] == viz.SHADOW)
-    assert not np.any(np.all(rgba[lit] == viz.SHADOW, axis=1))
+    assert np.all(rgba[shaded] == element_colors.SHADOW)
+    assert not np.any(np.all(rgba[lit] == element_colors.SHADOW, axis=1))
     assert np.array_equal(rgba[lit], _cmap(col.values[0, lit] / col.vmax))
 
-    frac = viz.coloring(sc, result, "lit")
-    assert np.all(frac.colors()[0][shaded] == viz.SHADOW)
+    frac = element_colors.coloring(sc, result, "lit")
+    assert np.all(frac.colors()[0][shaded] == element_colors.SHADOW)
     assert np.allclose(frac.values[0, lit], 1.0)
 
 
 def test_torque_colour_is_moment_about_the_centre_of_mass(l_shape):
     sc, result = l_shape
     e = result.elements["aero"]
-    col = viz.coloring(sc, result, "torque")
+    col = element_colors.coloring(sc, result, "torque")
     expected = np.linalg.norm(np.cross(sc.surface.centroids - sc.center_of_mass, e.force[0]), axis=1)
     # The force acts at the lit centroid, not the element centroid: equal for fully lit elements only.
     full = result.lit_fraction["flow"][0] == 1.0
@@ -109,7 +109,7 @@ def test_torque_colour_is_moment_about_the_centre_of_mass(l_shape):
 def test_material_colours(cubesat):
     sc, env = cubesat
     result = sweep(sc, env, [30.0])
-    col = viz.coloring(sc, result, "material")
+    col = element_colors.coloring(sc, result, "material")
     assert col.categories == ["aluminium", "cfrp", "solar_cell"]
     names = np.array(col.categories)[col.values[0]]
     s = sc.surface
@@ -123,11 +123,11 @@ def test_material_colours(cubesat):
 def test_bad_colour_names(l_shape):
     sc, result = l_shape
     with pytest.raises(viz.DisturbError, match="model:aero"):
-        viz.coloring(sc, result, "model:srp")
+        element_colors.coloring(sc, result, "model:srp")
     with pytest.raises(viz.DisturbError, match="lit:flow"):
-        viz.coloring(sc, result, "lit:sun")
+        element_colors.coloring(sc, result, "lit:sun")
     with pytest.raises(viz.DisturbError, match="expected pressure"):
-        viz.coloring(sc, result, "heat")
+        element_colors.coloring(sc, result, "heat")
 
 
 def _chunks(path):
@@ -157,9 +157,9 @@ def test_recording_holds_a_colour_bar_image_with_its_scale(cubesat, tmp_path):
     image = chunks[("/" + viz.COLOR_BAR, True)]
     fmt = _column(image, "Image:format")[0][0]
     pixels = np.frombuffer(bytes(_column(image, "Image:buffer")[0][0]), np.uint8).reshape(fmt["height"], fmt["width"], 3)
-    expected = viz.color_bar_image(viz.coloring(sc, result))
+    expected = element_colors.color_bar_image(element_colors.coloring(sc, result))
     assert np.array_equal(pixels, expected)
-    lut = np.round(np.asarray(matplotlib.colormaps[viz.CMAP](np.linspace(0, 1, 256)))[:, :3] * 255)
+    lut = np.round(np.asarray(matplotlib.colormaps[element_colors.CMAP](np.linspace(0, 1, 256)))[:, :3] * 255)
     # The bar: a row of pixels whose colours are the map's (within antialiasing), both ends present.
     row = pixels[pixels.shape[0] // 3].astype(float)
     distance = np.abs(row[:, None, :] - lut[None]).sum(axis=-1)
@@ -211,7 +211,7 @@ def test_recording_holds_mesh_colours_arrows_and_series(cubesat, tmp_path):
     assert sorted(_column(steps, "step")) == list(range(m))
     assert all(set(b.schema.names) <= {"rerun.controls.RowId", "step", "Mesh3D:vertex_colors"} for b in steps)
     colours = dict(zip(_column(steps, "step"), _column(steps, "Mesh3D:vertex_colors")))
-    expected = viz.coloring(sc, result, "pressure").colors()
+    expected = element_colors.coloring(sc, result, "pressure").colors()
     for i in range(m):
         assert np.array_equal(_rgba(colours[i]), np.repeat(expected[i], 3, axis=0))
 
@@ -243,7 +243,7 @@ def test_recording_holds_mesh_colours_arrows_and_series(cubesat, tmp_path):
         assert np.allclose(_column(bars, "BarChart:values")[first][0]["buffer"], np.linalg.norm(result.total.panel_force[0, g]))
         assert _column(bars, "BarChart:abscissa")[first][0]["buffer"] == [float(g)]
     scale = _column(chunks[("/" + viz.SCALE, True)], "TextDocument:text")[0][0]
-    assert f"top = {viz.coloring(sc, result).vmax:.4g}" in scale
+    assert f"top = {element_colors.coloring(sc, result).vmax:.4g}" in scale
 
 
 def test_recording_grows_by_the_colour_payload_only(cubesat, tmp_path):
@@ -285,7 +285,7 @@ def test_plots_are_images_of_the_requested_size(cubesat, l_shape, tmp_path):
     sc_l, result_l = l_shape
     image = _png(plots.render_loads_png(sc_l, result_l, tmp_path / "l.png", size=(400, 300)), (400, 300))
     # The shadowed floor shows: the shadow colour covers a visible part of the picture.
-    grey = np.all(np.abs(image[..., :3] - viz.SHADOW[:3] / 255.0) < 2 / 255.0, axis=-1)
+    grey = np.all(np.abs(image[..., :3] - element_colors.SHADOW[:3] / 255.0) < 2 / 255.0, axis=-1)
     assert grey.mean() > 0.01
 
 
@@ -324,9 +324,9 @@ def test_screenshot_script_reads_the_recordings_own_colours(cubesat, tmp_path):
     path = viz.record(sc, result, tmp_path / "r.rrd")
     data = script.read_recording(path, 1)
     assert np.allclose(data["triangles"], sc.surface.triangles, atol=1e-6)
-    assert np.array_equal(np.round(data["rgba"] * 255).astype(np.uint8), viz.coloring(sc, result).colors()[1])
+    assert np.array_equal(np.round(data["rgba"] * 255).astype(np.uint8), element_colors.coloring(sc, result).colors()[1])
     origin, vector, label = data["arrows"]["flow"]
     assert np.allclose(-vector / np.linalg.norm(vector), result.cases.flow[1], atol=1e-6) and label == "flow"
-    assert np.array_equal(data["color_bar"], viz.color_bar_image(viz.coloring(sc, result)))
+    assert np.array_equal(data["color_bar"], element_colors.color_bar_image(element_colors.coloring(sc, result)))
     png = script.render(data, tmp_path / "shot.png")
     assert matplotlib.image.imread(png).shape[:2] == (720, 800)

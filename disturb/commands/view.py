@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .. import attitude, plots, progress, viz
+from .. import attitude, element_colors, plots, progress, viz
 from ..analysis import Cases, enabled_models, evaluate
 from ..environment import from_config
 from ..errors import DisturbError
@@ -48,7 +48,7 @@ def command(args: argparse.Namespace) -> int:
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
     # The colouring is checked before anything is written or spawned.
-    scale = viz.coloring(sc, result, args.color)
+    scale = element_colors.coloring(sc, result, args.color)
     if args.plot:
         plots.plot_sweep(result, sweep, args.plot)
         print(f"wrote {args.plot}")
