@@ -205,6 +205,11 @@ def _interrupt(signum, frame) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run `disturb ARGV` (default: the process's arguments); return the exit status.
+
+    The subcommand's handler module is imported only now, so `--help` and argparse's errors
+    never import numpy or a model.
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else argv))

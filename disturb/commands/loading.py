@@ -54,6 +54,7 @@ def load_configuration(args: argparse.Namespace) -> tuple[Config, Spacecraft | N
 
 
 def is_bare_mesh(args: argparse.Namespace) -> bool:
+    """Whether CONFIG is a mesh file (run with defaults) rather than a configuration."""
     return args.config.suffix.lower() in MESH_SUFFIXES
 
 
