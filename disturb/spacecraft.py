@@ -24,7 +24,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import articulation
+from . import hinge_config
 from .articulation import Articulation
 from .config import Config, material_of
 from .errors import DisturbError
@@ -234,7 +234,7 @@ def build_spacecraft(config: Config) -> Spacecraft:
     if sc_cfg["inertia"] is not None and not (np.allclose(inertia, inertia.T) and np.all(np.linalg.eigvalsh(inertia) > 0)):
         raise DisturbError(f"{config.where('spacecraft.inertia')}: must be symmetric positive definite")
     tables = [_table_name(config, surface, g) for g in surface.group_names]
-    hinges = articulation.from_config(config, surface, tables, closed, exposed, back, com, inertia, sc_cfg["mass"])
+    hinges = hinge_config.from_config(config, surface, tables, closed, exposed, back, com, inertia, sc_cfg["mass"])
     return Spacecraft(
         surface=exposed,
         material=material,

@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 import xarray as xr
 
-from . import __version__, articulation, attitude, tables
+from . import __version__, articulation, attitude, hinge_config, tables
 from .progress import sweep_bar
 from .raytrace import TraceSettings
 from .analysis import BATCH_ELEMENTS, Cases, enabled_models, evaluate
@@ -114,7 +114,7 @@ def _spacecraft_key(data: dict, digest: str) -> str:
     relevant = {k: data[k] for k in ("spacecraft", "materials", "groups", "visibility")}
     relevant["spacecraft"] = {**relevant["spacecraft"], "mesh": digest}
     # A hinge angle axis moves parts of one spacecraft rather than making new ones.
-    relevant["groups"] = articulation.geometry_key(relevant["groups"])
+    relevant["groups"] = hinge_config.geometry_key(relevant["groups"])
     return hashlib.sha256(json.dumps(relevant, sort_keys=True).encode()).hexdigest()
 
 
@@ -217,7 +217,7 @@ def build_table(
             raise DisturbError(f"environment axis {key}: clashes with a sweep axis")
         if key.startswith("models."):
             raise DisturbError(f"environment axis {key}: the models cannot vary within one table")
-        articulation.check_axis(config, key)
+        hinge_config.check_axis(config, key)
     jobs = [
         from_dict(apply_overrides(config.data, [f"{k}={_toml(v)}" for k, v in zip(axes, combo)]), config.path)
         for combo in itertools.product(*axes.values())
