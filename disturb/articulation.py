@@ -111,8 +111,8 @@ class Articulation:
         Each hinge's mass properties as meshed, with `com_follows_parts`; else None.
     rest_mass : (mass, first moment (3,), second moment about the origin (3, 3)) or None
         What stays put: the whole minus the hinged parts.
-    poses : dict
-        Posed spacecraft by angles, shared by copies (`with_angles`).
+    poses : LruCache
+        Posed spacecraft by angles, the last `POSES_KEPT`, shared by copies (`with_angles`).
     """
 
     hinges: list[Hinge]
@@ -120,7 +120,7 @@ class Articulation:
     blockers: list[np.ndarray]
     parts_mass: list | None = None
     rest_mass: tuple | None = None
-    poses: dict = field(default_factory=dict, repr=False)
+    poses: LruCache = field(default_factory=lambda: LruCache(POSES_KEPT), repr=False)
 
     @property
     def names(self) -> list[str]:
@@ -232,11 +232,11 @@ def posed(sc, angles: Sequence[float]):
     art = sc.articulation
     key = tuple(float(a) for a in angles)
     with _LOCK:
-        if key not in art.poses:
-            while len(art.poses) >= POSES_KEPT:
-                art.poses.pop(next(iter(art.poses)))
-            art.poses[key] = _posed(sc, art, key)
-        return art.poses[key]
+        pose = art.poses.get(key)
+        if pose is None:
+            pose = _posed(sc, art, key)
+            art.poses.put(key, pose)
+        return pose
 
 
 def _posed(sc, art: Articulation, key: tuple[float, ...]):

@@ -1,4 +1,5 @@
-"""A small least-recently-used cache: what its owner computed once, up to a number of entries."""
+"""A small least-recently-used cache: what its owner computed once, up to a number of entries
+(a spacecraft's Earth-cap loads and poses, a sweep's spacecraft)."""
 
 from __future__ import annotations
 
