@@ -152,3 +152,31 @@ def test_buried_elements_as_trimesh_found_them(mesh):
     for tri in bodies:
         expected |= _trimesh(tri).contains(probe)
     assert np.array_equal(buried(refined, bodies), expected) and expected.any()
+
+
+@pytest.mark.parametrize("bare", [False, True])
+def test_a_build_finds_parts_and_sheets_once(monkeypatch, bare):
+    """Building a spacecraft splits each group into parts once and runs the sheet visibility pass
+    once, also for a bare mesh, whose default configuration classifies the sheets first."""
+    from disturb import geometry
+    from disturb.bare_mesh import default_config_for_mesh
+    from disturb.config import load_config
+    from disturb.spacecraft import build_spacecraft
+
+    from .conftest import CONFIGS
+
+    calls = {"components": 0, "sheet_parts": 0}
+
+    def counted(name):
+        real = getattr(geometry, name)
+
+        def call(*args, **kwargs):
+            calls[name] += 1
+            return real(*args, **kwargs)
+        return call
+
+    for name in calls:
+        monkeypatch.setattr(geometry, name, counted(name))
+    config = default_config_for_mesh(MESHES / "box-wing.obj", "m") if bare else load_config(CONFIGS / "box-wing.toml")
+    build_spacecraft(config)
+    assert calls == {"components": 5, "sheet_parts": 1}  # box-wing: five groups

@@ -53,8 +53,6 @@ if TYPE_CHECKING:
 EARTH_MODELS = ("albedo", "earth_ir")
 # Element-direction pairs per visibility call: bounds the (k, n, 3) arrays to ~25 MB each.
 PAIRS = 1_000_000
-# Cases kept in `Spacecraft.earth_cache`: one Earth-pointing orbit needs one.
-CACHE_CASES = 64
 # Values of one block of unit loads (m, e, 2, g, 3): about 40 MB.
 UNIT_VALUES = 5_000_000
 
@@ -267,17 +265,14 @@ def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r
         k, c = key[a : a + step], cell[a : a + step]
         d = direction[case_of[k], c]
         lit = sc.visibility.lit(d, samples=sc.earth_samples)
-        per_direction = sc.total(radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False))
+        per_direction = sc.total(radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False))
         for j in np.unique(k):
             values, done = entries[j]
             rows = k == j
             values[c[rows], 0], values[c[rows], 1] = per_direction.panel_force[rows], per_direction.panel_torque[rows]
             done[c[rows]] = True
     for key_, entry in zip(keys, entries):
-        sc.earth_cache.pop(key_, None)
-        sc.earth_cache[key_] = entry  # most recent last
-    while len(sc.earth_cache) > CACHE_CASES:
-        sc.earth_cache.pop(next(iter(sc.earth_cache)))
+        sc.earth_cache.put(key_, entry)
     values = np.stack([values for values, _ in entries])[index]
     return np.where(need[:, :, None, None, None], values, 0.0)
 
@@ -294,7 +289,7 @@ def _element_loads(sc: "Spacecraft", src: EarthSources, pressure: dict[str, np.n
         c, e = case[a : a + step], cell[a : a + step]
         d = src.direction[c, e]
         lit = sc.visibility.lit(d, samples=sc.earth_samples)
-        el = radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False).elements(s.normals, s.centroids)
+        el = radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False).elements(s.normals, s.centroids)
         cases, row = np.unique(c, return_inverse=True)
         weight = np.zeros((len(names), len(cases), len(c)))
         for j, k in enumerate(names):
