@@ -182,8 +182,8 @@ def test_bad_lookups_are_one_line_errors(config, out_dir, capsys):
                                      ["orbit", "--duration", "60", "--step", "30", "--out", "{out}/o.nc"]], ids=lambda c: c[0])
 def test_bare_mesh_is_built_once(command, out_dir, capsys, monkeypatch):
     """`disturb sweep MESH` and `disturb orbit MESH` build the spacecraft of a bare mesh once (for the
-    header of defaults and the loads alike) and read the whole mesh twice: once for its sheets
-    (`bare_mesh.default_config_for_mesh`), once for the spacecraft."""
+    header of defaults and the loads alike) and read the whole mesh once: for its sheets
+    (`bare_mesh.default_config_for_mesh`), whose Surface the configuration carries to the spacecraft."""
     from disturb import bare_mesh, spacecraft
     from disturb.spacecraft import Spacecraft
 
@@ -197,4 +197,4 @@ def test_bare_mesh_is_built_once(command, out_dir, capsys, monkeypatch):
     rc, _, err = cli(capsys, *argv)
     assert rc == 0, err
     assert "a bare mesh, run with these defaults" in err
-    assert (len(builds), len(reads)) == (1, 2)
+    assert (len(builds), len(reads)) == (1, 1)
