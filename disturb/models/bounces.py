@@ -30,15 +30,23 @@ infrared) use the primary light only.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
-from ..raytrace import TraceSettings, Tracer, cosine_directions, direction_seed
+from ..raytrace import TraceSettings, Tracer, direction_seed
 from ..vectors import unit
+from ..visibility import CHUNK, single_threaded_blas
 from .radiation import diffuse_recoil
+
+# Primary sample rays traced together (several sources' when each has few): bounds the
+# per-level arrays to about 40 bytes a ray times (1 + diffuse_rays).
+BATCH_RAYS = 1_000_000
 
 
 @dataclass
@@ -67,30 +75,21 @@ class Budget:
     closest_rays: int = 0
 
 
-@dataclass
-class _Rays:
-    """Rays leaving a set of interactions: scene-coordinate origins and unit directions (float32),
-    weights (N) and the weight of each ray's primary (for `min_power`)."""
-
-    origin: np.ndarray
-    direction: np.ndarray
-    weight: np.ndarray
-    primary: np.ndarray
-
-
 def deposit(weight: np.ndarray, incoming: np.ndarray, normal: np.ndarray, specular: np.ndarray, recoil: np.ndarray) -> np.ndarray:
     """(r, 3) force of rays of `weight` (r,) arriving along unit `incoming` on faces of unit `normal` (facing the ray).
 
     `specular` and `recoil` (`diffuse_recoil`) are the hit elements' values: the seed's
-    (4.24)-(4.25) with `p cos(eta) dA` replaced by the ray's momentum flux.
+    (4.24)-(4.25) with `p cos(eta) dA` replaced by the ray's momentum flux. (The traced
+    path applies it ray by ray in `bounce_kernels.settle`.)
     """
     c = -np.einsum("rk,rk->r", incoming, normal)
     return (weight * (1.0 - specular))[:, None] * incoming - (weight * (2.0 * specular * c + recoil))[:, None] * normal
 
 
 def secondary_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, material: MaterialArrays,
-                    directions: np.ndarray, pressure: np.ndarray, settings: TraceSettings) -> tuple[ElementLoads, list[Budget]]:
-    """What reflected light deposits on the elements, for m Sun directions.
+                    directions: np.ndarray, pressure: np.ndarray, settings: TraceSettings,
+                    samples: int | None = None) -> tuple[ElementLoads, list[Budget]]:
+    """What reflected light deposits on the elements, for m source directions.
 
     Parameters
     ----------
@@ -101,86 +100,173 @@ def secondary_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, mate
     material : MaterialArrays
         Their optical properties.
     directions : (m, 3)
-        Unit vectors towards the Sun, body frame.
+        Unit vectors towards the source (the Sun, an Earth element), body frame.
     pressure : (m,)
-        Radiation pressure at the spacecraft, Pa (0 in eclipse).
+        Radiation pressure of each source at the spacecraft, Pa (0: nothing traced).
     settings : TraceSettings
         `bounces` (> 1 to trace anything), `diffuse_rays`, `min_power`, `radiation_seed`.
+    samples : int, optional
+        Sample rays per element (default the visibility's; the Earth sources use `earth_samples`).
 
     Returns
     -------
-    ElementLoads (m, n, 3) to add to the single-bounce loads, and each attitude's `Budget`.
+    ElementLoads (m, n, 3) to add to the single-bounce loads, and each source's `Budget`.
     """
-    n = len(normals)
-    force, moment = np.zeros((len(directions), n, 3)), np.zeros((len(directions), n, 3))
-    budgets = []
-    for i, (d, p) in enumerate(zip(unit(directions, "Sun direction"), np.asarray(pressure, float))):
-        rng = np.random.default_rng(direction_seed(settings.radiation_seed, d))
-        f, mo, budget = _one_direction(tracer, normals, areas, material, d, p, settings, rng)
-        force[i], moment[i] = f, mo
-        budgets.append(budget)
-    return ElementLoads(force, moment), budgets
+    acc, budgets = binned_loads(tracer, normals, areas, material, directions, pressure, settings, samples)
+    return ElementLoads(acc[:, :, :3], acc[:, :, 3:]), budgets
 
 
-def _one_direction(tracer, normals, areas, material, d, p, settings, rng):
-    n = len(normals)
+def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, material: MaterialArrays,
+                 directions: np.ndarray, pressure: np.ndarray, settings: TraceSettings, samples: int | None = None,
+                 bins: np.ndarray | None = None, count: int | None = None) -> tuple[np.ndarray, list[Budget]]:
+    """`secondary_loads` summed by bin: (m, count, 6) force and moment about the body origin of the
+    elements of each bin (`bins` (n,) in [0, count), e.g. their group; default one bin per element)."""
+    from . import bounce_kernels as kernels  # numba: compiled only where bounces are traced
+
     vis = tracer.visibility
-    loads = np.zeros((n, 6))  # force and moment about the body origin per element
-    budget = Budget()
-    front, origins, dirs = vis.rays(d)
-    if p <= 0.0 or len(front) == 0:
-        return loads[:, :3], loads[:, 3:], budget
-    free = ~vis.occluded(origins, dirs)
-    budget.occlusion_rays = len(origins)
-    element = np.repeat(front, vis.samples)[free]
-    w0 = p * (normals[element] @ d) * areas[element] / vis.samples
-    budget.incident = float(w0.sum())
-    budget.absorbed = float(w0 @ material.absorbed[element])
-    if settings.bounces == 1:  # every reflection leaves
-        budget.escaped = float(w0 @ (material.specular[element] + material.diffuse[element]))
-        return loads[:, :3], loads[:, 3:], budget
-    recoil = diffuse_recoil(material)
-    blocker = tracer.blocker_of[element]
-    side = np.sign(np.einsum("rk,rk->r", normals[element], tracer.normals[blocker]))  # -1 on back copies
-    rays = _reflections(origins[free], np.broadcast_to(-d, (len(w0), 3)), normals[element], tracer, blocker, side,
-                        element, w0, w0, material, settings, rng, True, budget)
-    for level in range(2, settings.bounces + 1):
-        hits = tracer.trace(rays.origin, rays.direction)
-        budget.closest_rays += len(rays.weight)
-        w, v, e = rays.weight[hits.ray], rays.direction[hits.ray], hits.element
-        budget.escaped += float(rays.weight.sum() - w.sum())  # the rays that missed
-        f = deposit(w, v, hits.normal, material.specular[e], recoil[e])
-        point = hits.point + tracer.origin
-        # One bincount over (element, component) pairs instead of six.
-        both = np.hstack([f, np.cross(point, f)])
-        loads += np.bincount((e[:, None] * 6 + np.arange(6)).ravel(), both.ravel(), 6 * n).reshape(n, 6)
-        budget.absorbed += float(w @ material.absorbed[e])
-        if level == settings.bounces:
-            budget.escaped += float(w @ (material.specular[e] + material.diffuse[e]))
-            break
-        start = hits.point + tracer.offset * hits.normal
-        rays = _reflections(start, v, hits.normal, tracer, hits.blocker, hits.side, e, w, rays.primary[hits.ray],
-                            material, settings, rng, False, budget)
-    return loads[:, :3], loads[:, 3:], budget
+    samples = samples or vis.samples
+    directions = unit(directions, "source direction")
+    pressure = np.broadcast_to(np.asarray(pressure, float), (len(directions),))
+    if bins is None:
+        bins, count = np.arange(len(normals)), len(normals)
+    acc = np.zeros((len(directions), count, 6))
+    budget = np.zeros((len(directions), 4))
+    rays = np.zeros((len(directions), 2), np.int64)  # occlusion, closest hit
+    # One BLAS limit around all (the Embree calls on the pool's threads each set it too).
+    with single_threaded_blas(), ThreadPoolExecutor(vis.threads) if vis.threads > 1 else nullcontext() as pool:
+        scene = _Scene(tracer, normals, areas, material, settings, samples, np.ascontiguousarray(bins, np.int64), pool)
+        batch: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        size = 0
+        for i in np.flatnonzero(pressure > 0.0):
+            front, origins, dirs = vis.rays(directions[i], samples)
+            if len(front):
+                batch.append((i, front, origins, dirs))
+                size += len(origins)
+            if size >= BATCH_RAYS:
+                scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
+                batch, size = [], 0
+        if batch:
+            scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
+    return acc, [Budget(*b, cut=c, occlusion_rays=int(o), closest_rays=int(h))
+                 for b, c, (o, h) in zip(budget[:, :3].tolist(), budget[:, 3].tolist(), rays)]
 
 
-def _reflections(origin, incoming, normal, tracer, blocker, side, element, weight, primary, material, settings, rng,
-                 first, budget) -> _Rays:
-    """The specular ray and diffuse rays leaving interactions of `weight` at `origin` (already off the surface);
-    only those above `min_power` of their primary, the rest counted as cut."""
-    k = settings.diffuse_rays if first else 1
-    floor = settings.min_power * primary
-    w_spec = weight * material.specular[element]
-    w_diff = weight * (material.diffuse[element] / k)
-    spec = np.flatnonzero(w_spec > floor)
-    diff = np.flatnonzero(w_diff > floor)
-    cut = float(w_spec.sum() - w_spec[spec].sum() + k * (w_diff.sum() - w_diff[diff].sum()))
-    budget.escaped += cut
-    budget.cut += cut
-    v = incoming[spec]
-    n = normal[spec]
-    spec_dir = v - (2.0 * np.einsum("rk,rk->r", v, n))[:, None] * n
-    # Embree takes float32: the rays are built in it (half the memory traffic of float64).
-    origins = np.concatenate([origin[spec].astype(np.float32), np.tile(origin[diff].astype(np.float32), (k, 1))])
-    directions = np.concatenate([spec_dir.astype(np.float32), cosine_directions(tracer.frames(blocker[diff], side[diff]), k, rng)])
-    return _Rays(origins, directions, np.r_[w_spec[spec], np.tile(w_diff[diff], k)], np.r_[primary[spec], np.tile(primary[diff], k)])
+class _Scene:
+    """The arrays the kernels read, gathered once per call; the level loop of a batch of sources;
+    the ray and emission buffers, kept from batch to batch (their pages stay mapped)."""
+
+    def __init__(self, tracer, normals, areas, material, settings, samples, bins, pool):
+        f64 = lambda x: np.ascontiguousarray(x, np.float64)
+        self.tracer, self.settings, self.samples, self.bins = tracer, settings, samples, bins
+        self.each = pool.map if pool else map  # over parts of the work, on every thread
+        self.normals, self.areas = f64(normals), f64(areas)
+        self.specular, self.diffuse, self.absorbed = f64(material.specular), f64(material.diffuse), f64(material.absorbed)
+        self.recoil = f64(diffuse_recoil(material))
+        self.triangle_normals = f64(tracer.normals)
+        self.blocker_of = np.ascontiguousarray(tracer.blocker_of, np.int64)
+        self.front, self.rear = np.ascontiguousarray(tracer.front, np.int64), np.ascontiguousarray(tracer.rear, np.int64)
+        k = len(tracer.normals)
+        # (triangle, vector, component): a hit triangle's frame in one cache line.
+        self.frames = np.ascontiguousarray(tracer.frames(np.arange(k), np.ones(k)).transpose(2, 0, 1))
+        self.origin = f64(tracer.origin)
+        self.rays = [_rays(0), _rays(0)]  # this level's, the next level's
+        self.emitted = _emissions(0)
+
+    def trace(self, kernels, batch, directions, pressure, acc, budget, rays) -> None:
+        """Trace the sources of `batch` ((source, front elements, sample origins, directions) each) to the end."""
+        vis, st = self.tracer.visibility, self.settings
+        index = np.array([b[0] for b in batch])
+        join = lambda k: np.concatenate([b[k] for b in batch]) if len(batch) > 1 else batch[0][k]
+        elements, origins = join(1), join(2)
+        free = ~vis.occluded(origins, join(3))
+        element_source = np.repeat(np.arange(len(batch)), [len(b[1]) for b in batch])
+        rays[index, 0] = [len(b[2]) for b in batch]
+        sub_acc, sub_budget = acc[index], budget[index]
+        counts = np.zeros(len(batch), np.int64)
+        k = st.diffuse_rays
+        out, emitted = self._room(len(origins) * (1 + k)), self._emitted(len(origins))
+        ns, nd = kernels.first_reflections(elements, element_source, free, origins, directions[index], pressure[index],
+                                           self.samples, k, st.min_power, st.bounces == 1, self.normals, self.areas,
+                                           self.specular, self.diffuse, self.absorbed, self.blocker_of,
+                                           self.triangle_normals, sub_budget, *out, *emitted, counts)
+        rngs = [np.random.default_rng(direction_seed(st.radiation_seed, directions[i])) for i in index]
+        for level in range(2, st.bounces + 1):
+            n = self._diffuse_rays(kernels, ns, nd, k, counts, rngs)
+            self.rays.reverse()  # what was written is now this level's
+            origin, direction, weight, primary, source = (a[:n] for a in self.rays[0])
+            rays[index, 1] += np.bincount(source, minlength=len(batch))
+            k = 1  # after the first reflection, one ray per diffuse reflection
+            out, emitted = self._room(2 * n), self._emitted(n)
+            # Embree runs ahead on the pool's threads while this one settles the chunks it has done, in order.
+            starts = range(0, n, CHUNK)
+            run = lambda a: vis.closest(origin[a : a + CHUNK], direction[a : a + CHUNK])
+            done = self.each(run, starts)
+            ns, nd = 0, 0
+            counts[:] = 0
+            for a, (hit, distance) in zip(starts, done):
+                ns, nd = kernels.settle(a, hit, distance, origin, direction, weight, primary, source, level == st.bounces,
+                                        st.min_power, vis.offset, self.origin, self.triangle_normals, self.front,
+                                        self.rear, self.specular, self.diffuse, self.absorbed, self.recoil, self.bins,
+                                        sub_acc, sub_budget, *out, *emitted, counts, ns, nd)
+        acc[index], budget[index] = sub_acc, sub_budget
+
+    def _diffuse_rays(self, kernels, ns, nd, k, counts, rngs) -> int:
+        """Write the `k` rays of each diffuse emission after the `ns` specular rays of the next level;
+        returns the rays in all."""
+        x, y, z = _lambertian(rngs, counts, k, self._parts(k * nd), self.each)
+        place = kernels.diffuse_places(k, counts, self.emitted[-1][:nd])
+        write = lambda part: kernels.diffuse_copies(part.start, part.stop, ns, k, counts, place, *self.emitted, x, y, z,
+                                                    self.frames, *self.rays[1])
+        list(self.each(write, self._parts(nd)))
+        return ns + k * nd
+
+    def _parts(self, n: int) -> list[slice]:
+        """`n` items in one part per thread (of at least `CHUNK`)."""
+        step = max(CHUNK, -(-n // (self.tracer.visibility.threads or 1)))
+        return [slice(a, min(a + step, n)) for a in range(0, n, step)]
+
+    def _room(self, n: int) -> tuple[np.ndarray, ...]:
+        """The next level's ray buffer, grown to hold `n` rays."""
+        if len(self.rays[1][0]) < n:
+            self.rays[1] = _rays(n)
+        return self.rays[1]
+
+    def _emitted(self, n: int) -> tuple[np.ndarray, ...]:
+        if len(self.emitted[0]) < n:
+            self.emitted = _emissions(n)
+        return self.emitted
+
+
+def _rays(n: int) -> tuple[np.ndarray, ...]:
+    """Room for n rays: origin, direction (scene coordinates, float32), weight, primary's weight, source."""
+    return np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n), np.empty(n), np.empty(n, np.int64)
+
+
+def _emissions(n: int) -> tuple[np.ndarray, ...]:
+    """Room for n diffuse emissions: origin, hit triangle, side, weight, primary's weight, source."""
+    return (np.empty((n, 3), np.float32), np.empty(n, np.int64), np.empty(n, np.float32), np.empty(n), np.empty(n),
+            np.empty(n, np.int64))
+
+
+def _lambertian(rngs: list[np.random.Generator], counts: np.ndarray, k: int, parts: list[slice],
+                each: Callable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Components (x, y, z) in the local frame of `k` cosine-weighted directions per diffuse emission,
+    source after source (`counts` emissions each), drawn and computed as `raytrace.cosine_directions`
+    does (same rays); the trigonometry part by part through `each` (`map`, or a pool's)."""
+    u, phi = np.empty((2, k * int(counts.sum())), np.float32)
+    a = 0
+    for rng, nd in zip(rngs, counts):
+        if nd:
+            rng.random(dtype=np.float32, out=u[a : a + k * nd].reshape(k, nd))
+            rng.random(dtype=np.float32, out=phi[a : a + k * nd].reshape(k, nd))
+            a += k * nd
+    x, y, z = np.empty((3, len(u)), np.float32)
+
+    def part(p: slice) -> None:
+        radius = np.sqrt(u[p])
+        np.multiply(radius, np.cos(phi[p] * np.float32(2.0 * np.pi)), out=x[p])
+        np.multiply(radius, np.sin(phi[p] * np.float32(2.0 * np.pi)), out=y[p])
+        np.sqrt(1.0 - u[p], out=z[p])
+
+    list(each(part, parts))
+    return x, y, z
