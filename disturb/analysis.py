@@ -333,7 +333,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         # The Earth cap's geometry depends on the radius: one pass per distinct altitude.
         parts = []
         for _, rows in envs.groups("altitude", "earth_elements"):
-            parts.append((rows, earth.loads(sc, envs.take(rows), cases.nadir[rows], cases.sun[rows], models, keep)))
+            parts.append((rows, earth.loads(sc, envs.take(rows), cases.nadir[rows], cases.sun[rows], models, keep, tracing)))
         for name in parts[0][1]:
             by_model[name] = _scatter([(rows, out[name][0]) for rows, out in parts], len(cases))
             if keep:

@@ -139,7 +139,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            "(molecules followed through every reflection; settings in [tpmc])", choices=("panel", "tpmc")),
     },
     "radiation": {
-        "bounces": Key("int", 1, "surface interactions followed per photon of sunlight; 1 = the single-bounce model", 1, 100),
+        "bounces": Key("int", 1, "surface interactions followed per photon (Sun, albedo, Earth infrared); 1 = the single-bounce model", 1, 100),
         "diffuse_rays": Key("int", 4, "cosine-weighted rays carrying each primary diffuse reflection on (bounces > 1)", 1, 1000),
         "min_power": Key("float", 1e-3, "reflected rays below this fraction of their primary ray's power are not traced on", 0, 1),
         "seed": Key("int", 0, "seed of the diffuse-ray directions", 0, None),

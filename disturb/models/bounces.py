@@ -24,8 +24,14 @@ added to it. Bookkeeping per attitude (`Budget`): every unit of incident power e
 absorbed (alpha of every interaction) or escaped (rays that miss, the reflections of the
 last interaction, rays cut by `min_power`); the two sum to the incident power.
 
-Not modelled: the isothermal body's temperature balance and the Earth sources (albedo,
-infrared) use the primary light only.
+The same tracing serves every radiation source with a direction and a pressure: the Sun
+(`secondary_loads`) and each element of the Earth cap for albedo and infrared
+(`models.earth`, through `binned_loads`, which sums by group for its cache). Sources
+travel together in batches (many small ones, one large one), each with its own random
+draws seeded by its direction. The per-ray work between Embree queries runs in compiled
+kernels (`bounce_kernels`, numba), imported only when bounces are traced.
+
+Not modelled: the isothermal body's temperature balance uses the primary light only.
 """
 
 from __future__ import annotations

@@ -33,6 +33,12 @@ the body rather than to the Sun makes the elements' body-frame directions depend
 nadir alone: an Earth-pointing spacecraft on a circular orbit sees the same directions at
 every step, and `loads` casts their rays once (`Spacecraft.earth_cache`). Only lit
 elements (`cos(beta_s) > 0`) carry albedo; infrared comes from every visible element.
+
+With `radiation.bounces > 1` each Earth element's light is traced on after it reflects,
+as the Sun's is (`bounces`): same optical properties, same `diffuse_rays`, `min_power`
+and seed (each element's rays seeded by its direction), `earth_samples` primary rays per
+spacecraft element. Infrared reflects with the optical properties the single-bounce model
+gives it, the solar ones.
 """
 
 from __future__ import annotations
@@ -44,10 +50,11 @@ import numpy as np
 
 from ..constants import EARTH_EQUATORIAL_RADIUS, SPEED_OF_LIGHT
 from ..loads import ElementLoads, Loads, total
-from . import radiation
+from . import bounces, radiation
 
 if TYPE_CHECKING:
     from ..environment import Environment, Environments
+    from ..raytrace import TraceSettings
     from ..spacecraft import Spacecraft
 
 EARTH_MODELS = ("albedo", "earth_ir")
@@ -186,7 +193,8 @@ def source_pressures(src: EarthSources, env: "Environment | Environments", model
 
 
 def loads(
-    sc: "Spacecraft", env: "Environment | Environments", nadir: np.ndarray, sun: np.ndarray, models: list[str], keep_elements: bool = False
+    sc: "Spacecraft", env: "Environment | Environments", nadir: np.ndarray, sun: np.ndarray, models: list[str], keep_elements: bool = False,
+    tracing: "TraceSettings | None" = None,
 ) -> dict[str, tuple[Loads, ElementLoads | None]]:
     """Albedo and infrared loads, summed over the Earth elements.
 
@@ -204,6 +212,9 @@ def loads(
         Which of "albedo", "earth_ir" to compute.
     keep_elements : bool
         Also return each element's force and moment (memory grows as cases x elements).
+    tracing : TraceSettings, optional
+        With `bounces > 1`, the light each Earth element sends is traced on after it reflects
+        (`bounces.binned_loads`, as for the Sun) and what it deposits is added.
 
     Returns
     -------
@@ -221,7 +232,8 @@ def loads(
     kept in `sc.earth_cache` and reused by later cases with the same nadir and altitude
     (to 1e-12 and 1e-9 Earth radii): the steps of an Earth-pointing spacecraft on a
     circular orbit cast no rays after the first. With `keep_elements` the per-element loads
-    are built instead (uncached) and summed into the totals.
+    are built instead (uncached) and summed into the totals. Bounced light is linear in the
+    source pressure too: it enters the unit loads.
     """
     s = sc.surface
     m, g = len(nadir), len(s.group_names)
@@ -231,30 +243,33 @@ def loads(
     names = list(pressure)
     need = np.any([p > 0.0 for p in pressure.values()], axis=0)  # (m, e)
     if keep_elements:  # the per-element loads give the totals too: one cast of each direction
-        kept = _element_loads(sc, src, pressure, need)
+        kept = _element_loads(sc, src, pressure, need, tracing)
         return {k: (total(kept[k], s.group, s.group_names, sc.center_of_mass), kept[k]) for k in names}
     panel = np.zeros((len(names), 2, m, g, 3))  # force, torque
     block = max(1, UNIT_VALUES // (need.shape[1] * g * 6))  # cases per (m, e, 2, g, 3) block
     for a in range(0, m, block):
         cases = slice(a, a + block)
-        unit = unit_cap_loads(sc, src.direction[cases], nadir[cases], r, need[cases])
+        unit = unit_cap_loads(sc, src.direction[cases], nadir[cases], r, need[cases], tracing)
         for j, k in enumerate(names):
             panel[j, :, cases] = np.einsum("me,meagk->amgk", pressure[k][cases], unit)
     return {k: (Loads(f.sum(axis=1), t.sum(axis=1), f, t, list(s.group_names)), None) for k, (f, t) in zip(names, panel)}
 
 
-def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r: float, need: np.ndarray) -> np.ndarray:
+def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r: float, need: np.ndarray,
+                   tracing: "TraceSettings | None" = None) -> np.ndarray:
     """(m, e, 2, g, 3) per-group force and torque (about the centre of mass) from each Earth
     element at unit pressure, where `need` (m, e) is True; zero elsewhere. `direction`
-    (m, e, 3) are the elements' directions (`EarthSources.direction`).
+    (m, e, 3) are the elements' directions (`EarthSources.direction`); `tracing` as for `loads`.
 
-    Cached per (nadir, altitude, number of Earth elements) in `sc.earth_cache`: the directions
-    of the cap's elements depend on nothing else (`cap_frame`).
+    Cached per (nadir, altitude, number of Earth elements, bounce settings) in `sc.earth_cache`:
+    the directions of the cap's elements depend on nothing else (`cap_frame`).
     """
     s = sc.surface
     m, e, g = need.shape[0], need.shape[1], len(s.group_names)
+    traced = tracing if tracing is not None and tracing.bounces > 1 else None
+    bounce_key = () if traced is None else (traced.bounces, traced.diffuse_rays, traced.min_power, traced.radiation_seed)
     ids: dict[tuple, int] = {}
-    index = np.array([ids.setdefault((tuple(np.round(nadir[i], 12) + 0.0), round(r, 9), e, sc.earth_samples), len(ids))
+    index = np.array([ids.setdefault((tuple(np.round(nadir[i], 12) + 0.0), round(r, 9), e, sc.earth_samples, *bounce_key), len(ids))
                       for i in range(m)])
     keys = list(ids)
     entries = [sc.earth_cache.get(key) or (np.zeros((e, 2, g, 3)), np.zeros(e, bool)) for key in keys]
@@ -268,10 +283,14 @@ def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r
         d = direction[case_of[k], c]
         lit = sc.visibility.lit(d, samples=sc.earth_samples)
         per_direction = sc.total(radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False))
+        force, torque = per_direction.panel_force, per_direction.panel_torque
+        if traced is not None:
+            extra = bounces.binned_loads(sc.tracer, s.normals, s.areas, sc.material, d, 1.0, traced, sc.earth_samples, s.group, g)[0]
+            force, torque = force + extra[..., :3], torque + extra[..., 3:] - np.cross(sc.center_of_mass, extra[..., :3])
         for j in np.unique(k):
             values, done = entries[j]
             rows = k == j
-            values[c[rows], 0], values[c[rows], 1] = per_direction.panel_force[rows], per_direction.panel_torque[rows]
+            values[c[rows], 0], values[c[rows], 1] = force[rows], torque[rows]
             done[c[rows]] = True
     for key_, entry in zip(keys, entries):
         sc.earth_cache.pop(key_, None)
@@ -282,8 +301,10 @@ def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r
     return np.where(need[:, :, None, None, None], values, 0.0)
 
 
-def _element_loads(sc: "Spacecraft", src: EarthSources, pressure: dict[str, np.ndarray], need: np.ndarray) -> dict[str, ElementLoads]:
-    """Per-element force and moment about the body origin (m, n, 3) of each model, for viewing."""
+def _element_loads(sc: "Spacecraft", src: EarthSources, pressure: dict[str, np.ndarray], need: np.ndarray,
+                   tracing: "TraceSettings | None") -> dict[str, ElementLoads]:
+    """Per-element force and moment about the body origin (m, n, 3) of each model, for viewing
+    (with `tracing.bounces > 1`, the bounced light's deposits included)."""
     s = sc.surface
     names = list(pressure)
     m, n = need.shape[0], len(s)
@@ -295,6 +316,8 @@ def _element_loads(sc: "Spacecraft", src: EarthSources, pressure: dict[str, np.n
         d = src.direction[c, e]
         lit = sc.visibility.lit(d, samples=sc.earth_samples)
         el = radiation.surface_loads(s.normals, s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False).elements(s.normals, s.centroids)
+        if tracing is not None and tracing.bounces > 1:
+            el = el + bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, 1.0, tracing, sc.earth_samples)[0]
         cases, row = np.unique(c, return_inverse=True)
         weight = np.zeros((len(names), len(cases), len(c)))
         for j, k in enumerate(names):
