@@ -1,14 +1,18 @@
 """Benchmark of the multiple-reflection models against raw Embree closest-hit queries, in one run.
 
     python scripts/bench_reflections.py [--directions 3] [--attitudes 0,30,60,90] [--threads 2]
+                                        [--earth-elements 48,192] [--only srp|earth|tpmc]
 
 1. SRP with `radiation.bounces = 3` (4 diffuse rays per primary diffuse reflection) on the
    box-wing refined to 86,002 elements (`visibility.max_edge = 0.04`), through
    `analysis.evaluate` for `--directions` random Sun directions: every ray it casts (the
    lit-fraction rays, the sample rays again, every reflected ray) per second, against raw
    `Visibility.closest` on as many rays from the same sample points in cosine-weighted
-   directions.
-2. TPMC drag of the bundled 3U CubeSat (deployed panels) to 0.5 % standard error at each
+   directions; and a profile of one direction on one thread that says where the time goes.
+2. Albedo and Earth infrared with 3 bounces on the same box-wing, each Earth-cap element's
+   light traced on (`--earth-elements` cap elements): seconds per attitude against the
+   single-bounce models, and what the bounced light changes.
+3. TPMC drag of the bundled 3U CubeSat (deployed panels) to 0.5 % standard error at each
    angle of attack of `--attitudes`: seconds per attitude, molecule-segment rate against
    raw `Visibility.closest` on as many molecule rays from the control box, the
    TPMC-minus-panel differences with their standard errors, and a profile of one attitude
@@ -61,16 +65,15 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     settings = TraceSettings(bounces=3, diffuse_rays=4)
     sun = units(n_dirs, 1)
     cases = Cases(sun, sun, -sun)
-    evaluate(sc, env, cases[:1], ["srp"], tracing=settings)  # warm-up: scene, sample points
+    evaluate(sc, env, cases[:1], ["srp"], tracing=settings)  # warm-up: scene, sample points, compiled kernels
     t = time.perf_counter()
     one = evaluate(sc, env, cases, ["srp"])
     t_one = time.perf_counter() - t
     t = time.perf_counter()
     three = evaluate(sc, env, cases, ["srp"], tracing=settings)
     t_three = time.perf_counter() - t
-    with single_threaded_blas():
-        _, budgets = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, sun,
-                                             np.full(n_dirs, env.eclipsed_solar_pressure), settings)
+    _, budgets = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, sun,
+                                         np.full(n_dirs, env.eclipsed_solar_pressure), settings)
     lit_rays = sum(len(vis.rays(d)[1]) for d in sun)
     rays = lit_rays + sum(b.occlusion_rays + b.closest_rays for b in budgets)
     # Raw closest hits on as many rays: sample points of the lit elements, cosine-weighted directions.
@@ -97,6 +100,50 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     print(f"  secondary light changes |F| by {', '.join(f'{c:.2%}' for c in change)}; "
           f"bookkeeping |absorbed + escaped - incident| / incident <= "
           f"{max(abs(b.absorbed + b.escaped - b.incident) / b.incident for b in budgets):.1e}")
+
+    # Where the time goes: the secondary light of one direction on one thread, by function.
+    single = build_spacecraft(load_config(ROOT / "configs/box-wing.toml", ["visibility.max_edge=0.04", "visibility.threads=1"]))
+    trace = lambda: bounces.secondary_loads(single.tracer, s.normals, s.areas, single.material, sun[:1], np.ones(1), settings)
+    trace()  # warm-up
+    profile = cProfile.Profile()
+    profile.enable()
+    trace()
+    profile.disable()
+    stats = pstats.Stats(profile).stats
+    own = lambda file, *names: sum(v[2] for f, v in stats.items() if f[0].endswith(file) and f[2] in names)
+    whole = sum(v[3] for f, v in stats.items() if f[2] == "secondary_loads")
+    parts = {"Embree closest hit": own("visibility.py", "_closest"), "Embree occlusion": own("visibility.py", "_run"),
+             "hits (settle)": own("bounce_kernels.py", "settle"), "lit rays (first_reflections)": own("bounce_kernels.py", "first_reflections"),
+             "diffuse rays (copies)": own("bounce_kernels.py", "diffuse_copies", "diffuse_places"),
+             "Lambertian draws (numpy)": own("bounces.py", "_lambertian", "part")}
+    print(f"  one direction on one thread: {whole:.2f} s; " + ", ".join(f"{k} {v / whole:.0%}" for k, v in parts.items())
+          + f", rest {1 - sum(parts.values()) / whole:.0%}")
+
+
+def bench_earth(threads: int, elements: list[int]) -> None:
+    """Albedo and Earth infrared of the box-wing with 3 bounces against single-bounce, per attitude."""
+    for e in elements:
+        config = load_config(ROOT / "configs/box-wing.toml", ["visibility.max_edge=0.04", f"visibility.threads={threads}",
+                                                              f"environment.earth_elements={e}"])
+        sc, env = build_spacecraft(config), from_config(config)
+        sun, nadir = units(2, 2), units(2, 3)
+        nadir *= -np.sign(np.einsum("mk,mk->m", sun, nadir))[:, None]  # the sunlit side of the Earth in view
+        cases = Cases(sun, sun, nadir)
+        settings = TraceSettings(bounces=3, diffuse_rays=4)
+        models = ["albedo", "earth_ir"]
+        evaluate(sc, env, cases[:1], models, tracing=settings)  # warm-up
+        seconds, results = [], []
+        for tracing in (None, settings):
+            sc.earth_cache.clear()  # every attitude casts its rays
+            t = time.perf_counter()
+            results.append(evaluate(sc, env, cases, models, tracing=tracing))
+            seconds.append((time.perf_counter() - t) / len(cases))
+        change = {m: np.linalg.norm(results[1].by_model[m].force - results[0].by_model[m].force, axis=1)
+                  / np.linalg.norm(results[0].by_model[m].force, axis=1) for m in models}
+        print(f"\nAlbedo + Earth IR, box-wing {len(sc):,} elements, {3 * round(np.sqrt(e / 3)) ** 2} Earth elements, "
+              f"{sc.earth_samples} rays per element and Earth element, {threads} threads")
+        print(f"  single bounce {seconds[0]:.2f} s per attitude, 3 bounces {seconds[1]:.2f} s per attitude; "
+              + "; ".join(f"{m} |F| changes by {', '.join(f'{c:.2%}' for c in v)}" for m, v in change.items()))
 
 
 def bench_tpmc(attitudes: list[float], threads: int) -> None:
@@ -162,9 +209,15 @@ def main() -> None:
     p.add_argument("--directions", type=int, default=3)
     p.add_argument("--attitudes", default="0,30,60,90", help="angles of attack, degrees")
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--earth-elements", default="48,192", help="Earth-cap elements of the albedo and infrared runs")
+    p.add_argument("--only", choices=("srp", "earth", "tpmc"), help="run one of the benchmarks")
     args = p.parse_args()
-    bench_srp(args.directions, args.threads)
-    bench_tpmc([float(a) for a in args.attitudes.split(",")], args.threads)
+    if args.only in (None, "srp"):
+        bench_srp(args.directions, args.threads)
+    if args.only in (None, "earth"):
+        bench_earth(args.threads, [int(e) for e in args.earth_elements.split(",")])
+    if args.only in (None, "tpmc"):
+        bench_tpmc([float(a) for a in args.attitudes.split(",")], args.threads)
 
 
 if __name__ == "__main__":
