@@ -304,7 +304,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         for k, stream in enumerate(envs.streams):
             rows = np.flatnonzero(envs.stream_index == k)
             if tracing.aero_method == "tpmc":
-                traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow[rows], stream, tracing, sc.center_of_mass)
+                traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow[rows], stream, tracing, sc.center_of_mass, gas_surface)
                 parts.append((rows, total(traced.elements, s.group, s.group_names, sc.center_of_mass), traced.elements))
                 for name, v in traced.standard_error.items():
                     standard_error.setdefault(name, np.zeros((len(cases),) + v.shape[1:], v.dtype))[rows] = v

@@ -32,6 +32,7 @@ from .init import write_starter_config
 from .mass import principal_axes
 from .materials import LIBRARY, library_material
 from .models.mixture import summary as gas_summary
+from .models.tpmc import kernel_name
 from .orbit import circular_speed
 from .raytrace import TraceSettings
 from .spacecraft import Spacecraft, build_spacecraft
@@ -226,8 +227,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = evaluate(sc, env, cases, models, config["models"]["gas_surface"],
                       tracing=TraceSettings.from_config(config, progress=sys.stderr.isatty()))
     out = result.to_dict(0)
-    if "molecules" in out:  # TPMC: its scattering kernel, not the gas-surface model, sets the aerodynamics
-        out["tpmc_kernel"] = config["tpmc"]["kernel"]
+    if "molecules" in out:  # TPMC: the scattering kernel the molecules used
+        out["tpmc_kernel"] = kernel_name(config["tpmc"]["kernel"], config["models"]["gas_surface"])
     regime = flow_regime(env, sc.length)
     out["flow"] = regime.to_dict()
     out["environment"] = {

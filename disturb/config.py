@@ -148,8 +148,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "molecules": Key("int", None, "test molecules per attitude; default: until standard_error is reached", 1, None),
         "standard_error": Key("float", 0.005, "target standard error of the drag, relative to the drag", 0, 1, open_lo=True),
         "max_molecules": Key("int", 20_000_000, "most test molecules per attitude when aiming at standard_error", 1, None),
-        "kernel": Key("str", "maxwell", "scattering kernel: maxwell (sigma_t diffuse at the wall temperature, the rest "
-                      "specular), cll (Cercignani-Lampis-Lord with the materials' alpha_n, sigma_t), specular",
+        "kernel": Key("str", "auto", "scattering kernel of the test molecules: auto (that of models.gas_surface, with "
+                      "its material parameters and accommodation) or one of the models' kernels, or specular",
                       choices=KERNELS),
         "seed": Key("int", 0, "seed of the test molecules: same seed, same numbers", 0, None),
     },

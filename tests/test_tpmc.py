@@ -121,12 +121,11 @@ def test_standard_error_target_is_met(sphere):
 
 def test_cll_sampling_moments():
     """Lord's sampling: mean outgoing normal energy alpha_n + (1 - alpha_n) u_n^2, mean tangential velocity sqrt(1 - alpha_t) u_t (units of beta)."""
-    rng = np.random.default_rng(3)
     r = 400_000
     n = np.tile([0.0, 0.0, 1.0], (r, 1))
     v = np.tile([1.5, 0.0, -2.0], (r, 1))
     alpha_n, sigma_t = np.full(r, 0.4), np.full(r, 0.3)
-    out = tpmc.scatter("cll", v, n, np.ones(r), sigma_t, alpha_n, rng)
+    out = tpmc.scatter("cll", v, n, np.ones(r), np.column_stack([alpha_n, sigma_t]), tpmc.generator_state(3))
     assert np.all(out[:, 2] > 0)
     assert np.mean(out[:, 2] ** 2) == pytest.approx(0.4 + 0.6 * 4.0, rel=5e-3)
     alpha_t = 0.3 * 1.7
@@ -139,7 +138,8 @@ def test_control_box_rate_is_the_maxwellian_flux():
     inward normal velocity through the +x face is the flux-weighted one, c_m sqrt(pi)/2."""
     box = tpmc.ControlBox(-np.ones(3), np.ones(3))
     assert box.volume_rate(np.zeros(3), CM) == pytest.approx(24.0 * CM / (2.0 * np.sqrt(np.pi)), rel=1e-12)
-    points, v, weight, _ = box.sample(300_000, np.zeros(3), CM, np.random.default_rng(0))
+    seeded = box.sample(300_000, np.zeros(3), CM, tpmc.generator_state(0))
+    points, v, weight = seeded.pos, seeded.vel, seeded.weight
     assert np.all(weight == 1.0)
     through = points[:, 0] == 1.0
     assert through.mean() == pytest.approx(1.0 / 6.0, rel=0.02)
@@ -156,9 +156,10 @@ def test_importance_of_entry_cells_keeps_the_estimate_unbiased():
     sum_square.reshape(6, cells)[:, :10] = 1e6
     q = box.importance(sum_square, entries)
     assert q[0, 0] / q[0, -1] > 30
-    points, v, weight, cell = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, np.random.default_rng(1), q)
+    seeded = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, tpmc.generator_state(1), q)
+    points, weight = seeded.pos, seeded.weight
     assert weight.max() / weight.min() > 30
-    uniform = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, np.random.default_rng(2))[0]
+    uniform = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, tpmc.generator_state(2)).pos
     for k in range(3):
         for side in (-1.0, 1.0):
             on = points[:, k] == side
@@ -205,8 +206,8 @@ def test_run_json_and_sweep_table_carry_standard_errors(tmp_path, capsys):
     assert set(outs[0]["standard_error"]) >= {"force_aero", "torque_aero", "CD", "CL", "Cmy"}
     assert 0 < outs[0]["standard_error"]["CD"] < 0.1 * outs[0]["coefficients"]["CD"]
     assert main(["run", str(config), *flags]) == 0
-    assert "(TPMC, 20,000 test molecules, kernel maxwell; CD " in capsys.readouterr().out
-    assert outs[0]["tpmc_kernel"] == "maxwell"
+    assert "(TPMC, 20,000 test molecules, kernel schaaf-chambre; CD " in capsys.readouterr().out
+    assert outs[0]["tpmc_kernel"] == "schaaf-chambre"  # "auto": the kernel of models.gas_surface
     table = tmp_path / "t.nc"
     assert main(["sweep", str(config), "--aoa", "0:10:10", "--out", str(table), "--quiet", *flags]) == 0
     capsys.readouterr()

@@ -9,9 +9,9 @@ followed through the Embree scene until they leave:
   `c_m = sqrt(2 R T_i / M)`) crosses the box inwards at the rate `n f(v) sum_k |v_k| A_k`
   (`A_k` the area of the box faces normal to axis k; every line meets a box at most once
   inwards). Velocities are drawn from `f(v) sum_k |v_k| A_k` exactly, at any speed ratio,
-  by rejection from the proposal `(|U| + |c|) f` (a mixture of `f` and the speed-weighted
-  isotropic Maxwellian, `c = v - U`), accepted with probability
-  `sum_k |v_k| A_k / ((|U| + |c|) sqrt(sum_k A_k^2))` (<= 1 by Cauchy-Schwarz). The entry
+  by rejection from the proposal `f(c) sum_k A_k (|U_k| + |c_k|)` (`c = v - U`; a mixture of `f`
+  and, per axis, `f` with a `|c_k|`-weighted k component), accepted with probability
+  `sum_k A_k |v_k| / sum_k A_k (|U_k| + |c_k|)` (<= 1, near 1 at every speed ratio). The entry
   face is axis k with probability `|v_k| A_k / sum`, the point uniform on it. Seeding only an
   upstream plane would miss the thermal flux on lee and side faces (Parham & Barba 2014).
 - **Mass flow** through the box: `mdot = rho sum_k A_k E|v_k|`,
@@ -20,17 +20,37 @@ followed through the Embree scene until they leave:
   element hit, leaves with a velocity from the scattering kernel and is traced again until
   it misses. `N` molecules each stand for `mdot / N` of mass flow: the force is
   `mdot * mean(sum over hits of (v_in - v_out))`, the moment likewise with the hit points.
-- **Kernels**, in units of `beta_w = sqrt(2 R T_w / M)` at the element's wall temperature:
-  - "maxwell": a fraction `sigma_t` (the material's) re-emitted diffusely at `T_w`
-    (normal speed `sqrt(-ln U1)`, tangential components normal with variance 1/2), the rest
-    specularly. Its mean momentum transfer is Schaaf and Chambre's (3.164)-(3.165) with
-    `sigma_n = sigma_t`;
+- **Kernels**: each gas-surface model of `gas_surface` has its scattering kernel, the one whose
+  mean momentum transfer its panel formula is (exactly, or in the limit that formula takes);
+  `tpmc.kernel = "auto"` uses the kernel of `models.gas_surface`, or names one. In units of
+  `beta_w = sqrt(2 R T_w / M_j)` at the element's wall temperature, for a molecule of species j:
+  - "schaaf-chambre": the normal part re-emitted diffusely at `T_w` (normal speed `sqrt(-ln U)`)
+    with probability `sigma_n`, else reversed; independently the tangential part drawn from
+    the wall Maxwellian (variance 1/2 per component) with probability `sigma_t`, else kept.
+    Its mean is (3.164)-(3.165) for any `sigma_n`, `sigma_t`;
+  - "maxwell": specular with probability `gas_specular`, else diffuse at `T_w`: (3.164)-(3.165)
+    with `sigma_n = sigma_t = 1 - gas_specular`;
   - "cll": Cercignani-Lampis-Lord, sampled as Lord (1991) with the normal energy
-    accommodation `alpha_n` (the material's `alpha_n`, as in the CLL gas-surface model) and `alpha_t = sigma_t (2 - sigma_t)`:
+    accommodation `alpha_n` and `alpha_t = sigma_t (2 - sigma_t)`:
     `r = sqrt(-alpha_n ln U1)`, `w = u_n sqrt(1 - alpha_n)`, `u_n' = sqrt(r^2 + w^2 + 2 r w cos(2 pi U2))`;
     along the incident tangent `sqrt(1 - alpha_t) u_t + r_t cos(2 pi U4)`, across it
-    `r_t sin(2 pi U4)`, `r_t = sqrt(-alpha_t ln U3)`;
+    `r_t sin(2 pi U4)`, `r_t = sqrt(-alpha_t ln U3)`. The panel CLL is Walker's fit to it,
+    exact at `alpha_n = sigma_t = 1` only;
+  - "sentman", "dria": diffuse at a temperature accommodated per molecule,
+    `2 R T_r / M = alpha beta_w^2 + (1 - alpha) kappa |v_in|^2` with `kappa` 2/3 (Sentman, Moe)
+    or 1/2 (Doornbos: the re-emitted energy flux is then exactly `(1 - alpha) E_in + alpha 2 k T_w`
+    per molecule). The panel formulas put the stream speed `V` for `|v_in|`: the same at
+    `alpha = 1`, and in the cold-gas limit;
+  - "cook": one re-emission speed `sqrt((1 - alpha) |v_in|^2 + (3/2) alpha beta_w^2)`, cosine-law
+    directions (mean normal velocity 2/3 of it): Cook's hyperthermal formula in the cold-gas limit;
+  - "newton": the normal momentum is lost, the tangential kept (`v_out = v_in - (v_in . n) n`):
+    Newton's `C_p = 2 cos^2` in the cold-gas limit;
   - "specular": `v_out = v_in - 2 (v_in . n) n`.
+  The energy accommodation from the environment (`environment.accommodation`) goes where the
+  kernel's model reads it, as for the panel method (`mixture.accommodated`).
+- **Species**: a mixture's species j enters at the mass flow `rho_j sum_k A_k E|v_k|` of its own
+  thermal speed; each molecule is of species j with probability `mdot_j / mdot`, so every molecule
+  still stands for `mdot / N` and the estimate is the mass-weighted sum over species.
 - **Importance of entry points**: each box face is cut into `CELLS x CELLS` cells; a pilot run
   of `PILOT` molecules (traced, then left out of the estimate) measures the momentum the
   molecules entering each cell exchange, and the entry cell is then drawn with probability
@@ -42,9 +62,10 @@ followed through the Embree scene until they leave:
   function (a torque about the centre of mass, the drag) gets its own standard error, and the
   lift `|F x u|` one by linearisation.
 
-Molecules run in batches of `BATCH`, each with its own generator seeded by
-`(seed, flow direction, batch)` (`raytrace.direction_seed`), on a pool of threads (numpy
-and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
+The per-molecule work (seeding, kernels, hit bookkeeping) is compiled (`molecules`, numba,
+imported only when molecules run). Molecules run in batches of `BATCH`, each with its own
+generator seeded by `(seed, flow direction, batch)` (`raytrace.direction_seed`), on a pool of
+threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
 molecule count, not on the threads nor on which other attitudes share the call, so a table
 point equals `disturb run` at that attitude. With a standard-error target the batches run in
 rounds of `ROUND` and stop after the first round that reaches it.
@@ -58,16 +79,31 @@ from functools import cache
 
 import numpy as np
 
+from ..constants import UNIVERSAL_GAS_CONSTANT
+from ..errors import DisturbError
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
 from ..progress import bar
-from ..raytrace import TraceSettings, Tracer, direction_seed, tangent_frames
+from ..raytrace import TraceSettings, Tracer, direction_seed
 from ..vectors import unit
-from ..constants import UNIVERSAL_GAS_CONSTANT
 from .aero import FreeStream
-from .gas_surface import SQRT_PI
+from .gas_surface import MODELS, SQRT_PI
+from .mixture import accommodated
 
-KERNELS = ("maxwell", "cll", "specular")
+# Each scattering kernel and the material columns it reads (`molecules._scatter`'s p0, p1); the
+# kernels of the gas-surface models carry their names. Append only: the compiled kernels number them so.
+KERNEL_PARAMETERS = {
+    "specular": (),
+    "schaaf-chambre": ("sigma_n", "sigma_t"),
+    "maxwell": ("gas_specular",),
+    "cll": ("alpha_n", "sigma_t"),
+    "sentman": ("accommodation",),
+    "dria": ("accommodation",),
+    "cook": ("accommodation",),
+    "newton": (),
+}
+# `tpmc.kernel`: "auto" is the kernel of `models.gas_surface`.
+KERNELS = ("auto", *KERNEL_PARAMETERS)
 # Molecules per batch: one Embree call each (below visibility.CHUNK), temporaries that stay in cache.
 BATCH = 16_384
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
@@ -78,6 +114,37 @@ MAX_INTERACTIONS = 200
 # run that sets it (traced, then left out of the estimate).
 CELLS = 16
 PILOT = 16_384
+
+
+def kernel_name(kernel: str, gas_surface: str) -> str:
+    """The scattering kernel `tpmc.kernel = kernel` selects with `models.gas_surface = gas_surface`."""
+    name = gas_surface if kernel == "auto" else kernel
+    if name not in KERNEL_PARAMETERS:
+        raise DisturbError(f"models.gas_surface = {name!r} has no TPMC scattering kernel: set tpmc.kernel to one of "
+                           f"{', '.join(KERNEL_PARAMETERS)}, or models.aero_method = \"panel\"")
+    return name
+
+
+def kernel_parameters(kernel: str, material: MaterialArrays) -> np.ndarray:
+    """(n, 2) per-element parameters of `kernel` (`KERNEL_PARAMETERS`; unused columns 0)."""
+    out = np.zeros((len(material.sigma_n), 2))
+    for k, column in enumerate(KERNEL_PARAMETERS[kernel]):
+        out[:, k] = getattr(material, column)
+    return out
+
+
+def generator_state(entropy) -> np.ndarray:
+    """(4,) uint64 state of the compiled generator (`molecules`) from `entropy` (a seed sequence's)."""
+    return np.random.SeedSequence(entropy).generate_state(4, np.uint64)
+
+
+def scatter(kernel: str, v: np.ndarray, n: np.ndarray, beta: np.ndarray, params: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """Velocities (r, 3) leaving faces of unit normal `n` (r, 3, facing the molecule) hit at `v` (r, 3), the kernel
+    of the molecules themselves; `beta` (r,) is `sqrt(2 R T_w / M)`, `params` (r, 2) `kernel_parameters`."""
+    from . import molecules
+
+    f = lambda x: np.ascontiguousarray(x, float)
+    return molecules.scatter_many(list(KERNEL_PARAMETERS).index(kernel), f(v), f(n), f(beta), f(params), state)
 
 
 @dataclass
@@ -131,6 +198,33 @@ def _skew(r: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+@dataclass
+class Entries:
+    """Molecules entering the control box (`ControlBox.sample`).
+
+    Attributes
+    ----------
+    pos, vel : (r, 3) float64
+        Entry points (scene coordinates) and velocities.
+    origins, directions : (r, 3) float32
+        The same as Embree takes them: the points and the unit directions.
+    weight : (r,)
+        Importance weight of each molecule (1 with uniform entry points).
+    cell : (r,) int
+        Entry cell, `face * CELLS^2 + cell` (face `2 axis + side`, side 1 on the `hi` face).
+    species : (r,) int
+        Species of each molecule.
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    origins: np.ndarray
+    directions: np.ndarray
+    weight: np.ndarray
+    cell: np.ndarray
+    species: np.ndarray
+
+
 class ControlBox:
     """The box molecules enter through: the scene's bounding box, a little enlarged, scene coordinates.
 
@@ -150,9 +244,11 @@ class ControlBox:
 
         `q_c ~ sqrt(E[|dv|^2 | c])` (the variance-minimising choice for one quantity), smoothed by
         one prior molecule at the overall mean and floored at a tenth of the mean so that no cell
-        where a molecule could matter is left out.
+        where a molecule could matter is left out; uniform if no pilot molecule exchanged momentum.
         """
         prior = sum_square.sum() / max(entries.sum(), 1)
+        if prior == 0.0:
+            return np.full((6, CELLS**2), 1.0 / CELLS**2)
         rms = np.sqrt((sum_square + prior) / (entries + 1.0)).reshape(6, -1)
         q = np.maximum(rms, 0.1 * np.sqrt(prior))
         return q / q.sum(axis=1, keepdims=True)
@@ -164,103 +260,30 @@ class ControlBox:
         s = np.asarray(drift, float) / cm
         return float(self.areas @ (cm * (np.exp(-(s**2)) / SQRT_PI + s * erf(s))))
 
-    def sample(self, count: int, drift: np.ndarray, cm: float, rng: np.random.Generator, importance: np.ndarray | None = None):
-        """Entry points (count, 3), velocities (count, 3), weights (count,) and entry cells (count,) of
-        molecules crossing the box inwards.
+    def sample(self, count: int, drift: np.ndarray, cm, state: np.ndarray, importance: np.ndarray | None = None,
+               mass_flow: np.ndarray | None = None) -> Entries:
+        """`count` molecules crossing the box inwards (module notes), drawn with the generator `state`
+        (`generator_state`, advanced).
 
-        Each face is cut into CELLS x CELLS cells (index `face * CELLS^2 + cell`, face `2 axis + side`,
-        side 1 on the `hi` face). The entry point is uniform on the face, or, with `importance`
-        (`importance()`), in a cell drawn with those probabilities and uniform in it, the molecule
-        then weighing `(1 / CELLS^2) / q_cell` so that weighted sums stay unbiased.
-
-        Rejection from the proposal `f(c) sum_k A_k (|U_k| + |c_k|)` (module notes): a mixture of
-        `f` (weight `sum_k A_k |U_k|`) and, per axis k, `f` with `|c_k|`-weighted k component
-        (weight `A_k E|c_k| = A_k c_m / sqrt(pi)`; `c_k = +-c_m sqrt(-ln U)`), accepted with
-        probability `sum_k A_k |v_k| / sum_k A_k (|U_k| + |c_k|)`, near 1 at every speed ratio.
+        `drift` (3,) or (J, 3) and `cm` () or (J,) per species, `mass_flow` (J,) the species' inward mass
+        flows (the chance of each; default one species). The entry point is uniform on the face, or, with
+        `importance` (`importance()`), in a cell drawn with those probabilities and uniform in it, the
+        molecule then weighing `(1 / CELLS^2) / q_cell` so that weighted sums stay unbiased.
         """
-        a = self.areas
-        weights = np.r_[a @ np.abs(drift), a * cm / SQRT_PI]
-        edges = np.cumsum(weights)[:-1] / weights.sum()
-        parts, todo, acceptance = [], count, 0.8
-        while todo > 0:
-            k = int(todo / acceptance * 1.05) + 64
-            # float32 normals: twice as fast to draw, and their 1e-7 resolution is far below the statistics.
-            c = rng.standard_normal((3, k), dtype=np.float32) * np.float32(cm / np.sqrt(2.0))
-            pick = rng.random(k)
-            for axis in range(3):
-                rows = np.flatnonzero((pick > edges[axis]) & (pick <= (edges[axis + 1] if axis < 2 else 1.0)))
-                c[axis, rows] = np.copysign(cm * np.sqrt(-np.log(1.0 - rng.random(len(rows)))), c[axis, rows])
-            v = c + drift[:, None]
-            flux = np.abs(v) * a[:, None]
-            ac = np.abs(c)
-            # Written out: (3,) @ (3, k) takes numpy's slow strided path, several times slower.
-            bound = a @ np.abs(drift) + a[0] * ac[0] + a[1] * ac[1] + a[2] * ac[2]
-            accept = np.flatnonzero(rng.random(k) * bound < flux[0] + flux[1] + flux[2])[:todo]
-            acceptance = max(len(accept) / k, 0.05)
-            parts.append((v[:, accept], flux[:, accept]))
-            todo -= len(accept)
-        v = np.concatenate([p[0] for p in parts], axis=1)
-        flux = np.concatenate([p[1] for p in parts], axis=1)
-        pick = rng.random(count) * (flux[0] + flux[1] + flux[2])
-        axis = (pick > flux[0]).astype(np.int64) + (pick > flux[0] + flux[1])
-        rows = np.arange(count)
-        side = (v[axis, rows] < 0.0).astype(np.int64)  # moving down axis k: in through the hi face
-        face = 2 * axis + side
-        unit = rng.random((count, 3))  # position on the face, in units of its size
-        weight = np.ones(count)
-        cell = (np.minimum((unit * CELLS).astype(np.int64), CELLS - 1))
-        other = np.array([[1, 2], [0, 2], [0, 1]])[axis]  # the face's two in-plane axes
-        cell = cell[rows, other[:, 0]] * CELLS + cell[rows, other[:, 1]]
-        if importance is not None:
-            cdf = np.cumsum(importance, axis=1)
-            for f in range(6):
-                here = np.flatnonzero(face == f)
-                c = np.minimum(np.searchsorted(cdf[f], rng.random(len(here)) * cdf[f, -1]), CELLS**2 - 1)
-                cell[here] = c
-                weight[here] = 1.0 / (CELLS**2 * importance[f, c])
-            i, j = np.divmod(cell, CELLS)
-            unit[rows, other[:, 0]] = (i + unit[rows, other[:, 0]]) / CELLS
-            unit[rows, other[:, 1]] = (j + unit[rows, other[:, 1]]) / CELLS
-        points = self.lo + unit * (self.hi - self.lo)
-        points[rows, axis] = np.where(side == 1, self.hi[axis], self.lo[axis])
-        return points, np.ascontiguousarray(v.T), weight, face * CELLS**2 + cell
+        from . import molecules
 
-
-def scatter(kernel: str, v: np.ndarray, n: np.ndarray, beta: np.ndarray, sigma_t: np.ndarray, alpha_n: np.ndarray,
-            rng: np.random.Generator) -> np.ndarray:
-    """Velocities (r, 3) leaving faces of unit normal `n` (r, 3, facing the molecule) hit at `v` (r, 3).
-
-    `beta` (r,) is `sqrt(2 R T_w / M)` of each face, `sigma_t` and `alpha_n` its accommodation (module notes).
-    """
-    vn = np.einsum("rk,rk->r", v, n)
-    if kernel == "specular":
-        return v - 2.0 * vn[:, None] * n
-    r = len(v)
-    if kernel == "maxwell":
-        out = v - 2.0 * vn[:, None] * n
-        diffuse = np.flatnonzero(rng.random(r) < sigma_t)
-        nd, b = n[diffuse], beta[diffuse]
-        # An isotropic Gaussian projected on the tangent plane is the 2-D tangential Maxwellian
-        # (variance 1/2 per component): no tangent frame needed.
-        g = rng.standard_normal((len(diffuse), 3)) * np.sqrt(0.5)
-        normal = np.sqrt(-np.log(1.0 - rng.random(len(diffuse)))) - np.einsum("rk,rk->r", g, nd)
-        out[diffuse] = b[:, None] * (g + normal[:, None] * nd)
+        drift, cm = np.atleast_2d(np.asarray(drift, float)), np.atleast_1d(np.asarray(cm, float))
+        flows = np.ones(len(cm)) if mass_flow is None else np.asarray(mass_flow, float)
+        # The proposal's parts per species: f itself, and per axis k f with |c_k|-weighted k component.
+        parts = np.column_stack([np.abs(drift) @ self.areas, cm[:, None] * self.areas / SQRT_PI])
+        no_cells = np.zeros((0, 0))
+        out = Entries(np.empty((count, 3)), np.empty((count, 3)), np.empty((count, 3), np.float32),
+                      np.empty((count, 3), np.float32), np.empty(count), np.empty(count, np.int64), np.empty(count, np.int64))
+        molecules.seed(drift, cm, np.cumsum(flows) / flows.sum(), np.cumsum(parts, axis=1) / parts.sum(axis=1, keepdims=True),
+                       self.lo, self.hi, self.areas, CELLS, no_cells if importance is None else np.ascontiguousarray(importance),
+                       no_cells if importance is None else np.cumsum(importance, axis=1), state, out.pos, out.vel,
+                       out.origins, out.directions, out.weight, out.cell, out.species)
         return out
-    # CLL (Lord 1991), in units of beta.
-    tangential = v - vn[:, None] * n
-    ut = np.linalg.norm(tangential, axis=1)
-    t1 = np.divide(tangential, ut[:, None], out=tangent_frames(n)[0], where=ut[:, None] > 0)
-    t2 = np.cross(n, t1)
-    un, ut = -vn / beta, ut / beta
-    alpha_t = sigma_t * (2.0 - sigma_t)
-    u = 1.0 - rng.random((r, 4))  # in (0, 1]: logs stay finite
-    rn, theta = np.sqrt(-alpha_n * np.log(u[:, 0])), 2.0 * np.pi * u[:, 1]
-    w = un * np.sqrt(1.0 - alpha_n)
-    un_out = np.sqrt(rn**2 + w**2 + 2.0 * rn * w * np.cos(theta))
-    rt, phi = np.sqrt(-alpha_t * np.log(u[:, 2])), 2.0 * np.pi * u[:, 3]
-    along = np.sqrt(1.0 - alpha_t) * ut + rt * np.cos(phi)
-    across = rt * np.sin(phi)
-    return beta[:, None] * (un_out[:, None] * n + along[:, None] * t1 + across[:, None] * t2)
 
 
 @dataclass
@@ -284,14 +307,16 @@ class Evaluation:
 
 
 def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream: FreeStream, settings: TraceSettings,
-             center_of_mass: np.ndarray) -> Evaluation:
+             center_of_mass: np.ndarray, gas_surface: str = "schaaf-chambre") -> Evaluation:
     """TPMC loads and standard errors of each attitude (flow directions `flows`, (m, 3), unit, body frame:
-    the velocity relative to the gas, as in `aero`)."""
+    the velocity relative to the gas, as in `aero`), with the kernel `settings.kernel` selects given the
+    gas-surface model `gas_surface`."""
     u = -unit(flows, "flow direction")
+    gas = _Gas.of(tracer, material, stream, kernel_name(settings.kernel, gas_surface))
     runs = []
     with bar("TPMC", len(u), unit="attitudes", quiet=not settings.progress) as advance:
         for flow in u:
-            runs.append(_attitude(tracer, material, flow, stream, settings))
+            runs.append(_attitude(tracer, gas, flow, stream, settings))
             advance(1)
     se = [r.standard_errors(flow, center_of_mass) for r, flow in zip(runs, u)]
     elements = ElementLoads(np.stack([r.elements.force for r in runs]), np.stack([r.elements.moment for r in runs]))
@@ -310,27 +335,54 @@ def coefficient_errors(standard_error: dict[str, np.ndarray], q_area: np.ndarray
     return out
 
 
-def _attitude(tracer, material, u, stream, settings) -> TpmcLoads:
-    n = len(material.specular)
-    box = _control_box(tracer)
-    cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * stream.temperature / stream.molar_mass)
+@dataclass
+class _Gas:
+    """What the molecules of one free stream need that does not depend on the attitude.
+
+    `kernel` is the kernel's number, `params` (n, 2) its accommodated material parameters,
+    `cm` (J,) each species' most probable thermal speed, `fractions` (J,) its mass fraction,
+    `beta` (J, n) `sqrt(2 R T_w / M_j)` per species and element.
+    """
+
+    kernel: int
+    params: np.ndarray
+    cm: np.ndarray
+    fractions: np.ndarray
+    beta: np.ndarray
+    box: ControlBox
+
+    @classmethod
+    def of(cls, tracer: Tracer, material: MaterialArrays, stream: FreeStream, kernel: str) -> "_Gas":
+        model = MODELS.get(kernel)
+        # The environment's accommodation where the kernel's gas-surface model reads it, as in the panel method.
+        used = material if model is None else accommodated(model, stream, material)
+        molar_mass = stream.species_molar_mass
+        cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * stream.temperature / molar_mass)
+        beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature[None, :] / molar_mass[:, None])
+        return cls(list(KERNEL_PARAMETERS).index(kernel), kernel_parameters(kernel, used), cm, stream.mass_fractions,
+                   np.ascontiguousarray(beta), _control_box(tracer))
+
+
+def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings) -> TpmcLoads:
+    n = gas.beta.shape[1]
     drift = stream.speed * u
-    mdot = stream.density * box.volume_rate(drift, cm)
+    # Each species' inward mass flow: the chance that a molecule is of it.
+    flows = stream.density * gas.fractions * np.array([gas.box.volume_rate(drift, c) for c in gas.cm])
+    mdot = float(flows.sum())
     if mdot == 0.0:  # a vacuum: no molecules, no load
         zero = np.zeros((n, 3))
         return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), ElementLoads(zero, zero.copy()), 0, 0, 0)
-    beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature / stream.molar_mass)
     target = settings.molecules or settings.max_molecules
     sizes = [BATCH] * (target // BATCH) + ([target % BATCH] if target % BATCH else [])
     total = np.zeros((n, 6))
     s1, s2 = np.zeros(6), np.zeros((6, 6))
+    entropy = direction_seed(settings.seed, u)
     # The pilot: where entering molecules carry momentum, for the importance of entry cells.
-    pilot = _batch(tracer, material, box, drift, cm, beta, PILOT, settings.kernel, np.random.default_rng([*direction_seed(settings.seed, u), 2**32]))
-    importance = box.importance(pilot[6], pilot[7])
+    pilot = _batch(tracer, gas, drift, flows, PILOT, generator_state([*entropy, 2**32]))
+    importance = gas.box.importance(pilot[6], pilot[7])
     segments, interactions = pilot[4], pilot[5]
     molecules = 0
-    run = lambda b: _batch(tracer, material, box, drift, cm, beta, sizes[b], settings.kernel,
-                           np.random.default_rng([*direction_seed(settings.seed, u), b]), importance)
+    run = lambda b: _batch(tracer, gas, drift, flows, sizes[b], generator_state([*entropy, b]), importance)
     for first in range(0, len(sizes), ROUND):
         for part in _pool(tracer.visibility.threads).map(run, range(first, min(first + ROUND, len(sizes)))):
             total += part[0]
@@ -350,38 +402,32 @@ def _attitude(tracer, material, u, stream, settings) -> TpmcLoads:
                      molecules, segments, interactions)
 
 
-def _batch(tracer: Tracer, material: MaterialArrays, box: ControlBox, drift, cm, beta, count, kernel, rng, importance=None):
+def _batch(tracer: Tracer, gas: _Gas, drift: np.ndarray, flows: np.ndarray, count: int, state: np.ndarray,
+           importance: np.ndarray | None = None):
     """Trace `count` molecules: per-element sums (n, 6) of the weighted (dv, r x dv), the per-molecule
     first and second moments of the weighted (dv, r x dv), the counts of molecules, segments and
     interactions, and per entry cell the sum of `|dv|^2` and the entries (for `ControlBox.importance`)."""
-    n = len(material.specular)
-    pos, vel, weight, cell = box.sample(count, drift, cm, rng, importance)
+    from . import molecules as compiled
+
+    n = gas.beta.shape[1]
+    drifts = np.broadcast_to(drift, (len(gas.cm), 3))
+    seeded = gas.box.sample(count, drifts, gas.cm, state, importance, flows)
+    pos, vel, origins, directions = seeded.pos, seeded.vel, seeded.origins, seeded.directions
+    molecule = np.arange(count)
     per_molecule = np.zeros((count, 6))
     per_element = np.zeros((n, 6))
-    alive = np.arange(count)
-    segments = interactions = 0
+    rays, segments, interactions = count, 0, 0
     for _ in range(MAX_INTERACTIONS):
-        if not len(alive):
+        if not rays:
             break
-        speed = np.sqrt(np.einsum("rk,rk->r", vel, vel))
-        hits = tracer.trace(pos, vel / speed[:, None])
-        segments += len(alive)
-        interactions += len(hits.ray)
-        e = hits.element
-        v_in = vel[hits.ray]
-        v_out = scatter(kernel, v_in, hits.normal, beta[e], material.sigma_t[e], material.alpha_n[e], rng)
-        dv = (v_in - v_out) * weight[alive[hits.ray], None]
-        load = np.hstack([dv, np.cross(hits.point + tracer.origin, dv)])
-        per_molecule[alive[hits.ray]] += load
-        # One bincount over (element, component) pairs instead of six.
-        per_element += np.bincount((e[:, None] * 6 + np.arange(6)).ravel(), load.ravel(), 6 * n).reshape(n, 6)
-        alive = alive[hits.ray]
-        pos = hits.point + tracer.offset * hits.normal
-        vel = v_out
-    cells = 6 * CELLS**2
-    dv2 = np.einsum("rk,rk->r", per_molecule[:, :3], per_molecule[:, :3]) / weight**2  # unweighted |dv|^2
-    return (per_element, per_molecule.sum(axis=0), per_molecule.T @ per_molecule, count, segments, interactions,
-            np.bincount(cell, dv2, cells), np.bincount(cell, minlength=cells).astype(float))
+        blocker, distance = tracer.visibility.closest(origins[:rays], directions[:rays])
+        segments += rays
+        rays, hits = compiled.interact(rays, blocker, distance, molecule, pos, vel, origins, directions, seeded.species,
+                                       seeded.weight, tracer.normals, tracer.front, tracer.rear, tracer.origin,
+                                       tracer.offset, gas.kernel, gas.params, gas.beta, state, per_molecule, per_element)
+        interactions += hits
+    first, second, square, entries = compiled.moments(per_molecule, seeded.weight, seeded.cell, 6 * CELLS**2)
+    return per_element, first, second, count, segments, interactions, square, entries
 
 
 def _control_box(tracer: Tracer) -> ControlBox:

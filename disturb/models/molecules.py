@@ -1,0 +1,306 @@
+"""The per-molecule work of the test-particle Monte Carlo (`tpmc`), compiled with numba.
+
+Imported by `tpmc` only when molecules run, so the panel method never loads numba. Three
+compiled loops over the molecules of one batch, between which `tpmc` asks Embree for the
+closest hits:
+
+- `seed`: entry points, velocities, weights and species of molecules crossing the control
+  box inwards (the drifting Maxwellian's inward flux, importance of entry cells; `tpmc` notes);
+- `interact`: for each ray that hit, the exposed element and its facing normal, the hit
+  point, the velocity drawn from the scattering kernel, the momentum `w m (v_in - v_out)`
+  and its moment added to the molecule's and the element's sums, and the rays that go on;
+- `moments`: the per-molecule first and second moments and the per-entry-cell sums the
+  standard errors and the importance of entry cells are made of.
+
+Random numbers come from one xoshiro256+ generator per batch (state seeded by `tpmc` from
+the seed, the flow direction and the batch), so a batch's numbers do not depend on which
+thread runs it. The kernel ids are the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
+tracks this file only: that order is append-only).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .tpmc import KERNEL_PARAMETERS
+
+_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
+SPECULAR, SCHAAF_CHAMBRE, MAXWELL, CLL = _ID["specular"], _ID["schaaf-chambre"], _ID["maxwell"], _ID["cll"]
+SENTMAN, DRIA, COOK, NEWTON = _ID["sentman"], _ID["dria"], _ID["cook"], _ID["newton"]
+# Re-emission temperature of the diffuse models per unit incident kinetic energy: `2 R T_r / M` takes
+# `kappa |v_in|^2` of it unaccommodated (Sentman/Moe's sqrt(2/3), Doornbos's sqrt(1/2); `gas_surface`).
+KAPPA_SENTMAN, KAPPA_DRIA = 2.0 / 3.0, 0.5
+TWO_PI = 2.0 * np.pi
+SQRT_HALF = np.sqrt(0.5)
+_U11, _U17, _U45, _U19 = np.uint64(11), np.uint64(17), np.uint64(45), np.uint64(19)
+_TO_UNIT = 1.0 / 9007199254740992.0  # 2^-53
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _uniform(s):
+    """Uniform in [0, 1) from the xoshiro256+ state `s` (4,) uint64 (53 high bits)."""
+    s0, s1, s2, s3 = s[0], s[1], s[2], s[3]
+    result = s0 + s3
+    t = s1 << _U17
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = (s3 << _U45) | (s3 >> _U19)
+    s[0], s[1], s[2], s[3] = s0, s1, s2, s3
+    return (result >> _U11) * _TO_UNIT
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _exponential(s):
+    """-ln U, U in (0, 1]: finite."""
+    return -np.log(1.0 - _uniform(s))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _normals(s):
+    """Two independent standard normals (Box-Muller)."""
+    r = np.sqrt(2.0 * _exponential(s))
+    phi = TWO_PI * _uniform(s)
+    return r * np.cos(phi), r * np.sin(phi)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _frame(nx, ny, nz):
+    """A unit tangent (x, y, z) and its partner completing the unit normal n to a right-handed frame
+    (Duff et al. 2017: branch-free, never ill-conditioned)."""
+    sign = 1.0 if nz >= 0.0 else -1.0
+    a = -1.0 / (sign + nz)
+    b = nx * ny * a
+    return 1.0 + sign * nx * nx * a, sign * b, -sign * nx, b, sign + ny * ny * a, -ny
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _diffuse(c, nx, ny, nz, s):
+    """A velocity re-emitted diffusely (flux-weighted half-Maxwellian) of most probable speed `c` about normal n."""
+    g0, g1 = _normals(s)
+    g2, _ = _normals(s)
+    g0, g1, g2 = g0 * SQRT_HALF, g1 * SQRT_HALF, g2 * SQRT_HALF
+    # An isotropic Gaussian projected on the tangent plane is the 2-D tangential Maxwellian (variance 1/2 each).
+    normal = np.sqrt(_exponential(s)) - (g0 * nx + g1 * ny + g2 * nz)
+    return c * (g0 + normal * nx), c * (g1 + normal * ny), c * (g2 + normal * nz)
+
+
+@njit(cache=True, nogil=True)
+def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
+    """Velocity leaving a face of unit normal n (towards the molecule) hit at v; `beta = sqrt(2 R T_w / M)`,
+    `p0`, `p1` the kernel's material parameters (`tpmc.KERNEL_PARAMETERS`)."""
+    vn = vx * nx + vy * ny + vz * nz
+    if kernel == SPECULAR or (kernel == MAXWELL and _uniform(s) < p0):  # p0: gas_specular
+        return vx - 2.0 * vn * nx, vy - 2.0 * vn * ny, vz - 2.0 * vn * nz
+    if kernel == MAXWELL:
+        return _diffuse(beta, nx, ny, nz, s)
+    if kernel == NEWTON:  # the normal momentum is lost, the tangential kept
+        return vx - vn * nx, vy - vn * ny, vz - vn * nz
+    if kernel == SCHAAF_CHAMBRE:  # p0 sigma_n, p1 sigma_t: normal and tangential parts accommodate independently
+        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+        if _uniform(s) < p1:
+            dx, dy, dz = _diffuse(beta, nx, ny, nz, s)
+            dn = dx * nx + dy * ny + dz * nz
+            tx, ty, tz = dx - dn * nx, dy - dn * ny, dz - dn * nz
+        un = beta * np.sqrt(_exponential(s)) if _uniform(s) < p0 else -vn
+        return tx + un * nx, ty + un * ny, tz + un * nz
+    v2 = vx * vx + vy * vy + vz * vz
+    if kernel == SENTMAN or kernel == DRIA:  # p0: energy accommodation alpha, per molecule
+        kappa = KAPPA_SENTMAN if kernel == SENTMAN else KAPPA_DRIA
+        return _diffuse(np.sqrt(p0 * beta * beta + (1.0 - p0) * kappa * v2), nx, ny, nz, s)
+    if kernel == COOK:  # p0 alpha: one re-emission speed, cosine-law directions
+        speed = np.sqrt((1.0 - p0) * v2 + 1.5 * p0 * beta * beta)
+        ax, ay, az, bx, by, bz = _frame(nx, ny, nz)
+        u = _uniform(s)
+        phi = TWO_PI * _uniform(s)
+        sin, cos = np.sqrt(u), np.sqrt(1.0 - u)
+        ca, cb = sin * np.cos(phi), sin * np.sin(phi)
+        return (speed * (ca * ax + cb * bx + cos * nx), speed * (ca * ay + cb * by + cos * ny),
+                speed * (ca * az + cb * bz + cos * nz))
+    # CLL (Lord 1991), p0 alpha_n, p1 sigma_t, in units of beta.
+    tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+    ut = np.sqrt(tx * tx + ty * ty + tz * tz)
+    if ut > 0.0:
+        ax, ay, az = tx / ut, ty / ut, tz / ut
+        bx, by, bz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax
+    else:  # normal incidence: any tangent (the tangential draw is isotropic)
+        ax, ay, az, bx, by, bz = _frame(nx, ny, nz)
+    un, ut = -vn / beta, ut / beta
+    alpha_t = p1 * (2.0 - p1)
+    rn, theta = np.sqrt(p0 * _exponential(s)), TWO_PI * _uniform(s)
+    w = un * np.sqrt(1.0 - p0)
+    un_out = np.sqrt(rn * rn + w * w + 2.0 * rn * w * np.cos(theta))
+    rt, phi = np.sqrt(alpha_t * _exponential(s)), TWO_PI * _uniform(s)
+    along = np.sqrt(1.0 - alpha_t) * ut + rt * np.cos(phi)
+    across = rt * np.sin(phi)
+    return (beta * (un_out * nx + along * ax + across * bx), beta * (un_out * ny + along * ay + across * by),
+            beta * (un_out * nz + along * az + across * bz))
+
+
+@njit(cache=True, nogil=True)
+def scatter_many(kernel, v, n, beta, params, state):
+    """`_scatter` of each row: velocities (r, 3) leaving normals n (r, 3) hit at v (r, 3), `beta` (r,), `params` (r, 2)."""
+    out = np.empty_like(v)
+    for i in range(len(v)):
+        out[i, 0], out[i, 1], out[i, 2] = _scatter(kernel, v[i, 0], v[i, 1], v[i, 2], n[i, 0], n[i, 1], n[i, 2],
+                                                   beta[i], params[i, 0], params[i, 1], state)
+    return out
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pick(cdf, u):
+    """First index whose cumulative value exceeds `u` (binary search; the last if none)."""
+    lo, hi = 0, len(cdf) - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if cdf[mid] > u:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@njit(cache=True, nogil=True)
+def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance, cumulative, state, pos, vel, o32, d32,
+         weight, cell, species):
+    """Fill the molecules' entry points `pos`, velocities `vel` (r, 3) (and their float32 copies for Embree: the
+    point and the unit direction), weights, entry cells and species (r,) (`tpmc.ControlBox.sample`).
+
+    `drift` (J, 3) and `cm` (J,) per species; `species_cdf` (J,) cumulative by mass flow; `proposal_cdf`
+    (J, 4) cumulative weights of the rejection proposal's four parts; `importance` (6, cells^2) cell
+    probabilities per face and `cumulative` their cumulative sums, or empty (0, 0) arrays for uniform
+    entry points.
+    """
+    a0, a1, a2 = areas[0], areas[1], areas[2]
+    per_face = cells * cells
+    for i in range(len(weight)):
+        j = _pick(species_cdf, _uniform(state))
+        ux, uy, uz, c = drift[j, 0], drift[j, 1], drift[j, 2], cm[j]
+        base = a0 * abs(ux) + a1 * abs(uy) + a2 * abs(uz)
+        while True:
+            c0, c1 = _normals(state)
+            c2, _ = _normals(state)
+            c0, c1, c2 = c0 * c * SQRT_HALF, c1 * c * SQRT_HALF, c2 * c * SQRT_HALF
+            part = _pick(proposal_cdf[j], _uniform(state))
+            if part > 0:  # the |c_k|-weighted k component
+                size = c * np.sqrt(_exponential(state))
+                if part == 1:
+                    c0 = size if c0 >= 0.0 else -size
+                elif part == 2:
+                    c1 = size if c1 >= 0.0 else -size
+                else:
+                    c2 = size if c2 >= 0.0 else -size
+            v0, v1, v2 = c0 + ux, c1 + uy, c2 + uz
+            f0, f1, f2 = a0 * abs(v0), a1 * abs(v1), a2 * abs(v2)
+            bound = base + a0 * abs(c0) + a1 * abs(c1) + a2 * abs(c2)
+            if _uniform(state) * bound < f0 + f1 + f2:
+                break
+        u = _uniform(state) * (f0 + f1 + f2)
+        axis = 0 if u < f0 else (1 if u < f0 + f1 else 2)
+        va = v0 if axis == 0 else (v1 if axis == 1 else v2)
+        side = 1 if va < 0.0 else 0  # moving down the axis: in through the hi face
+        face = 2 * axis + side
+        first, second = (1, 2) if axis == 0 else ((0, 2) if axis == 1 else (0, 1))
+        x1, x2 = _uniform(state), _uniform(state)
+        if importance.shape[0]:
+            k = _pick(cumulative[face], _uniform(state) * cumulative[face, per_face - 1])
+            weight[i] = 1.0 / (per_face * importance[face, k])
+            row, col = k // cells, k % cells
+            x1, x2 = (row + x1) / cells, (col + x2) / cells
+        else:
+            weight[i] = 1.0
+            row, col = min(int(x1 * cells), cells - 1), min(int(x2 * cells), cells - 1)
+        cell[i] = face * per_face + row * cells + col
+        species[i] = j
+        pos[i, first] = lo[first] + x1 * (hi[first] - lo[first])
+        pos[i, second] = lo[second] + x2 * (hi[second] - lo[second])
+        pos[i, axis] = hi[axis] if side == 1 else lo[axis]
+        vel[i, 0], vel[i, 1], vel[i, 2] = v0, v1, v2
+        speed = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        for k in range(3):
+            o32[i, k] = pos[i, k]
+            d32[i, k] = vel[i, k] / speed
+
+
+@njit(cache=True, nogil=True)
+def interact(rays, blocker, distance, molecule, pos, vel, o32, d32, species, weight, normals, front, rear, origin,
+             offset, kernel, params, beta, state, per_molecule, per_element):
+    """One interaction of each of the first `rays` rays: Embree's `blocker` (-1: a miss) and `distance`;
+    `molecule`, `pos`, `vel`, `o32`, `d32` the rays' molecule, scene-coordinate origin, velocity and Embree
+    copies, compacted in place to the rays that go on. Returns (rays that go on, interactions).
+
+    A hit from a triangle's front goes to its front element, else to its rear one (`Tracer`); a hit on a
+    buried face (no element) ends the molecule without a load. `params` (n, 2) and `beta` (J, n) per
+    element (and species); the moment is about the body origin (`origin` + scene point).
+    """
+    kept = hits = 0
+    for i in range(rays):
+        b = blocker[i]
+        if b < 0:
+            continue
+        vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
+        speed = np.sqrt(vx * vx + vy * vy + vz * vz)
+        dx, dy, dz = vx / speed, vy / speed, vz / speed
+        nx, ny, nz = normals[b, 0], normals[b, 1], normals[b, 2]
+        if dx * nx + dy * ny + dz * nz < 0.0:
+            e = front[b]
+        else:
+            e = rear[b]
+            nx, ny, nz = -nx, -ny, -nz
+        if e < 0:
+            continue
+        t = distance[i]
+        px, py, pz = pos[i, 0] + t * dx, pos[i, 1] + t * dy, pos[i, 2] + t * dz
+        m = molecule[i]
+        ox, oy, oz = _scatter(kernel, vx, vy, vz, nx, ny, nz, beta[species[m], e], params[e, 0], params[e, 1], state)
+        w = weight[m]
+        fx, fy, fz = (vx - ox) * w, (vy - oy) * w, (vz - oz) * w
+        rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]
+        mx, my, mz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+        per_molecule[m, 0] += fx
+        per_molecule[m, 1] += fy
+        per_molecule[m, 2] += fz
+        per_molecule[m, 3] += mx
+        per_molecule[m, 4] += my
+        per_molecule[m, 5] += mz
+        per_element[e, 0] += fx
+        per_element[e, 1] += fy
+        per_element[e, 2] += fz
+        per_element[e, 3] += mx
+        per_element[e, 4] += my
+        per_element[e, 5] += mz
+        hits += 1
+        out = np.sqrt(ox * ox + oy * oy + oz * oz)
+        if out == 0.0:  # Newton's kernel at normal incidence: the molecule stops on the face
+            continue
+        pos[kept, 0], pos[kept, 1], pos[kept, 2] = px + offset * nx, py + offset * ny, pz + offset * nz
+        vel[kept, 0], vel[kept, 1], vel[kept, 2] = ox, oy, oz
+        molecule[kept] = m
+        for k in range(3):
+            o32[kept, k] = pos[kept, k]
+        d32[kept, 0], d32[kept, 1], d32[kept, 2] = ox / out, oy / out, oz / out
+        kept += 1
+    return kept, hits
+
+
+@njit(cache=True, nogil=True)
+def moments(per_molecule, weight, cell, cells):
+    """Sum (6,) and sum of outer products (6, 6) of the molecules' weighted (dv, r x dv), and per entry cell
+    (`cells` of them) the sum of the unweighted `|dv|^2` and the entries."""
+    first, second = np.zeros(6), np.zeros((6, 6))
+    square, entries = np.zeros(cells), np.zeros(cells)
+    for i in range(len(weight)):
+        x = per_molecule[i]
+        for a in range(6):
+            first[a] += x[a]
+            for b in range(a, 6):
+                second[a, b] += x[a] * x[b]
+        square[cell[i]] += (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) / (weight[i] * weight[i])
+        entries[cell[i]] += 1.0
+    for a in range(6):
+        for b in range(a):
+            second[a, b] = second[b, a]
+    return first, second, square, entries
