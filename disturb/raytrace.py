@@ -207,6 +207,16 @@ class Tracer:
         normal = np.where(from_front[:, None], n, -n)
         return Hits(ray, element, point, normal, prim[keep], np.where(from_front, 1.0, -1.0))
 
+    def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`Visibility.closest` (blocker index, -1 for a miss, and distance) of float32 rays, in one Embree
+        call on this thread and without its BLAS guard.
+
+        For callers that batch their rays themselves (at most `visibility.CHUNK`) on their own threads,
+        inside `visibility.single_threaded_blas` (TPMC): entering the guard again per call cost about
+        0.3 ms, as much as the rays of a small batch.
+        """
+        return self.visibility._closest(origins, directions)
+
     def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
         """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):
         the normal points to that side (the tangents' handedness does not matter to isotropic sampling)."""

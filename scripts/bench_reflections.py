@@ -21,8 +21,6 @@ columns of each comparison are measured in the same run, on the same number of r
 from __future__ import annotations
 
 import argparse
-import cProfile
-import pstats
 import time
 from pathlib import Path
 
@@ -39,11 +37,23 @@ from disturb.spacecraft import build_spacecraft
 from disturb.visibility import single_threaded_blas
 
 ROOT = Path(__file__).resolve().parent.parent
+# TPMC runs and their raw closest-hit comparisons are each timed this many times, the fastest kept.
+REPEAT = 3
 
 
 def units(n: int, seed: int) -> np.ndarray:
     v = np.random.default_rng(seed).normal(size=(n, 3))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def best(run, repeat: int = REPEAT):
+    """(Fewest seconds of `repeat` calls of `run`, its last result): the least disturbed by other work on a shared machine."""
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = run()
+        times.append(time.perf_counter() - t)
+    return min(times), out
 
 
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
@@ -104,10 +114,10 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     sc = build_spacecraft(config)
     env, vis = from_config(config), sc.visibility
     settings = TraceSettings(aero_method="tpmc", standard_error=0.005)
-    st = env.stream
+    st, model = env.stream, config["models"]["gas_surface"]
     print(f"\nTPMC drag, 3U CubeSat with deployed panels, {len(sc):,} elements, s = {st.speed_ratio:.2f}, "
           f"target 0.5 % SE, {threads} threads")
-    evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"],
+    evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"], model,
              tracing=TraceSettings(aero_method="tpmc", molecules=50_000))  # warm-up
     print("  aoa  s/attitude  molecules  segments  seg rate  raw rate  ratio    CD panel  CD tpmc +- SE     d(CD)/SE  Cmy panel  Cmy tpmc +- SE")
     box = tpmc._control_box(sc.tracer)
@@ -115,14 +125,13 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     for aoa in attitudes:
         flow = flow_direction_of(aoa)
         cases = Cases(flow, flow, np.array([[0.0, 0.0, 1.0]]))
-        panel = evaluate(sc, env, cases, ["aero"])
-        t = time.perf_counter()
-        traced = evaluate(sc, env, cases, ["aero"], tracing=settings)
-        seconds = time.perf_counter() - t
+        panel = evaluate(sc, env, cases, ["aero"], model)
+        seconds, traced = best(lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings))
         with single_threaded_blas():
-            run = tpmc.evaluate(sc.tracer, sc.material, flow, st, settings, sc.center_of_mass).runs[0]
-        points, v, _, _ = box.sample(run.segments, -st.speed * flow[0], cm, np.random.default_rng(0))
-        raw = run.segments / raw_closest(vis, points, v / np.linalg.norm(v, axis=1)[:, None])
+            run = tpmc.evaluate(sc.tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
+        entries = box.sample(run.segments, -st.speed * flow[0], cm, tpmc.generator_state(0))
+        points, v = entries.origins, entries.directions
+        raw = run.segments / min(raw_closest(vis, points, v) for _ in range(REPEAT))
         rate = run.segments / seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
@@ -130,26 +139,33 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
               f"{rate / raw:5.0%}  {cd_p:9.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
               f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
 
-    # Where the time goes: the batches of one attitude run on this thread, by function.
+    # Where the time goes: the batches of one attitude on this thread, Embree's calls timed apart.
     flow = flow_direction_of(attitudes[0])
-    beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * sc.material.wall_temperature / st.molar_mass)
-    rng = np.random.default_rng(0)
-    profile = cProfile.Profile()
-    with single_threaded_blas():
-        profile.enable()
-        for _ in range(tpmc.ROUND):
-            tpmc._batch(sc.tracer, sc.material, box, -st.speed * flow[0], cm, beta, tpmc.BATCH, "maxwell", rng)
-        profile.disable()
-    stats = pstats.Stats(profile).stats
-    cumulative = lambda file, name: sum(v[3] for f, v in stats.items() if f[0].endswith(file) and f[2] == name)
-    whole = cumulative("tpmc.py", "_batch")
-    embree = cumulative("visibility.py", "_closest")
-    parts = {"Embree closest hit": embree, "seeding (drifting Maxwellian)": cumulative("tpmc.py", "sample"),
-             "scattering kernels": cumulative("tpmc.py", "scatter"),
-             "hit bookkeeping around Embree (Tracer.trace)": cumulative("raytrace.py", "trace") - embree}
-    print(f"  {tpmc.ROUND * tpmc.BATCH:,} molecules on one thread: {whole:.2f} s; "
-          + ", ".join(f"{k} {v / whole:.0%}" for k, v in parts.items())
-          + f", loads per molecule and element {1 - sum(parts.values()) / whole:.0%}")
+    gas = tpmc._Gas.of(sc.tracer, sc.material, st, tpmc.kernel_name(settings.kernel, model))
+    drift = -st.speed * flow[0]
+    flows = gas.mass_flows(drift, st.density)
+    closest, embree = sc.tracer.closest, [0.0]
+
+    def timed(o, d):
+        t = time.perf_counter()
+        out = closest(o, d)
+        embree[0] += time.perf_counter() - t
+        return out
+
+    def batches():
+        embree[0] = 0.0
+        for b in range(tpmc.ROUND):
+            tpmc._batch(sc.tracer, gas, drift, flows, tpmc.BATCH, tpmc.generator_state(b))
+        return embree[0]
+
+    sc.tracer.closest = timed
+    try:
+        with single_threaded_blas():
+            whole, embree_seconds = best(batches)
+    finally:
+        del sc.tracer.closest
+    print(f"  {tpmc.ROUND * tpmc.BATCH:,} molecules on one thread: {whole:.2f} s; Embree closest hit (with its Python "
+          f"wrapper) {embree_seconds / whole:.0%}, compiled seeding, kernels and bookkeeping {1 - embree_seconds / whole:.0%}")
 
 
 def flow_direction_of(aoa_deg: float) -> np.ndarray:

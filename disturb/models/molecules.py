@@ -33,13 +33,36 @@ SENTMAN, DRIA, COOK, NEWTON = _ID["sentman"], _ID["dria"], _ID["cook"], _ID["new
 KAPPA_SENTMAN, KAPPA_DRIA = 2.0 / 3.0, 0.5
 TWO_PI = 2.0 * np.pi
 SQRT_HALF = np.sqrt(0.5)
-_U11, _U17, _U45, _U19 = np.uint64(11), np.uint64(17), np.uint64(45), np.uint64(19)
+_U1, _U8, _U11, _U17 = np.uint64(1), np.uint64(8), np.uint64(11), np.uint64(17)
+_U19, _U45, _U255, _U52 = np.uint64(19), np.uint64(45), np.uint64(255), np.uint64((1 << 52) - 1)
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2^-53
 
 
+def _ziggurat(layers: int = 256, r: float = 3.6541528853610088, area: float = 4.92867323399e-3):
+    """Marsaglia and Tsang's (2000) ziggurat of the normal density on 52-bit integers, as numpy's:
+    per layer the integer bound `k` under which a draw is accepted at once, the width `w` and the density `f`."""
+    scale = 2.0**52
+    k, w, f = np.zeros(layers, np.uint64), np.zeros(layers), np.zeros(layers)
+    d = t = r
+    q = area / np.exp(-0.5 * d * d)
+    k[0], k[1] = np.uint64((d / q) * scale), 0
+    w[0], w[-1] = q / scale, d / scale
+    f[0], f[-1] = 1.0, np.exp(-0.5 * d * d)
+    for i in range(layers - 2, 0, -1):
+        d = np.sqrt(-2.0 * np.log(area / d + np.exp(-0.5 * d * d)))
+        k[i + 1] = np.uint64((d / t) * scale)
+        t = d
+        f[i], w[i] = np.exp(-0.5 * d * d), d / scale
+    return k, w, f, r
+
+
+# Normals by the ziggurat: a tenth of Box-Muller's cost (two logarithms and a sine per pair).
+_ZIG_K, _ZIG_W, _ZIG_F, _ZIG_R = _ziggurat()
+
+
 @njit(cache=True, nogil=True, inline="always")
-def _uniform(s):
-    """Uniform in [0, 1) from the xoshiro256+ state `s` (4,) uint64 (53 high bits)."""
+def _next(s):
+    """Next 64 bits of the xoshiro256+ state `s` (4,) uint64."""
     s0, s1, s2, s3 = s[0], s[1], s[2], s[3]
     result = s0 + s3
     t = s1 << _U17
@@ -50,7 +73,13 @@ def _uniform(s):
     s2 ^= t
     s3 = (s3 << _U45) | (s3 >> _U19)
     s[0], s[1], s[2], s[3] = s0, s1, s2, s3
-    return (result >> _U11) * _TO_UNIT
+    return result
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _uniform(s):
+    """Uniform in [0, 1) (53 high bits: xoshiro256+'s low bits are its weak ones)."""
+    return (_next(s) >> _U11) * _TO_UNIT
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -60,11 +89,26 @@ def _exponential(s):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _normals(s):
-    """Two independent standard normals (Box-Muller)."""
-    r = np.sqrt(2.0 * _exponential(s))
-    phi = TWO_PI * _uniform(s)
-    return r * np.cos(phi), r * np.sin(phi)
+def _normal(s):
+    """A standard normal (ziggurat; the 1 % of draws outside the boxes as numpy does them)."""
+    while True:
+        bits = _next(s)
+        layer = bits & _U255
+        bits >>= _U8
+        negative = (bits & _U1) != 0
+        size = (bits >> _U1) & _U52
+        x = size * _ZIG_W[layer]
+        if negative:
+            x = -x
+        if size < _ZIG_K[layer]:
+            return x
+        if layer == 0:  # the tail beyond r (Marsaglia 1964)
+            while True:
+                xx = -np.log(1.0 - _uniform(s)) / _ZIG_R
+                if 2.0 * -np.log(1.0 - _uniform(s)) > xx * xx:
+                    return -(_ZIG_R + xx) if negative else _ZIG_R + xx
+        if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * _uniform(s) + _ZIG_F[layer] < np.exp(-0.5 * x * x):
+            return x
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -80,9 +124,7 @@ def _frame(nx, ny, nz):
 @njit(cache=True, nogil=True, inline="always")
 def _diffuse(c, nx, ny, nz, s):
     """A velocity re-emitted diffusely (flux-weighted half-Maxwellian) of most probable speed `c` about normal n."""
-    g0, g1 = _normals(s)
-    g2, _ = _normals(s)
-    g0, g1, g2 = g0 * SQRT_HALF, g1 * SQRT_HALF, g2 * SQRT_HALF
+    g0, g1, g2 = _normal(s) * SQRT_HALF, _normal(s) * SQRT_HALF, _normal(s) * SQRT_HALF
     # An isotropic Gaussian projected on the tangent plane is the 2-D tangential Maxwellian (variance 1/2 each).
     normal = np.sqrt(_exponential(s)) - (g0 * nx + g1 * ny + g2 * nz)
     return c * (g0 + normal * nx), c * (g1 + normal * ny), c * (g2 + normal * nz)
@@ -181,9 +223,8 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
         ux, uy, uz, c = drift[j, 0], drift[j, 1], drift[j, 2], cm[j]
         base = a0 * abs(ux) + a1 * abs(uy) + a2 * abs(uz)
         while True:
-            c0, c1 = _normals(state)
-            c2, _ = _normals(state)
-            c0, c1, c2 = c0 * c * SQRT_HALF, c1 * c * SQRT_HALF, c2 * c * SQRT_HALF
+            scale = c * SQRT_HALF
+            c0, c1, c2 = _normal(state) * scale, _normal(state) * scale, _normal(state) * scale
             part = _pick(proposal_cdf[j], _uniform(state))
             if part > 0:  # the |c_k|-weighted k component
                 size = c * np.sqrt(_exponential(state))
@@ -293,13 +334,15 @@ def moments(per_molecule, weight, cell, cells):
     first, second = np.zeros(6), np.zeros((6, 6))
     square, entries = np.zeros(cells), np.zeros(cells)
     for i in range(len(weight)):
+        entries[cell[i]] += 1.0
         x = per_molecule[i]
+        if x[0] == 0.0 and x[1] == 0.0 and x[2] == 0.0:  # a miss (most molecules): nothing to add
+            continue
         for a in range(6):
             first[a] += x[a]
             for b in range(a, 6):
                 second[a, b] += x[a] * x[b]
         square[cell[i]] += (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) / (weight[i] * weight[i])
-        entries[cell[i]] += 1.0
     for a in range(6):
         for b in range(a):
             second[a, b] = second[b, a]

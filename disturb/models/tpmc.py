@@ -362,12 +362,15 @@ class _Gas:
         return cls(list(KERNEL_PARAMETERS).index(kernel), kernel_parameters(kernel, used), cm, stream.mass_fractions,
                    np.ascontiguousarray(beta), _control_box(tracer))
 
+    def mass_flows(self, drift: np.ndarray, density: float) -> np.ndarray:
+        """(J,) each species' inward mass flow through the box, kg/s: the chance that a molecule is of it."""
+        return density * self.fractions * np.array([self.box.volume_rate(drift, c) for c in self.cm])
+
 
 def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings) -> TpmcLoads:
     n = gas.beta.shape[1]
     drift = stream.speed * u
-    # Each species' inward mass flow: the chance that a molecule is of it.
-    flows = stream.density * gas.fractions * np.array([gas.box.volume_rate(drift, c) for c in gas.cm])
+    flows = gas.mass_flows(drift, stream.density)
     mdot = float(flows.sum())
     if mdot == 0.0:  # a vacuum: no molecules, no load
         zero = np.zeros((n, 3))
@@ -410,7 +413,7 @@ def _batch(tracer: Tracer, gas: _Gas, drift: np.ndarray, flows: np.ndarray, coun
     from . import molecules as compiled
 
     n = gas.beta.shape[1]
-    drifts = np.broadcast_to(drift, (len(gas.cm), 3))
+    drifts = np.tile(drift, (len(gas.cm), 1))
     seeded = gas.box.sample(count, drifts, gas.cm, state, importance, flows)
     pos, vel, origins, directions = seeded.pos, seeded.vel, seeded.origins, seeded.directions
     molecule = np.arange(count)
@@ -420,7 +423,7 @@ def _batch(tracer: Tracer, gas: _Gas, drift: np.ndarray, flows: np.ndarray, coun
     for _ in range(MAX_INTERACTIONS):
         if not rays:
             break
-        blocker, distance = tracer.visibility.closest(origins[:rays], directions[:rays])
+        blocker, distance = tracer.closest(origins[:rays], directions[:rays])
         segments += rays
         rays, hits = compiled.interact(rays, blocker, distance, molecule, pos, vel, origins, directions, seeded.species,
                                        seeded.weight, tracer.normals, tracer.front, tracer.rear, tracer.origin,
