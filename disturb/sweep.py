@@ -44,6 +44,11 @@ from .spacecraft import Spacecraft, build_spacecraft
 from .vectors import unit
 
 
+# TPMC attitudes per chunk: each takes 0.1-1 s (CubeSat, 0.5 % standard error), the panel method's a
+# millisecond; 512 of them in one task would leave every worker but one idle.
+TPMC_CHUNK = 4
+
+
 @dataclass(frozen=True)
 class Source:
     """Where a chunk's spacecraft comes from.
@@ -157,8 +162,11 @@ def run_chunk(source: Source, data: dict, path: str | None, flow: np.ndarray, su
     return out
 
 
-def default_chunk(elements: int) -> int:
-    """Attitudes per chunk: one `evaluate` batch of a large mesh, at most 512 for a small one."""
+def default_chunk(elements: int, molecules: bool = False) -> int:
+    """Attitudes per chunk: one `evaluate` batch of a large mesh, at most 512 for a small one; with TPMC
+    (`molecules`) `TPMC_CHUNK`, so that a table's attitudes spread over the workers."""
+    if molecules:
+        return TPMC_CHUNK
     return int(np.clip(BATCH_ELEMENTS // max(elements, 1), 16, 512))
 
 
@@ -234,7 +242,7 @@ def build_table(
     digest = files_digest(files)
     # On a cluster the workers cast the rays: here only the geometry is needed (CoM, length).
     sc = cached_spacecraft(config, digest) if client is None else build_spacecraft(config)
-    chunk = chunk or default_chunk(len(sc))
+    chunk = chunk or default_chunk(len(sc), config["models"]["aero_method"] == "tpmc" and "aero" in enabled_models(config))
     if chunk < 1:
         raise DisturbError(f"--chunk {chunk}: expected a positive number of attitudes")
     m = len(dcm)

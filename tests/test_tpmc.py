@@ -220,3 +220,40 @@ def test_run_json_and_sweep_table_carry_standard_errors(tmp_path, capsys):
     assert t.drag_aero_se.sel(aoa=0.0, aos=0.0) == pytest.approx(outs[0]["standard_error"]["drag_aero"], rel=1e-12)
     # The table's coefficients use its one reference area; their standard errors with it.
     assert np.allclose(t.CD_se * t.dynamic_pressure * t.reference_area, t.drag_aero_se, rtol=1e-12)
+
+
+def test_dask_sweep_gives_the_local_table_with_attitudes_spread_over_workers(tmp_path, capsys, monkeypatch):
+    """`disturb sweep --dask local` gives the local sweep's table bit for bit; TPMC tables go in chunks of
+    `sweep.TPMC_CHUNK` attitudes, so a two-worker cluster runs them on both workers."""
+    distributed = pytest.importorskip("distributed")
+    from disturb import attitude, sweep
+
+    config = CONFIGS / "cubesat-3u.toml"
+    flags = ["--aoa", "0:30:60", "--aos", "0:45:45", "--quiet", "--set", "models.aero_method=tpmc",
+             "--set", "tpmc.molecules=20000", "--set", "models.srp=false"]
+    paths = [tmp_path / "local.nc", tmp_path / "dask.nc"]
+    assert main(["sweep", str(config), "--out", str(paths[0]), *flags]) == 0
+    assert main(["sweep", str(config), "--out", str(paths[1]), "--dask", "local", *flags]) == 0
+    capsys.readouterr()
+    local, remote = (tables.open_table(p) for p in paths)
+    assert set(local.data_vars) == set(remote.data_vars) and "CD_se" in local.data_vars
+    for name in local.data_vars:
+        assert np.array_equal(local[name].values, remote[name].values, equal_nan=True), name
+
+    # Each task notes its worker in a file: the task function reaches the workers as a (cloudpickled) copy.
+    log = tmp_path / "workers"
+    log.mkdir()
+    run = sweep.run_chunk
+
+    def noted(*args):
+        (log / f"{args[3][0] @ [1.0, 2.0, 3.0]:.12f}").write_text(distributed.get_worker().address)
+        return run(*args)
+
+    monkeypatch.setattr(sweep, "run_chunk", noted)
+    cfg = load_config(config, ["models.aero_method=tpmc", "tpmc.molecules=2000", "models.srp=false"])
+    grid = attitude.angle_grid(np.arange(0.0, 90.0, 10.0), [0.0, 20.0])
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        sweep.build_table(cfg, grid, client=client)
+    workers = [p.read_text() for p in log.iterdir()]
+    assert len(workers) == -(-18 // sweep.TPMC_CHUNK) and len(set(workers)) == 2
