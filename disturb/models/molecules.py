@@ -33,31 +33,36 @@ SENTMAN, DRIA, COOK, NEWTON = _ID["sentman"], _ID["dria"], _ID["cook"], _ID["new
 KAPPA_SENTMAN, KAPPA_DRIA = 2.0 / 3.0, 0.5
 TWO_PI = 2.0 * np.pi
 SQRT_HALF = np.sqrt(0.5)
-_U1, _U8, _U11, _U17 = np.uint64(1), np.uint64(8), np.uint64(11), np.uint64(17)
+_U1, _U3, _U8, _U11, _U17 = np.uint64(1), np.uint64(3), np.uint64(8), np.uint64(11), np.uint64(17)
 _U19, _U45, _U255, _U52 = np.uint64(19), np.uint64(45), np.uint64(255), np.uint64((1 << 52) - 1)
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2^-53
 
 
-def _ziggurat(layers: int = 256, r: float = 3.6541528853610088, area: float = 4.92867323399e-3):
-    """Marsaglia and Tsang's (2000) ziggurat of the normal density on 52-bit integers, as numpy's:
-    per layer the integer bound `k` under which a draw is accepted at once, the width `w` and the density `f`."""
-    scale = 2.0**52
+def _ziggurat(density, inverse, layers: int, r: float, area: float, bits: int):
+    """Marsaglia and Tsang's (2000) ziggurat of a decreasing density on `bits`-bit integers, as numpy builds
+    it: per layer the integer bound `k` under which a draw is accepted at once, the width `w` and the density
+    `f` (`density(x)`, and `inverse(y)` its inverse; `r` the base layer's edge, `area` each layer's area)."""
+    scale = 2.0**bits
     k, w, f = np.zeros(layers, np.uint64), np.zeros(layers), np.zeros(layers)
     d = t = r
-    q = area / np.exp(-0.5 * d * d)
+    q = area / density(d)
     k[0], k[1] = np.uint64((d / q) * scale), 0
     w[0], w[-1] = q / scale, d / scale
-    f[0], f[-1] = 1.0, np.exp(-0.5 * d * d)
+    f[0], f[-1] = 1.0, density(d)
     for i in range(layers - 2, 0, -1):
-        d = np.sqrt(-2.0 * np.log(area / d + np.exp(-0.5 * d * d)))
+        d = inverse(area / d + density(d))
         k[i + 1] = np.uint64((d / t) * scale)
         t = d
-        f[i], w[i] = np.exp(-0.5 * d * d), d / scale
+        f[i], w[i] = density(d), d / scale
     return k, w, f, r
 
 
-# Normals by the ziggurat: a tenth of Box-Muller's cost (two logarithms and a sine per pair).
-_ZIG_K, _ZIG_W, _ZIG_F, _ZIG_R = _ziggurat()
+# Normals and exponentials by the ziggurat (numpy's constants): a tenth of Box-Muller's cost (two
+# logarithms and a sine per pair), a third of a logarithm's.
+_ZIG_K, _ZIG_W, _ZIG_F, _ZIG_R = _ziggurat(lambda x: np.exp(-0.5 * x * x), lambda y: np.sqrt(-2.0 * np.log(y)), 256,
+                                           3.6541528853610088, 4.92867323399e-3, 52)
+_EXP_K, _EXP_W, _EXP_F, _EXP_R = _ziggurat(lambda x: np.exp(-x), lambda y: -np.log(y), 256, 7.69711747013104972,
+                                           0.0039496598225815571993, 53)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -84,8 +89,18 @@ def _uniform(s):
 
 @njit(cache=True, nogil=True, inline="always")
 def _exponential(s):
-    """-ln U, U in (0, 1]: finite."""
-    return -np.log(1.0 - _uniform(s))
+    """A standard exponential (ziggurat, as numpy's)."""
+    while True:
+        bits = _next(s) >> _U3
+        layer = bits & _U255
+        bits >>= _U8
+        x = bits * _EXP_W[layer]
+        if bits < _EXP_K[layer]:
+            return x
+        if layer == 0:  # the tail: memoryless
+            return _EXP_R - np.log(1.0 - _uniform(s))
+        if (_EXP_F[layer - 1] - _EXP_F[layer]) * _uniform(s) + _EXP_F[layer] < np.exp(-x):
+            return x
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -104,8 +119,8 @@ def _normal(s):
             return x
         if layer == 0:  # the tail beyond r (Marsaglia 1964)
             while True:
-                xx = -np.log(1.0 - _uniform(s)) / _ZIG_R
-                if 2.0 * -np.log(1.0 - _uniform(s)) > xx * xx:
+                xx = _exponential(s) / _ZIG_R
+                if 2.0 * _exponential(s) > xx * xx:
                     return -(_ZIG_R + xx) if negative else _ZIG_R + xx
         if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * _uniform(s) + _ZIG_F[layer] < np.exp(-0.5 * x * x):
             return x
@@ -142,11 +157,13 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
     if kernel == NEWTON:  # the normal momentum is lost, the tangential kept
         return vx - vn * nx, vy - vn * ny, vz - vn * nz
     if kernel == SCHAAF_CHAMBRE:  # p0 sigma_n, p1 sigma_t: normal and tangential parts accommodate independently
-        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         if _uniform(s) < p1:
-            dx, dy, dz = _diffuse(beta, nx, ny, nz, s)
-            dn = dx * nx + dy * ny + dz * nz
-            tx, ty, tz = dx - dn * nx, dy - dn * ny, dz - dn * nz
+            # An isotropic Gaussian projected on the tangent plane: the 2-D tangential Maxwellian (variance 1/2 each).
+            gx, gy, gz = beta * SQRT_HALF * _normal(s), beta * SQRT_HALF * _normal(s), beta * SQRT_HALF * _normal(s)
+            gn = gx * nx + gy * ny + gz * nz
+            tx, ty, tz = gx - gn * nx, gy - gn * ny, gz - gn * nz
+        else:
+            tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         un = beta * np.sqrt(_exponential(s)) if _uniform(s) < p0 else -vn
         return tx + un * nx, ty + un * ny, tz + un * nz
     v2 = vx * vx + vy * vy + vz * vz
