@@ -87,26 +87,63 @@ def _uniform(s):
     return (_next(s) >> _U11) * _TO_UNIT
 
 
+# Each ziggurat draw has a fast path, inlined (no loop: inlining loops made compiling take minutes), and a
+# slow one for the draws outside the boxes (about 1 in 100), a call.
 @njit(cache=True, nogil=True, inline="always")
 def _exponential(s):
     """A standard exponential (ziggurat, as numpy's)."""
+    bits = _next(s) >> _U3
+    layer = bits & _U255
+    bits >>= _U8
+    x = bits * _EXP_W[layer]
+    if bits < _EXP_K[layer]:
+        return x
+    return _exponential_rest(s, layer, x)
+
+
+@njit(cache=True, nogil=True)
+def _exponential_rest(s, layer, x):
+    """`_exponential` outside the boxes: the tail, the wedge test, and draws again."""
     while True:
+        if layer == 0:  # the tail: memoryless
+            return _EXP_R - np.log(1.0 - _uniform(s))
+        if (_EXP_F[layer - 1] - _EXP_F[layer]) * _uniform(s) + _EXP_F[layer] < np.exp(-x):
+            return x
         bits = _next(s) >> _U3
         layer = bits & _U255
         bits >>= _U8
         x = bits * _EXP_W[layer]
         if bits < _EXP_K[layer]:
             return x
-        if layer == 0:  # the tail: memoryless
-            return _EXP_R - np.log(1.0 - _uniform(s))
-        if (_EXP_F[layer - 1] - _EXP_F[layer]) * _uniform(s) + _EXP_F[layer] < np.exp(-x):
-            return x
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _normal(s):
-    """A standard normal (ziggurat; the 1 % of draws outside the boxes as numpy does them)."""
+    """A standard normal (ziggurat, as numpy's)."""
+    bits = _next(s)
+    layer = bits & _U255
+    bits >>= _U8
+    negative = (bits & _U1) != 0
+    size = (bits >> _U1) & _U52
+    x = size * _ZIG_W[layer]
+    if negative:
+        x = -x
+    if size < _ZIG_K[layer]:
+        return x
+    return _normal_rest(s, layer, x, negative)
+
+
+@njit(cache=True, nogil=True)
+def _normal_rest(s, layer, x, negative):
+    """`_normal` outside the boxes: the tail beyond r (Marsaglia 1964), the wedge test, and draws again."""
     while True:
+        if layer == 0:
+            while True:
+                xx = -np.log(1.0 - _uniform(s)) / _ZIG_R
+                if -2.0 * np.log(1.0 - _uniform(s)) > xx * xx:
+                    return -(_ZIG_R + xx) if negative else _ZIG_R + xx
+        if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * _uniform(s) + _ZIG_F[layer] < np.exp(-0.5 * x * x):
+            return x
         bits = _next(s)
         layer = bits & _U255
         bits >>= _U8
@@ -116,13 +153,6 @@ def _normal(s):
         if negative:
             x = -x
         if size < _ZIG_K[layer]:
-            return x
-        if layer == 0:  # the tail beyond r (Marsaglia 1964)
-            while True:
-                xx = _exponential(s) / _ZIG_R
-                if 2.0 * _exponential(s) > xx * xx:
-                    return -(_ZIG_R + xx) if negative else _ZIG_R + xx
-        if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * _uniform(s) + _ZIG_F[layer] < np.exp(-0.5 * x * x):
             return x
 
 
@@ -136,7 +166,7 @@ def _frame(nx, ny, nz):
     return 1.0 + sign * nx * nx * a, sign * b, -sign * nx, b, sign + ny * ny * a, -ny
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _diffuse(c, nx, ny, nz, s):
     """A velocity re-emitted diffusely (flux-weighted half-Maxwellian) of most probable speed `c` about normal n."""
     g0, g1, g2 = _normal(s) * SQRT_HALF, _normal(s) * SQRT_HALF, _normal(s) * SQRT_HALF
