@@ -50,7 +50,8 @@ class TraceSettings:
     max_molecules : int
         Cap on the molecules per attitude when aiming at `standard_error`.
     kernel : str
-        Gas-surface scattering kernel of the test molecules: "maxwell", "cll" or "specular".
+        Scattering kernel of the test molecules: "auto" (that of the gas-surface model the
+        evaluation uses) or a name of `tpmc.KERNEL_PARAMETERS`.
     seed : int
         Seed of the test molecules (same seed, same attitudes: same numbers).
     progress : bool
@@ -65,7 +66,7 @@ class TraceSettings:
     molecules: int | None = None
     standard_error: float = 0.005
     max_molecules: int = 20_000_000
-    kernel: str = "maxwell"
+    kernel: str = "auto"
     seed: int = 0
     progress: bool = False
 
