@@ -45,7 +45,7 @@ def tpmc_force(sc, material, st, kernel, molecules=100_000):
 def panel_force(sc, material, st, model):
     """The panel method's total force, flow along +x."""
     lit = sc.tracer.visibility.lit(X)
-    loads = aero.surface_loads(sc.normals, sc.areas, sc.centroids, material, lit, X, st, gas_surface.MODELS[model])
+    loads = aero.surface_loads(sc.areas, sc.centroids, material, lit, X, st, gas_surface.MODELS[model])
     return loads.elements(sc.normals, sc.centroids).force.sum(axis=(0, 1))
 
 
