@@ -160,7 +160,7 @@ def test_langmuir_without_an_oxygen_density(capsys, write_config):
      ("tpmc.standard_error=0", "tpmc.standard_error = 0 is out of range (0, 1]"),
      ("tpmc.standard_error=-0.01", "tpmc.standard_error = -0.01 is out of range"),
      ("models.aero_method=dsmc", "expected one of panel, tpmc"),
-     ("tpmc.kernel=dria", "expected one of maxwell, cll, specular")],
+     ("tpmc.kernel=lambert", "expected one of auto, specular, schaaf-chambre, maxwell, cll, sentman, dria, cook, newton")],
 )
 def test_bad_reflection_settings(capsys, write_config, setting, words):
     path = write_config("", mesh="sphere.obj")
