@@ -140,6 +140,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "diffuse_rays": Key("int", 4, "cosine-weighted rays carrying each primary diffuse reflection on (bounces > 1)", 1, 1000),
         "min_power": Key("float", 1e-3, "reflected rays below this fraction of their primary ray's power are not traced on", 0, 1),
         "seed": Key("int", 0, "seed of the diffuse-ray directions", 0, None),
+        "earth_bounces": Key("bool", True, "trace albedo and Earth-infrared light on as well (bounces > 1); false: "
+                             "the Sun's only (each Earth element is a source: cost about earth_elements times the Sun's)"),
     },
     "tpmc": {
         "molecules": Key("int", None, "test molecules per attitude; default: until standard_error is reached", 1, None),

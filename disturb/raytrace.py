@@ -41,6 +41,8 @@ class TraceSettings:
         traced on (counted as escaped).
     radiation_seed : int
         Seed of the diffuse-ray directions.
+    earth_bounces : bool
+        Trace albedo and Earth-infrared light on too (with `bounces > 1`), not only the Sun's.
     aero_method : str
         "panel" (closed-form per element, no re-hits) or "tpmc" (test-particle Monte Carlo).
     molecules : int or None
@@ -62,6 +64,7 @@ class TraceSettings:
     diffuse_rays: int = 4
     min_power: float = 1e-3
     radiation_seed: int = 0
+    earth_bounces: bool = True
     aero_method: str = "panel"
     molecules: int | None = None
     standard_error: float = 0.005
@@ -74,7 +77,7 @@ class TraceSettings:
     def from_config(cls, config, progress: bool = False) -> "TraceSettings":
         """The settings of a validated `Config`."""
         r, t = config["radiation"], config["tpmc"]
-        return cls(r["bounces"], r["diffuse_rays"], r["min_power"], r["seed"], config["models"]["aero_method"],
+        return cls(r["bounces"], r["diffuse_rays"], r["min_power"], r["seed"], r["earth_bounces"], config["models"]["aero_method"],
                    t["molecules"], t["standard_error"], t["max_molecules"], t["kernel"], t["seed"], progress)
 
 

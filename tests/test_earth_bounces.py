@@ -145,3 +145,18 @@ def test_default_run_does_not_import_numba():
             f"with contextlib.redirect_stdout(io.StringIO()):\n    assert main(['run', {str(CONFIGS / 'cubesat-3u.toml')!r}]) == 0")
     assert imported(code, ["numba"]) == []
     assert imported("from disturb.models import bounce_kernels", ["numba"]) == ["numba"]  # the check can fail
+
+
+def test_earth_bounces_false_traces_the_sun_only(cubesat):
+    """`radiation.earth_bounces = false`: albedo and IR are the single-bounce models bit for bit,
+    while the Sun's light is still traced (SRP differs from its single bounce)."""
+    sc, env = cubesat
+    models = ["srp", *EARTH]
+    one = evaluate(sc, env, CASES, models)
+    sun_only = evaluate(sc, env, CASES, models, tracing=TraceSettings(bounces=3, earth_bounces=False))
+    every = evaluate(sc, env, CASES, models, tracing=TraceSettings(bounces=3))
+    for m in EARTH:
+        assert np.array_equal(sun_only.by_model[m].force, one.by_model[m].force)
+        assert not np.allclose(every.by_model[m].force, one.by_model[m].force, rtol=1e-6, atol=0)
+    assert np.array_equal(sun_only.by_model["srp"].force, every.by_model["srp"].force)
+    assert not np.allclose(sun_only.by_model["srp"].force, one.by_model["srp"].force, rtol=1e-6, atol=0)

@@ -253,6 +253,11 @@ def loads(
     return {k: (Loads(f.sum(axis=1), t.sum(axis=1), f, t, list(s.group_names)), None) for k, (f, t) in zip(names, panel)}
 
 
+def traces_earth(tracing: "TraceSettings | None") -> bool:
+    """Whether Earth light is traced on after it reflects (`radiation.bounces > 1` and `radiation.earth_bounces`)."""
+    return tracing is not None and tracing.bounces > 1 and tracing.earth_bounces
+
+
 def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r: float, need: np.ndarray,
                    tracing: "TraceSettings | None" = None) -> np.ndarray:
     """(m, e, 2, g, 3) per-group force and torque (about the centre of mass) from each Earth
@@ -264,7 +269,7 @@ def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r
     """
     s = sc.surface
     m, e, g = need.shape[0], need.shape[1], len(s.group_names)
-    traced = tracing if tracing is not None and tracing.bounces > 1 else None
+    traced = tracing if traces_earth(tracing) else None
     bounce_key = () if traced is None else (traced.bounces, traced.diffuse_rays, traced.min_power, traced.radiation_seed)
     ids: dict[tuple, int] = {}
     index = np.array([ids.setdefault((tuple(np.round(nadir[i], 12) + 0.0), round(r, 9), e, sc.earth_samples, *bounce_key), len(ids))
@@ -311,7 +316,7 @@ def _element_loads(sc: "Spacecraft", src: EarthSources, pressure: dict[str, np.n
         d = src.direction[c, e]
         lit = sc.visibility.lit(d, samples=sc.earth_samples)
         el = radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False).elements(s.normals, s.centroids)
-        if tracing is not None and tracing.bounces > 1:
+        if traces_earth(tracing):
             el = el + bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, 1.0, tracing, sc.earth_samples)[0]
         cases, row = np.unique(c, return_inverse=True)
         weight = np.zeros((len(names), len(cases), len(c)))
