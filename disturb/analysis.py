@@ -304,7 +304,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         for k, stream in enumerate(envs.streams):
             rows = np.flatnonzero(envs.stream_index == k)
             if tracing.aero_method == "tpmc":
-                traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow[rows], stream, tracing, sc.center_of_mass)
+                traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow[rows], stream, tracing, sc.center_of_mass, gas_surface)
                 parts.append((rows, total(traced.elements, s.group, s.group_names, sc.center_of_mass), traced.elements))
                 for name, v in traced.standard_error.items():
                     standard_error.setdefault(name, np.zeros((len(cases),) + v.shape[1:], v.dtype))[rows] = v
@@ -333,7 +333,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         # The Earth cap's geometry depends on the radius: one pass per distinct altitude.
         parts = []
         for _, rows in envs.groups("altitude", "earth_elements"):
-            parts.append((rows, earth.loads(sc, envs.take(rows), cases.nadir[rows], cases.sun[rows], models, keep)))
+            parts.append((rows, earth.loads(sc, envs.take(rows), cases.nadir[rows], cases.sun[rows], models, keep, tracing)))
         for name in parts[0][1]:
             by_model[name] = _scatter([(rows, out[name][0]) for rows, out in parts], len(cases))
             if keep:

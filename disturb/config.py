@@ -136,17 +136,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
                            "(molecules followed through every reflection; settings in [tpmc])", choices=("panel", "tpmc")),
     },
     "radiation": {
-        "bounces": Key("int", 1, "surface interactions followed per photon of sunlight; 1 = the single-bounce model", 1, 100),
+        "bounces": Key("int", 1, "surface interactions followed per photon (Sun, albedo, Earth infrared); 1 = the single-bounce model", 1, 100),
         "diffuse_rays": Key("int", 4, "cosine-weighted rays carrying each primary diffuse reflection on (bounces > 1)", 1, 1000),
         "min_power": Key("float", 1e-3, "reflected rays below this fraction of their primary ray's power are not traced on", 0, 1),
         "seed": Key("int", 0, "seed of the diffuse-ray directions", 0, None),
+        "earth_bounces": Key("bool", True, "trace albedo and Earth-infrared light on as well (bounces > 1); false: "
+                             "the Sun's only (each Earth element is a source: cost about earth_elements times the Sun's)"),
     },
     "tpmc": {
         "molecules": Key("int", None, "test molecules per attitude; default: until standard_error is reached", 1, None),
         "standard_error": Key("float", 0.005, "target standard error of the drag, relative to the drag", 0, 1, open_lo=True),
         "max_molecules": Key("int", 20_000_000, "most test molecules per attitude when aiming at standard_error", 1, None),
-        "kernel": Key("str", "maxwell", "scattering kernel: maxwell (sigma_t diffuse at the wall temperature, the rest "
-                      "specular), cll (Cercignani-Lampis-Lord with the materials' alpha_n, sigma_t), specular",
+        "kernel": Key("str", "auto", "scattering kernel of the test molecules: auto (that of models.gas_surface, with "
+                      "its material parameters and accommodation) or one of the models' kernels, or specular",
                       choices=KERNELS),
         "seed": Key("int", 0, "seed of the test molecules: same seed, same numbers", 0, None),
     },

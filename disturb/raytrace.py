@@ -41,6 +41,8 @@ class TraceSettings:
         traced on (counted as escaped).
     radiation_seed : int
         Seed of the diffuse-ray directions.
+    earth_bounces : bool
+        Trace albedo and Earth-infrared light on too (with `bounces > 1`), not only the Sun's.
     aero_method : str
         "panel" (closed-form per element, no re-hits) or "tpmc" (test-particle Monte Carlo).
     molecules : int or None
@@ -50,7 +52,8 @@ class TraceSettings:
     max_molecules : int
         Cap on the molecules per attitude when aiming at `standard_error`.
     kernel : str
-        Gas-surface scattering kernel of the test molecules: "maxwell", "cll" or "specular".
+        Scattering kernel of the test molecules: "auto" (that of the gas-surface model the
+        evaluation uses) or a name of `tpmc.KERNEL_PARAMETERS`.
     seed : int
         Seed of the test molecules (same seed, same attitudes: same numbers).
     progress : bool
@@ -61,11 +64,12 @@ class TraceSettings:
     diffuse_rays: int = 4
     min_power: float = 1e-3
     radiation_seed: int = 0
+    earth_bounces: bool = True
     aero_method: str = "panel"
     molecules: int | None = None
     standard_error: float = 0.005
     max_molecules: int = 20_000_000
-    kernel: str = "maxwell"
+    kernel: str = "auto"
     seed: int = 0
     progress: bool = False
 
@@ -73,7 +77,7 @@ class TraceSettings:
     def from_config(cls, config, progress: bool = False) -> "TraceSettings":
         """The settings of a validated `Config`."""
         r, t = config["radiation"], config["tpmc"]
-        return cls(r["bounces"], r["diffuse_rays"], r["min_power"], r["seed"], config["models"]["aero_method"],
+        return cls(r["bounces"], r["diffuse_rays"], r["min_power"], r["seed"], r["earth_bounces"], config["models"]["aero_method"],
                    t["molecules"], t["standard_error"], t["max_molecules"], t["kernel"], t["seed"], progress)
 
 
@@ -206,6 +210,16 @@ class Tracer:
         point = origins[ray] + t[:, None] * d
         normal = np.where(from_front[:, None], n, -n)
         return Hits(ray, element, point, normal, prim[keep], np.where(from_front, 1.0, -1.0))
+
+    def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`Visibility.closest` (blocker index, -1 for a miss, and distance) of float32 rays, in one Embree
+        call on this thread and without its BLAS guard.
+
+        For callers that batch their rays themselves (at most `visibility.CHUNK`) on their own threads,
+        inside `visibility.single_threaded_blas` (TPMC): entering the guard again per call cost about
+        0.3 ms, as much as the rays of a small batch.
+        """
+        return self.visibility._closest(origins, directions)
 
     def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
         """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):

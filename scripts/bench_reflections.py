@@ -1,14 +1,18 @@
 """Benchmark of the multiple-reflection models against raw Embree closest-hit queries, in one run.
 
     python scripts/bench_reflections.py [--directions 3] [--attitudes 0,30,60,90] [--threads 2]
+                                        [--earth-elements 48,192] [--only srp|earth|tpmc]
 
 1. SRP with `radiation.bounces = 3` (4 diffuse rays per primary diffuse reflection) on the
    box-wing refined to 86,002 elements (`visibility.max_edge = 0.04`), through
    `analysis.evaluate` for `--directions` random Sun directions: every ray it casts (the
    lit-fraction rays, the sample rays again, every reflected ray) per second, against raw
    `Visibility.closest` on as many rays from the same sample points in cosine-weighted
-   directions.
-2. TPMC drag of the bundled 3U CubeSat (deployed panels) to 0.5 % standard error at each
+   directions; and a profile of one direction on one thread that says where the time goes.
+2. Albedo and Earth infrared with 3 bounces on the same box-wing, each Earth-cap element's
+   light traced on (`--earth-elements` cap elements): seconds per attitude against the
+   single-bounce models, and what the bounced light changes.
+3. TPMC drag of the bundled 3U CubeSat (deployed panels) to 0.5 % standard error at each
    angle of attack of `--attitudes`: seconds per attitude, molecule-segment rate against
    raw `Visibility.closest` on as many molecule rays from the control box, the
    TPMC-minus-panel differences with their standard errors, and a profile of one attitude
@@ -21,8 +25,6 @@ columns of each comparison are measured in the same run, on the same number of r
 from __future__ import annotations
 
 import argparse
-import cProfile
-import pstats
 import time
 from pathlib import Path
 
@@ -39,11 +41,23 @@ from disturb.spacecraft import build_spacecraft
 from disturb.visibility import single_threaded_blas
 
 ROOT = Path(__file__).resolve().parent.parent
+# TPMC runs and their raw closest-hit comparisons are each timed this many times, the fastest kept.
+REPEAT = 3
 
 
 def units(n: int, seed: int) -> np.ndarray:
     v = np.random.default_rng(seed).normal(size=(n, 3))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def best(run, repeat: int = REPEAT):
+    """(Fewest seconds of `repeat` calls of `run`, its last result): the least disturbed by other work on a shared machine."""
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = run()
+        times.append(time.perf_counter() - t)
+    return min(times), out
 
 
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
@@ -61,16 +75,15 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     settings = TraceSettings(bounces=3, diffuse_rays=4)
     sun = units(n_dirs, 1)
     cases = Cases(sun, sun, -sun)
-    evaluate(sc, env, cases[:1], ["srp"], tracing=settings)  # warm-up: scene, sample points
+    evaluate(sc, env, cases[:1], ["srp"], tracing=settings)  # warm-up: scene, sample points, compiled kernels
     t = time.perf_counter()
     one = evaluate(sc, env, cases, ["srp"])
     t_one = time.perf_counter() - t
     t = time.perf_counter()
     three = evaluate(sc, env, cases, ["srp"], tracing=settings)
     t_three = time.perf_counter() - t
-    with single_threaded_blas():
-        _, budgets = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, sun,
-                                             np.full(n_dirs, env.eclipsed_solar_pressure), settings)
+    _, budgets = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, sun,
+                                         np.full(n_dirs, env.eclipsed_solar_pressure), settings)
     lit_rays = sum(len(vis.rays(d)[1]) for d in sun)
     rays = lit_rays + sum(b.occlusion_rays + b.closest_rays for b in budgets)
     # Raw closest hits on as many rays: sample points of the lit elements, cosine-weighted directions.
@@ -98,16 +111,60 @@ def bench_srp(n_dirs: int, threads: int) -> None:
           f"bookkeeping |absorbed + escaped - incident| / incident <= "
           f"{max(abs(b.absorbed + b.escaped - b.incident) / b.incident for b in budgets):.1e}")
 
+    # Where the time goes: the secondary light of one direction on one thread, by function.
+    single = build_spacecraft(load_config(ROOT / "configs/box-wing.toml", ["visibility.max_edge=0.04", "visibility.threads=1"]))
+    trace = lambda: bounces.secondary_loads(single.tracer, s.normals, s.areas, single.material, sun[:1], np.ones(1), settings)
+    trace()  # warm-up
+    profile = cProfile.Profile()
+    profile.enable()
+    trace()
+    profile.disable()
+    stats = pstats.Stats(profile).stats
+    own = lambda file, *names: sum(v[2] for f, v in stats.items() if f[0].endswith(file) and f[2] in names)
+    whole = sum(v[3] for f, v in stats.items() if f[2] == "secondary_loads")
+    parts = {"Embree closest hit": own("visibility.py", "_closest"), "Embree occlusion": own("visibility.py", "_run"),
+             "hits (settle)": own("bounce_kernels.py", "settle"), "lit rays (first_reflections)": own("bounce_kernels.py", "first_reflections"),
+             "diffuse rays (copies)": own("bounce_kernels.py", "diffuse_copies", "diffuse_places"),
+             "Lambertian draws (numpy)": own("bounces.py", "_lambertian", "part")}
+    print(f"  one direction on one thread: {whole:.2f} s; " + ", ".join(f"{k} {v / whole:.0%}" for k, v in parts.items())
+          + f", rest {1 - sum(parts.values()) / whole:.0%}")
+
+
+def bench_earth(threads: int, elements: list[int]) -> None:
+    """Albedo and Earth infrared of the box-wing with 3 bounces against single-bounce, per attitude."""
+    for e in elements:
+        config = load_config(ROOT / "configs/box-wing.toml", ["visibility.max_edge=0.04", f"visibility.threads={threads}",
+                                                              f"environment.earth_elements={e}"])
+        sc, env = build_spacecraft(config), from_config(config)
+        sun, nadir = units(2, 2), units(2, 3)
+        nadir *= -np.sign(np.einsum("mk,mk->m", sun, nadir))[:, None]  # the sunlit side of the Earth in view
+        cases = Cases(sun, sun, nadir)
+        settings = TraceSettings(bounces=3, diffuse_rays=4)
+        models = ["albedo", "earth_ir"]
+        evaluate(sc, env, cases[:1], models, tracing=settings)  # warm-up
+        seconds, results = [], []
+        for tracing in (None, settings):
+            sc.earth_cache.clear()  # every attitude casts its rays
+            t = time.perf_counter()
+            results.append(evaluate(sc, env, cases, models, tracing=tracing))
+            seconds.append((time.perf_counter() - t) / len(cases))
+        change = {m: np.linalg.norm(results[1].by_model[m].force - results[0].by_model[m].force, axis=1)
+                  / np.linalg.norm(results[0].by_model[m].force, axis=1) for m in models}
+        print(f"\nAlbedo + Earth IR, box-wing {len(sc):,} elements, {3 * round(np.sqrt(e / 3)) ** 2} Earth elements, "
+              f"{sc.earth_samples} rays per element and Earth element, {threads} threads")
+        print(f"  single bounce {seconds[0]:.2f} s per attitude, 3 bounces {seconds[1]:.2f} s per attitude; "
+              + "; ".join(f"{m} |F| changes by {', '.join(f'{c:.2%}' for c in v)}" for m, v in change.items()))
+
 
 def bench_tpmc(attitudes: list[float], threads: int) -> None:
     config = load_config(ROOT / "configs/cubesat-3u.toml", [f"visibility.threads={threads}"])
     sc = build_spacecraft(config)
     env, vis = from_config(config), sc.visibility
     settings = TraceSettings(aero_method="tpmc", standard_error=0.005)
-    st = env.stream
+    st, model = env.stream, config["models"]["gas_surface"]
     print(f"\nTPMC drag, 3U CubeSat with deployed panels, {len(sc):,} elements, s = {st.speed_ratio:.2f}, "
           f"target 0.5 % SE, {threads} threads")
-    evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"],
+    evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"], model,
              tracing=TraceSettings(aero_method="tpmc", molecules=50_000))  # warm-up
     print("  aoa  s/attitude  molecules  segments  seg rate  raw rate  ratio    CD panel  CD tpmc +- SE     d(CD)/SE  Cmy panel  Cmy tpmc +- SE")
     box = tpmc._control_box(sc.tracer)
@@ -115,14 +172,13 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     for aoa in attitudes:
         flow = flow_direction_of(aoa)
         cases = Cases(flow, flow, np.array([[0.0, 0.0, 1.0]]))
-        panel = evaluate(sc, env, cases, ["aero"])
-        t = time.perf_counter()
-        traced = evaluate(sc, env, cases, ["aero"], tracing=settings)
-        seconds = time.perf_counter() - t
+        panel = evaluate(sc, env, cases, ["aero"], model)
+        seconds, traced = best(lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings))
         with single_threaded_blas():
-            run = tpmc.evaluate(sc.tracer, sc.material, flow, st, settings, sc.center_of_mass).runs[0]
-        points, v, _, _ = box.sample(run.segments, -st.speed * flow[0], cm, np.random.default_rng(0))
-        raw = run.segments / raw_closest(vis, points, v / np.linalg.norm(v, axis=1)[:, None])
+            run = tpmc.evaluate(sc.tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
+        entries = box.sample(run.segments, -st.speed * flow[0], cm, tpmc.generator_state(0))
+        points, v = entries.origins, entries.directions
+        raw = run.segments / min(raw_closest(vis, points, v) for _ in range(REPEAT))
         rate = run.segments / seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
@@ -130,26 +186,33 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
               f"{rate / raw:5.0%}  {cd_p:9.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
               f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
 
-    # Where the time goes: the batches of one attitude run on this thread, by function.
+    # Where the time goes: the batches of one attitude on this thread, Embree's calls timed apart.
     flow = flow_direction_of(attitudes[0])
-    beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * sc.material.wall_temperature / st.molar_mass)
-    rng = np.random.default_rng(0)
-    profile = cProfile.Profile()
-    with single_threaded_blas():
-        profile.enable()
-        for _ in range(tpmc.ROUND):
-            tpmc._batch(sc.tracer, sc.material, box, -st.speed * flow[0], cm, beta, tpmc.BATCH, "maxwell", rng)
-        profile.disable()
-    stats = pstats.Stats(profile).stats
-    cumulative = lambda file, name: sum(v[3] for f, v in stats.items() if f[0].endswith(file) and f[2] == name)
-    whole = cumulative("tpmc.py", "_batch")
-    embree = cumulative("visibility.py", "_closest")
-    parts = {"Embree closest hit": embree, "seeding (drifting Maxwellian)": cumulative("tpmc.py", "sample"),
-             "scattering kernels": cumulative("tpmc.py", "scatter"),
-             "hit bookkeeping around Embree (Tracer.trace)": cumulative("raytrace.py", "trace") - embree}
-    print(f"  {tpmc.ROUND * tpmc.BATCH:,} molecules on one thread: {whole:.2f} s; "
-          + ", ".join(f"{k} {v / whole:.0%}" for k, v in parts.items())
-          + f", loads per molecule and element {1 - sum(parts.values()) / whole:.0%}")
+    gas = tpmc._Gas.of(sc.tracer, sc.material, st, tpmc.kernel_name(settings.kernel, model))
+    drift = -st.speed * flow[0]
+    flows = gas.mass_flows(drift, st.density)
+    closest, embree = sc.tracer.closest, [0.0]
+
+    def timed(o, d):
+        t = time.perf_counter()
+        out = closest(o, d)
+        embree[0] += time.perf_counter() - t
+        return out
+
+    def batches():
+        embree[0] = 0.0
+        for b in range(tpmc.ROUND):
+            tpmc._batch(sc.tracer, gas, drift, flows, tpmc.BATCH, tpmc.generator_state(b))
+        return embree[0]
+
+    sc.tracer.closest = timed
+    try:
+        with single_threaded_blas():
+            whole, embree_seconds = best(batches)
+    finally:
+        del sc.tracer.closest
+    print(f"  {tpmc.ROUND * tpmc.BATCH:,} molecules on one thread: {whole:.2f} s; Embree closest hit (with its Python "
+          f"wrapper) {embree_seconds / whole:.0%}, compiled seeding, kernels and bookkeeping {1 - embree_seconds / whole:.0%}")
 
 
 def flow_direction_of(aoa_deg: float) -> np.ndarray:
@@ -162,9 +225,15 @@ def main() -> None:
     p.add_argument("--directions", type=int, default=3)
     p.add_argument("--attitudes", default="0,30,60,90", help="angles of attack, degrees")
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--earth-elements", default="48,192", help="Earth-cap elements of the albedo and infrared runs")
+    p.add_argument("--only", choices=("srp", "earth", "tpmc"), help="run one of the benchmarks")
     args = p.parse_args()
-    bench_srp(args.directions, args.threads)
-    bench_tpmc([float(a) for a in args.attitudes.split(",")], args.threads)
+    if args.only in (None, "srp"):
+        bench_srp(args.directions, args.threads)
+    if args.only in (None, "earth"):
+        bench_earth(args.threads, [int(e) for e in args.earth_elements.split(",")])
+    if args.only in (None, "tpmc"):
+        bench_tpmc([float(a) for a in args.attitudes.split(",")], args.threads)
 
 
 if __name__ == "__main__":

@@ -121,12 +121,11 @@ def test_standard_error_target_is_met(sphere):
 
 def test_cll_sampling_moments():
     """Lord's sampling: mean outgoing normal energy alpha_n + (1 - alpha_n) u_n^2, mean tangential velocity sqrt(1 - alpha_t) u_t (units of beta)."""
-    rng = np.random.default_rng(3)
     r = 400_000
     n = np.tile([0.0, 0.0, 1.0], (r, 1))
     v = np.tile([1.5, 0.0, -2.0], (r, 1))
     alpha_n, sigma_t = np.full(r, 0.4), np.full(r, 0.3)
-    out = tpmc.scatter("cll", v, n, np.ones(r), sigma_t, alpha_n, rng)
+    out = tpmc.scatter("cll", v, n, np.ones(r), np.column_stack([alpha_n, sigma_t]), tpmc.generator_state(3))
     assert np.all(out[:, 2] > 0)
     assert np.mean(out[:, 2] ** 2) == pytest.approx(0.4 + 0.6 * 4.0, rel=5e-3)
     alpha_t = 0.3 * 1.7
@@ -139,7 +138,8 @@ def test_control_box_rate_is_the_maxwellian_flux():
     inward normal velocity through the +x face is the flux-weighted one, c_m sqrt(pi)/2."""
     box = tpmc.ControlBox(-np.ones(3), np.ones(3))
     assert box.volume_rate(np.zeros(3), CM) == pytest.approx(24.0 * CM / (2.0 * np.sqrt(np.pi)), rel=1e-12)
-    points, v, weight, _ = box.sample(300_000, np.zeros(3), CM, np.random.default_rng(0))
+    seeded = box.sample(300_000, np.zeros(3), CM, tpmc.generator_state(0))
+    points, v, weight = seeded.pos, seeded.vel, seeded.weight
     assert np.all(weight == 1.0)
     through = points[:, 0] == 1.0
     assert through.mean() == pytest.approx(1.0 / 6.0, rel=0.02)
@@ -156,9 +156,10 @@ def test_importance_of_entry_cells_keeps_the_estimate_unbiased():
     sum_square.reshape(6, cells)[:, :10] = 1e6
     q = box.importance(sum_square, entries)
     assert q[0, 0] / q[0, -1] > 30
-    points, v, weight, cell = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, np.random.default_rng(1), q)
+    seeded = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, tpmc.generator_state(1), q)
+    points, weight = seeded.pos, seeded.weight
     assert weight.max() / weight.min() > 30
-    uniform = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, np.random.default_rng(2))[0]
+    uniform = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, tpmc.generator_state(2)).pos
     for k in range(3):
         for side in (-1.0, 1.0):
             on = points[:, k] == side
@@ -205,8 +206,8 @@ def test_run_json_and_sweep_table_carry_standard_errors(tmp_path, capsys):
     assert set(outs[0]["standard_error"]) >= {"force_aero", "torque_aero", "CD", "CL", "Cmy"}
     assert 0 < outs[0]["standard_error"]["CD"] < 0.1 * outs[0]["coefficients"]["CD"]
     assert main(["run", str(config), *flags]) == 0
-    assert "(TPMC, 20,000 test molecules, kernel maxwell; CD " in capsys.readouterr().out
-    assert outs[0]["tpmc_kernel"] == "maxwell"
+    assert "(TPMC, 20,000 test molecules, kernel schaaf-chambre; CD " in capsys.readouterr().out
+    assert outs[0]["tpmc_kernel"] == "schaaf-chambre"  # "auto": the kernel of models.gas_surface
     table = tmp_path / "t.nc"
     assert main(["sweep", str(config), "--aoa", "0:10:10", "--out", str(table), "--quiet", *flags]) == 0
     capsys.readouterr()
@@ -219,3 +220,40 @@ def test_run_json_and_sweep_table_carry_standard_errors(tmp_path, capsys):
     assert t.drag_aero_se.sel(aoa=0.0, aos=0.0) == pytest.approx(outs[0]["standard_error"]["drag_aero"], rel=1e-12)
     # The table's coefficients use its one reference area; their standard errors with it.
     assert np.allclose(t.CD_se * t.dynamic_pressure * t.reference_area, t.drag_aero_se, rtol=1e-12)
+
+
+def test_dask_sweep_gives_the_local_table_with_attitudes_spread_over_workers(tmp_path, capsys, monkeypatch):
+    """`disturb sweep --dask local` gives the local sweep's table bit for bit; TPMC tables go in chunks of
+    `sweep.TPMC_CHUNK` attitudes, so a two-worker cluster runs them on both workers."""
+    distributed = pytest.importorskip("distributed")
+    from disturb import attitude, sweep
+
+    config = CONFIGS / "cubesat-3u.toml"
+    flags = ["--aoa", "0:30:60", "--aos", "0:45:45", "--quiet", "--set", "models.aero_method=tpmc",
+             "--set", "tpmc.molecules=20000", "--set", "models.srp=false"]
+    paths = [tmp_path / "local.nc", tmp_path / "dask.nc"]
+    assert main(["sweep", str(config), "--out", str(paths[0]), *flags]) == 0
+    assert main(["sweep", str(config), "--out", str(paths[1]), "--dask", "local", *flags]) == 0
+    capsys.readouterr()
+    local, remote = (tables.open_table(p) for p in paths)
+    assert set(local.data_vars) == set(remote.data_vars) and "CD_se" in local.data_vars
+    for name in local.data_vars:
+        assert np.array_equal(local[name].values, remote[name].values, equal_nan=True), name
+
+    # Each task notes its worker in a file: the task function reaches the workers as a (cloudpickled) copy.
+    log = tmp_path / "workers"
+    log.mkdir()
+    run = sweep.run_chunk
+
+    def noted(*args):
+        (log / f"{args[3][0] @ [1.0, 2.0, 3.0]:.12f}").write_text(distributed.get_worker().address)
+        return run(*args)
+
+    monkeypatch.setattr(sweep, "run_chunk", noted)
+    cfg = load_config(config, ["models.aero_method=tpmc", "tpmc.molecules=2000", "models.srp=false"])
+    grid = attitude.angle_grid(np.arange(0.0, 90.0, 10.0), [0.0, 20.0])
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        sweep.build_table(cfg, grid, client=client)
+    workers = [p.read_text() for p in log.iterdir()]
+    assert len(workers) == -(-18 // sweep.TPMC_CHUNK) and len(set(workers)) == 2
