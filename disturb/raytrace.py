@@ -193,6 +193,8 @@ class Tracer:
         # An unexposed side takes the other side's element (module notes).
         self.front = np.where(side[:, 0] >= 0, side[:, 0], side[:, 1])
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
+        self._single = visibility._scene is not None and not visibility._parts
+        self._blocker_of_hit = np.ascontiguousarray(visibility._blocker_index[0] if self._single else np.arange(k), np.int64)
 
     def trace(self, origins: np.ndarray, directions: np.ndarray) -> Hits:
         """First element met by each ray from `origins` (r, 3) along unit `directions` (r, 3), scene coordinates
@@ -212,14 +214,26 @@ class Tracer:
         return Hits(ray, element, point, normal, prim[keep], np.where(from_front, 1.0, -1.0))
 
     def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """`Visibility.closest` (blocker index, -1 for a miss, and distance) of float32 rays, in one Embree
-        call on this thread and without its BLAS guard.
+        """Closest hits of float32 rays in one Embree call on this thread, without `Visibility.closest`'s BLAS
+        guard: (r,) int32 hit index (-1 for a miss; the blocker is `blocker_of_hit[hit]`) and distance.
 
         For callers that batch their rays themselves (at most `visibility.CHUNK`) on their own threads,
         inside `visibility.single_threaded_blas` (TPMC): entering the guard again per call cost about
-        0.3 ms, as much as the rays of a small batch.
+        0.3 ms, as much as the rays of a small batch. A scene with no moving parts answers with Embree's
+        own primitive ids, mapped by the caller's compiled loop: merging the hits of several scenes
+        (`Visibility._closest`) costs, in numpy, a third of Embree's own time per ray.
         """
-        return self.visibility._closest(origins, directions)
+        vis = self.visibility
+        if self._single:
+            out = vis._scene.run(origins, directions, output=1)
+            return out["primID"], out["tfar"]
+        prim, t = vis._closest(origins, directions)
+        return prim.astype(np.int32), t
+
+    @property
+    def blocker_of_hit(self) -> np.ndarray:
+        """(h,) int64: the blocker triangle of each hit index `closest` returns."""
+        return self._blocker_of_hit
 
     def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
         """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):

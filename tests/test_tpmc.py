@@ -168,6 +168,23 @@ def test_importance_of_entry_cells_keeps_the_estimate_unbiased():
             assert abs(np.sum(weight[on] * points[on, other]) / weight[on].sum()) < 0.02
 
 
+def test_entry_cells_are_drawn_with_their_probabilities():
+    """The alias tables draw each face's entry cells with the probabilities given (uneven ones: a few cells 100
+    times the rest): per face, Pearson's chi-square over its 256 cells stays below its mean + 5 standard
+    deviations (255 + 5 sqrt(510)), and the weight of each molecule is `1 / (cells q)`."""
+    box = tpmc.ControlBox(-np.ones(3), np.ones(3))
+    cells = tpmc.CELLS**2
+    q = np.random.default_rng(3).random((6, cells)) + 0.01
+    q[:, ::37] *= 100.0
+    q /= q.sum(axis=1, keepdims=True)
+    seeded = box.sample(600_000, np.array([0.3 * CM, 0.0, 0.0]), CM, tpmc.generator_state(4), q)
+    counts = np.bincount(seeded.cell, minlength=6 * cells).reshape(6, cells)
+    for face in range(6):
+        expected = counts[face].sum() * q[face]
+        assert np.sum((counts[face] - expected) ** 2 / expected) < cells - 1 + 5 * np.sqrt(2 * (cells - 1))
+    assert np.allclose(seeded.weight, 1.0 / (cells * q.reshape(-1)[seeded.cell]), rtol=1e-12)
+
+
 @pytest.fixture(scope="module")
 def cubesat():
     config = load_config(CONFIGS / "cubesat-3u.toml")

@@ -253,20 +253,55 @@ def _pick(cdf, u):
 
 
 @njit(cache=True, nogil=True)
-def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance, cumulative, state, pos, vel, o32, d32,
-         weight, cell, species):
+def _alias(q, prob, alias):
+    """Walker's alias table (Vose's construction) of the probabilities `q` (k,) (normalised here): a draw is
+    cell `c = floor(k U)`, kept if the fraction `k U - c < prob[c]`, else `alias[c]`; one uniform, no search."""
+    k = len(q)
+    scaled = q * (k / q.sum())
+    small, large = np.empty(k, np.int64), np.empty(k, np.int64)
+    ns = nl = 0
+    for i in range(k):
+        if scaled[i] < 1.0:
+            small[ns] = i
+            ns += 1
+        else:
+            large[nl] = i
+            nl += 1
+    while ns > 0 and nl > 0:
+        ns -= 1
+        a, b = small[ns], large[nl - 1]
+        prob[a], alias[a] = scaled[a], b
+        scaled[b] += scaled[a] - 1.0
+        if scaled[b] < 1.0:
+            nl -= 1
+            small[ns] = b
+            ns += 1
+    for i in range(nl):  # what is left is 1 up to rounding
+        prob[large[i]], alias[large[i]] = 1.0, large[i]
+    for i in range(ns):
+        prob[small[i]], alias[small[i]] = 1.0, small[i]
+
+
+@njit(cache=True, nogil=True)
+def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance, state, pos, vel, o32, d32, weight, cell,
+         species):
     """Fill the molecules' entry points `pos`, velocities `vel` (r, 3) (and their float32 copies for Embree: the
     point and the unit direction), weights, entry cells and species (r,) (`tpmc.ControlBox.sample`).
 
     `drift` (J, 3) and `cm` (J,) per species; `species_cdf` (J,) cumulative by mass flow; `proposal_cdf`
     (J, 4) cumulative weights of the rejection proposal's four parts; `importance` (6, cells^2) cell
-    probabilities per face and `cumulative` their cumulative sums, or empty (0, 0) arrays for uniform
-    entry points.
+    probabilities per face (each face's summing to 1), drawn by alias tables, or an empty (0, 0) array for
+    uniform entry points.
     """
     a0, a1, a2 = areas[0], areas[1], areas[2]
     per_face = cells * cells
+    prob, alias = np.empty((6, per_face)), np.empty((6, per_face), np.int64)
+    if importance.shape[0]:
+        for face in range(6):
+            _alias(importance[face], prob[face], alias[face])
+    one_species = len(cm) == 1
     for i in range(len(weight)):
-        j = _pick(species_cdf, _uniform(state))
+        j = 0 if one_species else _pick(species_cdf, _uniform(state))
         ux, uy, uz, c = drift[j, 0], drift[j, 1], drift[j, 2], cm[j]
         base = a0 * abs(ux) + a1 * abs(uy) + a2 * abs(uz)
         while True:
@@ -284,9 +319,10 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
             v0, v1, v2 = c0 + ux, c1 + uy, c2 + uz
             f0, f1, f2 = a0 * abs(v0), a1 * abs(v1), a2 * abs(v2)
             bound = base + a0 * abs(c0) + a1 * abs(c1) + a2 * abs(c2)
-            if _uniform(state) * bound < f0 + f1 + f2:
+            # Accepted, u is uniform on [0, f0 + f1 + f2): it picks the entry axis too.
+            u = _uniform(state) * bound
+            if u < f0 + f1 + f2:
                 break
-        u = _uniform(state) * (f0 + f1 + f2)
         axis = 0 if u < f0 else (1 if u < f0 + f1 else 2)
         va = v0 if axis == 0 else (v1 if axis == 1 else v2)
         side = 1 if va < 0.0 else 0  # moving down the axis: in through the hi face
@@ -294,7 +330,10 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
         first, second = (1, 2) if axis == 0 else ((0, 2) if axis == 1 else (0, 1))
         x1, x2 = _uniform(state), _uniform(state)
         if importance.shape[0]:
-            k = _pick(cumulative[face], _uniform(state) * cumulative[face, per_face - 1])
+            x = _uniform(state) * per_face
+            k = min(int(x), per_face - 1)
+            if x - k >= prob[face, k]:
+                k = alias[face, k]
             weight[i] = 1.0 / (per_face * importance[face, k])
             row, col = k // cells, k % cells
             x1, x2 = (row + x1) / cells, (col + x2) / cells
@@ -314,9 +353,10 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
 
 
 @njit(cache=True, nogil=True)
-def interact(rays, blocker, distance, molecule, pos, vel, o32, d32, species, weight, normals, front, rear, origin,
-             offset, kernel, params, beta, state, per_molecule, per_element):
-    """One interaction of each of the first `rays` rays: Embree's `blocker` (-1: a miss) and `distance`;
+def interact(rays, hit, blocker_of_hit, distance, molecule, pos, vel, o32, d32, species, weight, normals, front, rear,
+             origin, offset, kernel, params, beta, state, per_molecule, per_element):
+    """One interaction of each of the first `rays` rays: Embree's `hit` (-1: a miss; the blocker is
+    `blocker_of_hit[hit]`, `raytrace.Tracer.closest`) and `distance`;
     `molecule`, `pos`, `vel`, `o32`, `d32` the rays' molecule, scene-coordinate origin, velocity and Embree
     copies, compacted in place to the rays that go on. Returns (rays that go on, interactions).
 
@@ -326,9 +366,10 @@ def interact(rays, blocker, distance, molecule, pos, vel, o32, d32, species, wei
     """
     kept = hits = 0
     for i in range(rays):
-        b = blocker[i]
-        if b < 0:
+        h = hit[i]
+        if h < 0:
             continue
+        b = blocker_of_hit[h]
         vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
         speed = np.sqrt(vx * vx + vy * vy + vz * vz)
         dx, dy, dz = vx / speed, vy / speed, vz / speed

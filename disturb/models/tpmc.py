@@ -114,6 +114,8 @@ MAX_INTERACTIONS = 200
 # run that sets it (traced, then left out of the estimate).
 CELLS = 16
 PILOT = 16_384
+# The pilot's batches (two: on 2 threads each takes one): fixed, so the numbers do not depend on the threads.
+PILOT_BATCHES = 2
 
 
 def kernel_name(kernel: str, gas_surface: str) -> str:
@@ -281,8 +283,7 @@ class ControlBox:
                       np.empty((count, 3), np.float32), np.empty(count), np.empty(count, np.int64), np.empty(count, np.int64))
         molecules.seed(drift, cm, np.cumsum(flows) / flows.sum(), np.cumsum(parts, axis=1) / parts.sum(axis=1, keepdims=True),
                        self.lo, self.hi, self.areas, CELLS, no_cells if importance is None else np.ascontiguousarray(importance),
-                       no_cells if importance is None else np.cumsum(importance, axis=1), state, out.pos, out.vel,
-                       out.origins, out.directions, out.weight, out.cell, out.species)
+                       state, out.pos, out.vel, out.origins, out.directions, out.weight, out.cell, out.species)
         return out
 
 
@@ -380,14 +381,17 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     total = np.zeros((n, 6))
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     entropy = direction_seed(settings.seed, u)
-    # The pilot: where entering molecules carry momentum, for the importance of entry cells.
-    pilot = _batch(tracer, gas, drift, flows, PILOT, generator_state([*entropy, 2**32]))
-    importance = gas.box.importance(pilot[6], pilot[7])
-    segments, interactions = pilot[4], pilot[5]
+    pool = _pool(tracer.visibility.threads)
+    # The pilot: where entering molecules carry momentum, for the importance of entry cells; in PILOT_BATCHES
+    # batches so that every thread takes part.
+    pilot_run = lambda b: _batch(tracer, gas, drift, flows, PILOT // PILOT_BATCHES, generator_state([*entropy, 2**32 + b]))
+    pilot = list(pool.map(pilot_run, range(PILOT_BATCHES)))
+    importance = gas.box.importance(sum(p[6] for p in pilot), sum(p[7] for p in pilot))
+    segments, interactions = sum(p[4] for p in pilot), sum(p[5] for p in pilot)
     molecules = 0
     run = lambda b: _batch(tracer, gas, drift, flows, sizes[b], generator_state([*entropy, b]), importance)
     for first in range(0, len(sizes), ROUND):
-        for part in _pool(tracer.visibility.threads).map(run, range(first, min(first + ROUND, len(sizes)))):
+        for part in pool.map(run, range(first, min(first + ROUND, len(sizes)))):
             total += part[0]
             s1 += part[1]
             s2 += part[2]
@@ -423,9 +427,9 @@ def _batch(tracer: Tracer, gas: _Gas, drift: np.ndarray, flows: np.ndarray, coun
     for _ in range(MAX_INTERACTIONS):
         if not rays:
             break
-        blocker, distance = tracer.closest(origins[:rays], directions[:rays])
+        hit, distance = tracer.closest(origins[:rays], directions[:rays])
         segments += rays
-        rays, hits = compiled.interact(rays, blocker, distance, molecule, pos, vel, origins, directions, seeded.species,
+        rays, hits = compiled.interact(rays, hit, tracer.blocker_of_hit, distance, molecule, pos, vel, origins, directions, seeded.species,
                                        seeded.weight, tracer.normals, tracer.front, tracer.rear, tracer.origin,
                                        tracer.offset, gas.kernel, gas.params, gas.beta, state, per_molecule, per_element)
         interactions += hits
