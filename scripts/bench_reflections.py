@@ -25,7 +25,10 @@ columns of each comparison are measured in the same run, on the same number of r
 from __future__ import annotations
 
 import argparse
+import cProfile
+import pstats
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -34,15 +37,16 @@ from disturb.analysis import Cases, evaluate
 from disturb.attitude import flow_direction, from_angles
 from disturb.config import load_config
 from disturb.environment import from_config
-from disturb.models import bounces, tpmc
+from disturb.models import bounces, molecules, tpmc
 from disturb.constants import UNIVERSAL_GAS_CONSTANT
 from disturb.raytrace import TraceSettings, cosine_directions
 from disturb.spacecraft import build_spacecraft
-from disturb.visibility import single_threaded_blas
+from disturb.visibility import CHUNK, single_threaded_blas
 
 ROOT = Path(__file__).resolve().parent.parent
-# TPMC runs and their raw closest-hit comparisons are each timed this many times, the fastest kept.
+# Timings are kept the fastest of this many runs; TPMC's (a tenth of a second each, both columns) of more.
 REPEAT = 3
+REPEAT_TPMC = 7
 
 
 def units(n: int, seed: int) -> np.ndarray:
@@ -159,60 +163,89 @@ def bench_earth(threads: int, elements: list[int]) -> None:
 def bench_tpmc(attitudes: list[float], threads: int) -> None:
     config = load_config(ROOT / "configs/cubesat-3u.toml", [f"visibility.threads={threads}"])
     sc = build_spacecraft(config)
-    env, vis = from_config(config), sc.visibility
+    env, vis, tracer = from_config(config), sc.visibility, sc.tracer
     settings = TraceSettings(aero_method="tpmc", standard_error=0.005)
     st, model = env.stream, config["models"]["gas_surface"]
     print(f"\nTPMC drag, 3U CubeSat with deployed panels, {len(sc):,} elements, s = {st.speed_ratio:.2f}, "
-          f"target 0.5 % SE, {threads} threads")
+          f"target 0.5 % SE, {threads} threads; rates in M segments (rays) per second, fastest of {REPEAT_TPMC}")
     evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"], model,
              tracing=TraceSettings(aero_method="tpmc", molecules=50_000))  # warm-up
-    print("  aoa  s/attitude  molecules  segments  seg rate  raw rate  ratio    CD panel  CD tpmc +- SE     d(CD)/SE  Cmy panel  Cmy tpmc +- SE")
-    box = tpmc._control_box(sc.tracer)
+    print("  aoa  s/attitude  molecules  segments  hits  TPMC rate (attitude / tpmc)  raw Embree  Visibility.closest  uniform  "
+          "ratio   CD panel  CD tpmc +- SE     d(CD)/SE  Cmy panel  Cmy tpmc +- SE")
+    box = tpmc._control_box(tracer)
     cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * st.temperature / st.molar_mass)
+    pool = ThreadPoolExecutor(threads)
+    closest = tracer.closest
     for aoa in attitudes:
         flow = flow_direction_of(aoa)
         cases = Cases(flow, flow, np.array([[0.0, 0.0, 1.0]]))
         panel = evaluate(sc, env, cases, ["aero"], model)
-        seconds, traced = best(lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings))
+        seconds, traced = best(lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings), REPEAT_TPMC)
+        tpmc_only = lambda: tpmc.evaluate(tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
         with single_threaded_blas():
-            run = tpmc.evaluate(sc.tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
-        entries = box.sample(run.segments, -st.speed * flow[0], cm, tpmc.generator_state(0))
-        points, v = entries.origins, entries.directions
-        raw = run.segments / min(raw_closest(vis, points, v) for _ in range(REPEAT))
-        rate = run.segments / seconds
+            tpmc_seconds, run = best(tpmc_only, REPEAT_TPMC)
+        # Every ray this attitude's molecules traced (entries, then re-emissions), in the order traced.
+        rays = []
+        tracer.closest = lambda o, d: (rays.append((o.copy(), d.copy())), closest(o, d))[1]
+        try:
+            with single_threaded_blas():
+                tpmc_only()
+        finally:
+            del tracer.closest
+        o, d = np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
+        hits = np.mean(closest(o, d)[0] >= 0)
+        # Raw Embree on exactly those rays, as many threads: bare closest-hit calls (what TPMC calls), and
+        # `Visibility.closest` (with its merge of scenes in numpy); the old column, uniform entries, most of which miss.
+        bare = lambda: list(pool.map(lambda a: closest(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK)))
+        raw = len(o) / best(bare, REPEAT_TPMC)[0]
+        raw_vis = len(o) / min(raw_closest(vis, o, d) for _ in range(REPEAT_TPMC))
+        entries = box.sample(len(o), -st.speed * flow[0], cm, tpmc.generator_state(0))
+        raw_uniform = len(o) / min(raw_closest(vis, entries.origins, entries.directions) for _ in range(REPEAT_TPMC))
+        rate, rate_tpmc = run.segments / seconds, run.segments / tpmc_seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
-        print(f"  {aoa:3.0f}  {seconds:10.2f}  {run.molecules:9,d}  {run.segments:8,d}  {rate / 1e6:6.2f} M  {raw / 1e6:6.2f} M  "
-              f"{rate / raw:5.0%}  {cd_p:9.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
+        print(f"  {aoa:3.0f}  {seconds:10.3f}  {run.molecules:9,d}  {run.segments:8,d}  {hits:4.0%}  {rate / 1e6:12.2f} / "
+              f"{rate_tpmc / 1e6:4.2f}  {raw / 1e6:10.2f}  {raw_vis / 1e6:18.2f}  {raw_uniform / 1e6:7.2f}  "
+              f"{rate / raw:4.0%}/{rate_tpmc / raw:4.0%}  {cd_p:8.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
               f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
+    print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree on TPMC's own rays")
 
-    # Where the time goes: the batches of one attitude on this thread, Embree's calls timed apart.
+    # Where the time goes: the batches of one attitude on this thread, each compiled loop and Embree timed apart.
     flow = flow_direction_of(attitudes[0])
-    gas = tpmc._Gas.of(sc.tracer, sc.material, st, tpmc.kernel_name(settings.kernel, model))
+    gas = tpmc._Gas.of(tracer, sc.material, st, tpmc.kernel_name(settings.kernel, model))
     drift = -st.speed * flow[0]
     flows = gas.mass_flows(drift, st.density)
-    closest, embree = sc.tracer.closest, [0.0]
+    parts: dict[str, float] = {}
 
-    def timed(o, d):
-        t = time.perf_counter()
-        out = closest(o, d)
-        embree[0] += time.perf_counter() - t
-        return out
+    def timed(name, f):
+        def call(*args):
+            t = time.perf_counter()
+            out = f(*args)
+            parts[name] = parts.get(name, 0.0) + time.perf_counter() - t
+            return out
+        return call
 
     def batches():
-        embree[0] = 0.0
+        parts.clear()
         for b in range(tpmc.ROUND):
-            tpmc._batch(sc.tracer, gas, drift, flows, tpmc.BATCH, tpmc.generator_state(b))
-        return embree[0]
+            tpmc._batch(tracer, gas, drift, flows, tpmc.BATCH, tpmc.generator_state(b))
+        return dict(parts)
 
-    sc.tracer.closest = timed
+    compiled = {name: getattr(molecules, name) for name in ("seed", "interact", "moments")}
+    tracer.closest = timed("Embree closest hit", closest)
+    for name, f in compiled.items():
+        setattr(molecules, name, timed(name, f))
     try:
         with single_threaded_blas():
-            whole, embree_seconds = best(batches)
+            whole, split = best(batches, REPEAT_TPMC)
     finally:
-        del sc.tracer.closest
-    print(f"  {tpmc.ROUND * tpmc.BATCH:,} molecules on one thread: {whole:.2f} s; Embree closest hit (with its Python "
-          f"wrapper) {embree_seconds / whole:.0%}, compiled seeding, kernels and bookkeeping {1 - embree_seconds / whole:.0%}")
+        del tracer.closest
+        for name, f in compiled.items():
+            setattr(molecules, name, f)
+    n = tpmc.ROUND * tpmc.BATCH
+    print(f"  {n:,} molecules on one thread: {whole:.3f} s, " + ", ".join(f"{k} {v / whole:.0%} ({v / n * 1e9:.0f} ns a molecule)"
+                                                                   for k, v in split.items())
+          + f", Python between them {1 - sum(split.values()) / whole:.0%}")
 
 
 def flow_direction_of(aoa_deg: float) -> np.ndarray:

@@ -307,7 +307,10 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
         while True:
             scale = c * SQRT_HALF
             c0, c1, c2 = _normal(state) * scale, _normal(state) * scale, _normal(state) * scale
-            part = _pick(proposal_cdf[j], _uniform(state))
+            # Four parts: a linear search, and no row view (numba counts references to views, atomically).
+            u, part = _uniform(state), 0
+            while part < 3 and proposal_cdf[j, part] <= u:
+                part += 1
             if part > 0:  # the |c_k|-weighted k component
                 size = c * np.sqrt(_exponential(state))
                 if part == 1:
@@ -423,14 +426,14 @@ def moments(per_molecule, weight, cell, cells):
     square, entries = np.zeros(cells), np.zeros(cells)
     for i in range(len(weight)):
         entries[cell[i]] += 1.0
-        x = per_molecule[i]
-        if x[0] == 0.0 and x[1] == 0.0 and x[2] == 0.0:  # a miss (most molecules): nothing to add
+        x0, x1, x2 = per_molecule[i, 0], per_molecule[i, 1], per_molecule[i, 2]  # no row view (see `seed`)
+        if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:  # a miss (most molecules): nothing to add
             continue
         for a in range(6):
-            first[a] += x[a]
+            first[a] += per_molecule[i, a]
             for b in range(a, 6):
-                second[a, b] += x[a] * x[b]
-        square[cell[i]] += (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) / (weight[i] * weight[i])
+                second[a, b] += per_molecule[i, a] * per_molecule[i, b]
+        square[cell[i]] += (x0 * x0 + x1 * x1 + x2 * x2) / (weight[i] * weight[i])
     for a in range(6):
         for b in range(a):
             second[a, b] = second[b, a]
