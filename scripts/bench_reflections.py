@@ -13,10 +13,16 @@
    light traced on (`--earth-elements` cap elements): seconds per attitude against the
    single-bounce models, and what the bounced light changes.
 3. TPMC drag of the bundled 3U CubeSat (deployed panels) to 0.5 % standard error at each
-   angle of attack of `--attitudes`: seconds per attitude, molecule-segment rate against
-   raw `Visibility.closest` on as many molecule rays from the control box, the
-   TPMC-minus-panel differences with their standard errors, and a profile of one attitude
-   on one thread that says where the time goes.
+   angle of attack of `--attitudes`: seconds per attitude, the molecule-segment rate (of the
+   whole attitude, and of `tpmc.evaluate` alone) against raw Embree closest hits on exactly
+   the rays that attitude's molecules traced (recorded: importance-drawn entries and
+   re-emissions), as many threads, in bare calls as TPMC makes them and through
+   `Visibility.closest`, and on as many uniform entry rays (the old column, most of which
+   miss); the TPMC-minus-panel differences with their standard errors; and the batches of
+   one attitude on one thread with each compiled loop and Embree timed apart. Measured at
+   load 2-2.5 on 2 shared cores: 0.04-0.10 s per attitude, 2.0-2.8 M segments/s, 30-37 % of
+   bare Embree on the same rays (7.5-8.8 M/s), 45-50 % of `Visibility.closest`; on one thread
+   Embree is 38-40 % of the batches, seeding 25-27 %, kernels and bookkeeping 21-23 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
@@ -211,10 +217,14 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree on TPMC's own rays")
 
     # Where the time goes: the batches of one attitude on this thread, each compiled loop and Embree timed apart.
+    # Embree's share is also TPMC's rate over raw Embree's on the same rays, one thread each: a ratio a shared
+    # machine disturbs less than the two-thread one (where either may get less than two cores).
     flow = flow_direction_of(attitudes[0])
     gas = tpmc._Gas.of(tracer, sc.material, st, tpmc.kernel_name(settings.kernel, model))
     drift = -st.speed * flow[0]
     flows = gas.mass_flows(drift, st.density)
+    pilot = tpmc._batch(tracer, gas, drift, flows, tpmc.PILOT, tpmc.generator_state(99))
+    importance = gas.box.importance(pilot[6], pilot[7])  # the rays as an attitude traces them
     parts: dict[str, float] = {}
 
     def timed(name, f):
@@ -227,9 +237,10 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
 
     def batches():
         parts.clear()
+        t = time.perf_counter()
         for b in range(tpmc.ROUND):
-            tpmc._batch(tracer, gas, drift, flows, tpmc.BATCH, tpmc.generator_state(b))
-        return dict(parts)
+            tpmc._batch(tracer, gas, drift, flows, tpmc.BATCH, tpmc.generator_state(b), importance)
+        return time.perf_counter() - t, dict(parts)
 
     compiled = {name: getattr(molecules, name) for name in ("seed", "interact", "moments")}
     tracer.closest = timed("Embree closest hit", closest)
@@ -237,7 +248,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         setattr(molecules, name, timed(name, f))
     try:
         with single_threaded_blas():
-            whole, split = best(batches, REPEAT_TPMC)
+            whole, split = min((batches() for _ in range(REPEAT_TPMC)), key=lambda r: r[0])  # the fastest, its own split
     finally:
         del tracer.closest
         for name, f in compiled.items():

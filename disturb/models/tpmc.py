@@ -52,8 +52,9 @@ followed through the Embree scene until they leave:
   thermal speed; each molecule is of species j with probability `mdot_j / mdot`, so every molecule
   still stands for `mdot / N` and the estimate is the mass-weighted sum over species.
 - **Importance of entry points**: each box face is cut into `CELLS x CELLS` cells; a pilot run
-  of `PILOT` molecules (traced, then left out of the estimate) measures the momentum the
-  molecules entering each cell exchange, and the entry cell is then drawn with probability
+  of `PILOT` molecules (traced, then left out of the estimate; in `PILOT_BATCHES` batches, so
+  on every thread) measures the momentum the molecules entering each cell exchange, and the
+  entry cell is then drawn (by Walker's alias tables: one uniform a molecule) with probability
   `q ~ sqrt(E[|dv|^2 | cell])` (floored), the molecule weighing `(1/CELLS^2) / q`. Weighted
   sums stay unbiased; far fewer molecules are spent on lines that miss the spacecraft (on
   the CubeSat with deployed panels, 83 % of uniformly seeded molecules miss).
@@ -63,7 +64,8 @@ followed through the Embree scene until they leave:
   lift `|F x u|` one by linearisation.
 
 The per-molecule work (seeding, kernels, hit bookkeeping) is compiled (`molecules`, numba,
-imported only when molecules run). Molecules run in batches of `BATCH`, each with its own
+imported only when molecules run); Embree answers with its own primitive ids, which the compiled
+loop maps to triangles (`Tracer.closest`). Molecules run in batches of `BATCH`, each with its own
 generator seeded by `(seed, flow direction, batch)` (`raytrace.direction_seed`), on a pool of
 threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
 molecule count, not on the threads nor on which other attitudes share the call, so a table
