@@ -21,7 +21,7 @@
    miss); the TPMC-minus-panel differences with their standard errors; and the batches of
    one attitude on one thread with each compiled loop and Embree timed apart. Measured at
    load 2-2.5 on 2 shared cores: 0.04-0.10 s per attitude, 2.0-2.8 M segments/s, 30-37 % of
-   bare Embree on the same rays (7.5-8.8 M/s), 45-50 % of `Visibility.closest`; on one thread
+   bare Embree on the same rays (7.5-8.8 M/s), 42-50 % of `Visibility.closest`; on one thread
    Embree is 38-40 % of the batches, seeding 25-27 %, kernels and bookkeeping 21-23 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
