@@ -167,7 +167,8 @@ def lookup(table: xr.Dataset, method: str = "linear", **at) -> dict:
 
     Keys: "at" (the coordinates), "by_model" ({model: {"force", "torque", "force_norm",
     "torque_norm"}}), "coefficients", "projected_area", "reference_area", "units"
-    ({"<model> <key>": units}).
+    ({"<model> <key>": units}); of TPMC tables also "standard_error" ({"force_aero", "torque_aero",
+    "drag_aero", "lift_aero", "CD", ...}, as `disturb run --json` gives them) and "molecules".
     """
     point = interpolate(table, method=method, **at)
     left = [d for d in point.dims if d not in ("axis",)]
@@ -179,7 +180,11 @@ def lookup(table: xr.Dataset, method: str = "linear", **at) -> dict:
         # NaN (aero normalised by a zero dynamic pressure) is null in JSON.
         value = np.where(np.isfinite(var.values), var.values, None).tolist() if np.issubdtype(var.dtype, np.floating) else var.values.tolist()
         model = var.attrs.get("model")
-        if model and name.startswith(("force_", "torque_")):
+        if name.endswith("_se"):  # TPMC's standard errors, keyed as in `disturb run --json`
+            out.setdefault("standard_error", {})[name[:-3]] = value
+        elif name == "tpmc_molecules":
+            out["molecules"] = value
+        elif model and name.startswith(("force_", "torque_")):
             key = name.split("_")[0] + ("_norm" if name.endswith("_norm") else "")
             out["by_model"].setdefault(model, {})[key] = value
             out["units"][f"{model} {key}"] = var.attrs.get("units", "")

@@ -238,6 +238,9 @@ class _Loads:
 
 
 def _variable_attrs(name: str, model: str | None = None, scale: str | None = None) -> dict[str, str]:
+    if name.endswith("_se"):  # before the loads': `force_aero_se` is no load of a model "aero_se"
+        base = _variable_attrs(name[:-3])
+        return {**base, "long_name": f"standard error of the {base['long_name']} (TPMC)", "statistic": "standard_error"}
     if name.endswith("_norm"):
         kind = name.split("_")[0]
         units = NORM_UNITS[scale][kind == "torque"]
@@ -253,9 +256,6 @@ def _variable_attrs(name: str, model: str | None = None, scale: str | None = Non
         return {"units": "m2", "long_name": "reference area of the coefficients"}
     if name.startswith(("drag_", "lift_")):
         return {"units": "N", "model": name[5:], "long_name": f"{name[5:]} {name[:4]} force"}
-    if name.endswith("_se"):
-        base = _variable_attrs(name[:-3])
-        return {**base, "long_name": f"standard error of the {base['long_name']} (TPMC)"}
     if name == "tpmc_molecules":
         return {"units": "1", "long_name": "test molecules traced per attitude (TPMC)"}
     if name.startswith("hinge_angle_"):

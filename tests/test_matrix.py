@@ -162,8 +162,21 @@ def test_each_option_table_point_equals_run_and_both_lookups(option, capsys, tmp
         rc, text, err = cli(capsys, "lookup", out, "--aoa", 30, "--aos", 10, "--method", method, "--json")
         assert rc == 0, err
         looked = json.loads(text)
+        assert set(looked["by_model"]) == set(run["by_model"]), method
         for model, loads in run["by_model"].items():
             for key in ("force", "torque"):
                 expected = np.array(loads[key])
                 np.testing.assert_allclose(looked["by_model"][model][key], expected, rtol=0,
                                            atol=1e-9 * np.abs(expected).max(), err_msg=(method, model, key))
+        # The totals, coefficients and (TPMC) standard errors cross the same paths: each must equal run's.
+        for key in ("force", "torque"):
+            np.testing.assert_allclose(looked["total"][key], run[key], rtol=0, atol=1e-9 * np.abs(run[key]).max(),
+                                       err_msg=(method, "total", key))
+        # A table has one reference area for every attitude, run the projected area at its own: C A_ref agrees.
+        area = run["reference_area"] / looked["reference_area"]
+        for name, value in run["coefficients"].items():
+            assert looked["coefficients"][name] == pytest.approx(value * area, rel=1e-9, abs=1e-12), (method, name)
+        assert set(looked.get("standard_error", {})) == set(run.get("standard_error", {})), method
+        for name, value in run.get("standard_error", {}).items():
+            scaled = np.array(value) * (area if name[0] == "C" else 1.0)
+            np.testing.assert_allclose(looked["standard_error"][name], scaled, rtol=1e-9, atol=0, err_msg=(method, name))

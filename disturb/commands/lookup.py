@@ -28,6 +28,8 @@ def command(args: argparse.Namespace) -> int:
     models = [m for m in out["by_model"].values() if None not in m["force"] + m["torque"]]
     out["total"] = {k: np.sum([m[k] for m in models], axis=0).tolist() for k in ("force", "torque")} if models else {}
     out["units"] |= {"total force": "N", "total torque": "N m"}
+    if "standard_error" in out:
+        out["units"]["standard_error"] = "force_aero, drag_aero, lift_aero N; torque_aero N m; coefficients 1"
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -41,6 +43,10 @@ def command(args: argparse.Namespace) -> int:
         print(f"{'total ' + key:<22}{fmt(value)}  {out['units']['total ' + key]}")
     if out["coefficients"]:
         print("coefficients          " + "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in out["coefficients"].items()))
+    se = out.get("standard_error", {})
+    for key, units in (("force_aero", "N"), ("torque_aero", "N m")):
+        if key in se:
+            print(f"{key.replace('_aero', '') + ' aero SE':<22}{fmt(se[key])}  {units}  (TPMC, interpolated)")
     for key, value in out["projected_area"].items():
         print(f"{'projected area ' + key:<22}{value:.6g} m^2")
     return 0
