@@ -21,9 +21,8 @@ from .config import Config
 from .environment import Environment, Environments
 from .errors import DisturbError
 from .loads import ElementLoads, Loads, SurfaceLoads, total, zero
-from .models import aero, bounces, earth, radiation, tpmc
+from .models import aero, radiation
 from .models.gas_surface import gas_surface_model
-from .models.gravity import gravity_gradient_torque
 from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
 from .visibility import single_threaded_blas
@@ -237,6 +236,8 @@ def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface,
     p_s = envs.unobstructed_solar_pressure
     coefficients = coefficient_values(by_model, cases.flow, cases.sun, envs.dynamic_pressure, p_s, ref, sc.length)
     if "force_aero" in standard_error:
+        from .models import tpmc
+
         standard_error.update(tpmc.coefficient_errors(standard_error, envs.dynamic_pressure * ref, sc.length))
     return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, ref_source,
                   standard_error)
@@ -304,6 +305,8 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         for k, stream in enumerate(envs.streams):
             rows = np.flatnonzero(envs.stream_index == k)
             if tracing.aero_method == "tpmc":
+                from .models import tpmc  # test molecules (numba) only when asked for
+
                 traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow[rows], stream, tracing, sc.center_of_mass, gas_surface)
                 parts.append((rows, total(traced.elements, s.group, s.group_names, sc.center_of_mass), traced.elements))
                 for name, v in traced.standard_error.items():
@@ -325,11 +328,15 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         pressure = envs.eclipsed_solar_pressure * envs.visible_sun(cases.nadir, cases.sun)
         primary = radiation.surface_loads(s.areas, s.centroids, sc.material, sun, cases.sun, pressure)
         if tracing.bounces > 1:
+            from .models import bounces
+
             pressure = np.broadcast_to(pressure, (len(cases),))
             add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, pressure, tracing)[0])
         else:
             add("srp", primary)
     if "albedo" in models or "earth_ir" in models:
+        from .models import earth
+
         # The Earth cap's geometry depends on the radius: one pass per distinct altitude.
         parts = []
         for _, rows in envs.groups("altitude", "earth_elements"):
@@ -341,6 +348,8 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
     if "gravity_gradient" in models:
         if sc.inertia is None:
             raise DisturbError("models.gravity_gradient needs the inertia: set spacecraft.inertia")
+        from .models.gravity import gravity_gradient_torque
+
         # A body torque: no force, and no share per panel.
         gg = zero(s.group_names, (len(cases),))
         gg.torque = gravity_gradient_torque(-cases.nadir, envs.radius, sc.inertia, envs[0].mu)

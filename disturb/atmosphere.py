@@ -36,6 +36,7 @@ from .atmosphere_nrlmsis import SPACE_WEATHER, SPECIES_MOLAR_MASS, check_space_w
 from .atmosphere_seed import (BETA, LAYER_BASE_M, LAYER_LAPSE_K_PER_M, LAYER_MOLAR_MASS, LAYER_MOLECULAR_TEMPERATURE_K,
                               R0, SEA_LEVEL_PRESSURE_PA, TABLE_GAS_CONSTANT, layer_base_pressures, standard_atmosphere)
 from .atmosphere_state import GAMMA, M0, MAX_ALTITUDE_M, AtmosphereState, validate_altitude
+from .cli_choices import ATMOSPHERE_MODELS
 from .errors import DisturbError
 
 __all__ = [
@@ -66,11 +67,7 @@ __all__ = [
 ]
 
 
-MODELS: dict[str, Callable[..., AtmosphereState]] = {
-    "seed": standard_atmosphere,
-    "exponential": exponential_atmosphere,
-    "nrlmsis": nrlmsis,
-}
+MODELS: dict[str, Callable[..., AtmosphereState]] = dict(zip(ATMOSPHERE_MODELS, (standard_atmosphere, exponential_atmosphere, nrlmsis)))
 """Atmosphere models by name, as accepted by :func:`atmosphere`."""
 
 

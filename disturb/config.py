@@ -14,13 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .cli_choices import DEFAULT_DATE, MESH_UNITS
+from .cli_choices import ACCOMMODATION, ATMOSPHERE_MODELS, DEFAULT_DATE, GAS_SURFACE_MODELS, MESH_UNITS, TPMC_KERNELS
 from .errors import DisturbError
 from .materials import REEMISSION, Material
-from .models.accommodation import ACCOMMODATION, Accommodation
-from .models.gas_surface import MODELS as GAS_SURFACE_MODELS
-from .models.mixture import mean_molar_mass, parse_composition
-from .models.tpmc import KERNELS
+from .models.accommodation import Accommodation
 
 
 @dataclass(frozen=True)
@@ -97,7 +94,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "environment": {
         "altitude_km": Key("float", 400.0, "altitude above the spherical Earth, km", 0, 1e5),
-        "atmosphere": Key("str", "seed", "atmosphere model", choices=("seed", "exponential", "nrlmsis")),
+        "atmosphere": Key("str", "seed", "atmosphere model", choices=ATMOSPHERE_MODELS),
         "speed": Key("float", None, "speed relative to the atmosphere, m/s; default circular orbit speed", 0, 1e5, True),
         "density": Key("float", None, "explicit free-stream density, kg/m^3 (overrides the atmosphere)", 0, 1e2, True),
         "temperature": Key("float", None, "explicit free-stream kinetic temperature, K", 0, 1e5, True),
@@ -131,7 +128,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "earth_ir": Key("bool", False, "Earth infrared radiation pressure"),
         "gravity_gradient": Key("bool", False, "gravity-gradient torque"),
         "gas_surface": Key("str", "schaaf-chambre", "gas-surface interaction model (docs/theory.md); sentman and dria differ in "
-                           "the re-emission speed only: Moe's sqrt(2/3 ...) and Doornbos's sqrt(1/2 ...)", choices=tuple(GAS_SURFACE_MODELS)),
+                           "the re-emission speed only: Moe's sqrt(2/3 ...) and Doornbos's sqrt(1/2 ...)", choices=GAS_SURFACE_MODELS),
         "aero_method": Key("str", "panel", "aerodynamics by the panel method (no re-hits) or test-particle Monte Carlo "
                            "(molecules followed through every reflection; settings in [tpmc])", choices=("panel", "tpmc")),
     },
@@ -149,7 +146,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "max_molecules": Key("int", 20_000_000, "most test molecules per attitude when aiming at standard_error", 1, None),
         "kernel": Key("str", "auto", "scattering kernel of the test molecules: auto (that of models.gas_surface, with "
                       "its material parameters and accommodation) or one of the models' kernels, or specular",
-                      choices=KERNELS),
+                      choices=TPMC_KERNELS),
         "seed": Key("int", 0, "seed of the test molecules: same seed, same numbers", 0, None),
     },
     "orbit": {
@@ -271,11 +268,16 @@ def from_dict(raw: dict[str, Any], path: Path | None = None) -> Config:
         raise DisturbError(f"{where('spacecraft.mesh')}: missing (the mesh file of the spacecraft)")
     env = data["environment"]
     model = data["models"]["gas_surface"]
-    if env["accommodation"] != "fixed" and not GAS_SURFACE_MODELS[model].uses_accommodation:
-        raise DisturbError(f"{where('environment.accommodation')} = {env['accommodation']!r}: models.gas_surface = {model!r} "
-                           "has no energy accommodation; use fixed, or one of "
-                           + ", ".join(k for k, m in GAS_SURFACE_MODELS.items() if m.uses_accommodation))
+    if env["accommodation"] != "fixed":
+        from .models.gas_surface import MODELS  # the models themselves only where one is asked for
+
+        if not MODELS[model].uses_accommodation:
+            raise DisturbError(f"{where('environment.accommodation')} = {env['accommodation']!r}: models.gas_surface = {model!r} "
+                               "has no energy accommodation; use fixed, or one of "
+                               + ", ".join(k for k, m in MODELS.items() if m.uses_accommodation))
     if env["composition"] and env["density"] is not None:
+        from .models.mixture import mean_molar_mass
+
         mean = mean_molar_mass(env["composition"])
         if env["molar_mass"] is not None and abs(env["molar_mass"] / mean - 1.0) > 1e-3:
             raise DisturbError(f"{where('environment.molar_mass')} = {env['molar_mass']:g}: the composition's mean molar mass "
@@ -328,6 +330,8 @@ def _value(value: Any, spec: Key, name: str, where) -> Any:
             raise DisturbError(f"{where(name)} = {value!r}: expected one of {', '.join(spec.choices)}")
         return value
     if kind == "composition":
+        from .models.mixture import parse_composition
+
         return parse_composition(value, name, where)
     if kind == "vec3":
         return _numbers(value, (3,), name, where)

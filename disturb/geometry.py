@@ -15,12 +15,13 @@ import numpy as np
 
 from . import mesh_files
 from .attitude import fibonacci_directions, flow_direction
+from .cli_choices import MESH_SUFFIXES, MESH_UNITS
 from .errors import DisturbError
 from .mesh_topology import consistent_winding, components, inside, is_watertight, is_winding_consistent, merge_vertices, signed_volume
 from .visibility import Visibility
 
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
-MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
+# Metres per unit of each of `MESH_UNITS`.
+UNITS = dict(zip(MESH_UNITS, (1.0, 0.01, 0.001, 0.0254)))
 
 # Refining past this many elements is almost always a `max_edge` given in the wrong unit.
 MAX_REFINED_ELEMENTS = 3_000_000

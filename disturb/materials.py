@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .cli_choices import MATERIALS
 from .errors import DisturbError
 
 REEMISSION = ("none", "insulated", "temperature", "isothermal")
@@ -70,20 +71,21 @@ class Material:
 # adsorbed atomic oxygen, not the bulk material, sets the accommodation, which is high with
 # nearly diffuse re-emission (Moe & Moe 2011, AIP Conf. Proc. 1333, doi:10.1063/1.3562825;
 # Moe, Moe & Wallace 1998, J. Spacecr. Rockets 35(3):266, doi:10.2514/2.3350).
-LIBRARY: dict[str, Material] = {
-    "aluminium": Material(specular=0.61, diffuse=0.15, absorbed=0.24, emissivity=0.08),
-    "mli": Material(specular=0.20, diffuse=0.40, absorbed=0.40, emissivity=0.63),
-    "solar-cell": Material(specular=0.09, diffuse=0.03, absorbed=0.88, emissivity=0.80),
-    "white-paint": Material(specular=0.0, diffuse=0.88, absorbed=0.12, emissivity=0.90),
-    "black-paint": Material(specular=0.0, diffuse=0.05, absorbed=0.95, emissivity=0.90),
-}
-LIBRARY_NOTES: dict[str, str] = {
-    "aluminium": "polished aluminium (alpha 0.24, eps 0.08); reflection 80 % specular (typical)",
-    "mli": "MLI, aluminised Kapton outer layer, Kapton outside (alpha 0.40, eps 0.63); reflection 1/3 specular (typical)",
-    "solar-cell": "GaAs solar cells under cover glass (alpha 0.88, eps 0.80); reflection 75 % specular (typical)",
-    "white-paint": "white silicate paint, Z-93 type (alpha 0.12, eps 0.90); Lambertian",
-    "black-paint": "black polyurethane paint, Z306 type (alpha 0.95, eps 0.90); Lambertian",
-}
+# In the order of `MATERIALS`.
+LIBRARY: dict[str, Material] = dict(zip(MATERIALS, (
+    Material(specular=0.61, diffuse=0.15, absorbed=0.24, emissivity=0.08),  # aluminium
+    Material(specular=0.20, diffuse=0.40, absorbed=0.40, emissivity=0.63),  # mli
+    Material(specular=0.09, diffuse=0.03, absorbed=0.88, emissivity=0.80),  # solar-cell
+    Material(specular=0.0, diffuse=0.88, absorbed=0.12, emissivity=0.90),  # white-paint
+    Material(specular=0.0, diffuse=0.05, absorbed=0.95, emissivity=0.90),  # black-paint
+)))
+LIBRARY_NOTES: dict[str, str] = dict(zip(MATERIALS, (
+    "polished aluminium (alpha 0.24, eps 0.08); reflection 80 % specular (typical)",
+    "MLI, aluminised Kapton outer layer, Kapton outside (alpha 0.40, eps 0.63); reflection 1/3 specular (typical)",
+    "GaAs solar cells under cover glass (alpha 0.88, eps 0.80); reflection 75 % specular (typical)",
+    "white silicate paint, Z-93 type (alpha 0.12, eps 0.90); Lambertian",
+    "black polyurethane paint, Z306 type (alpha 0.95, eps 0.90); Lambertian",
+)))
 
 
 def library_material(name: str) -> Material:

@@ -21,13 +21,17 @@ from __future__ import annotations
 import copy
 import os
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from functools import cache, cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-from threadpoolctl import ThreadpoolController
 
 from .errors import DisturbError
+
+if TYPE_CHECKING:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from threadpoolctl import ThreadpoolController
 
 # Ray origins sit this far (times the mesh diagonal) off their element, along its normal:
 # measured free of self-hits on boxes and spheres; below 1e-7 rays hit their own element.
@@ -38,6 +42,8 @@ CHUNK = 65_536
 
 @cache
 def _thread_pools() -> ThreadpoolController:
+    from threadpoolctl import ThreadpoolController
+
     return ThreadpoolController()
 
 
@@ -182,8 +188,20 @@ class Visibility:
         self._offset = ORIGIN_OFFSET * scale
         self._sample_sets: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._unposed: tuple[Visibility, np.ndarray] | None = None  # (as meshed, moved elements) of a posed copy
-        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        # The pool of Embree calls, made on the first query of more than one chunk (and shared with posed copies).
+        self._pools: list[ThreadPoolExecutor] = []
         sample_weights(samples)  # a bad count fails here, not at the first query
+
+    @property
+    def _pool(self) -> ThreadPoolExecutor | None:
+        """The thread pool of Embree calls (None for one thread), made on first use."""
+        if self.threads == 1:
+            return None
+        if not self._pools:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pools.append(ThreadPoolExecutor(self.threads))
+        return self._pools[0]
 
     def posed(self, surface, moved: np.ndarray, poses: Sequence[tuple[np.ndarray, np.ndarray] | None]) -> "Visibility":
         """The same scenes with the elements where `surface` (a `geometry.Surface`) has them
@@ -249,7 +267,7 @@ class Visibility:
         bounds = range(0, len(origins), CHUNK)
         run = lambda a: self._closest(origins[a : a + CHUNK], directions[a : a + CHUNK])
         with single_threaded_blas():
-            parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
+            parts = list(self._pool.map(run, bounds)) if len(bounds) > 1 and self._pool else [run(a) for a in bounds]
         if not parts:
             return np.zeros(0, np.int64), np.zeros(0, np.float32)
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
@@ -284,7 +302,7 @@ class Visibility:
         bounds = range(0, len(origins), CHUNK)
         run = lambda a: self._run(origins[a : a + CHUNK], directions[a : a + CHUNK])
         with single_threaded_blas():
-            parts = list(self._pool.map(run, bounds)) if self._pool and len(bounds) > 1 else [run(a) for a in bounds]
+            parts = list(self._pool.map(run, bounds)) if len(bounds) > 1 and self._pool else [run(a) for a in bounds]
         return np.concatenate(parts) != -1 if parts else np.zeros(0, bool)
 
     def rays(self, direction: np.ndarray, samples: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -361,7 +379,7 @@ class Visibility:
         d32 = directions.astype(np.float32)
         tasks = [(rows[a : a + step], cols[a : a + step]) for a in range(0, len(rows), step)]
         work = lambda task: self._lit_chunk(task[0], task[1], d32, samples)
-        results = self._pool.map(work, tasks) if self._pool else map(work, tasks)
+        results = self._pool.map(work, tasks) if len(tasks) > 1 and self._pool else map(work, tasks)
         counts, partial_rows, partial_cols, centroids = [], [np.zeros(0, int)], [np.zeros(0, int)], [np.zeros((0, 3))]
         for (r, c), (count, partial, centroid) in zip(tasks, results):
             counts.append(count)

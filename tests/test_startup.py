@@ -52,13 +52,19 @@ def test_help_imports_no_numpy(argv):
 
 
 def test_help_names_are_the_packages():
-    """The names the help offers before anything heavy is imported are those the package accepts."""
+    """The names the help and the schema offer before anything heavy is imported are those the
+    package implements (the gas-surface models name themselves, and `tpmc.KERNEL_PARAMETERS`
+    keeps the kernels' names with their parameters: both are checked against the light lists)."""
     from disturb import atmosphere, cli_choices, geometry, materials
+    from disturb.models import accommodation, gas_surface, tpmc
 
     assert cli_choices.MESH_UNITS == tuple(geometry.UNITS)
     assert cli_choices.MESH_SUFFIXES == geometry.MESH_SUFFIXES
-    assert cli_choices.MATERIALS == tuple(materials.LIBRARY)
+    assert cli_choices.MATERIALS == tuple(materials.LIBRARY) == tuple(materials.LIBRARY_NOTES)
     assert cli_choices.ATMOSPHERE_MODELS == tuple(atmosphere.MODELS)
+    assert cli_choices.GAS_SURFACE_MODELS == tuple(gas_surface.MODELS)
+    assert cli_choices.ACCOMMODATION == accommodation.ACCOMMODATION
+    assert cli_choices.TPMC_KERNELS == tpmc.KERNELS
 
 
 def test_help_imports_no_heavy_package():
@@ -81,6 +87,21 @@ def test_run_imports_no_optional_package():
     plot package (the seed atmosphere needs no NRLMSIS). The check can fail: Embree is there."""
     assert imported(_run(), OPTIONAL + MESH_AND_MODELS) == ["embreex"]
     assert imported(_run("--aoa", "10"), OPTIONAL + MESH_AND_MODELS) == ["embreex"]
+
+
+# Modules of what `disturb run` on the CubeSat does not do: test molecules, multiple
+# reflections, Earth radiation, gravity gradient, and their compiler.
+NOT_RUN = ["disturb.models.tpmc", "disturb.models.molecules", "disturb.models.bounces", "disturb.models.bounce_kernels",
+           "disturb.models.earth", "disturb.models.gravity", "numba", "concurrent.futures"]
+
+
+def test_run_imports_no_unused_model():
+    """`disturb run` on the CubeSat (panel aerodynamics and single-bounce SRP on a small mesh)
+    imports neither TPMC, bounces, the Earth models, gravity gradient nor numba, and makes no
+    thread pool (every query is one chunk); asking for TPMC does import it, so the check can fail."""
+    assert imported(_run(), NOT_RUN) == []
+    tpmc = imported(_run("--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=2000"), NOT_RUN)
+    assert {"disturb.models.tpmc", "numba"} <= set(tpmc)
 
 
 def test_quaternion_attitude_may_use_scipy():

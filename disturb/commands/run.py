@@ -12,7 +12,6 @@ from .. import articulation, attitude
 from ..analysis import Cases, enabled_models, evaluate
 from ..environment import flow_regime, from_config, gas_surface_report
 from ..models.mixture import summary as gas_summary
-from ..models.tpmc import kernel_name
 from ..raytrace import TraceSettings
 from ..vectors import parse_direction
 from .loading import load_spacecraft
@@ -31,6 +30,8 @@ def command(args: argparse.Namespace) -> int:
                       tracing=TraceSettings.from_config(config, progress=sys.stderr.isatty()))
     out = result.to_dict(0)
     if "molecules" in out:  # TPMC: the scattering kernel the molecules used
+        from ..models.tpmc import kernel_name
+
         out["tpmc_kernel"] = kernel_name(config["tpmc"]["kernel"], config["models"]["gas_surface"])
     regime = flow_regime(env, sc.length)
     out["flow"] = regime.to_dict()

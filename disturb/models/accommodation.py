@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..cli_choices import ACCOMMODATION
 from ..constants import BOLTZMANN
 
-ACCOMMODATION = ("fixed", "goodman", "langmuir")
 TORR = 101325.0 / 760.0  # Pa
 
 

@@ -11,9 +11,9 @@ its species by mass (`mixture`).
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +25,9 @@ from ..visibility import Lit
 from .accommodation import Accommodation
 from .gas_surface import GasSurfaceModel
 from .mixture import Composition, Pressures, number_density
+
+if TYPE_CHECKING:
+    from concurrent.futures import ThreadPoolExecutor
 
 # Element-direction pairs per block of `surface_loads`: a block's temporaries stay small
 # enough to be reused from the heap (and cache) instead of being mapped afresh on every
@@ -166,8 +169,8 @@ def surface_loads(
 
     starts = range(0, n, step)
     # numpy releases the GIL inside each operation: blocks on every core, as the rays are.
-    pool = _pool(threads or os.cpu_count() or 1)
-    if len(starts) > 1 and pool is not None:
+    pool = _pool(threads or os.cpu_count() or 1) if len(starts) > 1 else None
+    if pool is not None:
         list(pool.map(block, starts))
     else:
         for start in starts:
@@ -186,4 +189,6 @@ def surface_loads(
 @cache
 def _pool(threads: int) -> ThreadPoolExecutor | None:
     """One pool per thread count, as `visibility.threads` asks (none for one thread)."""
+    from concurrent.futures import ThreadPoolExecutor  # imported where a pool is made: a small mesh needs none
+
     return ThreadPoolExecutor(threads, thread_name_prefix="aero") if threads > 1 else None

@@ -37,7 +37,6 @@ Not modelled: the isothermal body's temperature balance uses the primary light o
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from dataclasses import dataclass
 
@@ -128,6 +127,7 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
     """`secondary_loads` summed by bin: (m, count, 6) force and moment about the body origin of the
     elements of each bin (`bins` (n,) in [0, count), e.g. their group; default one bin per element)."""
     from . import bounce_kernels as kernels  # numba: compiled only where bounces are traced
+    from concurrent.futures import ThreadPoolExecutor
 
     vis = tracer.visibility
     samples = samples or vis.samples

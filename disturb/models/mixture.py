@@ -40,8 +40,9 @@ CACHED_TABLES = 8
 def lagrange(nodes: tuple[int, ...]) -> np.ndarray:
     """(4, 4) matrix taking values at the integer `nodes` to the coefficients, in powers of
     t, of the cubic through them (row k: the basis polynomial of node k)."""
-    poly = np.polynomial.polynomial
-    return np.array([poly.polyfromroots([m for m in nodes if m != k]) / np.prod([k - m for m in nodes if m != k])
+    # np.poly (highest power first) rather than np.polynomial, whose import costs a tenth of
+    # `disturb run`'s own; on integer roots both are exact.
+    return np.array([np.poly([m for m in nodes if m != k])[::-1] / np.prod([k - m for m in nodes if m != k])
                      for k in nodes])
 
 
