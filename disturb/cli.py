@@ -54,7 +54,10 @@ def add_attitude_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sun", metavar="X,Y,Z", help="direction to the Sun, body frame (default: environment.sun, else the flow direction)")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or with `only` naming one, of that command alone (what
+    `main` parses a command with: building the others' flags is a tenth of a small run).
+    An `only` that names no command gives the whole parser, whose error lists them."""
     parser = _Parser(
         prog="disturb",
         description="Environmental disturbance forces and torques on a spacecraft from its surface mesh.",
@@ -64,7 +67,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"disturb {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    built = []
+
     def command(name: str, help: str, example: str) -> argparse.ArgumentParser:
+        if only is not None and name != only:
+            return _Unbuilt()
+        built.append(name)
         return sub.add_parser(name, help=help, description=help, epilog=f"example:\n  {example}",
                               formatter_class=argparse.RawDescriptionHelpFormatter)
 
@@ -177,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--at", action="append", metavar="NAME=VALUE", help="another axis of the table, e.g. euler1=30")
     p.add_argument("--method", choices=("linear", "cubic"), default="linear", help="interpolation (default linear)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    return parser
+    return parser if built else build_parser()
 
 
 def attach_negative_values(argv: list[str]) -> list[str]:
@@ -189,6 +197,18 @@ def attach_negative_values(argv: list[str]) -> list[str]:
         else:
             out.append(token)
     return out
+
+
+class _Unbuilt:
+    """Stands for the parser of a command `build_parser` leaves out: its flags go nowhere."""
+
+    def add_argument(self, *args, **kwargs) -> None:
+        pass
+
+    def add_argument_group(self, *args, **kwargs) -> "_Unbuilt":
+        return self
+
+    add_mutually_exclusive_group = add_argument_group
 
 
 class _Parser(argparse.ArgumentParser):
@@ -210,9 +230,10 @@ def main(argv: list[str] | None = None) -> int:
     The subcommand's handler module is imported only now, so `--help` and argparse's errors
     never import numpy or a model.
     """
-    parser = build_parser()
+    tokens = attach_negative_values(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(tokens[0] if tokens and not tokens[0].startswith("-") else None)
     try:
-        args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else argv))
+        args = parser.parse_args(tokens)
     except SystemExit as exc:  # --help, --version and argparse's errors
         return int(exc.code or 0)
     if threading.current_thread() is threading.main_thread():

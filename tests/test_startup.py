@@ -117,3 +117,16 @@ def test_every_package_is_installed():
     listed = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
     found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "disturb").rglob("__init__.py")}
     assert sorted(listed) == sorted(found)
+
+
+@pytest.mark.parametrize("argv", [["run", "c.toml", "--aoa=-10", "--set", "a=1", "--json"],
+                                  ["sweep", "c.toml", "--sphere", "30", "--out", "t.nc"],
+                                  ["atmosphere", "--altitude-km", "0:700:10", "--model", "nrlmsis"]], ids=lambda a: a[0])
+def test_one_command_parser_parses_as_the_whole(argv):
+    """`main` builds the parser of the command it runs only: the flags come out as the whole
+    parser's, and a name that is no command gets the whole parser (its error lists them)."""
+    from disturb.cli import build_parser
+
+    assert vars(build_parser(argv[0]).parse_args(argv)) == vars(build_parser().parse_args(argv))
+    assert build_parser("bogus").format_help() == build_parser().format_help()
+    assert build_parser(argv[0]).format_help() != build_parser().format_help()
