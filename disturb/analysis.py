@@ -12,11 +12,11 @@ is one batch on the moved geometry.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import articulation
 from .config import Config
 from .environment import Environment, Environments
 from .errors import DisturbError
@@ -25,7 +25,7 @@ from .models import aero, radiation
 from .models.gas_surface import gas_surface_model
 from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
-from .visibility import single_threaded_blas
+from .visibility import CHUNK, single_threaded_blas
 
 MODELS = ("aero", "srp", "albedo", "earth_ir", "gravity_gradient")
 # Element-direction pairs per batch: bounds the (m, n, 3) lit-centroid arrays to ~100 MB.
@@ -207,7 +207,11 @@ def evaluate(
         raise DisturbError("no model is enabled: set at least one of models.aero, models.srp, ...")
     envs = Environments.of(env, len(cases))
     tracing = tracing or TraceSettings()
-    with single_threaded_blas():
+    # Panel models on at most one chunk of rays run on this thread alone: no BLAS limit,
+    # whose set-up (threadpoolctl's library scan) costs more than such an evaluation's rays.
+    alone = tracing.aero_method == "panel" and tracing.bounces == 1 and not {"albedo", "earth_ir"} & set(models) \
+        and len(cases) * len(sc) <= CHUNK // sc.samples
+    with nullcontext() if alone else single_threaded_blas():
         if sc.articulation is not None:
             return _evaluate_per_pose(sc, envs, cases, models, gas_surface, keep_elements, progress, tracing)
         return _evaluate_batches(sc, envs, cases, models, gas_surface, keep_elements, progress, tracing)
@@ -246,6 +250,8 @@ def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface,
 def _evaluate_per_pose(sc, envs: Environments, cases: Cases, models, gas_surface, keep, progress, tracing) -> Result:
     """`evaluate` of a spacecraft with hinges: each set of cases sharing the hinge angles is
     evaluated on the geometry moved to them (`articulation.posed`)."""
+    from . import articulation
+
     angles = sc.articulation.angles(cases)
     poses, inverse = np.unique(angles, axis=0, return_inverse=True)
     index = [np.flatnonzero(inverse.ravel() == k) for k in range(len(poses))]

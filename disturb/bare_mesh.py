@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,8 @@ def toml_value(value: Any) -> str:
     if isinstance(value, float):
         return repr(float(value))  # round-trips exactly; float() drops numpy's repr
     if isinstance(value, str):
+        import json  # only here: `disturb run CONFIG` writes no TOML
+
         return json.dumps(value, ensure_ascii=False)  # a TOML basic string
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(toml_value(v) for v in value) + "]"

@@ -21,11 +21,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import hinge_config
-from .articulation import Articulation
 from .config import Config, material_of
 from .errors import DisturbError
 from .geometry import Surface, buried, default_max_edge, load_surface, refine
@@ -35,6 +34,9 @@ from .mass import mass_properties
 from .materials import Material, MaterialArrays
 from .raytrace import Tracer
 from .visibility import Visibility
+
+if TYPE_CHECKING:
+    from .articulation import Articulation
 
 # Nadir and altitude cases whose Earth-cap loads a spacecraft keeps: one Earth-pointing orbit needs one.
 EARTH_CACHE_CASES = 64
@@ -238,7 +240,11 @@ def build_spacecraft(config: Config) -> Spacecraft:
     if sc_cfg["inertia"] is not None and not (np.allclose(inertia, inertia.T) and np.all(np.linalg.eigvalsh(inertia) > 0)):
         raise DisturbError(f"{config.where('spacecraft.inertia')}: must be symmetric positive definite")
     tables = [_table_name(config, surface, g) for g in surface.group_names]
-    hinges = hinge_config.from_config(config, surface, tables, closed, exposed, back, com, inertia, sc_cfg["mass"])
+    hinges = None
+    if any(g["hinge"] is not None for g in config["groups"].values()):  # the hinges' modules only where there are hinges
+        from . import hinge_config
+
+        hinges = hinge_config.from_config(config, surface, tables, closed, exposed, back, com, inertia, sc_cfg["mass"])
     return Spacecraft(
         surface=exposed,
         material=material,

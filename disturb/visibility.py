@@ -203,6 +203,13 @@ class Visibility:
             self._pools.append(ThreadPoolExecutor(self.threads))
         return self._pools[0]
 
+    def _map(self, work, tasks) -> list:
+        """`work` of each task, on the pool (BLAS single-threaded meanwhile) when there are several."""
+        if len(tasks) > 1 and self._pool:
+            with single_threaded_blas():
+                return list(self._pool.map(work, tasks))
+        return [work(task) for task in tasks]
+
     def posed(self, surface, moved: np.ndarray, poses: Sequence[tuple[np.ndarray, np.ndarray] | None]) -> "Visibility":
         """The same scenes with the elements where `surface` (a `geometry.Surface`) has them
         and each moving part turned.
@@ -266,8 +273,7 @@ class Visibility:
         """
         bounds = range(0, len(origins), CHUNK)
         run = lambda a: self._closest(origins[a : a + CHUNK], directions[a : a + CHUNK])
-        with single_threaded_blas():
-            parts = list(self._pool.map(run, bounds)) if len(bounds) > 1 and self._pool else [run(a) for a in bounds]
+        parts = self._map(run, bounds)
         if not parts:
             return np.zeros(0, np.int64), np.zeros(0, np.float32)
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
@@ -301,8 +307,7 @@ class Visibility:
         """
         bounds = range(0, len(origins), CHUNK)
         run = lambda a: self._run(origins[a : a + CHUNK], directions[a : a + CHUNK])
-        with single_threaded_blas():
-            parts = list(self._pool.map(run, bounds)) if len(bounds) > 1 and self._pool else [run(a) for a in bounds]
+        parts = self._map(run, bounds)
         return np.concatenate(parts) != -1 if parts else np.zeros(0, bool)
 
     def rays(self, direction: np.ndarray, samples: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -360,10 +365,6 @@ class Visibility:
         once, so ray set-up, Embree and the per-element sums all run on every core
         without a barrier between directions.
         """
-        with single_threaded_blas():
-            return self._lit(directions, samples)
-
-    def _lit(self, directions: np.ndarray, samples: int | None) -> Lit:
         directions = np.atleast_2d(np.asarray(directions, dtype=float))
         norms = np.linalg.norm(directions, axis=1)
         if not np.all(np.isfinite(norms)) or np.any(norms == 0):
@@ -379,7 +380,7 @@ class Visibility:
         d32 = directions.astype(np.float32)
         tasks = [(rows[a : a + step], cols[a : a + step]) for a in range(0, len(rows), step)]
         work = lambda task: self._lit_chunk(task[0], task[1], d32, samples)
-        results = self._pool.map(work, tasks) if len(tasks) > 1 and self._pool else map(work, tasks)
+        results = self._map(work, tasks)
         counts, partial_rows, partial_cols, centroids = [], [np.zeros(0, int)], [np.zeros(0, int)], [np.zeros((0, 3))]
         for (r, c), (count, partial, centroid) in zip(tasks, results):
             counts.append(count)

@@ -92,16 +92,17 @@ def test_run_imports_no_optional_package():
 # Modules of what `disturb run` on the CubeSat does not do: test molecules, multiple
 # reflections, Earth radiation, gravity gradient, and their compiler.
 NOT_RUN = ["disturb.models.tpmc", "disturb.models.molecules", "disturb.models.bounces", "disturb.models.bounce_kernels",
-           "disturb.models.earth", "disturb.models.gravity", "numba", "concurrent.futures"]
+           "disturb.models.earth", "disturb.models.gravity", "numba", "concurrent.futures", "threadpoolctl"]
 
 
 def test_run_imports_no_unused_model():
     """`disturb run` on the CubeSat (panel aerodynamics and single-bounce SRP on a small mesh)
     imports neither TPMC, bounces, the Earth models, gravity gradient nor numba, and makes no
-    thread pool (every query is one chunk); asking for TPMC does import it, so the check can fail."""
+    thread pool nor BLAS limit (every query is one chunk); asking for TPMC does import them, so
+    the check can fail."""
     assert imported(_run(), NOT_RUN) == []
     tpmc = imported(_run("--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=2000"), NOT_RUN)
-    assert {"disturb.models.tpmc", "numba"} <= set(tpmc)
+    assert {"disturb.models.tpmc", "numba", "threadpoolctl"} <= set(tpmc)
 
 
 def test_quaternion_attitude_may_use_scipy():

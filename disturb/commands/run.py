@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
 
-from .. import articulation, attitude
+from .. import attitude
 from ..analysis import Cases, enabled_models, evaluate
 from ..environment import flow_regime, from_config, gas_surface_report
 from ..models.mixture import summary as gas_summary
@@ -48,7 +47,9 @@ def command(args: argparse.Namespace) -> int:
     if "aero" in models:
         out["gas_surface"] = gas_surface_report(config, env, sc.materials)
     if sc.articulation:
-        out["hinges"] = articulation.report(sc, result.hinge_angles)
+        from ..articulation import report
+
+        out["hinges"] = report(sc, result.hinge_angles)
     out["units"] = RUN_UNITS
     if "standard_error" in out:  # TPMC
         out["units"] = {**RUN_UNITS, "standard_error": "force_aero, drag_aero, lift_aero N; torque_aero N m; coefficients 1"}
@@ -58,6 +59,8 @@ def command(args: argparse.Namespace) -> int:
         print(f"warning: Kn = {regime.knudsen:.3g} < 10 ({regime.regime} flow, length {regime.length:.3g} m): "
               "the free-molecular aerodynamics is outside its validity", file=sys.stderr)
     if args.json:
+        import json
+
         print(json.dumps(out, indent=2))
     else:
         print(_table(out))

@@ -17,7 +17,7 @@ docs/theory.md, "Gas-surface interaction", has the equations and sources.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Protocol
 
 import numpy as np
@@ -29,7 +29,11 @@ SQRT_PI = np.sqrt(np.pi)
 
 
 class GasSurfaceModel(Protocol):
-    """Pressure and shear per unit dynamic pressure of one species on a flat element."""
+    """Pressure and shear per unit dynamic pressure of one species on a flat element.
+
+    The models hold no state: each is a class whose attributes are its constants (plain
+    classes: a dataclass costs about a millisecond of start-up to create).
+    """
 
     name: str
     # Whether `accommodate` gives the model an energy accommodation from the environment
@@ -71,13 +75,12 @@ def _fixed(material: MaterialArrays, alpha: np.ndarray) -> MaterialArrays:
     return replace(material, accommodation=alpha)
 
 
-@dataclass(frozen=True)
 class SchaafChambre:
     """Schaaf and Chambre's accommodation model with each material's `sigma_n`, `sigma_t`, `wall_temperature`."""
 
-    name: str = "schaaf-chambre"
-    uses_accommodation: bool = False
-    parameters: tuple[str, ...] = ("sigma_n", "sigma_t", "wall_temperature")
+    name = "schaaf-chambre"
+    uses_accommodation = False
+    parameters = ("sigma_n", "sigma_t", "wall_temperature")
 
     def pressures(self, c, s, molar_mass, temperature, material):
         t = np.sqrt(material.wall_temperature / temperature)
@@ -97,7 +100,6 @@ def _diffuse(c, s, t2):
     return schaaf_chambre(c, s, np.sqrt(t2), one, one)
 
 
-@dataclass(frozen=True)
 class Sentman:
     """Sentman's diffuse model with energy accommodation `accommodation` (alpha) per material.
 
@@ -109,9 +111,9 @@ class Sentman:
     Chambre's `sigma_n = sigma_t = 1`.
     """
 
-    name: str = "sentman"
-    uses_accommodation: bool = True
-    parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
+    name = "sentman"
+    uses_accommodation = True
+    parameters = ("accommodation", "wall_temperature")
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha = material.accommodation
@@ -121,7 +123,6 @@ class Sentman:
     accommodate = staticmethod(_fixed)
 
 
-@dataclass(frozen=True)
 class DRIA:
     """Diffuse reflection with incomplete energy accommodation `accommodation` (alpha), Doornbos's form.
 
@@ -130,9 +131,9 @@ class DRIA:
     at full momentum accommodation with `t^2 = alpha T_w / T_i + (1/2)(1 - alpha) s_j^2`.
     """
 
-    name: str = "dria"
-    uses_accommodation: bool = True
-    parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
+    name = "dria"
+    uses_accommodation = True
+    parameters = ("accommodation", "wall_temperature")
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha = material.accommodation
@@ -168,7 +169,6 @@ def cll_fit_species(molar_mass: np.ndarray) -> np.ndarray:
     return np.abs(m[..., None] - CLL_FIT_MOLAR_MASS).argmin(axis=-1)
 
 
-@dataclass(frozen=True)
 class CLL:
     """Cercignani-Lampis-Lord closed form of Walker, Mehta & Koller 2014 with each material's
     `alpha_n` (normal energy accommodation) and `sigma_t` (tangential momentum accommodation).
@@ -182,9 +182,9 @@ class CLL:
     normal and tangential energy accommodations, Walker 2014), kept in [0, 1].
     """
 
-    name: str = "cll"
-    uses_accommodation: bool = True
-    parameters: tuple[str, ...] = ("alpha_n", "sigma_t", "wall_temperature")
+    name = "cll"
+    uses_accommodation = True
+    parameters = ("alpha_n", "sigma_t", "wall_temperature")
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha_n, sigma_t = material.alpha_n, material.sigma_t
@@ -207,7 +207,6 @@ class CLL:
         return replace(material, alpha_n=np.clip(2.0 * alpha - sigma_t * (2.0 - sigma_t), 0.0, 1.0))
 
 
-@dataclass(frozen=True)
 class Newton:
     """Newton's impact law: `C_p = 2 cos^2(delta)` on the windward side, no shear, 0 on the lee side.
 
@@ -216,9 +215,9 @@ class Newton:
     `gas_specular = 1` at a large speed ratio).
     """
 
-    name: str = "newton"
-    uses_accommodation: bool = False
-    parameters: tuple[str, ...] = ()
+    name = "newton"
+    uses_accommodation = False
+    parameters = ()
 
     def pressures(self, c, s, molar_mass, temperature, material):
         front = np.maximum(c, 0.0)
@@ -229,7 +228,6 @@ class Newton:
         return material
 
 
-@dataclass(frozen=True)
 class Cook:
     """Cook's hyperthermal diffuse model with energy accommodation `accommodation` (alpha).
 
@@ -238,9 +236,9 @@ class Cook:
     0 on the lee side (no thermal motion in the hyperthermal limit).
     """
 
-    name: str = "cook"
-    uses_accommodation: bool = True
-    parameters: tuple[str, ...] = ("accommodation", "wall_temperature")
+    name = "cook"
+    uses_accommodation = True
+    parameters = ("accommodation", "wall_temperature")
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha = material.accommodation
@@ -251,7 +249,6 @@ class Cook:
     accommodate = staticmethod(_fixed)
 
 
-@dataclass(frozen=True)
 class Maxwell:
     """Maxwell's model: a fraction `gas_specular` of the molecules is reflected specularly,
     the rest diffusely with full accommodation at the wall temperature.
@@ -261,9 +258,9 @@ class Maxwell:
     is the diffuse fraction.
     """
 
-    name: str = "maxwell"
-    uses_accommodation: bool = True
-    parameters: tuple[str, ...] = ("gas_specular", "wall_temperature")
+    name = "maxwell"
+    uses_accommodation = True
+    parameters = ("gas_specular", "wall_temperature")
 
     def pressures(self, c, s, molar_mass, temperature, material):
         diffuse = 1.0 - material.gas_specular
