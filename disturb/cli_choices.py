@@ -3,7 +3,9 @@
 `disturb --help` prints these before any model module is imported, and the schema
 (`config`) validates against them without importing the models (start-up in a fraction of a
 second). Each list is kept here once: the modules that implement the names take them from
-here (`geometry.UNITS`, `materials.LIBRARY`, `atmosphere.MODELS`, ...).
+here (`geometry.UNITS`, `materials.LIBRARY`, `atmosphere.MODELS`). The gas-surface models
+carry their own names and `tpmc.KERNEL_PARAMETERS` pairs each kernel with its parameters:
+tests/test_startup.py checks that those agree with the lists here.
 """
 
 # The length units of a mesh (`spacecraft.units`, the keys of `geometry.UNITS`), and the

@@ -56,14 +56,13 @@ def test_help_names_are_the_packages():
     package implements (the gas-surface models name themselves, and `tpmc.KERNEL_PARAMETERS`
     keeps the kernels' names with their parameters: both are checked against the light lists)."""
     from disturb import atmosphere, cli_choices, geometry, materials
-    from disturb.models import accommodation, gas_surface, tpmc
+    from disturb.models import gas_surface, tpmc
 
     assert cli_choices.MESH_UNITS == tuple(geometry.UNITS)
     assert cli_choices.MESH_SUFFIXES == geometry.MESH_SUFFIXES
     assert cli_choices.MATERIALS == tuple(materials.LIBRARY) == tuple(materials.LIBRARY_NOTES)
     assert cli_choices.ATMOSPHERE_MODELS == tuple(atmosphere.MODELS)
     assert cli_choices.GAS_SURFACE_MODELS == tuple(gas_surface.MODELS)
-    assert cli_choices.ACCOMMODATION == accommodation.ACCOMMODATION
     assert cli_choices.TPMC_KERNELS == tpmc.KERNELS
 
 

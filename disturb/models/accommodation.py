@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cli_choices import ACCOMMODATION
 from ..constants import BOLTZMANN
 
 TORR = 101325.0 / 760.0  # Pa
@@ -57,7 +56,7 @@ class Accommodation:
     Attributes
     ----------
     kind : str
-        One of `ACCOMMODATION`.
+        One of `cli_choices.ACCOMMODATION`.
     goodman_ks : float
         Goodman's `K_s`, 2.4 (ADBSat) to 3.6 (Walker 2014).
     langmuir_k : float
