@@ -12,21 +12,20 @@ is one batch on the moved geometry.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import articulation
 from .config import Config
 from .environment import Environment, Environments
 from .errors import DisturbError
 from .loads import ElementLoads, Loads, SurfaceLoads, total, zero
-from .models import aero, bounces, earth, radiation, tpmc
+from .models import aero, radiation
 from .models.gas_surface import gas_surface_model
-from .models.gravity import gravity_gradient_torque
 from .raytrace import TraceSettings
 from .spacecraft import Spacecraft
-from .visibility import single_threaded_blas
+from .visibility import CHUNK, single_threaded_blas
 
 MODELS = ("aero", "srp", "albedo", "earth_ir", "gravity_gradient")
 # Element-direction pairs per batch: bounds the (m, n, 3) lit-centroid arrays to ~100 MB.
@@ -208,7 +207,11 @@ def evaluate(
         raise DisturbError("no model is enabled: set at least one of models.aero, models.srp, ...")
     envs = Environments.of(env, len(cases))
     tracing = tracing or TraceSettings()
-    with single_threaded_blas():
+    # Panel models on at most one chunk of rays run on this thread alone: no BLAS limit,
+    # whose set-up (threadpoolctl's library scan) costs more than such an evaluation's rays.
+    alone = tracing.aero_method == "panel" and tracing.bounces == 1 and not {"albedo", "earth_ir"} & set(models) \
+        and len(cases) * len(sc) <= CHUNK // sc.samples
+    with nullcontext() if alone else single_threaded_blas():
         if sc.articulation is not None:
             return _evaluate_per_pose(sc, envs, cases, models, gas_surface, keep_elements, progress, tracing)
         return _evaluate_batches(sc, envs, cases, models, gas_surface, keep_elements, progress, tracing)
@@ -237,6 +240,8 @@ def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface,
     p_s = envs.unobstructed_solar_pressure
     coefficients = coefficient_values(by_model, cases.flow, cases.sun, envs.dynamic_pressure, p_s, ref, sc.length)
     if "force_aero" in standard_error:
+        from .models import tpmc
+
         standard_error.update(tpmc.coefficient_errors(standard_error, envs.dynamic_pressure * ref, sc.length))
     return Result(by_model, ref, sc.length, area, coefficients, cases, list(sc.warnings), elements, lit_fraction, ref_source,
                   standard_error)
@@ -245,6 +250,8 @@ def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface,
 def _evaluate_per_pose(sc, envs: Environments, cases: Cases, models, gas_surface, keep, progress, tracing) -> Result:
     """`evaluate` of a spacecraft with hinges: each set of cases sharing the hinge angles is
     evaluated on the geometry moved to them (`articulation.posed`)."""
+    from . import articulation
+
     angles = sc.articulation.angles(cases)
     poses, inverse = np.unique(angles, axis=0, return_inverse=True)
     index = [np.flatnonzero(inverse.ravel() == k) for k in range(len(poses))]
@@ -304,6 +311,8 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         for k, stream in enumerate(envs.streams):
             rows = np.flatnonzero(envs.stream_index == k)
             if tracing.aero_method == "tpmc":
+                from .models import tpmc  # test molecules (numba) only when asked for
+
                 traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow[rows], stream, tracing, sc.center_of_mass, gas_surface)
                 parts.append((rows, total(traced.elements, s.group, s.group_names, sc.center_of_mass), traced.elements))
                 for name, v in traced.standard_error.items():
@@ -325,11 +334,15 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         pressure = envs.eclipsed_solar_pressure * envs.visible_sun(cases.nadir, cases.sun)
         primary = radiation.surface_loads(s.areas, s.centroids, sc.material, sun, cases.sun, pressure)
         if tracing.bounces > 1:
+            from .models import bounces
+
             pressure = np.broadcast_to(pressure, (len(cases),))
             add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, pressure, tracing)[0])
         else:
             add("srp", primary)
     if "albedo" in models or "earth_ir" in models:
+        from .models import earth
+
         # The Earth cap's geometry depends on the radius: one pass per distinct altitude.
         parts = []
         for _, rows in envs.groups("altitude", "earth_elements"):
@@ -341,6 +354,8 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
     if "gravity_gradient" in models:
         if sc.inertia is None:
             raise DisturbError("models.gravity_gradient needs the inertia: set spacecraft.inertia")
+        from .models.gravity import gravity_gradient_torque
+
         # A body torque: no force, and no share per panel.
         gg = zero(s.group_names, (len(cases),))
         gg.torque = gravity_gradient_torque(-cases.nadir, envs.radius, sc.inertia, envs[0].mu)

@@ -52,13 +52,18 @@ def test_help_imports_no_numpy(argv):
 
 
 def test_help_names_are_the_packages():
-    """The names the help offers before anything heavy is imported are those the package accepts."""
+    """The names the help and the schema offer before anything heavy is imported are those the
+    package implements (the gas-surface models name themselves, and `tpmc.KERNEL_PARAMETERS`
+    keeps the kernels' names with their parameters: both are checked against the light lists)."""
     from disturb import atmosphere, cli_choices, geometry, materials
+    from disturb.models import gas_surface, tpmc
 
     assert cli_choices.MESH_UNITS == tuple(geometry.UNITS)
     assert cli_choices.MESH_SUFFIXES == geometry.MESH_SUFFIXES
-    assert cli_choices.MATERIALS == tuple(materials.LIBRARY)
+    assert cli_choices.MATERIALS == tuple(materials.LIBRARY) == tuple(materials.LIBRARY_NOTES)
     assert cli_choices.ATMOSPHERE_MODELS == tuple(atmosphere.MODELS)
+    assert cli_choices.GAS_SURFACE_MODELS == tuple(gas_surface.MODELS)
+    assert cli_choices.TPMC_KERNELS == tpmc.KERNELS
 
 
 def test_help_imports_no_heavy_package():
@@ -83,6 +88,22 @@ def test_run_imports_no_optional_package():
     assert imported(_run("--aoa", "10"), OPTIONAL + MESH_AND_MODELS) == ["embreex"]
 
 
+# Modules of what `disturb run` on the CubeSat does not do: test molecules, multiple
+# reflections, Earth radiation, gravity gradient, and their compiler.
+NOT_RUN = ["disturb.models.tpmc", "disturb.models.molecules", "disturb.models.bounces", "disturb.models.bounce_kernels",
+           "disturb.models.earth", "disturb.models.gravity", "numba", "concurrent.futures", "threadpoolctl"]
+
+
+def test_run_imports_no_unused_model():
+    """`disturb run` on the CubeSat (panel aerodynamics and single-bounce SRP on a small mesh)
+    imports neither TPMC, bounces, the Earth models, gravity gradient nor numba, and makes no
+    thread pool nor BLAS limit (every query is one chunk); asking for TPMC does import them, so
+    the check can fail."""
+    assert imported(_run(), NOT_RUN) == []
+    tpmc = imported(_run("--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=2000"), NOT_RUN)
+    assert {"disturb.models.tpmc", "numba", "threadpoolctl"} <= set(tpmc)
+
+
 def test_quaternion_attitude_may_use_scipy():
     """`--quat` turns through scipy's Rotation, imported then only (the probe sees it, so it can see trimesh)."""
     assert imported(_run("--quat", "1,0,0,0"), ["scipy", "trimesh"]) == ["scipy"]
@@ -96,3 +117,16 @@ def test_every_package_is_installed():
     listed = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
     found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "disturb").rglob("__init__.py")}
     assert sorted(listed) == sorted(found)
+
+
+@pytest.mark.parametrize("argv", [["run", "c.toml", "--aoa=-10", "--set", "a=1", "--json"],
+                                  ["sweep", "c.toml", "--sphere", "30", "--out", "t.nc"],
+                                  ["atmosphere", "--altitude-km", "0:700:10", "--model", "nrlmsis"]], ids=lambda a: a[0])
+def test_one_command_parser_parses_as_the_whole(argv):
+    """`main` builds the parser of the command it runs only: the flags come out as the whole
+    parser's, and a name that is no command gets the whole parser (its error lists them)."""
+    from disturb.cli import build_parser
+
+    assert vars(build_parser(argv[0]).parse_args(argv)) == vars(build_parser().parse_args(argv))
+    assert build_parser("bogus").format_help() == build_parser().format_help()
+    assert build_parser(argv[0]).format_help() != build_parser().format_help()
