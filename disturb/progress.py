@@ -68,3 +68,16 @@ def sweep_bar(show: bool, total: int, completed: int) -> Iterator[SweepBar]:
     # A log file or pipe gets no bar (only its last frame would land there).
     with Progress(*columns, console=console, disable=not console.is_terminal) as progress:
         yield SweepBar(progress, progress.add_task("sweep", total=total, completed=completed))
+
+
+def note_first_compile(module_file: str, what: str) -> None:
+    """Say on stderr (a terminal only) that `what`'s compiled kernels are being built, when numba's
+    disk cache beside `module_file` holds none of them yet: the first use after an install takes
+    tens of seconds with no other sign of life."""
+    import sys
+    from pathlib import Path
+
+    cache = Path(module_file).parent / "__pycache__"
+    if sys.stderr.isatty() and not any(cache.glob(f"{Path(module_file).stem}.*.nbi")):
+        print(f"disturb: compiling the {what} kernels (first use after installing, about a minute; cached for later runs)",
+              file=sys.stderr, flush=True)

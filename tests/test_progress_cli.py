@@ -62,3 +62,24 @@ def test_view_keeps_its_default_recording_unless_forced(config, capsys):
     other = config.with_name("other.rrd")
     shutil.copy(default, other)
     run(capsys, "view", config, "--quiet", "--rrd", other)  # a named --rrd is the user's choice: written
+
+
+def test_first_compile_is_announced_on_a_terminal_only(tmp_path, monkeypatch):
+    """The note shows when numba's cache beside the module is empty and stderr is a terminal; not once cached, not in logs."""
+    import io
+
+    from disturb.progress import note_first_compile
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    module = tmp_path / "kernels.py"
+    for tty, cached, shown in ((True, False, True), (True, True, False), (False, False, False)):
+        if cached:
+            (tmp_path / "__pycache__").mkdir(exist_ok=True)
+            (tmp_path / "__pycache__" / "kernels.settle-12.py311.nbi").write_bytes(b"")
+        err = Terminal() if tty else io.StringIO()
+        monkeypatch.setattr("sys.stderr", err)
+        note_first_compile(str(module), "TPMC")
+        assert ("compiling the TPMC kernels" in err.getvalue()) == shown, (tty, cached)

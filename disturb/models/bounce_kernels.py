@@ -26,6 +26,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..progress import note_first_compile
+
+note_first_compile(__file__, "radiation-bounce")
+
 # Columns of a source's budget.
 INCIDENT, ABSORBED, ESCAPED, CUT = range(4)
 

@@ -23,7 +23,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..progress import note_first_compile
 from .tpmc import KERNEL_PARAMETERS
+
+note_first_compile(__file__, "TPMC")
 
 _ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
 SPECULAR, SCHAAF_CHAMBRE, MAXWELL, CLL = _ID["specular"], _ID["schaaf-chambre"], _ID["maxwell"], _ID["cll"]
