@@ -63,7 +63,7 @@ def test_help_names_are_the_packages():
     assert cli_choices.MATERIALS == tuple(materials.LIBRARY) == tuple(materials.LIBRARY_NOTES)
     assert cli_choices.ATMOSPHERE_MODELS == tuple(atmosphere.MODELS)
     assert cli_choices.GAS_SURFACE_MODELS == tuple(gas_surface.MODELS)
-    assert cli_choices.TPMC_KERNELS == tpmc.KERNELS
+    assert cli_choices.TPMC_KERNELS == ("auto", *tpmc.KERNEL_PARAMETERS)
 
 
 def test_help_imports_no_heavy_package():

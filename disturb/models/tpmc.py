@@ -81,6 +81,7 @@ from functools import cache
 
 import numpy as np
 
+from ..cli_choices import TPMC_KERNELS
 from ..constants import UNIVERSAL_GAS_CONSTANT
 from ..errors import DisturbError
 from ..loads import ElementLoads
@@ -104,8 +105,8 @@ KERNEL_PARAMETERS = {
     "cook": ("accommodation",),
     "newton": (),
 }
-# `tpmc.kernel`: "auto" is the kernel of `models.gas_surface`.
-KERNELS = ("auto", *KERNEL_PARAMETERS)
+# `tpmc.kernel`: "auto" is the kernel of `models.gas_surface`. One list, the light one the schema and help read.
+KERNELS = TPMC_KERNELS
 # Molecules per batch: one Embree call each (below visibility.CHUNK), temporaries that stay in cache.
 BATCH = 16_384
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
