@@ -313,3 +313,16 @@ def test_repeated_ctrl_c_prints_only_interrupted(tmp_path, dask):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert err.strip().splitlines() == ["disturb: interrupted"], err
+
+
+@pytest.mark.parametrize("extra", [[], ["environment.composition={O = 0.7, N2 = 0.3}"],
+                                   ["environment.composition={O = 0.2, N2 = 0.5, He = 0.3, basis = \"number\"}"],
+                                   ["environment.accommodation=goodman", "models.gas_surface=dria"]])
+def test_a_validated_configuration_validates_to_itself(extra):
+    """Sweeps validate `config.data` again (once per axis value, and in each chunk): that must give
+    the same configuration back, for every bundled configuration (a composition did not: sweeps failed)."""
+    from disturb.config import from_dict, load_config
+
+    for path in sorted(CONFIGS.glob("*.toml")):
+        config = load_config(path, extra)
+        assert from_dict(config.data, config.path).data == config.data, path.name

@@ -56,6 +56,8 @@ def parse_composition(table: object, name: str, where) -> Composition:
     `basis = "mass"` (default) or `"number"`; the fractions must sum to 1 within 1e-3
     (they are then scaled to sum to 1 exactly).
     """
+    if isinstance(table, tuple):  # its own result (TOML has no tuples): a validated configuration validated again
+        return table
     if not isinstance(table, dict):
         raise DisturbError(f"{where(name)} = {table!r}: expected a table of species fractions, e.g. {{O = 0.7, N2 = 0.3}}")
     basis = table.get("basis", "mass")
