@@ -125,8 +125,9 @@ METHODS = {
     "tpmc": ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000"],
     "bounces": ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2"],
 }
+# Bounces trace every radiation source: the Sun's light and the Earth cap's (albedo, infrared).
 MIXED = [(method, s) for method in METHODS for s in SUBSETS
-         if (method == "tpmc" and "aero" in s) or (method == "bounces" and "srp" in s)]
+         if (method == "tpmc" and "aero" in s) or (method == "bounces" and {"srp", "albedo", "earth_ir"} & set(s))]
 
 
 @pytest.mark.parametrize("method, models", MIXED, ids=[f"{m}-" + "+".join(s) for m, s in MIXED])
@@ -145,6 +146,13 @@ OPTIONS = {
     "hinge-tracking": (CONFIGS / "box-wing-tracking.toml", ["--set", "models.gravity_gradient=false"]),
     "bounces": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2"]),
     "tpmc": (CONFIGS / "cubesat-3u.toml", ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000"]),
+    "bounces-earth": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2",
+                                                    "--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
+    "bounces-sun-only": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.earth_bounces=false",
+                                                       "--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
+    "tpmc-mixture-dria": (CONFIGS / "cubesat-3u.toml", ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000",
+                                                        "--set", "models.gas_surface=dria", "--set", "environment.accommodation=goodman",
+                                                        "--set", "environment.composition={O = 0.7, N2 = 0.3}"]),
 }
 
 
@@ -180,3 +188,25 @@ def test_each_option_table_point_equals_run_and_both_lookups(option, capsys, tmp
         for name, value in run.get("standard_error", {}).items():
             scaled = np.array(value) * (area if name[0] == "C" else 1.0)
             np.testing.assert_allclose(looked["standard_error"][name], scaled, rtol=1e-9, atol=0, err_msg=(method, name))
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_orbit_and_view_with_each_method_and_every_model(method, capsys, tmp_path):
+    """TPMC and bounces (Sun and Earth light) beside all five models through `orbit` and `view`:
+    finite per-step loads, total = sum of the models, and a recording written."""
+    models = SUBSETS[-1]
+    out = tmp_path / "o.nc"
+    rc, _, err = cli(capsys, "orbit", CONFIGS / "cubesat-3u.toml", "--duration", 60, "--step", 30, *flags(models),
+                     *METHODS[method], "--out", out, "--json")
+    assert rc == 0, err
+    from disturb import table_files
+
+    ds = table_files.read_netcdf(out)
+    for kind in ("force", "torque"):
+        values = ds[kind].values
+        assert np.all(np.isfinite(values)), kind
+        np.testing.assert_allclose(values[-1], values[:-1].sum(axis=0), rtol=1e-12, atol=1e-30)
+    rrd = tmp_path / "v.rrd"
+    rc, _, err = cli(capsys, "view", CONFIGS / "cubesat-3u.toml", "--aoa", "0:20:20", *flags(models), *METHODS[method], "--rrd", rrd)
+    assert rc == 0, err
+    assert rrd.stat().st_size > 0
