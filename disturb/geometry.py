@@ -151,9 +151,14 @@ def _watertight(triangles: np.ndarray) -> bool:
 
 
 def _watertight_unions(surface: Surface, pieces: list[np.ndarray]) -> list[np.ndarray]:
-    """Pairs of touching open `pieces` that together enclose a volume."""
-    points = lambda p: {tuple(v) for v in np.round(surface.triangles[p].reshape(-1, 3), 12)}
-    left = [(p, points(p)) for p in pieces]
+    """Pairs of touching open `pieces` that together enclose a volume.
+
+    Touching means sharing a vertex as `merge_vertices` shares them, the rule the watertight
+    test applies: two open pieces whose union is watertight always share one.
+    """
+    faces = merge_vertices(surface.triangles[np.concatenate(pieces)])[0]
+    ends = np.cumsum([len(p) for p in pieces])[:-1]
+    left = [(p, set(f.ravel().tolist())) for p, f in zip(pieces, np.split(faces, ends))]
     found = []
     merged = True
     while merged:
