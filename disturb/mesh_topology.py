@@ -49,27 +49,27 @@ def _edges(faces: np.ndarray) -> np.ndarray:
     return faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
 
 
-def _edge_uses(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each directed edge, the index of its undirected edge and how many edges share that one."""
-    edges = np.sort(_edges(faces), axis=1)
-    _, index, counts = np.unique(edges[:, 0] * (int(faces.max(initial=0)) + 1) + edges[:, 1], return_inverse=True,
+def _edge_uses(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each directed edge (`_edges`), the index of its undirected edge and how many edges share that one."""
+    edges = np.sort(edges, axis=1)
+    _, index, counts = np.unique(edges[:, 0] * (int(edges.max(initial=0)) + 1) + edges[:, 1], return_inverse=True,
                                  return_counts=True)
     return index, counts[index]
 
 
 def is_watertight(faces: np.ndarray) -> bool:
     """Every edge used by exactly two faces (and at least one face)."""
-    return len(faces) > 0 and bool((_edge_uses(faces)[1] == 2).all())
+    return len(faces) > 0 and bool((_edge_uses(_edges(faces))[1] == 2).all())
 
 
 def _twice(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The two uses (directed-edge indices) of each edge used exactly twice, and whether both
     traverse it in the same direction (one of the faces is wound the other way)."""
-    index, uses = _edge_uses(faces)
+    edges = _edges(faces)
+    index, uses = _edge_uses(edges)
     shared = np.flatnonzero(uses == 2)
     order = shared[np.argsort(index[shared], kind="stable")]
     first, second = order[0::2], order[1::2]
-    edges = _edges(faces)
     return first, second, edges[first, 0] == edges[second, 0]
 
 
