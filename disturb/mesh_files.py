@@ -175,6 +175,8 @@ def _obj(data: bytes, path: Path) -> list[tuple[str, np.ndarray, str | None]]:
     by_key = np.argsort(key, kind="stable")
     groups = sorted(((names[key[r[0]]], r) for r in np.split(by_key, np.flatnonzero(np.diff(key[by_key])) + 1)),
                     key=lambda item: item[1][0])
+    # Numbers on each face line, `/` counted as a space: a group's quads are alike when these agree.
+    slots = _token_counts(corners.replace("/", " "), len(faces)) if "/" in corners else size
     named: list[tuple[str, np.ndarray, str | None]] = []
     taken: set[str] = set()
     # trimesh names the groups from the last one back: that order decides `_N` suffixes.
@@ -185,7 +187,7 @@ def _obj(data: bytes, path: Path) -> list[tuple[str, np.ndarray, str | None]]:
         rows = rows[size[rows] >= 3]
         if not len(rows):
             continue
-        alike = bool((size[rows] == 4).all()) and len({len(faces[r].replace("/", " ").split()) for r in rows}) == 1
+        alike = bool((size[rows] == 4).all() and (slots[rows] == slots[rows[0]]).all())
         triangles = index[_triangles(first_corner[rows], size[rows], alike)]
         if triangles.max() >= len(v) or triangles.min() < 0:
             raise MeshFileError(f"group {name!r}: a face refers to a vertex the file does not have ({len(v)} vertices)")
