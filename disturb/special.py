@@ -38,31 +38,35 @@ def erf(x: ArrayLike) -> NDArray[np.float64] | float:
     out = np.empty_like(y)
 
     small = y <= _SMALL
-    z = y[small] ** 2
-    num, den = _A[4] * z, z
-    for a, b in zip(_A[:3], _B[:3]):
-        num, den = (num + a) * z, (den + b) * z
-    out[small] = y[small] * (num + _A[3]) / (den + _B[3])
+    num, den = _rational(y[small] ** 2, _A, _B)
+    out[small] = y[small] * num / den
 
     middle = ~small & (y <= 4.0)
     z = y[middle]
-    num, den = _C[8] * z, z
-    for c, d in zip(_C[:7], _D[:7]):
-        num, den = (num + c) * z, (den + d) * z
-    out[middle] = 1.0 - _gauss(z) * (num + _C[7]) / (den + _D[7])
+    num, den = _rational(z, _C, _D)
+    out[middle] = 1.0 - _gauss(z) * num / den
 
     large = (y > 4.0) & (y < _BIG)
     z = y[large]
     w = 1.0 / z**2
-    num, den = _P[5] * w, w
-    for p, q in zip(_P[:4], _Q[:4]):
-        num, den = (num + p) * w, (den + q) * w
-    out[large] = 1.0 - _gauss(z) * (_ONE_OVER_SQRT_PI - w * (num + _P[4]) / (den + _Q[4])) / z
+    num, den = _rational(w, _P, _Q)
+    out[large] = 1.0 - _gauss(z) * (_ONE_OVER_SQRT_PI - w * num / den) / z
 
     out[y >= _BIG] = 1.0
     out[np.isnan(y)] = np.nan
     out = np.copysign(out, x)
     return float(out) if out.ndim == 0 else out
+
+
+def _rational(z: np.ndarray, p: tuple, q: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of Cody's ratio of polynomials in `z`, evaluated as CALERF does
+    (`p` has one coefficient more than `q`, its last the leading one; the denominator's leading
+    coefficient is 1). Apart, so that each caller multiplies before dividing, as CALERF does."""
+    n = len(q)
+    num, den = p[n] * z, z
+    for a, b in zip(p[: n - 1], q[: n - 1]):
+        num, den = (num + a) * z, (den + b) * z
+    return num + p[n - 1], den + q[n - 1]
 
 
 def _gauss(y: np.ndarray) -> np.ndarray:
