@@ -312,12 +312,12 @@ def orient_outwards(surface: Surface) -> Surface:
     return out
 
 
-def sheet_parts(surface: Surface, directions: int = SHEET_DIRECTIONS) -> tuple[np.ndarray, list[np.ndarray]]:
+def sheet_parts(surface: Surface) -> tuple[np.ndarray, list[np.ndarray]]:
     """Which open parts (edge-connected, per group) are single sheets, seen from behind.
 
     A part qualifies when it is not closed and the back faces of (by area) 99 % of it are
     seen from outside (one ray from each element's centroid) from at least one of
-    `directions` near-uniform directions. The second test keeps out an open part that
+    SHEET_DIRECTIONS near-uniform directions. The second test keeps out an open part that
     still wraps a volume (a bus welded to its panels is not watertight): its inner faces
     are hidden from everywhere. Parts are classified one by one, so a CAD export with a
     closed bus and open panels in one body gets its panels recognised.
@@ -335,7 +335,7 @@ def sheet_parts(surface: Surface, directions: int = SHEET_DIRECTIONS) -> tuple[n
     if not len(members):
         return sheet, []
     vis = Visibility(surface.triangles[members][:, ::-1], -surface.normals[members], blockers=surface.triangles, samples=1)
-    d = flow_direction(fibonacci_directions(directions).dcm)
+    d = flow_direction(fibonacci_directions(SHEET_DIRECTIONS).dcm)
     seen = np.zeros(len(surface), bool)
     seen[members] = (vis.lit(d).fraction > 0.0).any(axis=0)
     wrapping = []
