@@ -91,15 +91,21 @@ def _uniform(s):
 
 
 # Each ziggurat draw has a fast path, inlined (no loop: inlining loops made compiling take minutes), and a
-# slow one for the draws outside the boxes (about 1 in 100), a call.
+# slow one for the draws outside the boxes (about 1 in 100), a call; both draw a box by the same inlined helper.
 @njit(cache=True, nogil=True, inline="always")
-def _exponential(s):
-    """A standard exponential (ziggurat, as numpy's)."""
+def _exponential_box(s):
+    """A ziggurat layer and the draw in its box, and whether it lies inside the box (then it is the draw)."""
     bits = _next(s) >> _U3
     layer = bits & _U255
     bits >>= _U8
-    x = bits * _EXP_W[layer]
-    if bits < _EXP_K[layer]:
+    return layer, bits * _EXP_W[layer], bits < _EXP_K[layer]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _exponential(s):
+    """A standard exponential (ziggurat, as numpy's)."""
+    layer, x, inside = _exponential_box(s)
+    if inside:
         return x
     return _exponential_rest(s, layer, x)
 
@@ -112,26 +118,28 @@ def _exponential_rest(s, layer, x):
             return _EXP_R - np.log(1.0 - _uniform(s))
         if (_EXP_F[layer - 1] - _EXP_F[layer]) * _uniform(s) + _EXP_F[layer] < np.exp(-x):
             return x
-        bits = _next(s) >> _U3
-        layer = bits & _U255
-        bits >>= _U8
-        x = bits * _EXP_W[layer]
-        if bits < _EXP_K[layer]:
+        layer, x, inside = _exponential_box(s)
+        if inside:
             return x
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _normal(s):
-    """A standard normal (ziggurat, as numpy's)."""
+def _normal_box(s):
+    """A ziggurat layer, the signed draw in its box and its sign, and whether it lies inside the box."""
     bits = _next(s)
     layer = bits & _U255
     bits >>= _U8
     negative = (bits & _U1) != 0
     size = (bits >> _U1) & _U52
     x = size * _ZIG_W[layer]
-    if negative:
-        x = -x
-    if size < _ZIG_K[layer]:
+    return layer, -x if negative else x, negative, size < _ZIG_K[layer]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _normal(s):
+    """A standard normal (ziggurat, as numpy's)."""
+    layer, x, negative, inside = _normal_box(s)
+    if inside:
         return x
     return _normal_rest(s, layer, x, negative)
 
@@ -147,15 +155,8 @@ def _normal_rest(s, layer, x, negative):
                     return -(_ZIG_R + xx) if negative else _ZIG_R + xx
         if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * _uniform(s) + _ZIG_F[layer] < np.exp(-0.5 * x * x):
             return x
-        bits = _next(s)
-        layer = bits & _U255
-        bits >>= _U8
-        negative = (bits & _U1) != 0
-        size = (bits >> _U1) & _U52
-        x = size * _ZIG_W[layer]
-        if negative:
-            x = -x
-        if size < _ZIG_K[layer]:
+        layer, x, negative, inside = _normal_box(s)
+        if inside:
             return x
 
 
