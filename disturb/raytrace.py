@@ -121,34 +121,6 @@ def cosine_directions(frames: np.ndarray, k: int, rng: np.random.Generator) -> n
     return out.reshape(-1, 3)
 
 
-@dataclass
-class Hits:
-    """Closest hits of a batch of rays (only the rays that hit, in their original order).
-
-    Attributes
-    ----------
-    ray : (h,) int
-        Index of the ray in the batch.
-    element : (h,) int
-        Exposed element that takes the load.
-    point : (h, 3) float64
-        Hit point, scene coordinates (body frame minus `Tracer.origin`), m.
-    normal : (h, 3) float64
-        Unit normal of the hit face on the side the ray came from.
-    blocker : (h,) int
-        The hit triangle.
-    side : (h,) float
-        1 where the ray came from the triangle's front, -1 from its back.
-    """
-
-    ray: np.ndarray
-    element: np.ndarray
-    point: np.ndarray
-    normal: np.ndarray
-    blocker: np.ndarray
-    side: np.ndarray
-
-
 class Tracer:
     """Closest-hit queries on a spacecraft's Embree scene.
 
@@ -169,6 +141,10 @@ class Tracer:
         Unit normal of each blocker triangle (its front element's), where it is.
     lo, hi : (3,)
         Bounding box of the exposed elements, scene coordinates.
+    front, rear : (k,) int
+        Exposed element that takes the load of a hit on each blocker's front and back (-1: buried).
+    blocker_of_hit : (h,) int64
+        The blocker triangle of each hit index `closest` returns.
     """
 
     def __init__(self, visibility: Visibility, triangles: np.ndarray, normals: np.ndarray, blocker_of: np.ndarray,
@@ -194,24 +170,7 @@ class Tracer:
         self.front = np.where(side[:, 0] >= 0, side[:, 0], side[:, 1])
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
         self._single = visibility._scene is not None and not visibility._parts
-        self._blocker_of_hit = np.ascontiguousarray(visibility._blocker_index[0] if self._single else np.arange(k), np.int64)
-
-    def trace(self, origins: np.ndarray, directions: np.ndarray) -> Hits:
-        """First element met by each ray from `origins` (r, 3) along unit `directions` (r, 3), scene coordinates
-        (float32 arrays go to Embree as they are)."""
-        as32 = lambda x: x if x.dtype == np.float32 and x.flags.c_contiguous else np.ascontiguousarray(x, np.float32)
-        prim, t = self.visibility.closest(as32(origins), as32(directions))
-        ray = np.flatnonzero(prim >= 0)
-        prim = prim[ray]
-        d = directions[ray].astype(float)
-        n = self.normals[prim]
-        from_front = np.einsum("rk,rk->r", d, n) < 0.0
-        element = np.where(from_front, self.front[prim], self.rear[prim])
-        keep = element >= 0  # a buried face: the ray ends without a load
-        ray, element, from_front, d, n, t = ray[keep], element[keep], from_front[keep], d[keep], n[keep], t[ray][keep]
-        point = origins[ray] + t[:, None] * d
-        normal = np.where(from_front[:, None], n, -n)
-        return Hits(ray, element, point, normal, prim[keep], np.where(from_front, 1.0, -1.0))
+        self.blocker_of_hit = np.ascontiguousarray(visibility._blocker_index[0] if self._single else np.arange(k), np.int64)
 
     def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Closest hits of float32 rays in one Embree call on this thread, without `Visibility.closest`'s BLAS
@@ -229,11 +188,6 @@ class Tracer:
             return out["primID"], out["tfar"]
         prim, t = vis._closest(origins, directions)
         return prim.astype(np.int32), t
-
-    @property
-    def blocker_of_hit(self) -> np.ndarray:
-        """(h,) int64: the blocker triangle of each hit index `closest` returns."""
-        return self._blocker_of_hit
 
     def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
         """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):
