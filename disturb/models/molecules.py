@@ -14,7 +14,7 @@ closest hits:
 
 Random numbers come from one xoshiro256+ generator per batch (state seeded by `tpmc` from
 the seed, the flow direction and the batch), so a batch's numbers do not depend on which
-thread runs it. The kernel ids are the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
+thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
 tracks this file only: that order is append-only).
 """
 
@@ -24,11 +24,10 @@ import numpy as np
 from numba import njit
 
 from ..progress import note_first_compile
-from .tpmc import KERNEL_PARAMETERS
+from .tpmc import KERNEL_ID as _ID
 
 note_first_compile(__file__, "TPMC")
 
-_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
 SPECULAR, SCHAAF_CHAMBRE, MAXWELL, CLL = _ID["specular"], _ID["schaaf-chambre"], _ID["maxwell"], _ID["cll"]
 SENTMAN, DRIA, COOK, NEWTON = _ID["sentman"], _ID["dria"], _ID["cook"], _ID["newton"]
 # Re-emission temperature of the diffuse models per unit incident kinetic energy: `2 R T_r / M` takes

@@ -105,6 +105,8 @@ KERNEL_PARAMETERS = {
     "cook": ("accommodation",),
     "newton": (),
 }
+# The number the compiled kernels know each kernel by.
+KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
 # `tpmc.kernel`: "auto" is the kernel of `models.gas_surface`. One list, the light one the schema and help read.
 KERNELS = TPMC_KERNELS
 # Molecules per batch: one Embree call each (below visibility.CHUNK), temporaries that stay in cache.
@@ -149,7 +151,7 @@ def scatter(kernel: str, v: np.ndarray, n: np.ndarray, beta: np.ndarray, params:
     from . import molecules
 
     f = lambda x: np.ascontiguousarray(x, float)
-    return molecules.scatter_many(list(KERNEL_PARAMETERS).index(kernel), f(v), f(n), f(beta), f(params), state)
+    return molecules.scatter_many(KERNEL_ID[kernel], f(v), f(n), f(beta), f(params), state)
 
 
 @dataclass
@@ -363,7 +365,7 @@ class _Gas:
         molar_mass = stream.species_molar_mass
         cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * stream.temperature / molar_mass)
         beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature[None, :] / molar_mass[:, None])
-        return cls(list(KERNEL_PARAMETERS).index(kernel), kernel_parameters(kernel, used), cm, stream.mass_fractions,
+        return cls(KERNEL_ID[kernel], kernel_parameters(kernel, used), cm, stream.mass_fractions,
                    np.ascontiguousarray(beta), _control_box(tracer))
 
     def mass_flows(self, drift: np.ndarray, density: float) -> np.ndarray:
