@@ -14,7 +14,7 @@ closest hits:
 
 Random numbers come from one xoshiro256+ generator per batch (state seeded by `tpmc` from
 the seed, the flow direction and the batch), so a batch's numbers do not depend on which
-thread runs it. The kernel ids are the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
+thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
 tracks this file only: that order is append-only).
 """
 
@@ -24,11 +24,10 @@ import numpy as np
 from numba import njit
 
 from ..progress import note_first_compile
-from .tpmc import KERNEL_PARAMETERS
+from .tpmc import KERNEL_ID as _ID
 
 note_first_compile(__file__, "TPMC")
 
-_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
 SPECULAR, SCHAAF_CHAMBRE, MAXWELL, CLL = _ID["specular"], _ID["schaaf-chambre"], _ID["maxwell"], _ID["cll"]
 SENTMAN, DRIA, COOK, NEWTON = _ID["sentman"], _ID["dria"], _ID["cook"], _ID["newton"]
 # Re-emission temperature of the diffuse models per unit incident kinetic energy: `2 R T_r / M` takes
@@ -91,15 +90,21 @@ def _uniform(s):
 
 
 # Each ziggurat draw has a fast path, inlined (no loop: inlining loops made compiling take minutes), and a
-# slow one for the draws outside the boxes (about 1 in 100), a call.
+# slow one for the draws outside the boxes (about 1 in 100), a call; both draw a box by the same inlined helper.
 @njit(cache=True, nogil=True, inline="always")
-def _exponential(s):
-    """A standard exponential (ziggurat, as numpy's)."""
+def _exponential_box(s):
+    """A ziggurat layer and the draw in its box, and whether it lies inside the box (then it is the draw)."""
     bits = _next(s) >> _U3
     layer = bits & _U255
     bits >>= _U8
-    x = bits * _EXP_W[layer]
-    if bits < _EXP_K[layer]:
+    return layer, bits * _EXP_W[layer], bits < _EXP_K[layer]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _exponential(s):
+    """A standard exponential (ziggurat, as numpy's)."""
+    layer, x, inside = _exponential_box(s)
+    if inside:
         return x
     return _exponential_rest(s, layer, x)
 
@@ -112,26 +117,28 @@ def _exponential_rest(s, layer, x):
             return _EXP_R - np.log(1.0 - _uniform(s))
         if (_EXP_F[layer - 1] - _EXP_F[layer]) * _uniform(s) + _EXP_F[layer] < np.exp(-x):
             return x
-        bits = _next(s) >> _U3
-        layer = bits & _U255
-        bits >>= _U8
-        x = bits * _EXP_W[layer]
-        if bits < _EXP_K[layer]:
+        layer, x, inside = _exponential_box(s)
+        if inside:
             return x
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _normal(s):
-    """A standard normal (ziggurat, as numpy's)."""
+def _normal_box(s):
+    """A ziggurat layer, the signed draw in its box and its sign, and whether it lies inside the box."""
     bits = _next(s)
     layer = bits & _U255
     bits >>= _U8
     negative = (bits & _U1) != 0
     size = (bits >> _U1) & _U52
     x = size * _ZIG_W[layer]
-    if negative:
-        x = -x
-    if size < _ZIG_K[layer]:
+    return layer, -x if negative else x, negative, size < _ZIG_K[layer]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _normal(s):
+    """A standard normal (ziggurat, as numpy's)."""
+    layer, x, negative, inside = _normal_box(s)
+    if inside:
         return x
     return _normal_rest(s, layer, x, negative)
 
@@ -147,15 +154,8 @@ def _normal_rest(s, layer, x, negative):
                     return -(_ZIG_R + xx) if negative else _ZIG_R + xx
         if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * _uniform(s) + _ZIG_F[layer] < np.exp(-0.5 * x * x):
             return x
-        bits = _next(s)
-        layer = bits & _U255
-        bits >>= _U8
-        negative = (bits & _U1) != 0
-        size = (bits >> _U1) & _U52
-        x = size * _ZIG_W[layer]
-        if negative:
-            x = -x
-        if size < _ZIG_K[layer]:
+        layer, x, negative, inside = _normal_box(s)
+        if inside:
             return x
 
 
