@@ -3,7 +3,7 @@
 `disturb --help` prints these before any model module is imported, and the schema
 (`config`) validates against them without importing the models (start-up in a fraction of a
 second). Each list is kept here once: the modules that implement the names take them from
-here (`geometry.UNITS`, `materials.LIBRARY`, `atmosphere.MODELS`, `tpmc.KERNELS`). The gas-surface models
+here (`geometry.UNITS`, `materials.LIBRARY`, `atmosphere.MODELS`). The gas-surface models
 carry their own names and `tpmc.KERNEL_PARAMETERS` pairs each kernel with its parameters:
 tests/test_startup.py checks that those agree with the lists here.
 """

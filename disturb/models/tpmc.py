@@ -81,7 +81,6 @@ from functools import cache
 
 import numpy as np
 
-from ..cli_choices import TPMC_KERNELS
 from ..constants import UNIVERSAL_GAS_CONSTANT
 from ..errors import DisturbError
 from ..loads import ElementLoads
@@ -107,8 +106,6 @@ KERNEL_PARAMETERS = {
 }
 # The number the compiled kernels know each kernel by.
 KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
-# `tpmc.kernel`: "auto" is the kernel of `models.gas_surface`. One list, the light one the schema and help read.
-KERNELS = TPMC_KERNELS
 # Molecules per batch: one Embree call each (below visibility.CHUNK), temporaries that stay in cache.
 BATCH = 16_384
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
