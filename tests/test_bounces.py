@@ -34,9 +34,12 @@ def oblique_cases(n: int = 3) -> Cases:
 
 
 def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
-    """`deposit` applied to the lit sample rays gives the seed's (4.23)-(4.25) on every element, force and moment, to 1e-12."""
+    """`bounce_kernels.settle` applied to the lit sample rays gives the seed's (4.23)-(4.25) on every
+    element, force and moment: to 1e-6, the rounding of the float32 rays it reads (4e-8 a component)."""
+    from disturb.models import bounce_kernels as kernels
+
     _, sc = cubesat
-    s, vis = sc.surface, sc.visibility
+    s, vis, tracer = sc.surface, sc.visibility, sc.tracer
     d = oblique_cases().sun[0]
     lit = vis.lit(d[None])
     assert len(lit.partial[0]) > 0  # partly lit elements, whose force acts at the lit centroid
@@ -46,14 +49,24 @@ def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
     element = np.repeat(front, vis.samples)[free]
     points = np.einsum("sv,nvk->nsk", sample_weights(vis.samples), s.triangles[front]).reshape(-1, 3)[free]
     w0 = (s.normals[element] @ d) * s.areas[element] / vis.samples
-    f = bounces.deposit(w0, np.broadcast_to(-d, (len(w0), 3)), s.normals[element], sc.material.specular[element],
-                        diffuse_recoil(sc.material)[element])
-    force = np.stack([np.bincount(element, f[:, k], len(s)) for k in range(3)], axis=1)
-    m = np.cross(points, f)
-    moment = np.stack([np.bincount(element, m[:, k], len(s)) for k in range(3)], axis=1)
+    # Each ray arrives along -d on its sample point from 1 m towards the Sun (a closest hit at distance 1).
+    start = np.ascontiguousarray(points - vis.origin + d, np.float32)
+    r = len(w0)
+    acc, budget = np.zeros((1, len(s), 6)), np.zeros((1, 4))
+    f64 = lambda x: np.ascontiguousarray(x, np.float64)
+    nothing = lambda dtype, *shape: np.zeros((0, *shape), dtype)
+    out = (nothing(np.float32, 3), nothing(np.float32, 3), nothing(float), nothing(float), nothing(np.int64))
+    emitted = (nothing(np.float32, 3), nothing(np.int64), nothing(np.float32), nothing(float), nothing(float), nothing(np.int64))
+    kernels.settle(0, np.ascontiguousarray(tracer.blocker_of[element], np.int64), np.ones(r, np.float32), start,
+                   np.ascontiguousarray(np.broadcast_to(-d, (r, 3)), np.float32), w0, w0, np.zeros(r, np.int64), True, 0.0,
+                   vis.offset, f64(vis.origin), f64(tracer.normals), np.ascontiguousarray(tracer.front, np.int64),
+                   np.ascontiguousarray(tracer.rear, np.int64), f64(sc.material.specular), f64(sc.material.diffuse),
+                   f64(sc.material.absorbed), f64(diffuse_recoil(sc.material)), np.arange(len(s)), acc, budget,
+                   *out, *emitted, np.zeros(1, np.int64), 0, 0)
     scale = np.abs(today.force).max()
-    assert np.abs(force - today.force[0]).max() < 1e-12 * scale
-    assert np.abs(moment - today.moment[0]).max() < 1e-12 * scale * s.scale
+    assert np.abs(acc[0, :, :3] - today.force[0]).max() < 1e-6 * scale
+    assert np.abs(acc[0, :, 3:] - today.moment[0]).max() < 1e-6 * scale * s.scale
+    assert budget[0, kernels.ABSORBED] == pytest.approx(np.sum(w0 * sc.material.absorbed[element]), rel=1e-12)
 
 
 def test_one_bounce_is_todays_model_bit_for_bit(cubesat):

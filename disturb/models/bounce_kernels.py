@@ -112,7 +112,7 @@ def settle(lo, hit, distance, origins, directions, weight, primary, source, last
 
     At a hit on triangle `b`, from the front (`v . n_b < 0`) the load goes to `front[b]`,
     from the back to `rear[b]` (-1: a buried face, the ray ends). The force
-    `w (1 - e) v - w [2 e c + recoil] n` (`bounces.deposit`) and its moment about the body
+    `w (1 - e) v - w [2 e c + recoil] n` (the `bounces` module's law) and its moment about the body
     origin go to `acc[source, bins[element]]`; `alpha w` is absorbed. Unless `last`, the
     specular part `e w` and the diffuse part `delta w` leave from the hit point lifted by
     `offset` along the facing normal, if above `min_power` of the ray's primary; the rest

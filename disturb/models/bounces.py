@@ -13,7 +13,7 @@ closest-hit queries and its momentum is deposited where it lands:
   reflection, so the ray count grows linearly with the bounces, not geometrically);
 - a ray of weight `w` that arrives along `v` on an element with facing normal `n`
   (`c = -v . n`) deposits the single-bounce law with `p cos(eta) dA` replaced by `w`:
-  `dF = w (1 - e) v - w [2 e c + (2/3)(delta + nu alpha)] n` at the hit point (`deposit`);
+  `dF = w (1 - e) v - w [2 e c + (2/3)(delta + nu alpha)] n` at the hit point (`bounce_kernels.settle`);
   its reflections are traced on in turn;
 - a ray stops when it misses (its momentum leaves), after `bounces` interactions (what the
   last one reflects leaves), or when it carries less than `min_power` of its primary ray.
@@ -78,17 +78,6 @@ class Budget:
     cut: float = 0.0
     occlusion_rays: int = 0
     closest_rays: int = 0
-
-
-def deposit(weight: np.ndarray, incoming: np.ndarray, normal: np.ndarray, specular: np.ndarray, recoil: np.ndarray) -> np.ndarray:
-    """(r, 3) force of rays of `weight` (r,) arriving along unit `incoming` on faces of unit `normal` (facing the ray).
-
-    `specular` and `recoil` (`diffuse_recoil`) are the hit elements' values: the seed's
-    (4.24)-(4.25) with `p cos(eta) dA` replaced by the ray's momentum flux. (The traced
-    path applies it ray by ray in `bounce_kernels.settle`.)
-    """
-    c = -np.einsum("rk,rk->r", incoming, normal)
-    return (weight * (1.0 - specular))[:, None] * incoming - (weight * (2.0 * specular * c + recoil))[:, None] * normal
 
 
 def secondary_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, material: MaterialArrays,
