@@ -300,8 +300,12 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
             kept = loads.elements(s.normals, s.centroids)
             elements[name] = kept if extra is None else kept + extra
 
+    # The default Sun direction is the flow's: the SRP reuses the flow's rays rather than cast them
+    # again, and the bounce tracing starts from the Sun rays' results (`keep_free`).
+    same = "aero" in models and np.array_equal(cases.sun, cases.flow)
+    bounced = "srp" in models and tracing.bounces > 1
     if "aero" in models:
-        lit = vis.lit(cases.flow)
+        lit = vis.lit(cases.flow, keep_free=same and bounced)
         area["flow"] = lit.projected_area(s.areas)
         if keep:
             fractions["flow"] = lit.fraction
@@ -325,19 +329,18 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         if keep:
             elements["aero"] = _scatter_elements([(rows, kept) for rows, _, kept in parts], len(cases))
     if "srp" in models:
-        # The default Sun direction is the flow's: reuse its rays rather than cast them again.
-        same = "aero" in models and np.array_equal(cases.sun, cases.flow)
-        sun = lit if same else vis.lit(cases.sun)
+        sun = lit if same else vis.lit(cases.sun, keep_free=bounced)
         area["sun"] = sun.projected_area(s.areas)
         if keep:
             fractions["sun"] = sun.fraction
         pressure = envs.eclipsed_solar_pressure * envs.visible_sun(cases.nadir, cases.sun)
         primary = radiation.surface_loads(s.areas, s.centroids, sc.material, sun, cases.sun, pressure)
-        if tracing.bounces > 1:
+        if bounced:
             from .models import bounces
 
             pressure = np.broadcast_to(pressure, (len(cases),))
-            add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, pressure, tracing)[0])
+            add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, pressure, tracing,
+                                                        lit=sun)[0])
         else:
             add("srp", primary)
     if "albedo" in models or "earth_ir" in models:

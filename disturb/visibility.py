@@ -73,11 +73,16 @@ class Lit:
         Their lit centroids, body frame, m.
     centroids : (n, 3) float64
         Element centroids, body frame, m.
+    free : (r,) bool or None
+        With `lit(..., keep_free=True)`: whether each sample ray reached the source, direction
+        after direction, front-facing element after element (the rays of `Visibility.rays`),
+        for the bounce tracing that goes on from them; else None.
     """
 
-    def __init__(self, cos, fraction, partial, partial_centroid, centroids) -> None:
+    def __init__(self, cos, fraction, partial, partial_centroid, centroids, free=None) -> None:
         self.cos, self.fraction = cos, fraction
         self.partial, self.partial_centroid, self.centroids = partial, partial_centroid, centroids
+        self.free = free
 
     @classmethod
     def from_arrays(cls, cos: np.ndarray, fraction: np.ndarray, centroid: np.ndarray, centroids: np.ndarray) -> "Lit":
@@ -310,9 +315,11 @@ class Visibility:
         parts = self._map(run, bounds)
         return np.concatenate(parts) != -1 if parts else np.zeros(0, bool)
 
-    def rays(self, direction: np.ndarray, samples: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The rays `lit` casts for one direction: front-facing element indices, origins, directions."""
-        front = np.flatnonzero(self.normals @ direction > 0.0)
+    def rays(self, direction: np.ndarray, samples: int | None = None,
+             front: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rays `lit` casts for one direction: front-facing element indices (`front` if given,
+        e.g. a `Lit`'s), origins, directions."""
+        front = np.flatnonzero(self.normals @ direction > 0.0) if front is None else front
         return (front, *self._ray_arrays(front, direction.astype(np.float32), samples or self.samples))
 
     def _ray_arrays(self, elements: np.ndarray, direction: np.ndarray, samples: int) -> tuple[np.ndarray, np.ndarray]:
@@ -327,8 +334,9 @@ class Visibility:
         return origins, directions
 
     def _lit_chunk(self, rows: np.ndarray, elements: np.ndarray, directions: np.ndarray, samples: int):
-        """Free-ray counts of some (direction, front-facing element) pairs, and the lit
-        centroids of the partly lit ones among them (runs in a worker thread)."""
+        """Free-ray counts of some (direction, front-facing element) pairs, the lit centroids of
+        the partly lit ones among them, and the (pairs, samples) float32 result, -1 where free
+        (runs in a worker thread)."""
         if rows[0] == rows[-1]:
             d = directions[rows[0]]
         else:  # one per ray: each direction repeated over the rays of its run of elements
@@ -344,9 +352,9 @@ class Visibility:
         # no (f, samples, 3) gather of sample points.
         vertex_weights = (free[partial] @ -self._samples(samples)[0]) / count[partial, None]
         centroid = np.einsum("fv,fvk->fk", vertex_weights, self._triangles[elements[partial]])
-        return count, partial, centroid
+        return count, partial, centroid, free
 
-    def lit(self, directions: np.ndarray, samples: int | None = None) -> Lit:
+    def lit(self, directions: np.ndarray, samples: int | None = None, keep_free: bool = False) -> Lit:
         """Lit fraction and lit centroid of every element for each source direction.
 
         Parameters
@@ -356,6 +364,9 @@ class Visibility:
         samples : int, optional
             Rays per element for this query (a square number); default `self.samples`.
             Extended sources (the Earth cap's many directions) need fewer per direction.
+        keep_free : bool
+            Keep each sample ray's result (`Lit.free`): the bounce tracing starts from these
+            rays and need not cast them again.
 
         Notes
         -----
@@ -382,7 +393,7 @@ class Visibility:
         work = lambda task: self._lit_chunk(task[0], task[1], d32, samples)
         results = self._map(work, tasks)
         counts, partial_rows, partial_cols, centroids = [], [np.zeros(0, int)], [np.zeros(0, int)], [np.zeros((0, 3))]
-        for (r, c), (count, partial, centroid) in zip(tasks, results):
+        for (r, c), (count, partial, centroid, _) in zip(tasks, results):
             counts.append(count)
             partial_rows.append(r[partial])
             partial_cols.append(c[partial])
@@ -390,4 +401,5 @@ class Visibility:
         if counts:
             fraction[rows, cols] = np.concatenate(counts) / samples
         partial = (np.concatenate(partial_rows), np.concatenate(partial_cols))
-        return Lit(cos, fraction, partial, np.concatenate(centroids), self._centroids)
+        free = np.concatenate([f.ravel() for *_, f in results] or [np.zeros(0)]) != 0.0 if keep_free else None
+        return Lit(cos, fraction, partial, np.concatenate(centroids), self._centroids, free)

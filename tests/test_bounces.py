@@ -154,3 +154,23 @@ def test_hinged_array_reflects_as_the_mesh_turned_beforehand(tmp_path):
     drag = [-(r.by_model["aero"].force[0] @ CASES.flow[0]) for r in runs]
     se = [r.standard_error["drag_aero"][0] for r in runs]
     assert abs(drag[1] - drag[0]) < 4 * np.hypot(*se)
+
+
+def test_tracing_from_the_kept_sample_rays_is_bit_for_bit_the_tracing_that_casts_them(cubesat):
+    """`lit(..., keep_free=True)` keeps the results of the rays `Visibility.rays` casts; traced on from them
+    (Sun and Earth sample counts) the loads and budgets equal those of casting them again, exactly."""
+    _, sc = cubesat
+    s, vis = sc.surface, sc.visibility
+    d = oblique_cases().sun
+    settings = TraceSettings(bounces=3, diffuse_rays=3)
+    for samples in (vis.samples, sc.earth_samples):
+        lit = vis.lit(d, samples=samples, keep_free=True)
+        for i in range(len(d)):
+            front, origins, dirs = vis.rays(d[i], samples)
+            a, b = np.searchsorted(np.nonzero(lit.cos > 0.0)[0], [i, i + 1])
+            assert np.array_equal(lit.free[a * samples : b * samples], ~vis.occluded(origins, dirs))
+        cast = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, np.ones(len(d)), settings, samples)
+        kept = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, np.ones(len(d)), settings, samples, lit=lit)
+        assert np.abs(cast[0].force).max() > 0.0
+        assert np.array_equal(cast[0].force, kept[0].force) and np.array_equal(cast[0].moment, kept[0].moment)
+        assert cast[1] == kept[1]

@@ -46,7 +46,7 @@ from ..loads import ElementLoads
 from ..materials import MaterialArrays
 from ..raytrace import TraceSettings, Tracer, direction_seed
 from ..vectors import unit
-from ..visibility import CHUNK, single_threaded_blas
+from ..visibility import CHUNK, Lit, single_threaded_blas
 from .radiation import diffuse_recoil
 
 # Primary sample rays traced together (several sources' when each has few): bounds the
@@ -82,7 +82,7 @@ class Budget:
 
 def secondary_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, material: MaterialArrays,
                     directions: np.ndarray, pressure: np.ndarray, settings: TraceSettings,
-                    samples: int | None = None) -> tuple[ElementLoads, list[Budget]]:
+                    samples: int | None = None, lit: Lit | None = None) -> tuple[ElementLoads, list[Budget]]:
     """What reflected light deposits on the elements, for m source directions.
 
     Parameters
@@ -101,18 +101,22 @@ def secondary_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, mate
         `bounces` (> 1 to trace anything), `diffuse_rays`, `min_power`, `radiation_seed`.
     samples : int, optional
         Sample rays per element (default the visibility's; the Earth sources use `earth_samples`).
+    lit : Lit, optional
+        The single-bounce model's visibility of `directions` with `samples` rays, taken with
+        `keep_free`: its rays are the primary rays, not cast again.
 
     Returns
     -------
     ElementLoads (m, n, 3) to add to the single-bounce loads, and each source's `Budget`.
     """
-    acc, budgets = binned_loads(tracer, normals, areas, material, directions, pressure, settings, samples)
+    acc, budgets = binned_loads(tracer, normals, areas, material, directions, pressure, settings, samples, lit=lit)
     return ElementLoads(acc[:, :, :3], acc[:, :, 3:]), budgets
 
 
 def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, material: MaterialArrays,
                  directions: np.ndarray, pressure: np.ndarray, settings: TraceSettings, samples: int | None = None,
-                 bins: np.ndarray | None = None, count: int | None = None) -> tuple[np.ndarray, list[Budget]]:
+                 bins: np.ndarray | None = None, count: int | None = None,
+                 lit: Lit | None = None) -> tuple[np.ndarray, list[Budget]]:
     """`secondary_loads` summed by bin: (m, count, 6) force and moment about the body origin of the
     elements of each bin (`bins` (n,) in [0, count), e.g. their group; default one bin per element)."""
     from . import bounce_kernels as kernels  # numba: compiled only where bounces are traced
@@ -124,18 +128,27 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
     pressure = np.broadcast_to(np.asarray(pressure, float), (len(directions),))
     if bins is None:
         bins, count = np.arange(len(normals)), len(normals)
+    if lit is not None:  # direction i's front-facing elements are lit's pairs bounds[i]:bounds[i + 1]
+        rows, cols = np.nonzero(lit.cos > 0.0)
+        bounds = np.searchsorted(rows, np.arange(len(directions) + 1))
     acc = np.zeros((len(directions), count, 6))
     budget = np.zeros((len(directions), 4))
     rays = np.zeros((len(directions), 2), np.int64)  # occlusion, closest hit
     # One BLAS limit around all (the Embree calls on the pool's threads each set it too).
     with single_threaded_blas(), ThreadPoolExecutor(vis.threads) if vis.threads > 1 else nullcontext() as pool:
         scene = _Scene(tracer, normals, areas, material, settings, samples, np.ascontiguousarray(bins, np.int64), pool)
-        batch: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        batch: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = []
         size = 0
         for i in np.flatnonzero(pressure > 0.0):
-            front, origins, dirs = vis.rays(directions[i], samples)
+            if lit is None:
+                free = None
+                front, origins, dirs = vis.rays(directions[i], samples)
+            else:
+                a, b = bounds[i], bounds[i + 1]
+                free = lit.free[a * samples : b * samples]
+                front, origins, dirs = vis.rays(directions[i], samples, cols[a:b])
             if len(front):
-                batch.append((i, front, origins, dirs))
+                batch.append((i, front, origins, dirs, free))
                 size += len(origins)
             if size >= BATCH_RAYS:
                 scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
@@ -168,12 +181,13 @@ class _Scene:
         self.emitted = _emissions(0)
 
     def trace(self, kernels, batch, directions, pressure, acc, budget, rays) -> None:
-        """Trace the sources of `batch` ((source, front elements, sample origins, directions) each) to the end."""
+        """Trace the sources of `batch` ((source, front elements, sample origins, directions, free rays or
+        None: not cast yet) each) to the end."""
         vis, st = self.tracer.visibility, self.settings
         index = np.array([b[0] for b in batch])
         join = lambda k: np.concatenate([b[k] for b in batch]) if len(batch) > 1 else batch[0][k]
         elements, origins = join(1), join(2)
-        free = ~vis.occluded(origins, join(3))
+        free = join(4) if batch[0][4] is not None else ~vis.occluded(origins, join(3))
         element_source = np.repeat(np.arange(len(batch)), [len(b[1]) for b in batch])
         rays[index, 0] = [len(b[2]) for b in batch]
         sub_acc, sub_budget = acc[index], budget[index]

@@ -284,11 +284,12 @@ def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r
     for a in range(0, len(key), step):
         k, c = key[a : a + step], cell[a : a + step]
         d = direction[case_of[k], c]
-        lit = sc.visibility.lit(d, samples=sc.earth_samples)
+        lit = sc.visibility.lit(d, samples=sc.earth_samples, keep_free=traced is not None)
         per_direction = sc.total(radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False))
         force, torque = per_direction.panel_force, per_direction.panel_torque
         if traced is not None:
-            extra = bounces.binned_loads(sc.tracer, s.normals, s.areas, sc.material, d, 1.0, traced, sc.earth_samples, s.group, g)[0]
+            extra = bounces.binned_loads(sc.tracer, s.normals, s.areas, sc.material, d, 1.0, traced, sc.earth_samples, s.group, g,
+                                          lit=lit)[0]
             force, torque = force + extra[..., :3], torque + extra[..., 3:] - np.cross(sc.center_of_mass, extra[..., :3])
         for j in np.unique(k):
             values, done = entries[j]
@@ -314,10 +315,11 @@ def _element_loads(sc: "Spacecraft", src: EarthSources, pressure: dict[str, np.n
     for a in range(0, len(case), step):
         c, e = case[a : a + step], cell[a : a + step]
         d = src.direction[c, e]
-        lit = sc.visibility.lit(d, samples=sc.earth_samples)
+        lit = sc.visibility.lit(d, samples=sc.earth_samples, keep_free=traces_earth(tracing))
         el = radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False).elements(s.normals, s.centroids)
         if traces_earth(tracing):
-            el = el + bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, 1.0, tracing, sc.earth_samples)[0]
+            el = el + bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, 1.0, tracing, sc.earth_samples,
+                                             lit=lit)[0]
         cases, row = np.unique(c, return_inverse=True)
         weight = np.zeros((len(names), len(cases), len(c)))
         for j, k in enumerate(names):
