@@ -370,7 +370,7 @@ def test_srp_reuses_the_flow_rays_when_the_sun_is_the_flow(monkeypatch):
     sc = craft(sphere(2), Material(0.25, 0.35, 0.4))
     calls = []
     lit = sc.visibility.lit
-    monkeypatch.setattr(sc.visibility, "lit", lambda d: calls.append(len(d)) or lit(d))
+    monkeypatch.setattr(sc.visibility, "lit", lambda d, **kw: calls.append(len(d)) or lit(d, **kw))
     d = unit_vectors(3)
     r = evaluate(sc, environment(), Cases(d, d, np.broadcast_to(NADIR, d.shape)), ["aero", "srp"])
     assert calls == [3]
