@@ -151,9 +151,14 @@ def _watertight(triangles: np.ndarray) -> bool:
 
 
 def _watertight_unions(surface: Surface, pieces: list[np.ndarray]) -> list[np.ndarray]:
-    """Pairs of touching open `pieces` that together enclose a volume."""
-    points = lambda p: {tuple(v) for v in np.round(surface.triangles[p].reshape(-1, 3), 12)}
-    left = [(p, points(p)) for p in pieces]
+    """Pairs of touching open `pieces` that together enclose a volume.
+
+    Touching means sharing a vertex as `merge_vertices` shares them, the rule the watertight
+    test applies: two open pieces whose union is watertight always share one.
+    """
+    faces = merge_vertices(surface.triangles[np.concatenate(pieces)])[0]
+    ends = np.cumsum([len(p) for p in pieces])[:-1]
+    left = [(p, set(f.ravel().tolist())) for p, f in zip(pieces, np.split(faces, ends))]
     found = []
     merged = True
     while merged:
@@ -307,12 +312,12 @@ def orient_outwards(surface: Surface) -> Surface:
     return out
 
 
-def sheet_parts(surface: Surface, directions: int = SHEET_DIRECTIONS) -> tuple[np.ndarray, list[np.ndarray]]:
+def sheet_parts(surface: Surface) -> tuple[np.ndarray, list[np.ndarray]]:
     """Which open parts (edge-connected, per group) are single sheets, seen from behind.
 
     A part qualifies when it is not closed and the back faces of (by area) 99 % of it are
     seen from outside (one ray from each element's centroid) from at least one of
-    `directions` near-uniform directions. The second test keeps out an open part that
+    SHEET_DIRECTIONS near-uniform directions. The second test keeps out an open part that
     still wraps a volume (a bus welded to its panels is not watertight): its inner faces
     are hidden from everywhere. Parts are classified one by one, so a CAD export with a
     closed bus and open panels in one body gets its panels recognised.
@@ -330,7 +335,7 @@ def sheet_parts(surface: Surface, directions: int = SHEET_DIRECTIONS) -> tuple[n
     if not len(members):
         return sheet, []
     vis = Visibility(surface.triangles[members][:, ::-1], -surface.normals[members], blockers=surface.triangles, samples=1)
-    d = flow_direction(fibonacci_directions(directions).dcm)
+    d = flow_direction(fibonacci_directions(SHEET_DIRECTIONS).dcm)
     seen = np.zeros(len(surface), bool)
     seen[members] = (vis.lit(d).fraction > 0.0).any(axis=0)
     wrapping = []
