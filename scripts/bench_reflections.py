@@ -6,7 +6,7 @@
 1. SRP with `radiation.bounces = 3` (4 diffuse rays per primary diffuse reflection) on the
    box-wing refined to 86,002 elements (`visibility.max_edge = 0.04`), through
    `analysis.evaluate` for `--directions` random Sun directions: every ray it casts (the
-   lit-fraction rays, the sample rays again, every reflected ray) per second, against raw
+   lit-fraction rays, which the bounces start from, and every reflected ray) per second, against raw
    `Visibility.closest` on as many rays from the same sample points in cosine-weighted
    directions; and a profile of one direction on one thread that says where the time goes.
 2. Albedo and Earth infrared with 3 bounces on the same box-wing, each Earth-cap element's
@@ -95,7 +95,7 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     _, budgets = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, sun,
                                          np.full(n_dirs, env.eclipsed_solar_pressure), settings)
     lit_rays = sum(len(vis.rays(d)[1]) for d in sun)
-    rays = lit_rays + sum(b.occlusion_rays + b.closest_rays for b in budgets)
+    rays = lit_rays + sum(b.closest_rays for b in budgets)  # evaluate traces on from the lit-fraction rays
     # Raw closest hits on as many rays: sample points of the lit elements, cosine-weighted directions.
     raw, count = 0.0, 0
     rng = np.random.default_rng(0)
@@ -104,7 +104,7 @@ def bench_srp(n_dirs: int, threads: int) -> None:
         element = np.repeat(front, vis.samples)
         blocker = sc.tracer.blocker_of[element]
         side = np.sign(np.einsum("rk,rk->r", s.normals[element], sc.tracer.normals[blocker]))
-        k = max(1, round((b.occlusion_rays * 2 + b.closest_rays) / len(origins)))
+        k = max(1, round((b.occlusion_rays + b.closest_rays) / len(origins)))
         directions = cosine_directions(sc.tracer.frames(blocker, side), k, rng)
         raw += raw_closest(vis, np.tile(origins, (k, 1)), directions)
         count += len(directions)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -173,4 +175,6 @@ def test_tracing_from_the_kept_sample_rays_is_bit_for_bit_the_tracing_that_casts
         kept = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, np.ones(len(d)), settings, samples, lit=lit)
         assert np.abs(cast[0].force).max() > 0.0
         assert np.array_equal(cast[0].force, kept[0].force) and np.array_equal(cast[0].moment, kept[0].moment)
-        assert cast[1] == kept[1]
+        # The same power; only the sample rays are not cast again.
+        assert [replace(b, occlusion_rays=0) for b in cast[1]] == kept[1]
+        assert sum(b.occlusion_rays for b in cast[1]) == samples * np.count_nonzero(lit.cos > 0.0)

@@ -69,7 +69,8 @@ class Budget:
     cut : float
         The part of `escaped` stopped by `min_power`.
     occlusion_rays, closest_rays : int
-        Rays cast: towards the Sun from the sample points, and traced after reflections.
+        Rays cast here: towards the source from the sample points (none when a `Lit` gave
+        their results), and traced after reflections.
     """
 
     incident: float = 0.0
@@ -187,9 +188,10 @@ class _Scene:
         index = np.array([b[0] for b in batch])
         join = lambda k: np.concatenate([b[k] for b in batch]) if len(batch) > 1 else batch[0][k]
         elements, origins = join(1), join(2)
-        free = join(4) if batch[0][4] is not None else ~vis.occluded(origins, join(3))
+        kept = batch[0][4] is not None
+        free = join(4) if kept else ~vis.occluded(origins, join(3))
         element_source = np.repeat(np.arange(len(batch)), [len(b[1]) for b in batch])
-        rays[index, 0] = [len(b[2]) for b in batch]
+        rays[index, 0] = 0 if kept else [len(b[2]) for b in batch]
         sub_acc, sub_budget = acc[index], budget[index]
         counts = np.zeros(len(batch), np.int64)
         k = st.diffuse_rays
