@@ -333,9 +333,9 @@ class Visibility:
             directions[:, k] = direction[k]
         return origins, directions
 
-    def _lit_chunk(self, rows: np.ndarray, elements: np.ndarray, directions: np.ndarray, samples: int):
+    def _lit_chunk(self, rows: np.ndarray, elements: np.ndarray, directions: np.ndarray, samples: int, keep_free: bool):
         """Free-ray counts of some (direction, front-facing element) pairs, the lit centroids of
-        the partly lit ones among them, and the (pairs, samples) float32 result, -1 where free
+        the partly lit ones among them, and with `keep_free` whether each ray is free (else None)
         (runs in a worker thread)."""
         if rows[0] == rows[-1]:
             d = directions[rows[0]]
@@ -352,7 +352,7 @@ class Visibility:
         # no (f, samples, 3) gather of sample points.
         vertex_weights = (free[partial] @ -self._samples(samples)[0]) / count[partial, None]
         centroid = np.einsum("fv,fvk->fk", vertex_weights, self._triangles[elements[partial]])
-        return count, partial, centroid, free
+        return count, partial, centroid, (free.ravel() != 0.0) if keep_free else None
 
     def lit(self, directions: np.ndarray, samples: int | None = None, keep_free: bool = False) -> Lit:
         """Lit fraction and lit centroid of every element for each source direction.
@@ -390,7 +390,7 @@ class Visibility:
         rows, cols = np.nonzero(cos > 0.0)  # by direction, then element
         d32 = directions.astype(np.float32)
         tasks = [(rows[a : a + step], cols[a : a + step]) for a in range(0, len(rows), step)]
-        work = lambda task: self._lit_chunk(task[0], task[1], d32, samples)
+        work = lambda task: self._lit_chunk(task[0], task[1], d32, samples, keep_free)
         results = self._map(work, tasks)
         counts, partial_rows, partial_cols, centroids = [], [np.zeros(0, int)], [np.zeros(0, int)], [np.zeros((0, 3))]
         for (r, c), (count, partial, centroid, _) in zip(tasks, results):
@@ -401,5 +401,5 @@ class Visibility:
         if counts:
             fraction[rows, cols] = np.concatenate(counts) / samples
         partial = (np.concatenate(partial_rows), np.concatenate(partial_cols))
-        free = np.concatenate([f.ravel() for *_, f in results] or [np.zeros(0)]) != 0.0 if keep_free else None
+        free = np.concatenate([f for *_, f in results] or [np.zeros(0, bool)]) if keep_free else None
         return Lit(cos, fraction, partial, np.concatenate(centroids), self._centroids, free)
