@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -34,9 +36,12 @@ def oblique_cases(n: int = 3) -> Cases:
 
 
 def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
-    """`deposit` applied to the lit sample rays gives the seed's (4.23)-(4.25) on every element, force and moment, to 1e-12."""
+    """`bounce_kernels.settle` applied to the lit sample rays gives the seed's (4.23)-(4.25) on every
+    element, force and moment: to 1e-6, the rounding of the float32 rays it reads (4e-8 a component)."""
+    from disturb.models import bounce_kernels as kernels
+
     _, sc = cubesat
-    s, vis = sc.surface, sc.visibility
+    s, vis, tracer = sc.surface, sc.visibility, sc.tracer
     d = oblique_cases().sun[0]
     lit = vis.lit(d[None])
     assert len(lit.partial[0]) > 0  # partly lit elements, whose force acts at the lit centroid
@@ -46,14 +51,24 @@ def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
     element = np.repeat(front, vis.samples)[free]
     points = np.einsum("sv,nvk->nsk", sample_weights(vis.samples), s.triangles[front]).reshape(-1, 3)[free]
     w0 = (s.normals[element] @ d) * s.areas[element] / vis.samples
-    f = bounces.deposit(w0, np.broadcast_to(-d, (len(w0), 3)), s.normals[element], sc.material.specular[element],
-                        diffuse_recoil(sc.material)[element])
-    force = np.stack([np.bincount(element, f[:, k], len(s)) for k in range(3)], axis=1)
-    m = np.cross(points, f)
-    moment = np.stack([np.bincount(element, m[:, k], len(s)) for k in range(3)], axis=1)
+    # Each ray arrives along -d on its sample point from 1 m towards the Sun (a closest hit at distance 1).
+    start = np.ascontiguousarray(points - vis.origin + d, np.float32)
+    r = len(w0)
+    acc, budget = np.zeros((1, len(s), 6)), np.zeros((1, 4))
+    f64 = lambda x: np.ascontiguousarray(x, np.float64)
+    nothing = lambda dtype, *shape: np.zeros((0, *shape), dtype)
+    out = (nothing(np.float32, 3), nothing(np.float32, 3), nothing(float), nothing(float), nothing(np.int64))
+    emitted = (nothing(np.float32, 3), nothing(np.int64), nothing(np.float32), nothing(float), nothing(float), nothing(np.int64))
+    kernels.settle(0, np.ascontiguousarray(tracer.blocker_of[element], np.int64), np.ones(r, np.float32), start,
+                   np.ascontiguousarray(np.broadcast_to(-d, (r, 3)), np.float32), w0, w0, np.zeros(r, np.int64), True, 0.0,
+                   vis.offset, f64(vis.origin), f64(tracer.normals), np.ascontiguousarray(tracer.front, np.int64),
+                   np.ascontiguousarray(tracer.rear, np.int64), f64(sc.material.specular), f64(sc.material.diffuse),
+                   f64(sc.material.absorbed), f64(diffuse_recoil(sc.material)), np.arange(len(s)), acc, budget,
+                   *out, *emitted, np.zeros(1, np.int64), 0, 0)
     scale = np.abs(today.force).max()
-    assert np.abs(force - today.force[0]).max() < 1e-12 * scale
-    assert np.abs(moment - today.moment[0]).max() < 1e-12 * scale * s.scale
+    assert np.abs(acc[0, :, :3] - today.force[0]).max() < 1e-6 * scale
+    assert np.abs(acc[0, :, 3:] - today.moment[0]).max() < 1e-6 * scale * s.scale
+    assert budget[0, kernels.ABSORBED] == pytest.approx(np.sum(w0 * sc.material.absorbed[element]), rel=1e-12)
 
 
 def test_one_bounce_is_todays_model_bit_for_bit(cubesat):
@@ -141,3 +156,25 @@ def test_hinged_array_reflects_as_the_mesh_turned_beforehand(tmp_path):
     drag = [-(r.by_model["aero"].force[0] @ CASES.flow[0]) for r in runs]
     se = [r.standard_error["drag_aero"][0] for r in runs]
     assert abs(drag[1] - drag[0]) < 4 * np.hypot(*se)
+
+
+def test_tracing_from_the_kept_sample_rays_is_bit_for_bit_the_tracing_that_casts_them(cubesat):
+    """`lit(..., keep_free=True)` keeps the results of the rays `Visibility.rays` casts; traced on from them
+    (Sun and Earth sample counts) the loads and budgets equal those of casting them again, exactly."""
+    _, sc = cubesat
+    s, vis = sc.surface, sc.visibility
+    d = oblique_cases().sun
+    settings = TraceSettings(bounces=3, diffuse_rays=3)
+    for samples in (vis.samples, sc.earth_samples):
+        lit = vis.lit(d, samples=samples, keep_free=True)
+        for i in range(len(d)):
+            front, origins, dirs = vis.rays(d[i], samples)
+            a, b = np.searchsorted(np.nonzero(lit.cos > 0.0)[0], [i, i + 1])
+            assert np.array_equal(lit.free[a * samples : b * samples], ~vis.occluded(origins, dirs))
+        cast = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, np.ones(len(d)), settings, samples)
+        kept = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, np.ones(len(d)), settings, samples, lit=lit)
+        assert np.abs(cast[0].force).max() > 0.0
+        assert np.array_equal(cast[0].force, kept[0].force) and np.array_equal(cast[0].moment, kept[0].moment)
+        # The same power; only the sample rays are not cast again.
+        assert [replace(b, occlusion_rays=0) for b in cast[1]] == kept[1]
+        assert sum(b.occlusion_rays for b in cast[1]) == samples * np.count_nonzero(lit.cos > 0.0)
