@@ -37,7 +37,7 @@ def oblique_cases(n: int = 3) -> Cases:
 
 def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
     """`bounce_kernels.settle` applied to the lit sample rays gives the seed's (4.23)-(4.25) on every
-    element, force and moment: to 1e-6, the rounding of the float32 rays it reads (4e-8 a component)."""
+    element, force and moment: to 2e-7, the rounding of the float32 rays it reads (4e-8 a component)."""
     from disturb.models import bounce_kernels as kernels
 
     _, sc = cubesat
@@ -66,8 +66,8 @@ def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
                    f64(sc.material.absorbed), f64(diffuse_recoil(sc.material)), np.arange(len(s)), acc, budget,
                    *out, *emitted, np.zeros(1, np.int64), 0, 0)
     scale = np.abs(today.force).max()
-    assert np.abs(acc[0, :, :3] - today.force[0]).max() < 1e-6 * scale
-    assert np.abs(acc[0, :, 3:] - today.moment[0]).max() < 1e-6 * scale * s.scale
+    assert np.abs(acc[0, :, :3] - today.force[0]).max() < 2e-7 * scale
+    assert np.abs(acc[0, :, 3:] - today.moment[0]).max() < 2e-7 * scale * s.scale
     assert budget[0, kernels.ABSORBED] == pytest.approx(np.sum(w0 * sc.material.absorbed[element]), rel=1e-12)
 
 
