@@ -67,10 +67,12 @@ _EXP_K, _EXP_W, _EXP_F, _EXP_R = _ziggurat(lambda x: np.exp(-x), lambda y: -np.l
                                            0.0039496598225815571993, 53)
 
 
+# The generator's state travels as a tuple of four uint64, returned with each draw: an array passed to
+# every draw cost numba a reference count (atomic) per call, 20 ns of a normal's 25.
 @njit(cache=True, nogil=True, inline="always")
 def _next(s):
-    """Next 64 bits of the xoshiro256+ state `s` (4,) uint64."""
-    s0, s1, s2, s3 = s[0], s[1], s[2], s[3]
+    """Next 64 bits of the xoshiro256+ state `s` (a tuple of 4 uint64), and the state after."""
+    s0, s1, s2, s3 = s
     result = s0 + s3
     t = s1 << _U17
     s2 ^= s0
@@ -79,33 +81,46 @@ def _next(s):
     s0 ^= s3
     s2 ^= t
     s3 = (s3 << _U45) | (s3 >> _U19)
-    s[0], s[1], s[2], s[3] = s0, s1, s2, s3
-    return result
+    return result, (s0, s1, s2, s3)
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _uniform(s):
-    """Uniform in [0, 1) (53 high bits: xoshiro256+'s low bits are its weak ones)."""
-    return (_next(s) >> _U11) * _TO_UNIT
+    """Uniform in [0, 1) (53 high bits: xoshiro256+'s low bits are its weak ones), and the state after."""
+    bits, s = _next(s)
+    return (bits >> _U11) * _TO_UNIT, s
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _load(state):
+    """The tuple state of the generator stored in `state` (4,) uint64 (`tpmc.generator_state`)."""
+    return state[0], state[1], state[2], state[3]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _store(state, s):
+    """Store the tuple state `s` back in `state` (4,), so that the caller's generator goes on from it."""
+    state[0], state[1], state[2], state[3] = s
 
 
 # Each ziggurat draw has a fast path, inlined (no loop: inlining loops made compiling take minutes), and a
-# slow one for the draws outside the boxes (about 1 in 100), a call; both draw a box by the same inlined helper.
+# slow one for the draws outside the boxes (1-1.5 % of them), a call; both draw a box by the same inlined helper.
 @njit(cache=True, nogil=True, inline="always")
 def _exponential_box(s):
-    """A ziggurat layer and the draw in its box, and whether it lies inside the box (then it is the draw)."""
-    bits = _next(s) >> _U3
+    """A ziggurat layer, the draw in its box, whether it lies inside the box (then it is the draw), the state."""
+    bits, s = _next(s)
+    bits >>= _U3
     layer = bits & _U255
     bits >>= _U8
-    return layer, bits * _EXP_W[layer], bits < _EXP_K[layer]
+    return layer, bits * _EXP_W[layer], bits < _EXP_K[layer], s
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _exponential(s):
-    """A standard exponential (ziggurat, as numpy's)."""
-    layer, x, inside = _exponential_box(s)
+    """A standard exponential (ziggurat, as numpy's), and the state after."""
+    layer, x, inside, s = _exponential_box(s)
     if inside:
-        return x
+        return x, s
     return _exponential_rest(s, layer, x)
 
 
@@ -113,33 +128,34 @@ def _exponential(s):
 def _exponential_rest(s, layer, x):
     """`_exponential` outside the boxes: the tail, the wedge test, and draws again."""
     while True:
+        u, s = _uniform(s)
         if layer == 0:  # the tail: memoryless
-            return _EXP_R - np.log(1.0 - _uniform(s))
-        if (_EXP_F[layer - 1] - _EXP_F[layer]) * _uniform(s) + _EXP_F[layer] < np.exp(-x):
-            return x
-        layer, x, inside = _exponential_box(s)
+            return _EXP_R - np.log(1.0 - u), s
+        if (_EXP_F[layer - 1] - _EXP_F[layer]) * u + _EXP_F[layer] < np.exp(-x):
+            return x, s
+        layer, x, inside, s = _exponential_box(s)
         if inside:
-            return x
+            return x, s
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _normal_box(s):
-    """A ziggurat layer, the signed draw in its box and its sign, and whether it lies inside the box."""
-    bits = _next(s)
+    """A ziggurat layer, the signed draw in its box and its sign, whether it lies inside the box, the state."""
+    bits, s = _next(s)
     layer = bits & _U255
     bits >>= _U8
     negative = (bits & _U1) != 0
     size = (bits >> _U1) & _U52
     x = size * _ZIG_W[layer]
-    return layer, -x if negative else x, negative, size < _ZIG_K[layer]
+    return layer, -x if negative else x, negative, size < _ZIG_K[layer], s
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _normal(s):
-    """A standard normal (ziggurat, as numpy's)."""
-    layer, x, negative, inside = _normal_box(s)
+    """A standard normal (ziggurat, as numpy's), and the state after."""
+    layer, x, negative, inside, s = _normal_box(s)
     if inside:
-        return x
+        return x, s
     return _normal_rest(s, layer, x, negative)
 
 
@@ -149,14 +165,17 @@ def _normal_rest(s, layer, x, negative):
     while True:
         if layer == 0:
             while True:
-                xx = -np.log(1.0 - _uniform(s)) / _ZIG_R
-                if -2.0 * np.log(1.0 - _uniform(s)) > xx * xx:
-                    return -(_ZIG_R + xx) if negative else _ZIG_R + xx
-        if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * _uniform(s) + _ZIG_F[layer] < np.exp(-0.5 * x * x):
-            return x
-        layer, x, negative, inside = _normal_box(s)
+                u, s = _uniform(s)
+                xx = -np.log(1.0 - u) / _ZIG_R
+                u, s = _uniform(s)
+                if -2.0 * np.log(1.0 - u) > xx * xx:
+                    return (-(_ZIG_R + xx) if negative else _ZIG_R + xx), s
+        u, s = _uniform(s)
+        if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * u + _ZIG_F[layer] < np.exp(-0.5 * x * x):
+            return x, s
+        layer, x, negative, inside, s = _normal_box(s)
         if inside:
-            return x
+            return x, s
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -171,34 +190,49 @@ def _frame(nx, ny, nz):
 
 @njit(cache=True, nogil=True)
 def _diffuse(c, nx, ny, nz, s):
-    """A velocity re-emitted diffusely (flux-weighted half-Maxwellian) of most probable speed `c` about normal n."""
-    g0, g1, g2 = _normal(s) * SQRT_HALF, _normal(s) * SQRT_HALF, _normal(s) * SQRT_HALF
+    """A velocity re-emitted diffusely (flux-weighted half-Maxwellian) of most probable speed `c` about normal n,
+    and the generator state after."""
+    g0, s = _normal(s)
+    g1, s = _normal(s)
+    g2, s = _normal(s)
+    g0, g1, g2 = g0 * SQRT_HALF, g1 * SQRT_HALF, g2 * SQRT_HALF
+    e, s = _exponential(s)
     # An isotropic Gaussian projected on the tangent plane is the 2-D tangential Maxwellian (variance 1/2 each).
-    normal = np.sqrt(_exponential(s)) - (g0 * nx + g1 * ny + g2 * nz)
-    return c * (g0 + normal * nx), c * (g1 + normal * ny), c * (g2 + normal * nz)
+    normal = np.sqrt(e) - (g0 * nx + g1 * ny + g2 * nz)
+    return c * (g0 + normal * nx), c * (g1 + normal * ny), c * (g2 + normal * nz), s
 
 
 @njit(cache=True, nogil=True)
 def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
-    """Velocity leaving a face of unit normal n (towards the molecule) hit at v; `beta = sqrt(2 R T_w / M)`,
-    `p0`, `p1` the kernel's material parameters (`tpmc.KERNEL_PARAMETERS`)."""
+    """Velocity leaving a face of unit normal n (towards the molecule) hit at v, and the generator state after;
+    `beta = sqrt(2 R T_w / M)`, `p0`, `p1` the kernel's material parameters (`tpmc.KERNEL_PARAMETERS`)."""
     vn = vx * nx + vy * ny + vz * nz
-    if kernel == SPECULAR or (kernel == MAXWELL and _uniform(s) < p0):  # p0: gas_specular
-        return vx - 2.0 * vn * nx, vy - 2.0 * vn * ny, vz - 2.0 * vn * nz
     if kernel == MAXWELL:
-        return _diffuse(beta, nx, ny, nz, s)
+        u, s = _uniform(s)
+        if u >= p0:  # p0: gas_specular
+            return _diffuse(beta, nx, ny, nz, s)
+    if kernel == SPECULAR or kernel == MAXWELL:
+        return vx - 2.0 * vn * nx, vy - 2.0 * vn * ny, vz - 2.0 * vn * nz, s
     if kernel == NEWTON:  # the normal momentum is lost, the tangential kept
-        return vx - vn * nx, vy - vn * ny, vz - vn * nz
+        return vx - vn * nx, vy - vn * ny, vz - vn * nz, s
     if kernel == SCHAAF_CHAMBRE:  # p0 sigma_n, p1 sigma_t: normal and tangential parts accommodate independently
-        if _uniform(s) < p1:
+        u, s = _uniform(s)
+        if u < p1:
             # An isotropic Gaussian projected on the tangent plane: the 2-D tangential Maxwellian (variance 1/2 each).
-            gx, gy, gz = beta * SQRT_HALF * _normal(s), beta * SQRT_HALF * _normal(s), beta * SQRT_HALF * _normal(s)
+            gx, s = _normal(s)
+            gy, s = _normal(s)
+            gz, s = _normal(s)
+            gx, gy, gz = beta * SQRT_HALF * gx, beta * SQRT_HALF * gy, beta * SQRT_HALF * gz
             gn = gx * nx + gy * ny + gz * nz
             tx, ty, tz = gx - gn * nx, gy - gn * ny, gz - gn * nz
         else:
             tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-        un = beta * np.sqrt(_exponential(s)) if _uniform(s) < p0 else -vn
-        return tx + un * nx, ty + un * ny, tz + un * nz
+        u, s = _uniform(s)
+        un = -vn
+        if u < p0:
+            e, s = _exponential(s)
+            un = beta * np.sqrt(e)
+        return tx + un * nx, ty + un * ny, tz + un * nz, s
     v2 = vx * vx + vy * vy + vz * vz
     if kernel == SENTMAN or kernel == DRIA:  # p0: energy accommodation alpha, per molecule
         kappa = KAPPA_SENTMAN if kernel == SENTMAN else KAPPA_DRIA
@@ -206,12 +240,13 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
     if kernel == COOK:  # p0 alpha: one re-emission speed, cosine-law directions
         speed = np.sqrt((1.0 - p0) * v2 + 1.5 * p0 * beta * beta)
         ax, ay, az, bx, by, bz = _frame(nx, ny, nz)
-        u = _uniform(s)
-        phi = TWO_PI * _uniform(s)
+        u, s = _uniform(s)
+        phi, s = _uniform(s)
+        phi *= TWO_PI
         sin, cos = np.sqrt(u), np.sqrt(1.0 - u)
         ca, cb = sin * np.cos(phi), sin * np.sin(phi)
         return (speed * (ca * ax + cb * bx + cos * nx), speed * (ca * ay + cb * by + cos * ny),
-                speed * (ca * az + cb * bz + cos * nz))
+                speed * (ca * az + cb * bz + cos * nz), s)
     # CLL (Lord 1991), p0 alpha_n, p1 sigma_t, in units of beta.
     tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
     ut = np.sqrt(tx * tx + ty * ty + tz * tz)
@@ -222,23 +257,29 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
         ax, ay, az, bx, by, bz = _frame(nx, ny, nz)
     un, ut = -vn / beta, ut / beta
     alpha_t = p1 * (2.0 - p1)
-    rn, theta = np.sqrt(p0 * _exponential(s)), TWO_PI * _uniform(s)
+    e, s = _exponential(s)
+    theta, s = _uniform(s)
+    rn, theta = np.sqrt(p0 * e), TWO_PI * theta
     w = un * np.sqrt(1.0 - p0)
     un_out = np.sqrt(rn * rn + w * w + 2.0 * rn * w * np.cos(theta))
-    rt, phi = np.sqrt(alpha_t * _exponential(s)), TWO_PI * _uniform(s)
+    e, s = _exponential(s)
+    phi, s = _uniform(s)
+    rt, phi = np.sqrt(alpha_t * e), TWO_PI * phi
     along = np.sqrt(1.0 - alpha_t) * ut + rt * np.cos(phi)
     across = rt * np.sin(phi)
     return (beta * (un_out * nx + along * ax + across * bx), beta * (un_out * ny + along * ay + across * by),
-            beta * (un_out * nz + along * az + across * bz))
+            beta * (un_out * nz + along * az + across * bz), s)
 
 
 @njit(cache=True, nogil=True)
 def scatter_many(kernel, v, n, beta, params, state):
     """`_scatter` of each row: velocities (r, 3) leaving normals n (r, 3) hit at v (r, 3), `beta` (r,), `params` (r, 2)."""
     out = np.empty_like(v)
+    s = _load(state)
     for i in range(len(v)):
-        out[i, 0], out[i, 1], out[i, 2] = _scatter(kernel, v[i, 0], v[i, 1], v[i, 2], n[i, 0], n[i, 1], n[i, 2],
-                                                   beta[i], params[i, 0], params[i, 1], state)
+        out[i, 0], out[i, 1], out[i, 2], s = _scatter(kernel, v[i, 0], v[i, 1], v[i, 2], n[i, 0], n[i, 1], n[i, 2],
+                                                      beta[i], params[i, 0], params[i, 1], s)
+    _store(state, s)
     return out
 
 
@@ -303,19 +344,28 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
         for face in range(6):
             _alias(importance[face], prob[face], alias[face])
     one_species = len(cm) == 1
+    s = _load(state)
     for i in range(len(weight)):
-        j = 0 if one_species else _pick(species_cdf, _uniform(state))
+        j = 0
+        if not one_species:
+            u, s = _uniform(s)
+            j = _pick(species_cdf, u)
         ux, uy, uz, c = drift[j, 0], drift[j, 1], drift[j, 2], cm[j]
         base = a0 * abs(ux) + a1 * abs(uy) + a2 * abs(uz)
         while True:
             scale = c * SQRT_HALF
-            c0, c1, c2 = _normal(state) * scale, _normal(state) * scale, _normal(state) * scale
+            c0, s = _normal(s)
+            c1, s = _normal(s)
+            c2, s = _normal(s)
+            c0, c1, c2 = c0 * scale, c1 * scale, c2 * scale
             # Four parts: a linear search, and no row view (numba counts references to views, atomically).
-            u, part = _uniform(state), 0
+            u, s = _uniform(s)
+            part = 0
             while part < 3 and proposal_cdf[j, part] <= u:
                 part += 1
             if part > 0:  # the |c_k|-weighted k component
-                size = c * np.sqrt(_exponential(state))
+                e, s = _exponential(s)
+                size = c * np.sqrt(e)
                 if part == 1:
                     c0 = size if c0 >= 0.0 else -size
                 elif part == 2:
@@ -326,7 +376,8 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
             f0, f1, f2 = a0 * abs(v0), a1 * abs(v1), a2 * abs(v2)
             bound = base + a0 * abs(c0) + a1 * abs(c1) + a2 * abs(c2)
             # Accepted, u is uniform on [0, f0 + f1 + f2): it picks the entry axis too.
-            u = _uniform(state) * bound
+            u, s = _uniform(s)
+            u *= bound
             if u < f0 + f1 + f2:
                 break
         axis = 0 if u < f0 else (1 if u < f0 + f1 else 2)
@@ -334,9 +385,11 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
         side = 1 if va < 0.0 else 0  # moving down the axis: in through the hi face
         face = 2 * axis + side
         first, second = (1, 2) if axis == 0 else ((0, 2) if axis == 1 else (0, 1))
-        x1, x2 = _uniform(state), _uniform(state)
+        x1, s = _uniform(s)
+        x2, s = _uniform(s)
         if importance.shape[0]:
-            x = _uniform(state) * per_face
+            x, s = _uniform(s)
+            x *= per_face
             k = min(int(x), per_face - 1)
             if x - k >= prob[face, k]:
                 k = alias[face, k]
@@ -356,6 +409,7 @@ def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance,
         for k in range(3):
             o32[i, k] = pos[i, k]
             d32[i, k] = vel[i, k] / speed
+    _store(state, s)
 
 
 @njit(cache=True, nogil=True)
@@ -371,6 +425,7 @@ def interact(rays, hit, blocker_of_hit, distance, molecule, pos, vel, o32, d32, 
     element (and species); the moment is about the body origin (`origin` + scene point).
     """
     kept = hits = 0
+    s = _load(state)
     for i in range(rays):
         h = hit[i]
         if h < 0:
@@ -390,7 +445,7 @@ def interact(rays, hit, blocker_of_hit, distance, molecule, pos, vel, o32, d32, 
         t = distance[i]
         px, py, pz = pos[i, 0] + t * dx, pos[i, 1] + t * dy, pos[i, 2] + t * dz
         m = molecule[i]
-        ox, oy, oz = _scatter(kernel, vx, vy, vz, nx, ny, nz, beta[species[m], e], params[e, 0], params[e, 1], state)
+        ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, beta[species[m], e], params[e, 0], params[e, 1], s)
         w = weight[m]
         fx, fy, fz = (vx - ox) * w, (vy - oy) * w, (vz - oz) * w
         rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]
@@ -418,6 +473,7 @@ def interact(rays, hit, blocker_of_hit, distance, molecule, pos, vel, o32, d32, 
             o32[kept, k] = pos[kept, k]
         d32[kept, 0], d32[kept, 1], d32[kept, 2] = ox / out, oy / out, oz / out
         kept += 1
+    _store(state, s)
     return kept, hits
 
 
