@@ -223,8 +223,9 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     gas = tpmc._Gas.of(tracer, sc.material, st, tpmc.kernel_name(settings.kernel, model))
     drift = -st.speed * flow[0]
     flows = gas.mass_flows(drift, st.density)
-    pilot = tpmc._batch(tracer, gas, drift, flows, tpmc.PILOT, tpmc.generator_state(99))
-    importance = gas.box.importance(pilot[6], pilot[7])  # the rays as an attitude traces them
+    species = gas.box.species_table(drift, gas.cm, flows)
+    pilot = tpmc._batch(tracer, gas, species, tpmc.PILOT, tpmc.generator_state(99), tpmc.entry_tables(None))
+    tables = tpmc.entry_tables(gas.box.importance(pilot[6], pilot[7]))  # the rays as an attitude traces them
     parts: dict[str, float] = {}
 
     def timed(name, f):
@@ -239,10 +240,10 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         parts.clear()
         t = time.perf_counter()
         for b in range(tpmc.ROUND):
-            tpmc._batch(tracer, gas, drift, flows, tpmc.BATCH, tpmc.generator_state(b), importance)
+            tpmc._batch(tracer, gas, species, tpmc.BATCH, tpmc.generator_state(b), tables)
         return time.perf_counter() - t, dict(parts)
 
-    compiled = {name: getattr(molecules, name) for name in ("seed", "interact", "moments")}
+    compiled = {"advance": molecules.advance}
     tracer.closest = timed("Embree closest hit", closest)
     for name, f in compiled.items():
         setattr(molecules, name, timed(name, f))

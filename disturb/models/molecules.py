@@ -1,16 +1,22 @@
 """The per-molecule work of the test-particle Monte Carlo (`tpmc`), compiled with numba.
 
-Imported by `tpmc` only when molecules run, so the panel method never loads numba. Three
-compiled loops over the molecules of one batch, between which `tpmc` asks Embree for the
-closest hits:
+Imported by `tpmc` only when molecules run, so the panel method never loads numba. A batch's
+molecules live in a fixed number of slots (a row each: position, velocity, what it has
+exchanged so far, weight; entry cell, species, interactions), and `tpmc` alternates Embree's
+closest hits of the slots' rays with one compiled pass, `advance`:
 
-- `seed`: entry points, velocities, weights and species of molecules crossing the control
-  box inwards (the drifting Maxwellian's inward flux, importance of entry cells; `tpmc` notes);
-- `interact`: for each ray that hit, the exposed element and its facing normal, the hit
-  point, the velocity drawn from the scattering kernel, the momentum `w m (v_in - v_out)`
-  and its moment added to the molecule's and the element's sums, and the rays that go on;
-- `moments`: the per-molecule first and second moments and the per-entry-cell sums the
-  standard errors and the importance of entry cells are made of.
+- for each ray that hit, the exposed element and its facing normal, the hit point, the
+  velocity drawn from the scattering kernel, the momentum `w m (v_in - v_out)` and its moment
+  added to the molecule's and the element's sums; the molecules that go on are compacted;
+- a molecule that ends adds its sums to the batch's first and second moments and to its entry
+  cell's (the standard errors and the importance of entry cells are made of them);
+- the freed slots take new molecules crossing the control box inwards (`_refill`: the drifting
+  Maxwellian's inward flux, importance of entry cells; `tpmc` notes).
+
+Refilling keeps every Embree call full until the batch's last molecules, and the slots few
+enough that their rows stay in the core's cache: with the whole batch in flight at once, the
+pass cost twice as much per molecule. `seed` fills slots with entering molecules alone
+(`tpmc.ControlBox.sample`).
 
 Random numbers come from one xoshiro256+ generator per batch (state seeded by `tpmc` from
 the seed, the flow direction and the batch), so a batch's numbers do not depend on which
@@ -283,19 +289,6 @@ def scatter_many(kernel, v, n, beta, params, state):
     return out
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _pick(cdf, u):
-    """First index whose cumulative value exceeds `u` (binary search; the last if none)."""
-    lo, hi = 0, len(cdf) - 1
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if cdf[mid] > u:
-            hi = mid
-        else:
-            lo = mid + 1
-    return lo
-
-
 @njit(cache=True, nogil=True)
 def _alias(q, prob, alias):
     """Walker's alias table (Vose's construction) of the probabilities `q` (k,) (normalised here): a draw is
@@ -327,173 +320,217 @@ def _alias(q, prob, alias):
 
 
 @njit(cache=True, nogil=True)
-def seed(drift, cm, species_cdf, proposal_cdf, lo, hi, areas, cells, importance, state, pos, vel, o32, d32, weight, cell,
-         species):
-    """Fill the molecules' entry points `pos`, velocities `vel` (r, 3) (and their float32 copies for Embree: the
-    point and the unit direction), weights, entry cells and species (r,) (`tpmc.ControlBox.sample`).
-
-    `drift` (J, 3) and `cm` (J,) per species; `species_cdf` (J,) cumulative by mass flow; `proposal_cdf`
-    (J, 4) cumulative weights of the rejection proposal's four parts; `importance` (6, cells^2) cell
-    probabilities per face (each face's summing to 1), drawn by alias tables, or an empty (0, 0) array for
-    uniform entry points.
-    """
-    a0, a1, a2 = areas[0], areas[1], areas[2]
+def entry_tables(importance, cells):
+    """Alias tables of the entry cells: (prob, alias, weight) (6, cells^2) per face, and each cell's corner (cells^2, 2)
+    in face units. `importance` (6, cells^2) the cell probabilities (each face's summing to 1), or an empty (0, 0)
+    array for uniform entry points (then the tables are empty)."""
     per_face = cells * cells
-    prob, alias = np.empty((6, per_face)), np.empty((6, per_face), np.int64)
-    if importance.shape[0]:
-        for face in range(6):
-            _alias(importance[face], prob[face], alias[face])
-    one_species = len(cm) == 1
-    s = _load(state)
-    for i in range(len(weight)):
+    faces = 6 if importance.shape[0] else 0
+    prob, alias, weight = np.empty((faces, per_face)), np.empty((faces, per_face), np.int64), np.empty((faces, per_face))
+    for face in range(faces):
+        _alias(importance[face], prob[face], alias[face])
+        for k in range(per_face):
+            weight[face, k] = 1.0 / (per_face * importance[face, k])
+    # The corners, so that no integer division is left in the seeding loop (one costs about as much as a velocity).
+    corner = np.empty((per_face, 2))
+    for k in range(per_face):
+        corner[k, 0], corner[k, 1] = (k // cells) / cells, (k % cells) / cells
+    return prob, alias, weight, corner
+
+
+# Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the weighted (dv, r x dv)
+# it has exchanged so far, its weight; and of its integer row: entry cell, species, interactions so far.
+POS, VEL, LOAD, WEIGHT, FLOATS = 0, 3, 6, 12, 13
+CELL, SPECIES, HITS, INTS = 0, 1, 2, 3
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _place(i, px, py, pz, vx, vy, vz, slot, o32, d32):
+    """Put a molecule at (px, py, pz) moving at (vx, vy, vz) in slot i, and its ray in Embree's float32 arrays."""
+    slot[i, POS], slot[i, POS + 1], slot[i, POS + 2] = px, py, pz
+    slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2] = vx, vy, vz
+    inv = 1.0 / np.sqrt(vx * vx + vy * vy + vz * vz)
+    o32[i, 0], o32[i, 1], o32[i, 2] = px, py, pz
+    d32[i, 0], d32[i, 1], d32[i, 2] = vx * inv, vy * inv, vz * inv
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _velocity(ux, uy, uz, c, p0, p1, p2, a0, a1, a2, s):
+    """A velocity crossing the box inwards, drawn from `f(v) sum_k |v_k| A_k` by rejection (`tpmc` notes): drift
+    (ux, uy, uz), most probable thermal speed `c`, the proposal's cumulative weights `p0`, `p1`, `p2` (of its first
+    three parts), face areas `a0`, `a1`, `a2` per axis. Returns the velocity, the entry axis and the generator state.
+    Inlined in `_refill`'s loop (a call cost 10 ns of its 45)."""
+    base = a0 * abs(ux) + a1 * abs(uy) + a2 * abs(uz)
+    scale = c * SQRT_HALF
+    while True:
+        c0, s = _normal(s)
+        c1, s = _normal(s)
+        c2, s = _normal(s)
+        c0, c1, c2 = c0 * scale, c1 * scale, c2 * scale
+        u, s = _uniform(s)
+        if u >= p0:  # the |c_k|-weighted k component
+            e, s = _exponential(s)
+            size = c * np.sqrt(e)
+            if u < p1:
+                c0 = size if c0 >= 0.0 else -size
+            elif u < p2:
+                c1 = size if c1 >= 0.0 else -size
+            else:
+                c2 = size if c2 >= 0.0 else -size
+        v0, v1, v2 = c0 + ux, c1 + uy, c2 + uz
+        f0, f1, f2 = a0 * abs(v0), a1 * abs(v1), a2 * abs(v2)
+        bound = base + a0 * abs(c0) + a1 * abs(c1) + a2 * abs(c2)
+        # Accepted, u is uniform on [0, f0 + f1 + f2): it picks the entry axis too.
+        u, s = _uniform(s)
+        u *= bound
+        if u < f0 + f1 + f2:
+            return v0, v1, v2, 0 if u < f0 else (1 if u < f0 + f1 else 2), s
+
+
+@njit(cache=True, nogil=True)
+def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner, s):
+    """Put in slots start to stop molecules crossing the control box inwards (`tpmc.ControlBox.sample`), nothing
+    exchanged yet, their rays in `o32`, `d32`; return the generator state after. One call a refill, the molecules'
+    work in its loop: an array passed to a call per molecule costs numba an atomic reference count each.
+
+    `box` (3, 3) the box's low and high corners and its face areas per axis; `species_table` (J, 8) per species
+    the drift (3), the most probable thermal speed, the cumulative chance of the species by mass flow and the
+    cumulative weights of the rejection proposal's first three parts; `cells` per face side and the tables of
+    `entry_tables`.
+    """
+    per_face, width = cells * cells, 1.0 / cells
+    for i in range(start, stop):
         j = 0
-        if not one_species:
+        if len(species_table) > 1:
             u, s = _uniform(s)
-            j = _pick(species_cdf, u)
-        ux, uy, uz, c = drift[j, 0], drift[j, 1], drift[j, 2], cm[j]
-        base = a0 * abs(ux) + a1 * abs(uy) + a2 * abs(uz)
-        while True:
-            scale = c * SQRT_HALF
-            c0, s = _normal(s)
-            c1, s = _normal(s)
-            c2, s = _normal(s)
-            c0, c1, c2 = c0 * scale, c1 * scale, c2 * scale
-            # Four parts: a linear search, and no row view (numba counts references to views, atomically).
-            u, s = _uniform(s)
-            part = 0
-            while part < 3 and proposal_cdf[j, part] <= u:
-                part += 1
-            if part > 0:  # the |c_k|-weighted k component
-                e, s = _exponential(s)
-                size = c * np.sqrt(e)
-                if part == 1:
-                    c0 = size if c0 >= 0.0 else -size
-                elif part == 2:
-                    c1 = size if c1 >= 0.0 else -size
-                else:
-                    c2 = size if c2 >= 0.0 else -size
-            v0, v1, v2 = c0 + ux, c1 + uy, c2 + uz
-            f0, f1, f2 = a0 * abs(v0), a1 * abs(v1), a2 * abs(v2)
-            bound = base + a0 * abs(c0) + a1 * abs(c1) + a2 * abs(c2)
-            # Accepted, u is uniform on [0, f0 + f1 + f2): it picks the entry axis too.
-            u, s = _uniform(s)
-            u *= bound
-            if u < f0 + f1 + f2:
-                break
-        axis = 0 if u < f0 else (1 if u < f0 + f1 else 2)
+            while j < len(species_table) - 1 and species_table[j, 4] <= u:
+                j += 1
+        v0, v1, v2, axis, s = _velocity(species_table[j, 0], species_table[j, 1], species_table[j, 2], species_table[j, 3],
+                                        species_table[j, 5], species_table[j, 6], species_table[j, 7], box[2, 0], box[2, 1],
+                                        box[2, 2], s)
         va = v0 if axis == 0 else (v1 if axis == 1 else v2)
         side = 1 if va < 0.0 else 0  # moving down the axis: in through the hi face
         face = 2 * axis + side
         first, second = (1, 2) if axis == 0 else ((0, 2) if axis == 1 else (0, 1))
         x1, s = _uniform(s)
         x2, s = _uniform(s)
-        if importance.shape[0]:
+        if prob.shape[0]:
             x, s = _uniform(s)
             x *= per_face
             k = min(int(x), per_face - 1)
             if x - k >= prob[face, k]:
                 k = alias[face, k]
-            weight[i] = 1.0 / (per_face * importance[face, k])
-            row, col = k // cells, k % cells
-            x1, x2 = (row + x1) / cells, (col + x2) / cells
+            weight = cell_weight[face, k]
+            x1, x2 = corner[k, 0] + x1 * width, corner[k, 1] + x2 * width
         else:
-            weight[i] = 1.0
-            row, col = min(int(x1 * cells), cells - 1), min(int(x2 * cells), cells - 1)
-        cell[i] = face * per_face + row * cells + col
-        species[i] = j
-        pos[i, first] = lo[first] + x1 * (hi[first] - lo[first])
-        pos[i, second] = lo[second] + x2 * (hi[second] - lo[second])
-        pos[i, axis] = hi[axis] if side == 1 else lo[axis]
-        vel[i, 0], vel[i, 1], vel[i, 2] = v0, v1, v2
-        speed = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-        for k in range(3):
-            o32[i, k] = pos[i, k]
-            d32[i, k] = vel[i, k] / speed
-    _store(state, s)
+            weight = 1.0
+            k = min(int(x1 * cells), cells - 1) * cells + min(int(x2 * cells), cells - 1)
+        q1 = box[0, first] + x1 * (box[1, first] - box[0, first])
+        q2 = box[0, second] + x2 * (box[1, second] - box[0, second])
+        qa = box[side, axis]
+        px = qa if axis == 0 else q1
+        py = qa if axis == 1 else (q1 if axis == 0 else q2)
+        pz = qa if axis == 2 else q2
+        _place(i, px, py, pz, v0, v1, v2, slot, o32, d32)
+        for a in range(LOAD, WEIGHT):
+            slot[i, a] = 0.0
+        slot[i, WEIGHT] = weight
+        tags[i, CELL], tags[i, SPECIES], tags[i, HITS] = face * per_face + k, j, 0
+    return s
 
 
 @njit(cache=True, nogil=True)
-def interact(rays, hit, blocker_of_hit, distance, molecule, pos, vel, o32, d32, species, weight, normals, front, rear,
-             origin, offset, kernel, params, beta, state, per_molecule, per_element):
-    """One interaction of each of the first `rays` rays: Embree's `hit` (-1: a miss; the blocker is
-    `blocker_of_hit[hit]`, `raytrace.Tracer.closest`) and `distance`;
-    `molecule`, `pos`, `vel`, `o32`, `d32` the rays' molecule, scene-coordinate origin, velocity and Embree
-    copies, compacted in place to the rays that go on. Returns (rays that go on, interactions).
+def seed(box, species_table, cells, prob, alias, cell_weight, corner, state, slot, tags, o32, d32):
+    """Fill every row of the slots `slot` (r, FLOATS), `tags` (r, INTS) and the rays `o32`, `d32` (r, 3) with a
+    molecule entering the box (`_refill`'s arguments), from the generator `state` (4,) (advanced)."""
+    _store(state, _refill(0, len(slot), slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner,
+                          _load(state)))
 
-    A hit from a triangle's front goes to its front element, else to its rear one (`Tracer`); a hit on a
-    buried face (no element) ends the molecule without a load. `params` (n, 2) and `beta` (J, n) per
-    element (and species); the moment is about the body origin (`origin` + scene point).
+
+@njit(cache=True, nogil=True, inline="always")
+def _finish(slot, tags, i, first, second, per_cell):
+    """Add the molecule of slot i to the moments and to its entry cell's sums (`advance`)."""
+    c = tags[i, CELL]
+    per_cell[1, c] += 1.0
+    x0, x1, x2 = slot[i, LOAD], slot[i, LOAD + 1], slot[i, LOAD + 2]
+    if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:  # a miss (most molecules): nothing to add
+        return
+    for a in range(6):
+        first[a] += slot[i, LOAD + a]
+        for b in range(a, 6):
+            second[a, b] += slot[i, LOAD + a] * slot[i, LOAD + b]
+    w = slot[i, WEIGHT]
+    per_cell[0, c] += (x0 * x0 + x1 * x1 + x2 * x2) / (w * w)
+
+
+@njit(cache=True, nogil=True)
+def advance(rays, hit, blocker_of_hit, distance, slot, tags, o32, d32, normals, front, rear, origin, offset, kernel,
+            params, beta, max_hits, state, pending, box, species_table, cells, prob, alias, cell_weight, corner,
+            per_element, first, second, per_cell):
+    """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
+
+    `hit` and `distance` are Embree's answers for the rays `o32`, `d32` of the first `rays` slots (`hit` -1 a miss;
+    the blocker is `blocker_of_hit[hit]`, `raytrace.Tracer.closest`). A hit from a triangle's front goes to its
+    front element, else to its rear one (`Tracer`): the velocity leaves by the kernel (`params` (n, 2), `beta`
+    (J, n) per element and species) and the momentum `w (v_in - v_out)` and its moment about the body origin
+    (`origin` + scene point) go to the molecule's and the element's sums. A molecule ends on a miss, on a buried
+    face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits` interactions: its
+    sums go into `first` (6,) and the upper triangle of `second` (6, 6), and, per entry cell, the unweighted
+    `|dv|^2` and the entry into `per_cell` (2, cells). The molecules that go on are compacted to the front and up
+    to `pending` new ones (`_refill`'s arguments) fill the slots after them. Returns (rays to trace, interactions,
+    molecules seeded).
     """
     kept = hits = 0
     s = _load(state)
     for i in range(rays):
         h = hit[i]
-        if h < 0:
-            continue
-        b = blocker_of_hit[h]
-        vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
-        speed = np.sqrt(vx * vx + vy * vy + vz * vz)
-        dx, dy, dz = vx / speed, vy / speed, vz / speed
-        nx, ny, nz = normals[b, 0], normals[b, 1], normals[b, 2]
-        if dx * nx + dy * ny + dz * nz < 0.0:
-            e = front[b]
-        else:
-            e = rear[b]
-            nx, ny, nz = -nx, -ny, -nz
-        if e < 0:
-            continue
-        t = distance[i]
-        px, py, pz = pos[i, 0] + t * dx, pos[i, 1] + t * dy, pos[i, 2] + t * dz
-        m = molecule[i]
-        ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, beta[species[m], e], params[e, 0], params[e, 1], s)
-        w = weight[m]
-        fx, fy, fz = (vx - ox) * w, (vy - oy) * w, (vz - oz) * w
-        rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]
-        mx, my, mz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
-        per_molecule[m, 0] += fx
-        per_molecule[m, 1] += fy
-        per_molecule[m, 2] += fz
-        per_molecule[m, 3] += mx
-        per_molecule[m, 4] += my
-        per_molecule[m, 5] += mz
-        per_element[e, 0] += fx
-        per_element[e, 1] += fy
-        per_element[e, 2] += fz
-        per_element[e, 3] += mx
-        per_element[e, 4] += my
-        per_element[e, 5] += mz
-        hits += 1
-        out = np.sqrt(ox * ox + oy * oy + oz * oz)
-        if out == 0.0:  # Newton's kernel at normal incidence: the molecule stops on the face
-            continue
-        pos[kept, 0], pos[kept, 1], pos[kept, 2] = px + offset * nx, py + offset * ny, pz + offset * nz
-        vel[kept, 0], vel[kept, 1], vel[kept, 2] = ox, oy, oz
-        molecule[kept] = m
-        for k in range(3):
-            o32[kept, k] = pos[kept, k]
-        d32[kept, 0], d32[kept, 1], d32[kept, 2] = ox / out, oy / out, oz / out
-        kept += 1
+        going = False
+        if h >= 0:
+            b = blocker_of_hit[h]
+            vx, vy, vz = slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2]
+            inv = 1.0 / np.sqrt(vx * vx + vy * vy + vz * vz)
+            dx, dy, dz = vx * inv, vy * inv, vz * inv
+            nx, ny, nz = normals[b, 0], normals[b, 1], normals[b, 2]
+            if dx * nx + dy * ny + dz * nz < 0.0:
+                e = front[b]
+            else:
+                e = rear[b]
+                nx, ny, nz = -nx, -ny, -nz
+            if e >= 0:
+                t = distance[i]
+                px, py, pz = slot[i, POS] + t * dx, slot[i, POS + 1] + t * dy, slot[i, POS + 2] + t * dz
+                ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, beta[tags[i, SPECIES], e], params[e, 0],
+                                         params[e, 1], s)
+                w = slot[i, WEIGHT]
+                fx, fy, fz = (vx - ox) * w, (vy - oy) * w, (vz - oz) * w
+                rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]
+                mx, my, mz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+                slot[i, LOAD] += fx
+                slot[i, LOAD + 1] += fy
+                slot[i, LOAD + 2] += fz
+                slot[i, LOAD + 3] += mx
+                slot[i, LOAD + 4] += my
+                slot[i, LOAD + 5] += mz
+                per_element[e, 0] += fx
+                per_element[e, 1] += fy
+                per_element[e, 2] += fz
+                per_element[e, 3] += mx
+                per_element[e, 4] += my
+                per_element[e, 5] += mz
+                hits += 1
+                tags[i, HITS] += 1
+                if (ox != 0.0 or oy != 0.0 or oz != 0.0) and tags[i, HITS] < max_hits:
+                    going = True
+                    if kept != i:  # element by element: a row view costs numba an atomic reference count
+                        for a in range(LOAD, FLOATS):
+                            slot[kept, a] = slot[i, a]
+                        for a in range(INTS):
+                            tags[kept, a] = tags[i, a]
+                    _place(kept, px + offset * nx, py + offset * ny, pz + offset * nz, ox, oy, oz, slot, o32, d32)
+                    kept += 1
+        if not going:
+            _finish(slot, tags, i, first, second, per_cell)
+    seeded = min(len(slot) - kept, pending)
+    s = _refill(kept, kept + seeded, slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner, s)
     _store(state, s)
-    return kept, hits
-
-
-@njit(cache=True, nogil=True)
-def moments(per_molecule, weight, cell, cells):
-    """Sum (6,) and sum of outer products (6, 6) of the molecules' weighted (dv, r x dv), and per entry cell
-    (`cells` of them) the sum of the unweighted `|dv|^2` and the entries."""
-    first, second = np.zeros(6), np.zeros((6, 6))
-    square, entries = np.zeros(cells), np.zeros(cells)
-    for i in range(len(weight)):
-        entries[cell[i]] += 1.0
-        x0, x1, x2 = per_molecule[i, 0], per_molecule[i, 1], per_molecule[i, 2]  # no row view (see `seed`)
-        if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:  # a miss (most molecules): nothing to add
-            continue
-        for a in range(6):
-            first[a] += per_molecule[i, a]
-            for b in range(a, 6):
-                second[a, b] += per_molecule[i, a] * per_molecule[i, b]
-        square[cell[i]] += (x0 * x0 + x1 * x1 + x2 * x2) / (weight[i] * weight[i])
-    for a in range(6):
-        for b in range(a):
-            second[a, b] = second[b, a]
-    return first, second, square, entries
+    return kept + seeded, hits, seeded

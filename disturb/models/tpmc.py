@@ -106,8 +106,11 @@ KERNEL_PARAMETERS = {
 }
 # The number the compiled kernels know each kernel by.
 KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
-# Molecules per batch: one Embree call each (below visibility.CHUNK), temporaries that stay in cache.
+# Molecules per batch, each with its own generator.
 BATCH = 16_384
+# Molecules in flight at once in a batch (`molecules` notes): their rows (152 bytes each) stay in the core's cache,
+# and Embree's calls long enough that their fixed cost (about 5 us) is small.
+SLOTS = 4096
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
 ROUND = 4
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
@@ -264,29 +267,47 @@ class ControlBox:
         s = np.asarray(drift, float) / cm
         return float(self.areas @ (cm * (np.exp(-(s**2)) / SQRT_PI + s * erf(s))))
 
+    def species_table(self, drift: np.ndarray, cm, mass_flow: np.ndarray | None = None) -> np.ndarray:
+        """(J, 8) per species what the compiled seeding reads (`molecules._refill`): the drift (3), the most probable
+        thermal speed, the cumulative chance of the species by mass flow and the cumulative weights of the
+        rejection proposal's first three parts (of four). `drift` (3,) or (J, 3), `cm` () or (J,), `mass_flow` (J,) (default one species)."""
+        drift, cm = np.atleast_2d(np.asarray(drift, float)), np.atleast_1d(np.asarray(cm, float))
+        flows = np.ones(len(cm)) if mass_flow is None else np.asarray(mass_flow, float)
+        # The proposal's parts per species: f itself, and per axis k f with |c_k|-weighted k component.
+        parts = np.column_stack([np.abs(drift) @ self.areas, cm[:, None] * self.areas / SQRT_PI])
+        proposal = np.cumsum(parts, axis=1)[:, :3] / parts.sum(axis=1, keepdims=True)
+        return np.column_stack([drift, cm, np.cumsum(flows) / flows.sum(), proposal])
+
+    def corners(self) -> np.ndarray:
+        """(3, 3): the low corner, the high corner, and the face areas per axis (`molecules._refill`)."""
+        return np.array([self.lo, self.hi, self.areas])
+
     def sample(self, count: int, drift: np.ndarray, cm, state: np.ndarray, importance: np.ndarray | None = None,
                mass_flow: np.ndarray | None = None) -> Entries:
         """`count` molecules crossing the box inwards (module notes), drawn with the generator `state`
         (`generator_state`, advanced).
 
-        `drift` (3,) or (J, 3) and `cm` () or (J,) per species, `mass_flow` (J,) the species' inward mass
-        flows (the chance of each; default one species). The entry point is uniform on the face, or, with
+        `drift`, `cm` and `mass_flow` as for `species_table`. The entry point is uniform on the face, or, with
         `importance` (`importance()`), in a cell drawn with those probabilities and uniform in it, the
         molecule then weighing `(1 / CELLS^2) / q_cell` so that weighted sums stay unbiased.
         """
-        from . import molecules
+        from . import molecules as compiled
 
-        drift, cm = np.atleast_2d(np.asarray(drift, float)), np.atleast_1d(np.asarray(cm, float))
-        flows = np.ones(len(cm)) if mass_flow is None else np.asarray(mass_flow, float)
-        # The proposal's parts per species: f itself, and per axis k f with |c_k|-weighted k component.
-        parts = np.column_stack([np.abs(drift) @ self.areas, cm[:, None] * self.areas / SQRT_PI])
-        no_cells = np.zeros((0, 0))
-        out = Entries(np.empty((count, 3)), np.empty((count, 3)), np.empty((count, 3), np.float32),
-                      np.empty((count, 3), np.float32), np.empty(count), np.empty(count, np.int64), np.empty(count, np.int64))
-        molecules.seed(drift, cm, np.cumsum(flows) / flows.sum(), np.cumsum(parts, axis=1) / parts.sum(axis=1, keepdims=True),
-                       self.lo, self.hi, self.areas, CELLS, no_cells if importance is None else np.ascontiguousarray(importance),
-                       state, out.pos, out.vel, out.origins, out.directions, out.weight, out.cell, out.species)
-        return out
+        slot, tags = np.empty((count, compiled.FLOATS)), np.empty((count, compiled.INTS), np.int64)
+        o32, d32 = np.empty((count, 3), np.float32), np.empty((count, 3), np.float32)
+        compiled.seed(self.corners(), self.species_table(drift, cm, mass_flow), CELLS, *entry_tables(importance), state,
+                      slot, tags, o32, d32)
+        p, v = compiled.POS, compiled.VEL
+        return Entries(slot[:, p : p + 3], slot[:, v : v + 3], o32, d32, slot[:, compiled.WEIGHT], tags[:, compiled.CELL],
+                       tags[:, compiled.SPECIES])
+
+
+def entry_tables(importance: np.ndarray | None) -> tuple[np.ndarray, ...]:
+    """The compiled seeding's tables of entry cells (`molecules.entry_tables`) for `importance` (6, CELLS^2) or, None,
+    uniform entry points."""
+    from . import molecules as compiled
+
+    return compiled.entry_tables(np.zeros((0, 0)) if importance is None else np.ascontiguousarray(importance), CELLS)
 
 
 @dataclass
@@ -384,14 +405,16 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     entropy = direction_seed(settings.seed, u)
     pool = _pool(tracer.visibility.threads)
+    species = gas.box.species_table(np.tile(drift, (len(gas.cm), 1)), gas.cm, flows)
     # The pilot: where entering molecules carry momentum, for the importance of entry cells; in PILOT_BATCHES
     # batches so that every thread takes part.
-    pilot_run = lambda b: _batch(tracer, gas, drift, flows, PILOT // PILOT_BATCHES, generator_state([*entropy, 2**32 + b]))
+    uniform = entry_tables(None)
+    pilot_run = lambda b: _batch(tracer, gas, species, PILOT // PILOT_BATCHES, generator_state([*entropy, 2**32 + b]), uniform)
     pilot = list(pool.map(pilot_run, range(PILOT_BATCHES)))
-    importance = gas.box.importance(sum(p[6] for p in pilot), sum(p[7] for p in pilot))
+    tables = entry_tables(gas.box.importance(sum(p[6] for p in pilot), sum(p[7] for p in pilot)))
     segments, interactions = sum(p[4] for p in pilot), sum(p[5] for p in pilot)
     molecules = 0
-    run = lambda b: _batch(tracer, gas, drift, flows, sizes[b], generator_state([*entropy, b]), importance)
+    run = lambda b: _batch(tracer, gas, species, sizes[b], generator_state([*entropy, b]), tables)
     for first in range(0, len(sizes), ROUND):
         for part in pool.map(run, range(first, min(first + ROUND, len(sizes)))):
             total += part[0]
@@ -411,32 +434,32 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
                      molecules, segments, interactions)
 
 
-def _batch(tracer: Tracer, gas: _Gas, drift: np.ndarray, flows: np.ndarray, count: int, state: np.ndarray,
-           importance: np.ndarray | None = None):
-    """Trace `count` molecules: per-element sums (n, 6) of the weighted (dv, r x dv), the per-molecule
-    first and second moments of the weighted (dv, r x dv), the counts of molecules, segments and
+def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np.ndarray, tables: tuple):
+    """Trace `count` molecules (seeded with `species`, `ControlBox.species_table`, and the entry cells' `tables`,
+    `entry_tables`) through at most SLOTS at a time: per-element sums (n, 6) of the weighted (dv, r x dv), the
+    per-molecule first and second moments of the weighted (dv, r x dv), the counts of molecules, segments and
     interactions, and per entry cell the sum of `|dv|^2` and the entries (for `ControlBox.importance`)."""
     from . import molecules as compiled
 
-    n = gas.beta.shape[1]
-    drifts = np.tile(drift, (len(gas.cm), 1))
-    seeded = gas.box.sample(count, drifts, gas.cm, state, importance, flows)
-    pos, vel, origins, directions = seeded.pos, seeded.vel, seeded.origins, seeded.directions
-    molecule = np.arange(count)
-    per_molecule = np.zeros((count, 6))
-    per_element = np.zeros((n, 6))
-    rays, segments, interactions = count, 0, 0
-    for _ in range(MAX_INTERACTIONS):
+    n, slots = gas.beta.shape[1], min(SLOTS, count)
+    slot, tags = np.empty((slots, compiled.FLOATS)), np.empty((slots, compiled.INTS), np.int64)
+    o32, d32 = np.empty((slots, 3), np.float32), np.empty((slots, 3), np.float32)
+    per_element, first, second, per_cell = np.zeros((n, 6)), np.zeros(6), np.zeros((6, 6)), np.zeros((2, 6 * CELLS**2))
+    box, hit, distance = gas.box.corners(), np.empty(0, np.int32), np.empty(0, np.float32)
+    rays, pending, segments, interactions = 0, count, 0, 0
+    while True:
+        rays, hits, seeded = compiled.advance(rays, hit, tracer.blocker_of_hit, distance, slot, tags, o32, d32, tracer.normals,
+                                              tracer.front, tracer.rear, tracer.origin, tracer.offset, gas.kernel, gas.params,
+                                              gas.beta, MAX_INTERACTIONS, state, pending, box, species, CELLS, *tables,
+                                              per_element, first, second, per_cell)
+        pending -= seeded
+        interactions += hits
         if not rays:
             break
-        hit, distance = tracer.closest(origins[:rays], directions[:rays])
+        hit, distance = tracer.closest(o32[:rays], d32[:rays])
         segments += rays
-        rays, hits = compiled.interact(rays, hit, tracer.blocker_of_hit, distance, molecule, pos, vel, origins, directions, seeded.species,
-                                       seeded.weight, tracer.normals, tracer.front, tracer.rear, tracer.origin,
-                                       tracer.offset, gas.kernel, gas.params, gas.beta, state, per_molecule, per_element)
-        interactions += hits
-    first, second, square, entries = compiled.moments(per_molecule, seeded.weight, seeded.cell, 6 * CELLS**2)
-    return per_element, first, second, count, segments, interactions, square, entries
+    second = np.triu(second) + np.triu(second, 1).T
+    return per_element, first, second, count, segments, interactions, per_cell[0], per_cell[1]
 
 
 def _control_box(tracer: Tracer) -> ControlBox:
