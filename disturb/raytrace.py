@@ -143,8 +143,10 @@ class Tracer:
         Bounding box of the exposed elements, scene coordinates.
     front, rear : (k,) int
         Exposed element that takes the load of a hit on each blocker's front and back (-1: buried).
+    planes : (k,)
+        `normals . x` of the points x on each blocker's plane (scene coordinates; 0 for a buried one).
     blocker_of_hit : (h,) int64
-        The blocker triangle of each hit index `closest` returns.
+        The blocker triangle of each hit index `hits` returns.
     """
 
     def __init__(self, visibility: Visibility, triangles: np.ndarray, normals: np.ndarray, blocker_of: np.ndarray,
@@ -158,6 +160,8 @@ class Tracer:
         self.normals = np.zeros((k, 3))
         self.normals[blocker_of] = np.where(back[:, None], -normals, normals)
         flat = triangles.reshape(-1, 3) - self.origin
+        self.planes = np.zeros(k)
+        self.planes[blocker_of] = np.einsum("ij,ij->i", self.normals[blocker_of], flat[::3])
         self.lo, self.hi = flat.min(axis=0), flat.max(axis=0)
         # A triangle with no exposed copy (buried) has no normal and is never hit for a load: any frame does.
         t1, t2 = tangent_frames(np.where(np.any(self.normals, axis=1)[:, None], self.normals, [0.0, 0.0, 1.0]))
@@ -172,22 +176,23 @@ class Tracer:
         self._single = visibility._scene is not None and not visibility._parts
         self.blocker_of_hit = np.ascontiguousarray(visibility._blocker_index[0] if self._single else np.arange(k), np.int64)
 
-    def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Closest hits of float32 rays in one Embree call on this thread, without `Visibility.closest`'s BLAS
-        guard: (r,) int32 hit index (-1 for a miss; the blocker is `blocker_of_hit[hit]`) and distance.
+        guard: (r,) int32 hit index, -1 for a miss; the blocker is `blocker_of_hit[hit]`, and the distance to it
+        along a ray from p in unit direction d is `(planes[blocker] - normals[blocker] . p) / (normals[blocker] . d)`.
 
         For callers that batch their rays themselves (at most `visibility.CHUNK`) on their own threads,
         inside `visibility.single_threaded_blas` (TPMC): entering the guard again per call cost about
         0.3 ms, as much as the rays of a small batch. A scene with no moving parts answers with Embree's
         own primitive ids, mapped by the caller's compiled loop: merging the hits of several scenes
-        (`Visibility._closest`) costs, in numpy, a third of Embree's own time per ray.
+        (`Visibility._closest`) costs, in numpy, a third of Embree's own time per ray. Embree's distances
+        are not asked for: copying them out with the ids cost a sixth of the call, more than the caller's
+        plane distances for the rays that hit (float64, and closer than Embree's float32).
         """
         vis = self.visibility
         if self._single:
-            out = vis._scene.run(origins, directions, output=1)
-            return out["primID"], out["tfar"]
-        prim, t = vis._closest(origins, directions)
-        return prim.astype(np.int32), t
+            return vis._scene.run(origins, directions)
+        return vis._closest(origins, directions)[0].astype(np.int32)
 
     def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
         """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):

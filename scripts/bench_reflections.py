@@ -70,6 +70,18 @@ def best(run, repeat: int = REPEAT):
     return min(times), out
 
 
+def fastest(runs: dict, repeat: int) -> dict[str, float]:
+    """Fewest seconds of each of `runs` (name: call) over `repeat` rounds that call each once in turn: a slow
+    spell of a shared machine then slows every column alike, and their ratios hold."""
+    out = dict.fromkeys(runs, np.inf)
+    for _ in range(repeat):
+        for name, run in runs.items():
+            t = time.perf_counter()
+            run()
+            out[name] = min(out[name], time.perf_counter() - t)
+    return out
+
+
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
     """Seconds of `Visibility.closest` alone on float32 rays."""
     o, d = np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(directions, np.float32)
@@ -181,32 +193,33 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     box = tpmc._control_box(tracer)
     cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * st.temperature / st.molar_mass)
     pool = ThreadPoolExecutor(threads)
-    closest = tracer.closest
+    hits_of = tracer.hits
     for aoa in attitudes:
         flow = flow_direction_of(aoa)
         cases = Cases(flow, flow, np.array([[0.0, 0.0, 1.0]]))
         panel = evaluate(sc, env, cases, ["aero"], model)
-        seconds, traced = best(lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings), REPEAT_TPMC)
+        whole = lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings)
         tpmc_only = lambda: tpmc.evaluate(tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
-        with single_threaded_blas():
-            tpmc_seconds, run = best(tpmc_only, REPEAT_TPMC)
+        traced = whole()
         # Every ray this attitude's molecules traced (entries, then re-emissions), in the order traced.
         rays = []
-        tracer.closest = lambda o, d: (rays.append((o.copy(), d.copy())), closest(o, d))[1]
+        tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
         try:
             with single_threaded_blas():
-                tpmc_only()
+                run = tpmc_only()
         finally:
-            del tracer.closest
+            del tracer.hits
         o, d = np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
-        hits = np.mean(closest(o, d)[0] >= 0)
+        hits = np.mean(hits_of(o, d) >= 0)
+        entries = box.sample(len(o), -st.speed * flow[0], cm, tpmc.generator_state(0))
         # Raw Embree on exactly those rays, as many threads: bare closest-hit calls (what TPMC calls), and
         # `Visibility.closest` (with its merge of scenes in numpy); the old column, uniform entries, most of which miss.
-        bare = lambda: list(pool.map(lambda a: closest(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK)))
-        raw = len(o) / best(bare, REPEAT_TPMC)[0]
-        raw_vis = len(o) / min(raw_closest(vis, o, d) for _ in range(REPEAT_TPMC))
-        entries = box.sample(len(o), -st.speed * flow[0], cm, tpmc.generator_state(0))
-        raw_uniform = len(o) / min(raw_closest(vis, entries.origins, entries.directions) for _ in range(REPEAT_TPMC))
+        bare = lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK)))
+        with single_threaded_blas():
+            t = fastest({"whole": whole, "tpmc": tpmc_only, "bare": bare, "vis": lambda: vis.closest(o, d),
+                         "uniform": lambda: vis.closest(entries.origins, entries.directions)}, REPEAT_TPMC)
+        seconds, tpmc_seconds = t["whole"], t["tpmc"]
+        raw, raw_vis, raw_uniform = len(o) / t["bare"], len(o) / t["vis"], len(o) / t["uniform"]
         rate, rate_tpmc = run.segments / seconds, run.segments / tpmc_seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
@@ -244,14 +257,14 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         return time.perf_counter() - t, dict(parts)
 
     compiled = {"advance": molecules.advance}
-    tracer.closest = timed("Embree closest hit", closest)
+    tracer.hits = timed("Embree closest hit", hits_of)
     for name, f in compiled.items():
         setattr(molecules, name, timed(name, f))
     try:
         with single_threaded_blas():
             whole, split = min((batches() for _ in range(REPEAT_TPMC)), key=lambda r: r[0])  # the fastest, its own split
     finally:
-        del tracer.closest
+        del tracer.hits
         for name, f in compiled.items():
             setattr(molecules, name, f)
     n = tpmc.ROUND * tpmc.BATCH

@@ -274,3 +274,57 @@ def test_dask_sweep_gives_the_local_table_with_attitudes_spread_over_workers(tmp
         sweep.build_table(cfg, grid, client=client)
     workers = [p.read_text() for p in log.iterdir()]
     assert len(workers) == -(-18 // sweep.TPMC_CHUNK) and len(set(workers)) == 2
+
+
+def _plane_distances(tracer, origins: np.ndarray, directions: np.ndarray, hit: np.ndarray) -> np.ndarray:
+    b = tracer.blocker_of_hit[hit]
+    n = tracer.normals[b]
+    return (tracer.planes[b] - np.einsum("ij,ij->i", n, origins)) / np.einsum("ij,ij->i", n, directions)
+
+
+@pytest.mark.parametrize("angles", [None, [35.0]])
+def test_hits_and_plane_distances_are_embrees_closest_hits(angles):
+    """`Tracer.hits` names Embree's closest blocker and `planes` gives its distance, on the CubeSat and on the
+    box-wing with its array turned (several scenes): Embree's float32 distances within 2e-6 of the span."""
+    from disturb import articulation
+
+    config = load_config(CONFIGS / ("cubesat-3u.toml" if angles is None else "box-wing.toml"),
+                         [] if angles is None else ['groups.array.hinge = {axis = [0, 1, 0], point = [0, 0, 0]}'])
+    sc = build_spacecraft(config)
+    if angles is not None:
+        sc = articulation.posed(sc, angles)
+    tracer = sc.tracer
+    rng = np.random.default_rng(5)
+    span = np.linalg.norm(tracer.hi - tracer.lo)
+    origins = (tracer.lo + rng.random((20_000, 3)) * (tracer.hi - tracer.lo)) * 1.5
+    directions = rng.normal(size=(20_000, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    o32, d32 = origins.astype(np.float32), directions.astype(np.float32)
+    hit = tracer.hits(o32, d32)
+    blocker, distance = tracer.visibility.closest(o32, d32)
+    found = hit >= 0
+    assert 1000 < found.sum() < len(found)
+    assert np.array_equal(np.where(found, tracer.blocker_of_hit[np.maximum(hit, 0)], -1), blocker)
+    exposed = found & (tracer.front[np.where(found, blocker, 0)] >= 0)
+    t = _plane_distances(tracer, o32[exposed].astype(float), d32[exposed].astype(float), hit[exposed])
+    assert np.max(np.abs(t - distance[exposed])) < 2e-6 * span
+
+
+@pytest.mark.parametrize("slots", [7, 64])
+def test_few_slots_refilled_many_times_give_the_same_physics(sphere, monkeypatch, slots):
+    """The slots' refills and compaction on every path: with a few slots (thousands of refills per batch) the
+    sphere still gives (3.201) within 3 SE, and the specular dihedral retro-reflects (every molecule twice)."""
+    monkeypatch.setattr(tpmc, "SLOTS", slots)
+    material = sphere.material(sigma_n=1.0, sigma_t=1.0, wall_temperature=TEMPERATURE)
+    st = stream(2.0)
+    force, se = run(sphere, material, X, st, molecules=60_000)
+    qa = st.dynamic_pressure * np.pi
+    assert abs(-force[0] / qa - sphere_cd(2.0)) < 3 * se["drag"] / qa
+    sc = dihedral(side=1.0, height=0.5)
+    hyper = stream(2000.0, temperature=1e-4)
+    out = tpmc.evaluate(sc.tracer, sc.material(sigma_n=0.0, sigma_t=0.0), X, hyper,
+                        TraceSettings(aero_method="tpmc", molecules=20_000, kernel="specular"), np.zeros(3)).runs[0]
+    assert -out.force[0] == pytest.approx(2.0 * hyper.density * hyper.speed**2 * np.sqrt(2.0) * 0.5, rel=3e-3)
+    # Each molecule through the aperture meets both walls, once each: twice as many interactions as molecules
+    # that hit, and one segment more per molecule than interactions (the last one leaves).
+    assert out.segments == out.interactions + out.molecules + tpmc.PILOT

@@ -464,13 +464,13 @@ def _finish(slot, tags, i, first, second, per_cell):
 
 
 @njit(cache=True, nogil=True)
-def advance(rays, hit, blocker_of_hit, distance, slot, tags, o32, d32, normals, front, rear, origin, offset, kernel,
+def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, front, rear, origin, offset, kernel,
             params, beta, max_hits, state, pending, box, species_table, cells, prob, alias, cell_weight, corner,
             per_element, first, second, per_cell):
     """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
 
-    `hit` and `distance` are Embree's answers for the rays `o32`, `d32` of the first `rays` slots (`hit` -1 a miss;
-    the blocker is `blocker_of_hit[hit]`, `raytrace.Tracer.closest`). A hit from a triangle's front goes to its
+    `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss; the blocker is
+    `blocker_of_hit[hit]`, at the distance its plane `planes` gives, `raytrace.Tracer.hits`). A hit from a triangle's front goes to its
     front element, else to its rear one (`Tracer`): the velocity leaves by the kernel (`params` (n, 2), `beta`
     (J, n) per element and species) and the momentum `w (v_in - v_out)` and its moment about the body origin
     (`origin` + scene point) go to the molecule's and the element's sums. A molecule ends on a miss, on a buried
@@ -488,8 +488,7 @@ def advance(rays, hit, blocker_of_hit, distance, slot, tags, o32, d32, normals, 
         if h >= 0:
             b = blocker_of_hit[h]
             vx, vy, vz = slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2]
-            inv = 1.0 / np.sqrt(vx * vx + vy * vy + vz * vz)
-            dx, dy, dz = vx * inv, vy * inv, vz * inv
+            dx, dy, dz = np.float64(d32[i, 0]), np.float64(d32[i, 1]), np.float64(d32[i, 2])  # the ray Embree traced
             nx, ny, nz = normals[b, 0], normals[b, 1], normals[b, 2]
             if dx * nx + dy * ny + dz * nz < 0.0:
                 e = front[b]
@@ -497,8 +496,11 @@ def advance(rays, hit, blocker_of_hit, distance, slot, tags, o32, d32, normals, 
                 e = rear[b]
                 nx, ny, nz = -nx, -ny, -nz
             if e >= 0:
-                t = distance[i]
-                px, py, pz = slot[i, POS] + t * dx, slot[i, POS + 1] + t * dy, slot[i, POS + 2] + t * dz
+                px, py, pz = slot[i, POS], slot[i, POS + 1], slot[i, POS + 2]
+                # To the blocker's plane; nowhere if the float64 ray runs along it (Embree's float32 one grazed it).
+                dn = dx * normals[b, 0] + dy * normals[b, 1] + dz * normals[b, 2]
+                t = (planes[b] - px * normals[b, 0] - py * normals[b, 1] - pz * normals[b, 2]) / dn if dn != 0.0 else 0.0
+                px, py, pz = px + t * dx, py + t * dy, pz + t * dz
                 ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, beta[tags[i, SPECIES], e], params[e, 0],
                                          params[e, 1], s)
                 w = slot[i, WEIGHT]

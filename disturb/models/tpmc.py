@@ -65,7 +65,7 @@ followed through the Embree scene until they leave:
 
 The per-molecule work (seeding, kernels, hit bookkeeping) is compiled (`molecules`, numba,
 imported only when molecules run); Embree answers with its own primitive ids, which the compiled
-loop maps to triangles (`Tracer.closest`). Molecules run in batches of `BATCH`, each with its own
+loop maps to triangles (`Tracer.hits`). Molecules run in batches of `BATCH`, each with its own
 generator seeded by `(seed, flow direction, batch)` (`raytrace.direction_seed`), on a pool of
 threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
 molecule count, not on the threads nor on which other attitudes share the call, so a table
@@ -257,7 +257,7 @@ class ControlBox:
         if prior == 0.0:
             return np.full((6, CELLS**2), 1.0 / CELLS**2)
         rms = np.sqrt((sum_square + prior) / (entries + 1.0)).reshape(6, -1)
-        q = np.maximum(rms, 0.1 * np.sqrt(prior))
+        q = np.maximum(rms, 0.03 * np.sqrt(prior))
         return q / q.sum(axis=1, keepdims=True)
 
     def volume_rate(self, drift: np.ndarray, cm: float) -> float:
@@ -424,7 +424,8 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
             segments += part[4]
             interactions += part[5]
         mean = s1 / molecules
-        covariance = (s2 / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
+        second = s2 + np.triu(s2, 1).T  # the batches sum upper triangles
+        covariance = (second / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
         drag, drag_se = mdot * mean[:3] @ u, np.sqrt(max(u @ covariance[:3, :3] @ u, 0.0))
         if settings.molecules is None and molecules >= 2 * BATCH and drag_se <= settings.standard_error * abs(drag):
             break
@@ -437,7 +438,7 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
 def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np.ndarray, tables: tuple):
     """Trace `count` molecules (seeded with `species`, `ControlBox.species_table`, and the entry cells' `tables`,
     `entry_tables`) through at most SLOTS at a time: per-element sums (n, 6) of the weighted (dv, r x dv), the
-    per-molecule first and second moments of the weighted (dv, r x dv), the counts of molecules, segments and
+    per-molecule first and second moments of the weighted (dv, r x dv) (the second's upper triangle), the counts of molecules, segments and
     interactions, and per entry cell the sum of `|dv|^2` and the entries (for `ControlBox.importance`)."""
     from . import molecules as compiled
 
@@ -445,10 +446,10 @@ def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np
     slot, tags = np.empty((slots, compiled.FLOATS)), np.empty((slots, compiled.INTS), np.int64)
     o32, d32 = np.empty((slots, 3), np.float32), np.empty((slots, 3), np.float32)
     per_element, first, second, per_cell = np.zeros((n, 6)), np.zeros(6), np.zeros((6, 6)), np.zeros((2, 6 * CELLS**2))
-    box, hit, distance = gas.box.corners(), np.empty(0, np.int32), np.empty(0, np.float32)
+    box, hit = gas.box.corners(), np.empty(0, np.int32)
     rays, pending, segments, interactions = 0, count, 0, 0
     while True:
-        rays, hits, seeded = compiled.advance(rays, hit, tracer.blocker_of_hit, distance, slot, tags, o32, d32, tracer.normals,
+        rays, hits, seeded = compiled.advance(rays, hit, tracer.blocker_of_hit, tracer.planes, slot, tags, o32, d32, tracer.normals,
                                               tracer.front, tracer.rear, tracer.origin, tracer.offset, gas.kernel, gas.params,
                                               gas.beta, MAX_INTERACTIONS, state, pending, box, species, CELLS, *tables,
                                               per_element, first, second, per_cell)
@@ -456,9 +457,8 @@ def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np
         interactions += hits
         if not rays:
             break
-        hit, distance = tracer.closest(o32[:rays], d32[:rays])
+        hit = tracer.hits(o32[:rays], d32[:rays])
         segments += rays
-    second = np.triu(second) + np.triu(second, 1).T
     return per_element, first, second, count, segments, interactions, per_cell[0], per_cell[1]
 
 
