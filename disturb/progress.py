@@ -22,13 +22,16 @@ def bar(label: str, total: int, unit: str = "steps", quiet: bool = False) -> Ite
     unit : what a unit is, shown after the count.
     quiet : no bar at all (the `--quiet` flag).
     """
+    if quiet:  # not even rich's objects: a millisecond, as much as a small TPMC attitude's serial work
+        yield lambda n: None
+        return
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     console = Console(stderr=True)
     columns = (TextColumn(label), BarColumn(), MofNCompleteColumn(), TextColumn(unit), TimeElapsedColumn(),
                TextColumn("left"), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=True, disable=quiet or not console.is_terminal) as progress:
+    with Progress(*columns, console=console, transient=True, disable=not console.is_terminal) as progress:
         task = progress.add_task(label, total=total)
         yield lambda n: progress.advance(task, n)
 

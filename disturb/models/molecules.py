@@ -7,18 +7,19 @@ closest hits of the slots' rays with one compiled pass, `advance`:
 
 - for each ray that hit, the exposed element and its facing normal, the hit point, the
   velocity drawn from the scattering kernel, the momentum `w m (v_in - v_out)` and its moment
-  added to the molecule's and the element's sums; the molecules that go on are compacted;
+  added to the molecule's sums and recorded with the element (`fold` adds a batch's records
+  to the per-element loads, batch after batch); the molecules that go on are compacted;
 - a molecule that ends adds its sums to the batch's first and second moments and to its entry
   cell's (the standard errors and the importance of entry cells are made of them);
 - the freed slots take new molecules crossing the control box inwards (`_refill`: the drifting
   Maxwellian's inward flux, importance of entry cells; `tpmc` notes).
 
 Refilling keeps every Embree call full until the batch's last molecules, and the slots few
-enough that their rows stay in the core's cache: with the whole batch in flight at once, the
-pass cost twice as much per molecule. `seed` fills slots with entering molecules alone
-(`tpmc.ControlBox.sample`).
+enough that their rows stay in the core's cache: with a whole batch of 16,384 molecules in
+flight at once (2.5 MB of rows), the interactions cost 94 ns a molecule against 63-75 with
+2,048-4,096 in flight. `seed` fills slots with entering molecules alone (`tpmc.ControlBox.sample`).
 
-Random numbers come from one xoshiro256+ generator per batch (state seeded by `tpmc` from
+Random numbers come from one generator per batch (`draws`; state seeded by `tpmc` from
 the seed, the flow direction and the batch), so a batch's numbers do not depend on which
 thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
 tracks this file only: that order is append-only).
@@ -30,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from ..progress import note_first_compile
+from .draws import alias_table, exponential, load_state, normal, store_state, uniform
 from .tpmc import KERNEL_ID as _ID
 
 note_first_compile(__file__, "TPMC")
@@ -41,149 +43,6 @@ SENTMAN, DRIA, COOK, NEWTON = _ID["sentman"], _ID["dria"], _ID["cook"], _ID["new
 KAPPA_SENTMAN, KAPPA_DRIA = 2.0 / 3.0, 0.5
 TWO_PI = 2.0 * np.pi
 SQRT_HALF = np.sqrt(0.5)
-_U1, _U3, _U8, _U11, _U17 = np.uint64(1), np.uint64(3), np.uint64(8), np.uint64(11), np.uint64(17)
-_U19, _U45, _U255, _U52 = np.uint64(19), np.uint64(45), np.uint64(255), np.uint64((1 << 52) - 1)
-_TO_UNIT = 1.0 / 9007199254740992.0  # 2^-53
-
-
-def _ziggurat(density, inverse, layers: int, r: float, area: float, bits: int):
-    """Marsaglia and Tsang's (2000) ziggurat of a decreasing density on `bits`-bit integers, as numpy builds
-    it: per layer the integer bound `k` under which a draw is accepted at once, the width `w` and the density
-    `f` (`density(x)`, and `inverse(y)` its inverse; `r` the base layer's edge, `area` each layer's area)."""
-    scale = 2.0**bits
-    k, w, f = np.zeros(layers, np.uint64), np.zeros(layers), np.zeros(layers)
-    d = t = r
-    q = area / density(d)
-    k[0], k[1] = np.uint64((d / q) * scale), 0
-    w[0], w[-1] = q / scale, d / scale
-    f[0], f[-1] = 1.0, density(d)
-    for i in range(layers - 2, 0, -1):
-        d = inverse(area / d + density(d))
-        k[i + 1] = np.uint64((d / t) * scale)
-        t = d
-        f[i], w[i] = density(d), d / scale
-    return k, w, f, r
-
-
-# Normals and exponentials by the ziggurat (numpy's constants): a tenth of Box-Muller's cost (two
-# logarithms and a sine per pair), a third of a logarithm's.
-_ZIG_K, _ZIG_W, _ZIG_F, _ZIG_R = _ziggurat(lambda x: np.exp(-0.5 * x * x), lambda y: np.sqrt(-2.0 * np.log(y)), 256,
-                                           3.6541528853610088, 4.92867323399e-3, 52)
-_EXP_K, _EXP_W, _EXP_F, _EXP_R = _ziggurat(lambda x: np.exp(-x), lambda y: -np.log(y), 256, 7.69711747013104972,
-                                           0.0039496598225815571993, 53)
-
-
-# The generator's state travels as a tuple of four uint64, returned with each draw: an array passed to
-# every draw cost numba a reference count (atomic) per call, 20 ns of a normal's 25.
-@njit(cache=True, nogil=True, inline="always")
-def _next(s):
-    """Next 64 bits of the xoshiro256+ state `s` (a tuple of 4 uint64), and the state after."""
-    s0, s1, s2, s3 = s
-    result = s0 + s3
-    t = s1 << _U17
-    s2 ^= s0
-    s3 ^= s1
-    s1 ^= s2
-    s0 ^= s3
-    s2 ^= t
-    s3 = (s3 << _U45) | (s3 >> _U19)
-    return result, (s0, s1, s2, s3)
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _uniform(s):
-    """Uniform in [0, 1) (53 high bits: xoshiro256+'s low bits are its weak ones), and the state after."""
-    bits, s = _next(s)
-    return (bits >> _U11) * _TO_UNIT, s
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _load(state):
-    """The tuple state of the generator stored in `state` (4,) uint64 (`tpmc.generator_state`)."""
-    return state[0], state[1], state[2], state[3]
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _store(state, s):
-    """Store the tuple state `s` back in `state` (4,), so that the caller's generator goes on from it."""
-    state[0], state[1], state[2], state[3] = s
-
-
-# Each ziggurat draw has a fast path, inlined (no loop: inlining loops made compiling take minutes), and a
-# slow one for the draws outside the boxes (1-1.5 % of them), a call; both draw a box by the same inlined helper.
-@njit(cache=True, nogil=True, inline="always")
-def _exponential_box(s):
-    """A ziggurat layer, the draw in its box, whether it lies inside the box (then it is the draw), the state."""
-    bits, s = _next(s)
-    bits >>= _U3
-    layer = bits & _U255
-    bits >>= _U8
-    return layer, bits * _EXP_W[layer], bits < _EXP_K[layer], s
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _exponential(s):
-    """A standard exponential (ziggurat, as numpy's), and the state after."""
-    layer, x, inside, s = _exponential_box(s)
-    if inside:
-        return x, s
-    return _exponential_rest(s, layer, x)
-
-
-@njit(cache=True, nogil=True)
-def _exponential_rest(s, layer, x):
-    """`_exponential` outside the boxes: the tail, the wedge test, and draws again."""
-    while True:
-        u, s = _uniform(s)
-        if layer == 0:  # the tail: memoryless
-            return _EXP_R - np.log(1.0 - u), s
-        if (_EXP_F[layer - 1] - _EXP_F[layer]) * u + _EXP_F[layer] < np.exp(-x):
-            return x, s
-        layer, x, inside, s = _exponential_box(s)
-        if inside:
-            return x, s
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _normal_box(s):
-    """A ziggurat layer, the signed draw in its box and its sign, whether it lies inside the box, the state."""
-    bits, s = _next(s)
-    layer = bits & _U255
-    bits >>= _U8
-    negative = (bits & _U1) != 0
-    size = (bits >> _U1) & _U52
-    x = size * _ZIG_W[layer]
-    return layer, -x if negative else x, negative, size < _ZIG_K[layer], s
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _normal(s):
-    """A standard normal (ziggurat, as numpy's), and the state after."""
-    layer, x, negative, inside, s = _normal_box(s)
-    if inside:
-        return x, s
-    return _normal_rest(s, layer, x, negative)
-
-
-@njit(cache=True, nogil=True)
-def _normal_rest(s, layer, x, negative):
-    """`_normal` outside the boxes: the tail beyond r (Marsaglia 1964), the wedge test, and draws again."""
-    while True:
-        if layer == 0:
-            while True:
-                u, s = _uniform(s)
-                xx = -np.log(1.0 - u) / _ZIG_R
-                u, s = _uniform(s)
-                if -2.0 * np.log(1.0 - u) > xx * xx:
-                    return (-(_ZIG_R + xx) if negative else _ZIG_R + xx), s
-        u, s = _uniform(s)
-        if (_ZIG_F[layer - 1] - _ZIG_F[layer]) * u + _ZIG_F[layer] < np.exp(-0.5 * x * x):
-            return x, s
-        layer, x, negative, inside, s = _normal_box(s)
-        if inside:
-            return x, s
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _frame(nx, ny, nz):
     """A unit tangent (x, y, z) and its partner completing the unit normal n to a right-handed frame
@@ -198,14 +57,14 @@ def _frame(nx, ny, nz):
 def _diffuse(c, nx, ny, nz, s):
     """A velocity re-emitted diffusely (flux-weighted half-Maxwellian) of most probable speed `c` about normal n,
     and the generator state after."""
-    g0, s = _normal(s)
-    g1, s = _normal(s)
-    g2, s = _normal(s)
+    g0, s = normal(s)
+    g1, s = normal(s)
+    g2, s = normal(s)
     g0, g1, g2 = g0 * SQRT_HALF, g1 * SQRT_HALF, g2 * SQRT_HALF
-    e, s = _exponential(s)
+    e, s = exponential(s)
     # An isotropic Gaussian projected on the tangent plane is the 2-D tangential Maxwellian (variance 1/2 each).
-    normal = np.sqrt(e) - (g0 * nx + g1 * ny + g2 * nz)
-    return c * (g0 + normal * nx), c * (g1 + normal * ny), c * (g2 + normal * nz), s
+    un = np.sqrt(e) - (g0 * nx + g1 * ny + g2 * nz)
+    return c * (g0 + un * nx), c * (g1 + un * ny), c * (g2 + un * nz), s
 
 
 @njit(cache=True, nogil=True)
@@ -214,7 +73,7 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
     `beta = sqrt(2 R T_w / M)`, `p0`, `p1` the kernel's material parameters (`tpmc.KERNEL_PARAMETERS`)."""
     vn = vx * nx + vy * ny + vz * nz
     if kernel == MAXWELL:
-        u, s = _uniform(s)
+        u, s = uniform(s)
         if u >= p0:  # p0: gas_specular
             return _diffuse(beta, nx, ny, nz, s)
     if kernel == SPECULAR or kernel == MAXWELL:
@@ -222,21 +81,21 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
     if kernel == NEWTON:  # the normal momentum is lost, the tangential kept
         return vx - vn * nx, vy - vn * ny, vz - vn * nz, s
     if kernel == SCHAAF_CHAMBRE:  # p0 sigma_n, p1 sigma_t: normal and tangential parts accommodate independently
-        u, s = _uniform(s)
+        u, s = uniform(s)
         if u < p1:
             # An isotropic Gaussian projected on the tangent plane: the 2-D tangential Maxwellian (variance 1/2 each).
-            gx, s = _normal(s)
-            gy, s = _normal(s)
-            gz, s = _normal(s)
+            gx, s = normal(s)
+            gy, s = normal(s)
+            gz, s = normal(s)
             gx, gy, gz = beta * SQRT_HALF * gx, beta * SQRT_HALF * gy, beta * SQRT_HALF * gz
             gn = gx * nx + gy * ny + gz * nz
             tx, ty, tz = gx - gn * nx, gy - gn * ny, gz - gn * nz
         else:
             tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-        u, s = _uniform(s)
+        u, s = uniform(s)
         un = -vn
         if u < p0:
-            e, s = _exponential(s)
+            e, s = exponential(s)
             un = beta * np.sqrt(e)
         return tx + un * nx, ty + un * ny, tz + un * nz, s
     v2 = vx * vx + vy * vy + vz * vz
@@ -246,8 +105,8 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
     if kernel == COOK:  # p0 alpha: one re-emission speed, cosine-law directions
         speed = np.sqrt((1.0 - p0) * v2 + 1.5 * p0 * beta * beta)
         ax, ay, az, bx, by, bz = _frame(nx, ny, nz)
-        u, s = _uniform(s)
-        phi, s = _uniform(s)
+        u, s = uniform(s)
+        phi, s = uniform(s)
         phi *= TWO_PI
         sin, cos = np.sqrt(u), np.sqrt(1.0 - u)
         ca, cb = sin * np.cos(phi), sin * np.sin(phi)
@@ -263,13 +122,13 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
         ax, ay, az, bx, by, bz = _frame(nx, ny, nz)
     un, ut = -vn / beta, ut / beta
     alpha_t = p1 * (2.0 - p1)
-    e, s = _exponential(s)
-    theta, s = _uniform(s)
+    e, s = exponential(s)
+    theta, s = uniform(s)
     rn, theta = np.sqrt(p0 * e), TWO_PI * theta
     w = un * np.sqrt(1.0 - p0)
     un_out = np.sqrt(rn * rn + w * w + 2.0 * rn * w * np.cos(theta))
-    e, s = _exponential(s)
-    phi, s = _uniform(s)
+    e, s = exponential(s)
+    phi, s = uniform(s)
     rt, phi = np.sqrt(alpha_t * e), TWO_PI * phi
     along = np.sqrt(1.0 - alpha_t) * ut + rt * np.cos(phi)
     across = rt * np.sin(phi)
@@ -281,42 +140,12 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
 def scatter_many(kernel, v, n, beta, params, state):
     """`_scatter` of each row: velocities (r, 3) leaving normals n (r, 3) hit at v (r, 3), `beta` (r,), `params` (r, 2)."""
     out = np.empty_like(v)
-    s = _load(state)
+    s = load_state(state)
     for i in range(len(v)):
         out[i, 0], out[i, 1], out[i, 2], s = _scatter(kernel, v[i, 0], v[i, 1], v[i, 2], n[i, 0], n[i, 1], n[i, 2],
                                                       beta[i], params[i, 0], params[i, 1], s)
-    _store(state, s)
+    store_state(state, s)
     return out
-
-
-@njit(cache=True, nogil=True)
-def _alias(q, prob, alias):
-    """Walker's alias table (Vose's construction) of the probabilities `q` (k,) (normalised here): a draw is
-    cell `c = floor(k U)`, kept if the fraction `k U - c < prob[c]`, else `alias[c]`; one uniform, no search."""
-    k = len(q)
-    scaled = q * (k / q.sum())
-    small, large = np.empty(k, np.int64), np.empty(k, np.int64)
-    ns = nl = 0
-    for i in range(k):
-        if scaled[i] < 1.0:
-            small[ns] = i
-            ns += 1
-        else:
-            large[nl] = i
-            nl += 1
-    while ns > 0 and nl > 0:
-        ns -= 1
-        a, b = small[ns], large[nl - 1]
-        prob[a], alias[a] = scaled[a], b
-        scaled[b] += scaled[a] - 1.0
-        if scaled[b] < 1.0:
-            nl -= 1
-            small[ns] = b
-            ns += 1
-    for i in range(nl):  # what is left is 1 up to rounding
-        prob[large[i]], alias[large[i]] = 1.0, large[i]
-    for i in range(ns):
-        prob[small[i]], alias[small[i]] = 1.0, small[i]
 
 
 @njit(cache=True, nogil=True)
@@ -328,7 +157,7 @@ def entry_tables(importance, cells):
     faces = 6 if importance.shape[0] else 0
     prob, alias, weight = np.empty((faces, per_face)), np.empty((faces, per_face), np.int64), np.empty((faces, per_face))
     for face in range(faces):
-        _alias(importance[face], prob[face], alias[face])
+        alias_table(importance[face], prob[face], alias[face])
         for k in range(per_face):
             weight[face, k] = 1.0 / (per_face * importance[face, k])
     # The corners, so that no integer division is left in the seeding loop (one costs about as much as a velocity).
@@ -363,13 +192,13 @@ def _velocity(ux, uy, uz, c, p0, p1, p2, a0, a1, a2, s):
     base = a0 * abs(ux) + a1 * abs(uy) + a2 * abs(uz)
     scale = c * SQRT_HALF
     while True:
-        c0, s = _normal(s)
-        c1, s = _normal(s)
-        c2, s = _normal(s)
+        c0, s = normal(s)
+        c1, s = normal(s)
+        c2, s = normal(s)
         c0, c1, c2 = c0 * scale, c1 * scale, c2 * scale
-        u, s = _uniform(s)
+        u, s = uniform(s)
         if u >= p0:  # the |c_k|-weighted k component
-            e, s = _exponential(s)
+            e, s = exponential(s)
             size = c * np.sqrt(e)
             if u < p1:
                 c0 = size if c0 >= 0.0 else -size
@@ -381,7 +210,7 @@ def _velocity(ux, uy, uz, c, p0, p1, p2, a0, a1, a2, s):
         f0, f1, f2 = a0 * abs(v0), a1 * abs(v1), a2 * abs(v2)
         bound = base + a0 * abs(c0) + a1 * abs(c1) + a2 * abs(c2)
         # Accepted, u is uniform on [0, f0 + f1 + f2): it picks the entry axis too.
-        u, s = _uniform(s)
+        u, s = uniform(s)
         u *= bound
         if u < f0 + f1 + f2:
             return v0, v1, v2, 0 if u < f0 else (1 if u < f0 + f1 else 2), s
@@ -402,7 +231,7 @@ def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, prob, 
     for i in range(start, stop):
         j = 0
         if len(species_table) > 1:
-            u, s = _uniform(s)
+            u, s = uniform(s)
             while j < len(species_table) - 1 and species_table[j, 4] <= u:
                 j += 1
         v0, v1, v2, axis, s = _velocity(species_table[j, 0], species_table[j, 1], species_table[j, 2], species_table[j, 3],
@@ -412,10 +241,10 @@ def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, prob, 
         side = 1 if va < 0.0 else 0  # moving down the axis: in through the hi face
         face = 2 * axis + side
         first, second = (1, 2) if axis == 0 else ((0, 2) if axis == 1 else (0, 1))
-        x1, s = _uniform(s)
-        x2, s = _uniform(s)
+        x1, s = uniform(s)
+        x2, s = uniform(s)
         if prob.shape[0]:
-            x, s = _uniform(s)
+            x, s = uniform(s)
             x *= per_face
             k = min(int(x), per_face - 1)
             if x - k >= prob[face, k]:
@@ -443,8 +272,8 @@ def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, prob, 
 def seed(box, species_table, cells, prob, alias, cell_weight, corner, state, slot, tags, o32, d32):
     """Fill every row of the slots `slot` (r, FLOATS), `tags` (r, INTS) and the rays `o32`, `d32` (r, 3) with a
     molecule entering the box (`_refill`'s arguments), from the generator `state` (4,) (advanced)."""
-    _store(state, _refill(0, len(slot), slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner,
-                          _load(state)))
+    store_state(state, _refill(0, len(slot), slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner,
+                          load_state(state)))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -466,14 +295,15 @@ def _finish(slot, tags, i, first, second, per_cell):
 @njit(cache=True, nogil=True)
 def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, front, rear, origin, offset, kernel,
             params, beta, max_hits, state, pending, box, species_table, cells, prob, alias, cell_weight, corner,
-            per_element, first, second, per_cell):
+            records, used, first, second, per_cell):
     """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
 
     `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss; the blocker is
     `blocker_of_hit[hit]`, at the distance its plane `planes` gives, `raytrace.Tracer.hits`). A hit from a triangle's front goes to its
     front element, else to its rear one (`Tracer`): the velocity leaves by the kernel (`params` (n, 2), `beta`
     (J, n) per element and species) and the momentum `w (v_in - v_out)` and its moment about the body origin
-    (`origin` + scene point) go to the molecule's and the element's sums. A molecule ends on a miss, on a buried
+    (`origin` + scene point) go to the molecule's sums and, with the element, to the rows of `records` (k, 7) from
+    `used` on (element, the 6 loads; at most `rays` rows: the caller keeps that room). A molecule ends on a miss, on a buried
     face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits` interactions: its
     sums go into `first` (6,) and the upper triangle of `second` (6, 6), and, per entry cell, the unweighted
     `|dv|^2` and the entry into `per_cell` (2, cells). The molecules that go on are compacted to the front and up
@@ -481,7 +311,7 @@ def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, fr
     molecules seeded).
     """
     kept = hits = 0
-    s = _load(state)
+    s = load_state(state)
     for i in range(rays):
         h = hit[i]
         going = False
@@ -513,12 +343,9 @@ def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, fr
                 slot[i, LOAD + 3] += mx
                 slot[i, LOAD + 4] += my
                 slot[i, LOAD + 5] += mz
-                per_element[e, 0] += fx
-                per_element[e, 1] += fy
-                per_element[e, 2] += fz
-                per_element[e, 3] += mx
-                per_element[e, 4] += my
-                per_element[e, 5] += mz
+                row = used + hits
+                records[row, 0], records[row, 1], records[row, 2], records[row, 3] = e, fx, fy, fz
+                records[row, 4], records[row, 5], records[row, 6] = mx, my, mz
                 hits += 1
                 tags[i, HITS] += 1
                 if (ox != 0.0 or oy != 0.0 or oz != 0.0) and tags[i, HITS] < max_hits:
@@ -534,5 +361,14 @@ def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, fr
             _finish(slot, tags, i, first, second, per_cell)
     seeded = min(len(slot) - kept, pending)
     s = _refill(kept, kept + seeded, slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner, s)
-    _store(state, s)
+    store_state(state, s)
     return kept + seeded, hits, seeded
+
+
+@njit(cache=True, nogil=True)
+def fold(per_element, records):
+    """Add the loads of `records` (k, 7: element, then the 6 loads; `advance`) to `per_element` (n, 6), in order."""
+    for k in range(len(records)):
+        e = int(records[k, 0])
+        for a in range(6):
+            per_element[e, a] += records[k, 1 + a]

@@ -75,6 +75,7 @@ rounds of `ROUND` and stop after the first round that reaches it.
 
 from __future__ import annotations
 
+import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
@@ -262,10 +263,9 @@ class ControlBox:
 
     def volume_rate(self, drift: np.ndarray, cm: float) -> float:
         """Inward volume flow `sum_k A_k E|v_k|` of the drifting Maxwellian, m^3/s (times density: mass flow)."""
-        from ..special import erf
-
-        s = np.asarray(drift, float) / cm
-        return float(self.areas @ (cm * (np.exp(-(s**2)) / SQRT_PI + s * erf(s))))
+        # Three scalars: the standard library's erf (numpy's Cody erf costs a tenth of a millisecond a call).
+        s = [float(x) / cm for x in drift]
+        return sum(a * cm * (math.exp(-x * x) / SQRT_PI + x * math.erf(x)) for a, x in zip(self.areas, s))
 
     def species_table(self, drift: np.ndarray, cm, mass_flow: np.ndarray | None = None) -> np.ndarray:
         """(J, 8) per species what the compiled seeding reads (`molecules._refill`): the drift (3), the most probable
@@ -392,6 +392,8 @@ class _Gas:
 
 
 def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings) -> TpmcLoads:
+    from . import molecules as compiled
+
     n = gas.beta.shape[1]
     drift = stream.speed * u
     flows = gas.mass_flows(drift, stream.density)
@@ -417,7 +419,7 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     run = lambda b: _batch(tracer, gas, species, sizes[b], generator_state([*entropy, b]), tables)
     for first in range(0, len(sizes), ROUND):
         for part in pool.map(run, range(first, min(first + ROUND, len(sizes)))):
-            total += part[0]
+            compiled.fold(total, part[0])
             s1 += part[1]
             s2 += part[2]
             molecules += part[3]
@@ -437,29 +439,32 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
 
 def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np.ndarray, tables: tuple):
     """Trace `count` molecules (seeded with `species`, `ControlBox.species_table`, and the entry cells' `tables`,
-    `entry_tables`) through at most SLOTS at a time: per-element sums (n, 6) of the weighted (dv, r x dv), the
+    `entry_tables`) through at most SLOTS at a time: each interaction's element and weighted (dv, r x dv) (k, 7:
+    a batch's hits as rows, not an (n, 6) array per batch: zeroing and adding 86k elements' cost 1.6 ms a batch), the
     per-molecule first and second moments of the weighted (dv, r x dv) (the second's upper triangle), the counts of molecules, segments and
     interactions, and per entry cell the sum of `|dv|^2` and the entries (for `ControlBox.importance`)."""
     from . import molecules as compiled
 
-    n, slots = gas.beta.shape[1], min(SLOTS, count)
+    slots = min(SLOTS, count)
     slot, tags = np.empty((slots, compiled.FLOATS)), np.empty((slots, compiled.INTS), np.int64)
     o32, d32 = np.empty((slots, 3), np.float32), np.empty((slots, 3), np.float32)
-    per_element, first, second, per_cell = np.zeros((n, 6)), np.zeros(6), np.zeros((6, 6)), np.zeros((2, 6 * CELLS**2))
-    box, hit = gas.box.corners(), np.empty(0, np.int32)
+    first, second, per_cell = np.zeros(6), np.zeros((6, 6)), np.zeros((2, 6 * CELLS**2))
+    box, hit, records = gas.box.corners(), np.empty(0, np.int32), np.empty((count, 7))
     rays, pending, segments, interactions = 0, count, 0, 0
     while True:
+        if interactions + rays > len(records):  # room for a hit of every ray
+            records = np.concatenate([records, np.empty((len(records) + rays, 7))])
         rays, hits, seeded = compiled.advance(rays, hit, tracer.blocker_of_hit, tracer.planes, slot, tags, o32, d32, tracer.normals,
                                               tracer.front, tracer.rear, tracer.origin, tracer.offset, gas.kernel, gas.params,
                                               gas.beta, MAX_INTERACTIONS, state, pending, box, species, CELLS, *tables,
-                                              per_element, first, second, per_cell)
+                                              records, interactions, first, second, per_cell)
         pending -= seeded
         interactions += hits
         if not rays:
             break
         hit = tracer.hits(o32[:rays], d32[:rays])
         segments += rays
-    return per_element, first, second, count, segments, interactions, per_cell[0], per_cell[1]
+    return records[:interactions], first, second, count, segments, interactions, per_cell[0], per_cell[1]
 
 
 def _control_box(tracer: Tracer) -> ControlBox:
