@@ -179,7 +179,7 @@ class Tracer:
     def hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Closest hits of float32 rays in one Embree call on this thread, without `Visibility.closest`'s BLAS
         guard: (r,) int32 hit index, -1 for a miss; the blocker is `blocker_of_hit[hit]`, and the distance to it
-        along a ray from p in unit direction d is `(planes[blocker] - normals[blocker] . p) / (normals[blocker] . d)`.
+        along a ray from p in direction d is `(planes[blocker] - normals[blocker] . p) / (normals[blocker] . d)` lengths of d.
 
         For callers that batch their rays themselves (at most `visibility.CHUNK`) on their own threads,
         inside `visibility.single_threaded_blas` (TPMC): entering the guard again per call cost about

@@ -252,9 +252,8 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     def batches():
         parts.clear()
         t = time.perf_counter()
-        for b in range(tpmc.ROUND):
-            tpmc._batch(tracer, gas, species, tpmc.BATCH, tpmc.generator_state(b), tables)
-        return time.perf_counter() - t, dict(parts)
+        segments = sum(tpmc._batch(tracer, gas, species, tpmc.BATCH, tpmc.generator_state(b), tables)[4] for b in range(tpmc.ROUND))
+        return time.perf_counter() - t, dict(parts), segments
 
     compiled = {"advance": molecules.advance}
     tracer.hits = timed("Embree closest hit", hits_of)
@@ -262,15 +261,23 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         setattr(molecules, name, timed(name, f))
     try:
         with single_threaded_blas():
-            whole, split = min((batches() for _ in range(REPEAT_TPMC)), key=lambda r: r[0])  # the fastest, its own split
+            whole, split, segments = min((batches() for _ in range(REPEAT_TPMC)), key=lambda r: r[0])  # the fastest, its own split
     finally:
         del tracer.hits
         for name, f in compiled.items():
             setattr(molecules, name, f)
     n = tpmc.ROUND * tpmc.BATCH
+    # Seeding happens inside `advance` (the freed slots' refill): timed apart on as many molecules by `seed`.
+    slot, tags = np.empty((tpmc.SLOTS, molecules.FLOATS)), np.empty((tpmc.SLOTS, molecules.INTS), np.int64)
+    o32, d32 = np.empty((tpmc.SLOTS, 3), np.float32), np.empty((tpmc.SLOTS, 3), np.float32)
+    state, corners = tpmc.generator_state(7), gas.box.corners()
+    seed = lambda: [molecules.seed(corners, species, tpmc.CELLS, tables, state, slot, tags, o32, d32) for _ in range(n // tpmc.SLOTS)]
+    seeding = fastest({"seed": seed}, REPEAT_TPMC)["seed"]
+    split["advance"] -= seeding
+    split = {"seeding": seeding, "interactions (the rest of advance)": split.pop("advance"), **split}
     print(f"  {n:,} molecules on one thread: {whole:.3f} s, " + ", ".join(f"{k} {v / whole:.0%} ({v / n * 1e9:.0f} ns a molecule)"
                                                                    for k, v in split.items())
-          + f", Python between them {1 - sum(split.values()) / whole:.0%}")
+          + f", Python between them {1 - sum(split.values()) / whole:.0%}; {segments / n:.2f} segments a molecule")
 
 
 def flow_direction_of(aoa_deg: float) -> np.ndarray:

@@ -150,21 +150,21 @@ def scatter_many(kernel, v, n, beta, params, state):
 
 @njit(cache=True, nogil=True)
 def entry_tables(importance, cells):
-    """Alias tables of the entry cells: (prob, alias, weight) (6, cells^2) per face, and each cell's corner (cells^2, 2)
-    in face units. `importance` (6, cells^2) the cell probabilities (each face's summing to 1), or an empty (0, 0)
-    array for uniform entry points (then the tables are empty)."""
+    """The entry cells' alias table, (6, cells^2, 3) per face and cell: the chance to keep the cell, the cell drawn
+    otherwise, and the weight of a molecule entering it, side by side so that a draw reads one cache line (it had
+    three arrays, and a table of the cells' corners, that the ray tracing between refills pushed out of the cache).
+    `importance` (6, cells^2) the cell probabilities (each face's summing to 1), or an empty (0, 0) array for
+    uniform entry points (then the table is empty)."""
     per_face = cells * cells
     faces = 6 if importance.shape[0] else 0
-    prob, alias, weight = np.empty((faces, per_face)), np.empty((faces, per_face), np.int64), np.empty((faces, per_face))
+    table = np.empty((faces, per_face, 3))
+    prob, alias = np.empty(per_face), np.empty(per_face, np.int64)
     for face in range(faces):
-        alias_table(importance[face], prob[face], alias[face])
+        alias_table(importance[face], prob, alias)
         for k in range(per_face):
-            weight[face, k] = 1.0 / (per_face * importance[face, k])
-    # The corners, so that no integer division is left in the seeding loop (one costs about as much as a velocity).
-    corner = np.empty((per_face, 2))
-    for k in range(per_face):
-        corner[k, 0], corner[k, 1] = (k // cells) / cells, (k % cells) / cells
-    return prob, alias, weight, corner
+            table[face, k, 0], table[face, k, 1] = prob[k], alias[k]
+            table[face, k, 2] = 1.0 / (per_face * importance[face, k])
+    return table
 
 
 # Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the weighted (dv, r x dv)
@@ -175,12 +175,13 @@ CELL, SPECIES, HITS, INTS = 0, 1, 2, 3
 
 @njit(cache=True, nogil=True, inline="always")
 def _place(i, px, py, pz, vx, vy, vz, slot, o32, d32):
-    """Put a molecule at (px, py, pz) moving at (vx, vy, vz) in slot i, and its ray in Embree's float32 arrays."""
+    """Put a molecule at (px, py, pz) moving at (vx, vy, vz) in slot i, and its ray in Embree's float32 arrays: the
+    velocity is the ray's direction (Embree needs no unit vector, nor the plane distance of `advance`; a square root
+    and a division a ray, 7 % of the seeding)."""
     slot[i, POS], slot[i, POS + 1], slot[i, POS + 2] = px, py, pz
     slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2] = vx, vy, vz
-    inv = 1.0 / np.sqrt(vx * vx + vy * vy + vz * vz)
     o32[i, 0], o32[i, 1], o32[i, 2] = px, py, pz
-    d32[i, 0], d32[i, 1], d32[i, 2] = vx * inv, vy * inv, vz * inv
+    d32[i, 0], d32[i, 1], d32[i, 2] = vx, vy, vz
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -217,17 +218,20 @@ def _velocity(ux, uy, uz, c, p0, p1, p2, a0, a1, a2, s):
 
 
 @njit(cache=True, nogil=True)
-def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner, s):
+def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, table, s):
     """Put in slots start to stop molecules crossing the control box inwards (`tpmc.ControlBox.sample`), nothing
     exchanged yet, their rays in `o32`, `d32`; return the generator state after. One call a refill, the molecules'
     work in its loop: an array passed to a call per molecule costs numba an atomic reference count each.
 
     `box` (3, 3) the box's low and high corners and its face areas per axis; `species_table` (J, 8) per species
     the drift (3), the most probable thermal speed, the cumulative chance of the species by mass flow and the
-    cumulative weights of the rejection proposal's first three parts; `cells` per face side and the tables of
-    `entry_tables`.
+    cumulative weights of the rejection proposal's first three parts; `cells` per face side (a power of 2: a cell's
+    row and column by shift and mask, where an integer division costs about as much as a velocity) and the table
+    of `entry_tables`.
     """
-    per_face, width = cells * cells, 1.0 / cells
+    per_face, width, shift = cells * cells, 1.0 / cells, 0
+    while (1 << shift) < cells:
+        shift += 1
     for i in range(start, stop):
         j = 0
         if len(species_table) > 1:
@@ -243,14 +247,14 @@ def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, prob, 
         first, second = (1, 2) if axis == 0 else ((0, 2) if axis == 1 else (0, 1))
         x1, s = uniform(s)
         x2, s = uniform(s)
-        if prob.shape[0]:
+        if table.shape[0]:
             x, s = uniform(s)
             x *= per_face
             k = min(int(x), per_face - 1)
-            if x - k >= prob[face, k]:
-                k = alias[face, k]
-            weight = cell_weight[face, k]
-            x1, x2 = corner[k, 0] + x1 * width, corner[k, 1] + x2 * width
+            if x - k >= table[face, k, 0]:
+                k = int(table[face, k, 1])
+            weight = table[face, k, 2]
+            x1, x2 = ((k >> shift) + x1) * width, ((k & (cells - 1)) + x2) * width
         else:
             weight = 1.0
             k = min(int(x1 * cells), cells - 1) * cells + min(int(x2 * cells), cells - 1)
@@ -269,10 +273,10 @@ def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, prob, 
 
 
 @njit(cache=True, nogil=True)
-def seed(box, species_table, cells, prob, alias, cell_weight, corner, state, slot, tags, o32, d32):
+def seed(box, species_table, cells, table, state, slot, tags, o32, d32):
     """Fill every row of the slots `slot` (r, FLOATS), `tags` (r, INTS) and the rays `o32`, `d32` (r, 3) with a
     molecule entering the box (`_refill`'s arguments), from the generator `state` (4,) (advanced)."""
-    store_state(state, _refill(0, len(slot), slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner,
+    store_state(state, _refill(0, len(slot), slot, tags, o32, d32, box, species_table, cells, table,
                           load_state(state)))
 
 
@@ -294,7 +298,7 @@ def _finish(slot, tags, i, first, second, per_cell):
 
 @njit(cache=True, nogil=True)
 def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, front, rear, origin, offset, kernel,
-            params, beta, max_hits, state, pending, box, species_table, cells, prob, alias, cell_weight, corner,
+            params, beta, max_hits, state, pending, box, species_table, cells, table,
             records, used, first, second, per_cell):
     """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
 
@@ -318,18 +322,18 @@ def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, fr
         if h >= 0:
             b = blocker_of_hit[h]
             vx, vy, vz = slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2]
-            dx, dy, dz = np.float64(d32[i, 0]), np.float64(d32[i, 1]), np.float64(d32[i, 2])  # the ray Embree traced
+            dx, dy, dz = np.float64(d32[i, 0]), np.float64(d32[i, 1]), np.float64(d32[i, 2])  # the ray Embree traced, m/s
             nx, ny, nz = normals[b, 0], normals[b, 1], normals[b, 2]
-            if dx * nx + dy * ny + dz * nz < 0.0:
+            dn = dx * nx + dy * ny + dz * nz
+            px, py, pz = slot[i, POS], slot[i, POS + 1], slot[i, POS + 2]
+            # To the blocker's plane; nowhere if the float64 ray runs along it (Embree's float32 one grazed it).
+            t = (planes[b] - px * nx - py * ny - pz * nz) / dn if dn != 0.0 else 0.0
+            if dn < 0.0:
                 e = front[b]
             else:
                 e = rear[b]
                 nx, ny, nz = -nx, -ny, -nz
             if e >= 0:
-                px, py, pz = slot[i, POS], slot[i, POS + 1], slot[i, POS + 2]
-                # To the blocker's plane; nowhere if the float64 ray runs along it (Embree's float32 one grazed it).
-                dn = dx * normals[b, 0] + dy * normals[b, 1] + dz * normals[b, 2]
-                t = (planes[b] - px * normals[b, 0] - py * normals[b, 1] - pz * normals[b, 2]) / dn if dn != 0.0 else 0.0
                 px, py, pz = px + t * dx, py + t * dy, pz + t * dz
                 ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, beta[tags[i, SPECIES], e], params[e, 0],
                                          params[e, 1], s)
@@ -360,7 +364,7 @@ def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, fr
         if not going:
             _finish(slot, tags, i, first, second, per_cell)
     seeded = min(len(slot) - kept, pending)
-    s = _refill(kept, kept + seeded, slot, tags, o32, d32, box, species_table, cells, prob, alias, cell_weight, corner, s)
+    s = _refill(kept, kept + seeded, slot, tags, o32, d32, box, species_table, cells, table, s)
     store_state(state, s)
     return kept + seeded, hits, seeded
 

@@ -64,8 +64,12 @@ followed through the Embree scene until they leave:
   lift `|F x u|` one by linearisation.
 
 The per-molecule work (seeding, kernels, hit bookkeeping) is compiled (`molecules`, numba,
-imported only when molecules run); Embree answers with its own primitive ids, which the compiled
-loop maps to triangles (`Tracer.hits`). Molecules run in batches of `BATCH`, each with its own
+imported only when molecules run). A batch keeps `SLOTS` molecules in flight and refills the
+slots of those that leave with new ones, so that Embree's calls stay full and the molecules'
+rows stay in the core's cache; Embree answers with its own primitive ids only, which the
+compiled loop maps to triangles, the distance coming from the triangle's plane (`Tracer.hits`).
+Each interaction is recorded with its element, and the records are added to the per-element
+loads batch after batch (`molecules.fold`). Molecules run in batches of `BATCH`, each with its own
 generator seeded by `(seed, flow direction, batch)` (`raytrace.direction_seed`), on a pool of
 threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
 molecule count, not on the threads nor on which other attitudes share the call, so a table
@@ -116,8 +120,8 @@ SLOTS = 4096
 ROUND = 4
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
 MAX_INTERACTIONS = 200
-# Cells per side of each control-box face for the importance of entry points, and the molecules of the pilot
-# run that sets it (traced, then left out of the estimate).
+# Cells per side of each control-box face for the importance of entry points (a power of 2: `molecules._refill`),
+# and the molecules of the pilot run that sets it (traced, then left out of the estimate).
 CELLS = 16
 PILOT = 16_384
 # The pilot's batches (two: on 2 threads each takes one): fixed, so the numbers do not depend on the threads.
@@ -215,7 +219,7 @@ class Entries:
     pos, vel : (r, 3) float64
         Entry points (scene coordinates) and velocities.
     origins, directions : (r, 3) float32
-        The same as Embree takes them: the points and the unit directions.
+        The same as Embree takes them: the points and the velocities (Embree's rays need no unit direction).
     weight : (r,)
         Importance weight of each molecule (1 with uniform entry points).
     cell : (r,) int
@@ -295,15 +299,15 @@ class ControlBox:
 
         slot, tags = np.empty((count, compiled.FLOATS)), np.empty((count, compiled.INTS), np.int64)
         o32, d32 = np.empty((count, 3), np.float32), np.empty((count, 3), np.float32)
-        compiled.seed(self.corners(), self.species_table(drift, cm, mass_flow), CELLS, *entry_tables(importance), state,
+        compiled.seed(self.corners(), self.species_table(drift, cm, mass_flow), CELLS, entry_tables(importance), state,
                       slot, tags, o32, d32)
         p, v = compiled.POS, compiled.VEL
         return Entries(slot[:, p : p + 3], slot[:, v : v + 3], o32, d32, slot[:, compiled.WEIGHT], tags[:, compiled.CELL],
                        tags[:, compiled.SPECIES])
 
 
-def entry_tables(importance: np.ndarray | None) -> tuple[np.ndarray, ...]:
-    """The compiled seeding's tables of entry cells (`molecules.entry_tables`) for `importance` (6, CELLS^2) or, None,
+def entry_tables(importance: np.ndarray | None) -> np.ndarray:
+    """The compiled seeding's table of entry cells (`molecules.entry_tables`) for `importance` (6, CELLS^2) or, None,
     uniform entry points."""
     from . import molecules as compiled
 
@@ -437,9 +441,9 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
                      molecules, segments, interactions)
 
 
-def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np.ndarray, tables: tuple):
-    """Trace `count` molecules (seeded with `species`, `ControlBox.species_table`, and the entry cells' `tables`,
-    `entry_tables`) through at most SLOTS at a time: each interaction's element and weighted (dv, r x dv) (k, 7:
+def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np.ndarray, tables: np.ndarray):
+    """Trace `count` molecules (seeded with `species`, `ControlBox.species_table`, and the entry cells' table
+    `tables`, `entry_tables`) through at most SLOTS at a time: each interaction's element and weighted (dv, r x dv) (k, 7:
     a batch's hits as rows, not an (n, 6) array per batch: zeroing and adding 86k elements' cost 1.6 ms a batch), the
     per-molecule first and second moments of the weighted (dv, r x dv) (the second's upper triangle), the counts of molecules, segments and
     interactions, and per entry cell the sum of `|dv|^2` and the entries (for `ControlBox.importance`)."""
@@ -456,7 +460,7 @@ def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np
             records = np.concatenate([records, np.empty((len(records) + rays, 7))])
         rays, hits, seeded = compiled.advance(rays, hit, tracer.blocker_of_hit, tracer.planes, slot, tags, o32, d32, tracer.normals,
                                               tracer.front, tracer.rear, tracer.origin, tracer.offset, gas.kernel, gas.params,
-                                              gas.beta, MAX_INTERACTIONS, state, pending, box, species, CELLS, *tables,
+                                              gas.beta, MAX_INTERACTIONS, state, pending, box, species, CELLS, tables,
                                               records, interactions, first, second, per_cell)
         pending -= seeded
         interactions += hits
