@@ -16,13 +16,14 @@
    angle of attack of `--attitudes`: seconds per attitude, the molecule-segment rate (of the
    whole attitude, and of `tpmc.evaluate` alone) against raw Embree closest hits on exactly
    the rays that attitude's molecules traced (recorded: importance-drawn entries and
-   re-emissions), as many threads, in bare calls as TPMC makes them and through
+   re-emissions), as many threads, in bare calls as TPMC makes them (hit ids only) and through
    `Visibility.closest`, and on as many uniform entry rays (the old column, most of which
-   miss); the TPMC-minus-panel differences with their standard errors; and the batches of
-   one attitude on one thread with each compiled loop and Embree timed apart. Measured at
-   load 2-2.5 on 2 shared cores: 0.04-0.10 s per attitude, 2.0-2.8 M segments/s, 30-37 % of
-   bare Embree on the same rays (7.5-8.8 M/s), 42-50 % of `Visibility.closest`; on one thread
-   Embree is 38-40 % of the batches, seeding 25-27 %, kernels and bookkeeping 21-23 %.
+   miss), every column timed in turn with the others; the TPMC-minus-panel differences with
+   their standard errors; and the batches of one attitude on one thread with Embree, the
+   compiled pass and (apart, on as many molecules) the seeding timed. Measured at load 0.8-1
+   on 2 shared cores: 0.03-0.06 s per attitude, 3.0-5.0 M segments/s, 29-43 % of bare Embree
+   on the same rays (10-13 M/s); on one thread Embree is 42-47 % of the batches, seeding
+   20-25 %, the interactions 28-30 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
