@@ -173,26 +173,14 @@ class Tracer:
         # An unexposed side takes the other side's element (module notes).
         self.front = np.where(side[:, 0] >= 0, side[:, 0], side[:, 1])
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
-        self._single = visibility._scene is not None and not visibility._parts
-        self.blocker_of_hit = np.ascontiguousarray(visibility._blocker_index[0] if self._single else np.arange(k), np.int64)
+        self.blocker_of_hit = np.ascontiguousarray(visibility.hit_blockers, np.int64)
 
     def hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
-        """Closest hits of float32 rays in one Embree call on this thread, without `Visibility.closest`'s BLAS
-        guard: (r,) int32 hit index, -1 for a miss; the blocker is `blocker_of_hit[hit]`, and the distance to it
-        along a ray from p in direction d is `(planes[blocker] - normals[blocker] . p) / (normals[blocker] . d)` lengths of d.
-
-        For callers that batch their rays themselves (at most `visibility.CHUNK`) on their own threads,
-        inside `visibility.single_threaded_blas` (TPMC): entering the guard again per call cost about
-        0.3 ms, as much as the rays of a small batch. A scene with no moving parts answers with Embree's
-        own primitive ids, mapped by the caller's compiled loop: merging the hits of several scenes
-        (`Visibility._closest`) costs, in numpy, a third of Embree's own time per ray. Embree's distances
-        are not asked for: copying them out with the ids cost a sixth of the call, more than the caller's
-        plane distances for the rays that hit (float64, and closer than Embree's float32).
-        """
-        vis = self.visibility
-        if self._single:
-            return vis._scene.run(origins, directions)
-        return vis._closest(origins, directions)[0].astype(np.int32)
+        """Closest hits of float32 rays in one Embree call on this thread (`Visibility.hit_ids`): (r,) int32 hit
+        index, -1 for a miss; the blocker is `blocker_of_hit[hit]`, and the distance to it along a ray from p in
+        direction d is `(planes[blocker] - normals[blocker] . p) / (normals[blocker] . d)` lengths of d (float64,
+        and closer than Embree's float32 distances)."""
+        return self.visibility.hit_ids(origins, directions)
 
     def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
         """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):

@@ -270,6 +270,27 @@ class Visibility:
             tfar[better] = out["tfar"][better]
         return prim, tfar
 
+    @property
+    def hit_blockers(self) -> np.ndarray:
+        """(h,) int64: the blocker triangle of each id `hit_ids` answers."""
+        if self._scene is not None and not self._parts:
+            return self._blocker_index[0]
+        return np.arange(sum(len(index) for index in self._blocker_index))
+
+    def hit_ids(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """Closest hits of float32 rays in one Embree call on this thread, without `closest`'s thread pool and
+        BLAS guard, nor its distances: (r,) int32 ids of `hit_blockers`, -1 for a miss.
+
+        For callers that batch their rays themselves (at most `CHUNK`) on their own threads, inside
+        `single_threaded_blas` (TPMC): entering the guard again per call cost about 0.3 ms, as much as the
+        rays of a small batch. A scene with no moving parts answers with Embree's own primitive ids, for the
+        caller's compiled loop to map: merging the hits of several scenes (`_closest`) costs, in numpy, a third
+        of Embree's own time per ray. Copying Embree's distances out with the ids cost a sixth of the call.
+        """
+        if self._scene is not None and not self._parts:
+            return self._scene.run(origins, directions)
+        return self._closest(origins, directions)[0].astype(np.int32)
+
     def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance.
 
