@@ -17,6 +17,7 @@ configuration's `[radiation]`, `[tpmc]` and `models.aero_method` keys.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -174,6 +175,15 @@ class Tracer:
         self.front = np.where(side[:, 0] >= 0, side[:, 0], side[:, 1])
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
         self.blocker_of_hit = np.ascontiguousarray(visibility.hit_blockers, np.int64)
+
+    @cached_property
+    def hit_table(self) -> np.ndarray:
+        """(h, 8) per hit index of `hits`: the blocker's unit normal (3), its `planes` value, its front and rear
+        elements (`front`, `rear`), and two zeros (64-byte rows: one cache line a hit)."""
+        b = self.blocker_of_hit
+        out = np.zeros((len(b), 8))
+        out[:, :3], out[:, 3], out[:, 4], out[:, 5] = self.normals[b], self.planes[b], self.front[b], self.rear[b]
+        return out
 
     def hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Closest hits of float32 rays in one Embree call on this thread (`Visibility.hit_ids`): (r,) int32 hit

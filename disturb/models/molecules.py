@@ -297,15 +297,14 @@ def _finish(slot, tags, i, first, second, per_cell):
 
 
 @njit(cache=True, nogil=True)
-def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, front, rear, origin, offset, kernel,
-            params, beta, max_hits, state, pending, box, species_table, cells, table,
-            records, used, first, second, per_cell):
+def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, element_table, max_hits, state, pending,
+            box, species_table, cells, table, records, used, first, second, per_cell):
     """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
 
-    `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss; the blocker is
-    `blocker_of_hit[hit]`, at the distance its plane `planes` gives, `raytrace.Tracer.hits`). A hit from a triangle's front goes to its
-    front element, else to its rear one (`Tracer`): the velocity leaves by the kernel (`params` (n, 2), `beta`
-    (J, n) per element and species) and the momentum `w (v_in - v_out)` and its moment about the body origin
+    `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss), the row of `hit_table`
+    that holds the hit triangle's unit normal, plane and elements (`raytrace.Tracer.hit_table`). A hit from a
+    triangle's front goes to its front element, else to its rear one (`Tracer`): the velocity leaves by the kernel
+    (`element_table` (n, 2 + J): the kernel's two parameters and `sqrt(2 R T_w / M_j)` per species) and the momentum `w (v_in - v_out)` and its moment about the body origin
     (`origin` + scene point) go to the molecule's sums and, with the element, to the rows of `records` (k, 7) from
     `used` on (element, the 6 loads; at most `rays` rows: the caller keeps that room). A molecule ends on a miss, on a buried
     face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits` interactions: its
@@ -320,23 +319,23 @@ def advance(rays, hit, blocker_of_hit, planes, slot, tags, o32, d32, normals, fr
         h = hit[i]
         going = False
         if h >= 0:
-            b = blocker_of_hit[h]
             vx, vy, vz = slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2]
             dx, dy, dz = np.float64(d32[i, 0]), np.float64(d32[i, 1]), np.float64(d32[i, 2])  # the ray Embree traced, m/s
-            nx, ny, nz = normals[b, 0], normals[b, 1], normals[b, 2]
+            # One row a hit: on a large mesh each of the triangle's arrays cost a cache miss.
+            nx, ny, nz = hit_table[h, 0], hit_table[h, 1], hit_table[h, 2]
             dn = dx * nx + dy * ny + dz * nz
             px, py, pz = slot[i, POS], slot[i, POS + 1], slot[i, POS + 2]
             # To the blocker's plane; nowhere if the float64 ray runs along it (Embree's float32 one grazed it).
-            t = (planes[b] - px * nx - py * ny - pz * nz) / dn if dn != 0.0 else 0.0
+            t = (hit_table[h, 3] - px * nx - py * ny - pz * nz) / dn if dn != 0.0 else 0.0
             if dn < 0.0:
-                e = front[b]
+                e = int(hit_table[h, 4])
             else:
-                e = rear[b]
+                e = int(hit_table[h, 5])
                 nx, ny, nz = -nx, -ny, -nz
             if e >= 0:
                 px, py, pz = px + t * dx, py + t * dy, pz + t * dz
-                ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, beta[tags[i, SPECIES], e], params[e, 0],
-                                         params[e, 1], s)
+                ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, element_table[e, 2 + tags[i, SPECIES]],
+                                         element_table[e, 0], element_table[e, 1], s)
                 w = slot[i, WEIGHT]
                 fx, fy, fz = (vx - ox) * w, (vy - oy) * w, (vz - oz) * w
                 rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]

@@ -367,16 +367,15 @@ def coefficient_errors(standard_error: dict[str, np.ndarray], q_area: np.ndarray
 class _Gas:
     """What the molecules of one free stream need that does not depend on the attitude.
 
-    `kernel` is the kernel's number, `params` (n, 2) its accommodated material parameters,
-    `cm` (J,) each species' most probable thermal speed, `fractions` (J,) its mass fraction,
-    `beta` (J, n) `sqrt(2 R T_w / M_j)` per species and element.
+    `kernel` is the kernel's number, `elements` (n, 2 + J) per element its two accommodated material
+    parameters and `sqrt(2 R T_w / M_j)` per species (one row a hit: `molecules.advance`), `cm` (J,)
+    each species' most probable thermal speed, `fractions` (J,) its mass fraction.
     """
 
     kernel: int
-    params: np.ndarray
+    elements: np.ndarray
     cm: np.ndarray
     fractions: np.ndarray
-    beta: np.ndarray
     box: ControlBox
 
     @classmethod
@@ -386,9 +385,9 @@ class _Gas:
         used = material if model is None else accommodated(model, stream, material)
         molar_mass = stream.species_molar_mass
         cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * stream.temperature / molar_mass)
-        beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature[None, :] / molar_mass[:, None])
-        return cls(KERNEL_ID[kernel], kernel_parameters(kernel, used), cm, stream.mass_fractions,
-                   np.ascontiguousarray(beta), _control_box(tracer))
+        beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature[:, None] / molar_mass[None, :])
+        elements = np.ascontiguousarray(np.hstack([kernel_parameters(kernel, used), beta]))
+        return cls(KERNEL_ID[kernel], elements, cm, stream.mass_fractions, _control_box(tracer))
 
     def mass_flows(self, drift: np.ndarray, density: float) -> np.ndarray:
         """(J,) each species' inward mass flow through the box, kg/s: the chance that a molecule is of it."""
@@ -398,7 +397,7 @@ class _Gas:
 def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings) -> TpmcLoads:
     from . import molecules as compiled
 
-    n = gas.beta.shape[1]
+    n = len(gas.elements)
     drift = stream.speed * u
     flows = gas.mass_flows(drift, stream.density)
     mdot = float(flows.sum())
@@ -458,10 +457,9 @@ def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np
     while True:
         if interactions + rays > len(records):  # room for a hit of every ray
             records = np.concatenate([records, np.empty((len(records) + rays, 7))])
-        rays, hits, seeded = compiled.advance(rays, hit, tracer.blocker_of_hit, tracer.planes, slot, tags, o32, d32, tracer.normals,
-                                              tracer.front, tracer.rear, tracer.origin, tracer.offset, gas.kernel, gas.params,
-                                              gas.beta, MAX_INTERACTIONS, state, pending, box, species, CELLS, tables,
-                                              records, interactions, first, second, per_cell)
+        rays, hits, seeded = compiled.advance(rays, hit, tracer.hit_table, slot, tags, o32, d32, tracer.origin, tracer.offset,
+                                              gas.kernel, gas.elements, MAX_INTERACTIONS, state, pending, box, species, CELLS,
+                                              tables, records, interactions, first, second, per_cell)
         pending -= seeded
         interactions += hits
         if not rays:
