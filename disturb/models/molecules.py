@@ -301,17 +301,17 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
             box, species_table, cells, table, records, used, first, second, per_cell):
     """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
 
-    `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss), the row of `hit_table`
-    that holds the hit triangle's unit normal, plane and elements (`raytrace.Tracer.hit_table`). A hit from a
-    triangle's front goes to its front element, else to its rear one (`Tracer`): the velocity leaves by the kernel
-    (`element_table` (n, 2 + J): the kernel's two parameters and `sqrt(2 R T_w / M_j)` per species) and the momentum `w (v_in - v_out)` and its moment about the body origin
-    (`origin` + scene point) go to the molecule's sums and, with the element, to the rows of `records` (k, 7) from
-    `used` on (element, the 6 loads; at most `rays` rows: the caller keeps that room). A molecule ends on a miss, on a buried
-    face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits` interactions: its
-    sums go into `first` (6,) and the upper triangle of `second` (6, 6), and, per entry cell, the unweighted
-    `|dv|^2` and the entry into `per_cell` (2, cells). The molecules that go on are compacted to the front and up
-    to `pending` new ones (`_refill`'s arguments) fill the slots after them. Returns (rays to trace, interactions,
-    molecules seeded).
+    `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss), the row of
+    `hit_table` that holds the hit triangle's unit normal, plane and elements (`raytrace.Tracer.hit_table`). A hit
+    from a triangle's front goes to its front element, else to its rear one (`Tracer`): the velocity leaves by the
+    kernel (`element_table` (n, 2 + J): the kernel's two parameters and `sqrt(2 R T_w / M_j)` per species), and
+    the momentum `w (v_in - v_out)` and its moment about the body origin (`origin` + scene point) go to the
+    molecule's sums and, with the element, to the rows of `records` (k, 7) from `used` on (element, the 6 loads;
+    at most `rays` rows: the caller keeps that room). A molecule ends on a miss, on a buried face (no element),
+    when it stops (Newton's kernel at normal incidence) or after `max_hits` interactions: its sums go into `first`
+    (6,) and the upper triangle of `second` (6, 6), and, per entry cell, the unweighted `|dv|^2` and the entry into
+    `per_cell` (2, cells). The molecules that go on are compacted to the front and up to `pending` new ones
+    (`_refill`'s arguments) fill the slots after them. Returns (rays to trace, interactions, molecules seeded).
     """
     kept = hits = 0
     s = load_state(state)

@@ -274,7 +274,8 @@ class ControlBox:
     def species_table(self, drift: np.ndarray, cm, mass_flow: np.ndarray | None = None) -> np.ndarray:
         """(J, 8) per species what the compiled seeding reads (`molecules._refill`): the drift (3), the most probable
         thermal speed, the cumulative chance of the species by mass flow and the cumulative weights of the
-        rejection proposal's first three parts (of four). `drift` (3,) or (J, 3), `cm` () or (J,), `mass_flow` (J,) (default one species)."""
+        rejection proposal's first three parts (of four). `drift` (3,) or (J, 3), `cm` () or (J,), `mass_flow` (J,)
+        (default one species)."""
         drift, cm = np.atleast_2d(np.asarray(drift, float)), np.atleast_1d(np.asarray(cm, float))
         flows = np.ones(len(cm)) if mass_flow is None else np.asarray(mass_flow, float)
         # The proposal's parts per species: f itself, and per axis k f with |c_k|-weighted k component.
@@ -442,10 +443,11 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
 
 def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np.ndarray, tables: np.ndarray):
     """Trace `count` molecules (seeded with `species`, `ControlBox.species_table`, and the entry cells' table
-    `tables`, `entry_tables`) through at most SLOTS at a time: each interaction's element and weighted (dv, r x dv) (k, 7:
-    a batch's hits as rows, not an (n, 6) array per batch: zeroing and adding 86k elements' cost 1.6 ms a batch), the
-    per-molecule first and second moments of the weighted (dv, r x dv) (the second's upper triangle), the counts of molecules, segments and
-    interactions, and per entry cell the sum of `|dv|^2` and the entries (for `ControlBox.importance`)."""
+    `tables`, `entry_tables`) through at most SLOTS at a time. Returns each interaction's element and weighted
+    (dv, r x dv) (k, 7: a batch's hits as rows, not an (n, 6) array per batch, whose zeroing and adding cost 1.6 ms
+    a batch on 86k elements), the per-molecule first and second moments of the weighted (dv, r x dv) (the
+    second's upper triangle), the counts of molecules, segments and interactions, and per entry cell the sum of
+    `|dv|^2` and the entries (for `ControlBox.importance`)."""
     from . import molecules as compiled
 
     slots = min(SLOTS, count)
