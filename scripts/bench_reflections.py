@@ -230,6 +230,25 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
               f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
     print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree on TPMC's own rays")
 
+    # The same comparison on one thread (the first attitude, `tpmc.evaluate` alone): two threads share this
+    # machine's caches (and, in a VM, perhaps one physical core), which costs TPMC's compiled work more than Embree.
+    one = build_spacecraft(load_config(ROOT / "configs/cubesat-3u.toml", ["visibility.threads=1"]))
+    flow = flow_direction_of(attitudes[0])
+    alone = lambda: tpmc.evaluate(one.tracer, one.material, flow, st, settings, one.center_of_mass, model).runs[0]
+    rays = []
+    one.tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
+    try:
+        with single_threaded_blas():
+            run = alone()
+    finally:
+        del one.tracer.hits
+    o, d = np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
+    with single_threaded_blas():
+        t = fastest({"tpmc": alone, "bare": lambda: [hits_of(o[a : a + CHUNK], d[a : a + CHUNK]) for a in range(0, len(o), CHUNK)]},
+                    REPEAT_TPMC)
+    print(f"  one thread, aoa {attitudes[0]:.0f}: TPMC {run.segments / t['tpmc'] / 1e6:.2f} M segments/s, raw Embree "
+          f"{len(o) / t['bare'] / 1e6:.2f} M/s on the same rays: {t['bare'] / t['tpmc'] * len(o) / run.segments:.0%}")
+
     # Where the time goes: the batches of one attitude on this thread, each compiled loop and Embree timed apart.
     # Embree's share is also TPMC's rate over raw Embree's on the same rays, one thread each: a ratio a shared
     # machine disturbs less than the two-thread one (where either may get less than two cores).
