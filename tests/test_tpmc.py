@@ -328,3 +328,7 @@ def test_few_slots_refilled_many_times_give_the_same_physics(sphere, monkeypatch
     # Each molecule through the aperture meets both walls, once each: twice as many interactions as molecules
     # that hit, and one segment more per molecule than interactions (the last one leaves).
     assert out.segments == out.interactions + out.molecules + tpmc.PILOT
+    # The per-element loads (each interaction recorded with its element; two per molecule here, so the records
+    # grow) and the totals (the molecules' own sums) are two accumulations of the same deposits.
+    assert np.allclose(out.elements.force.sum(axis=0), out.force, rtol=0, atol=1e-12 * np.abs(out.force).max())
+    assert np.allclose(out.elements.moment.sum(axis=0), out.moment, rtol=0, atol=1e-12 * np.abs(out.moment).max())
