@@ -113,11 +113,8 @@ def lvlh_frame(r: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     ndarray, shape (3, 3) or (n, 3, 3)
         ``A`` with ``r_lvlh = A @ r_eci``; its rows are the LVLH axes in ECI.
     """
-    r = three_vectors(r, "r")
-    v = three_vectors(v, "v")
-    z = -unit(r, "r")
-    y = -unit(np.cross(r, v), "r x v (angular momentum)")
-    return np.stack([np.cross(y, z), y, z], axis=-2)
+    # The orbital frame's axes reversed and turned: z = -x^o (nadir), y = -y^o, x = y x z = -z^o.
+    return -orbital_frame(r, v)[..., ::-1, :]
 
 
 def altitude(r: ArrayLike) -> Float:
