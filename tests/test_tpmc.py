@@ -277,14 +277,14 @@ def test_dask_sweep_gives_the_local_table_with_attitudes_spread_over_workers(tmp
 
 
 def _plane_distances(tracer, origins: np.ndarray, directions: np.ndarray, hit: np.ndarray) -> np.ndarray:
-    b = tracer.blocker_of_hit[hit]
-    n = tracer.normals[b]
-    return (tracer.planes[b] - np.einsum("ij,ij->i", n, origins)) / np.einsum("ij,ij->i", n, directions)
+    """Distances along the rays to the plane of each hit triangle, from its row of `hit_table` (what TPMC reads)."""
+    rows = tracer.hit_table[hit]
+    return (rows[:, 3] - np.einsum("ij,ij->i", rows[:, :3], origins)) / np.einsum("ij,ij->i", rows[:, :3], directions)
 
 
 @pytest.mark.parametrize("angles", [None, [35.0]])
 def test_hits_and_plane_distances_are_embrees_closest_hits(angles):
-    """`Tracer.hits` names Embree's closest blocker and `planes` gives its distance, on the CubeSat and on the
+    """`Tracer.hits` names Embree's closest blocker and its `hit_table` row gives its distance, on the CubeSat and on the
     box-wing with its array turned (several scenes): Embree's float32 distances within 2e-6 of the span."""
     from disturb import articulation
 
@@ -308,6 +308,11 @@ def test_hits_and_plane_distances_are_embrees_closest_hits(angles):
     exposed = found & (tracer.front[np.where(found, blocker, 0)] >= 0)
     t = _plane_distances(tracer, o32[exposed].astype(float), d32[exposed].astype(float), hit[exposed])
     assert np.max(np.abs(t - distance[exposed])) < 2e-6 * span
+    # The table's elements are the blocker's: a hit from the front takes its front element, else its rear one.
+    rows = tracer.hit_table[hit[exposed]]
+    assert np.array_equal(rows[:, 4], tracer.front[blocker[exposed]])
+    assert np.array_equal(rows[:, 5], tracer.rear[blocker[exposed]])
+    assert np.array_equal(rows[:, :3], tracer.normals[blocker[exposed]])
 
 
 @pytest.mark.parametrize("slots", [7, 64])
