@@ -150,6 +150,11 @@ OPTIONS = {
                                                     "--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
     "bounces-sun-only": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.earth_bounces=false",
                                                        "--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
+    # Molecules and bounced light among parts that turn with the attitude (several Embree scenes, posed per case).
+    "tpmc-bounces-hinge-tracking": (CONFIGS / "box-wing-tracking.toml", ["--set", "models.gravity_gradient=false",
+                                                                         "--set", "models.aero_method=tpmc",
+                                                                         "--set", "tpmc.molecules=4000", "--set", "radiation.bounces=2",
+                                                                         "--set", "radiation.diffuse_rays=2"]),
     "tpmc-mixture-dria": (CONFIGS / "cubesat-3u.toml", ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000",
                                                         "--set", "models.gas_surface=dria", "--set", "environment.accommodation=goodman",
                                                         "--set", "environment.composition={O = 0.7, N2 = 0.3}"]),
