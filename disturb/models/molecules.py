@@ -67,7 +67,9 @@ def _diffuse(c, nx, ny, nz, s):
     return c * (g0 + un * nx), c * (g1 + un * ny), c * (g2 + un * nz), s
 
 
-@njit(cache=True, nogil=True)
+# Inlined in `advance`: a call cost about 15 ns of an interaction's 60-140 (the whole batch 9-11 % faster, measured
+# in alternating runs), most of a specular reflection's.
+@njit(cache=True, nogil=True, inline="always")
 def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
     """Velocity leaving a face of unit normal n (towards the molecule) hit at v, and the generator state after;
     `beta = sqrt(2 R T_w / M)`, `p0`, `p1` the kernel's material parameters (`tpmc.KERNEL_PARAMETERS`)."""
@@ -251,8 +253,8 @@ def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, table,
             x, s = uniform(s)
             x *= per_face
             k = min(int(x), per_face - 1)
-            if x - k >= table[face, k, 0]:
-                k = int(table[face, k, 1])
+            other = int(table[face, k, 1])
+            k = other if x - k >= table[face, k, 0] else k  # a select, not a branch the draw mispredicts
             weight = table[face, k, 2]
             x1, x2 = ((k >> shift) + x1) * width, ((k & (cells - 1)) + x2) * width
         else:
