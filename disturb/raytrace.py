@@ -140,6 +140,8 @@ class Tracer:
     ----------
     normals : (k, 3)
         Unit normal of each blocker triangle (its front element's), where it is.
+    centroids : (n, 3)
+        Centroids of the exposed elements where they are, body frame.
     lo, hi : (3,)
         Bounding box of the exposed elements, scene coordinates.
     front, rear : (k,) int
@@ -154,6 +156,7 @@ class Tracer:
                  back: np.ndarray) -> None:
         self.visibility = visibility
         self.origin = visibility.origin
+        self.centroids = triangles.mean(axis=1)
         self.offset = visibility.offset
         k = int(blocker_of.max()) + 1 if len(blocker_of) else 0
         # Each blocker's normal from its exposed copies (a back copy's normal reversed): right

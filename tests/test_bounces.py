@@ -11,7 +11,7 @@ from disturb.analysis import Cases, evaluate
 from disturb.config import load_config
 from disturb.environment import from_config
 from disturb.models import bounces, radiation
-from disturb.models.radiation import diffuse_recoil
+from disturb.models.radiation import diffuse_recoil, isothermal_absorptance
 from disturb.raytrace import TraceSettings
 from disturb.spacecraft import build_spacecraft
 from disturb.visibility import sample_weights
@@ -54,7 +54,7 @@ def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
     # Each ray arrives along -d on its sample point from 1 m towards the Sun (a closest hit at distance 1).
     start = np.ascontiguousarray(points - vis.origin + d, np.float32)
     r = len(w0)
-    acc, budget = np.zeros((1, len(s), 6)), np.zeros((1, 4))
+    acc, budget = np.zeros((1, len(s), 6)), np.zeros((1, 5))
     f64 = lambda x: np.ascontiguousarray(x, np.float64)
     nothing = lambda dtype, *shape: np.zeros((0, *shape), dtype)
     out = (nothing(np.float32, 3), nothing(np.float32, 3), nothing(float), nothing(float), nothing(np.int64))
@@ -63,7 +63,8 @@ def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
                    np.ascontiguousarray(np.broadcast_to(-d, (r, 3)), np.float32), w0, w0, np.zeros(r, np.int64), True, 0.0,
                    vis.offset, f64(vis.origin), f64(tracer.normals), np.ascontiguousarray(tracer.front, np.int64),
                    np.ascontiguousarray(tracer.rear, np.int64), f64(sc.material.specular), f64(sc.material.diffuse),
-                   f64(sc.material.absorbed), f64(diffuse_recoil(sc.material)), np.arange(len(s)), acc, budget,
+                   f64(sc.material.absorbed), f64(isothermal_absorptance(sc.material)), f64(diffuse_recoil(sc.material)),
+                   np.arange(len(s)), acc, budget,
                    *out, *emitted, np.zeros(1, np.int64), 0, 0)
     scale = np.abs(today.force).max()
     assert np.abs(acc[0, :, :3] - today.force[0]).max() < 2e-7 * scale
@@ -101,6 +102,31 @@ def test_half_absorbing_dihedral_absorbs_three_quarters():
     _, (budget,) = bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, BISECTOR, np.ones(1), TraceSettings(bounces=4))
     assert budget.absorbed == pytest.approx(0.75 * budget.incident, rel=1e-12)
     assert budget.escaped == pytest.approx(0.25 * budget.incident, rel=1e-12)
+
+
+@pytest.mark.parametrize("n, taken", [(1, 0.5), (2, 0.75), (4, 0.75)])
+def test_isothermal_body_emits_what_bounced_light_leaves_on_it(n, taken):
+    """Half-absorbing mirrors that form the isothermal body, lit along the bisector: the first hit absorbs I/2, the
+    second I/4 more; the body emits all it absorbs, 2/3 of that momentum flux along each face's normal at its centre:
+    with the faces' normals (h, +-h, 0) and centres (h/2, -+h/2, 1/2) (h = sqrt(1/2)), force -(2/3) Q h x and moment
+    about the origin -(Q/3) h y, where Q = taken I and I = sqrt(2) p A (A = 1 m^2 a face)."""
+    sc = dihedral()
+    optics = dict(specular=0.5, diffuse=0.0, absorbed=0.5, emissivity=0.8)
+    lit = sc.tracer.visibility.lit(BISECTOR)
+    loads, budgets = {}, {}
+    for kind in ("none", "isothermal"):
+        material = sc.material(reemission=kind, **optics)
+        primary = radiation.surface_loads(sc.areas, sc.centroids, material, lit, BISECTOR, 1.0).elements(sc.normals, sc.centroids)
+        extra, (budgets[kind],) = bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, BISECTOR, np.ones(1),
+                                                          TraceSettings(bounces=n))
+        loads[kind] = (primary.force.sum(axis=(0, 1)) + extra.force.sum(axis=(0, 1)),
+                       primary.moment.sum(axis=(0, 1)) + extra.moment.sum(axis=(0, 1)))
+    h, incident = np.sqrt(0.5), budgets["none"].incident
+    assert incident == pytest.approx(np.sqrt(2.0), rel=1e-12)
+    assert budgets["isothermal"].isothermal == pytest.approx((taken - 0.5) * incident, rel=1e-12, abs=1e-15)
+    q = taken * incident
+    assert loads["isothermal"][0] - loads["none"][0] == pytest.approx([-(2.0 / 3.0) * q * h, 0.0, 0.0], rel=1e-9, abs=1e-12)
+    assert loads["isothermal"][1] - loads["none"][1] == pytest.approx([0.0, -q * h / 3.0, 0.0], rel=1e-9, abs=1e-12)
 
 
 @pytest.mark.parametrize("min_power", [0.0, 0.05])

@@ -30,8 +30,8 @@ from ..progress import note_first_compile
 
 note_first_compile(__file__, "radiation-bounce")
 
-# Columns of a source's budget.
-INCIDENT, ABSORBED, ESCAPED, CUT = range(4)
+# Columns of a source's budget: ISOTHERMAL is the part of ABSORBED taken after a reflection by isothermal elements.
+INCIDENT, ABSORBED, ESCAPED, CUT, ISOTHERMAL = range(5)
 
 
 @njit(cache=True, nogil=True)
@@ -103,7 +103,7 @@ def first_reflections(elements, element_source, free, origins, directions, scale
 
 @njit(cache=True, nogil=True)
 def settle(lo, hit, distance, origins, directions, weight, primary, source, last, min_power, offset, origin,
-           triangle_normals, front, rear, specular, diffuse, absorbed, recoil, bins, acc, budget,
+           triangle_normals, front, rear, specular, diffuse, absorbed, isothermal, recoil, bins, acc, budget,
            out_origin, out_direction, out_weight, out_primary, out_source,
            d_origin, d_blocker, d_side, d_weight, d_primary, d_source, counts, ns, nd):
     """Deposit rays `lo, lo + 1, ...` on the elements their closest hits `hit` (-1: a miss) belong to,
@@ -113,7 +113,8 @@ def settle(lo, hit, distance, origins, directions, weight, primary, source, last
     At a hit on triangle `b`, from the front (`v . n_b < 0`) the load goes to `front[b]`,
     from the back to `rear[b]` (-1: a buried face, the ray ends). The force
     `w (1 - e) v - w [2 e c + recoil] n` (the `bounces` module's law) and its moment about the body
-    origin go to `acc[source, bins[element]]`; `alpha w` is absorbed. Unless `last`, the
+    origin go to `acc[source, bins[element]]`; `alpha w` is absorbed (`isothermal w` by the isothermal body:
+    the element's absorptance if it is isothermal, else 0). Unless `last`, the
     specular part `e w` and the diffuse part `delta w` leave from the hit point lifted by
     `offset` along the facing normal, if above `min_power` of the ray's primary; the rest
     escapes (`budget`).
@@ -155,6 +156,7 @@ def settle(lo, hit, distance, origins, directions, weight, primary, source, last
         acc[s, g, 4] += x2 * f0 - x0 * f2
         acc[s, g, 5] += x0 * f1 - x1 * f0
         part[s, ABSORBED] += w * absorbed[e]
+        part[s, ISOTHERMAL] += w * isothermal[e]
         if last:
             part[s, ESCAPED] += w * (spec + diff)
             continue

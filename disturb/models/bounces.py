@@ -31,7 +31,9 @@ travel together in batches (many small ones, one large one), each with its own r
 draws seeded by its direction. The per-ray work between Embree queries runs in compiled
 kernels (`bounce_kernels`, numba), imported only when bounces are traced.
 
-Not modelled: the isothermal body's temperature balance uses the primary light only.
+The isothermal body (`radiation`) balances all the power it absorbs: what reflected light
+leaves on its elements raises its emission as the primary light does (`-(2/3) eps dA / sum(eps dA)`
+of the absorbed momentum flux along each element's normal, at its centroid), added here.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from ..materials import MaterialArrays
 from ..raytrace import TraceSettings, Tracer, direction_seed
 from ..vectors import unit
 from ..visibility import CHUNK, Lit, single_threaded_blas
-from .radiation import diffuse_recoil
+from .radiation import diffuse_recoil, isothermal_absorptance, isothermal_emission
 
 # Primary sample rays traced together (several sources' when each has few): bounds the
 # per-level arrays to about 40 bytes a ray times (1 + diffuse_rays).
@@ -68,6 +70,8 @@ class Budget:
         Left the spacecraft: missed rays, reflections of the last interaction, rays under `min_power`.
     cut : float
         The part of `escaped` stopped by `min_power`.
+    isothermal : float
+        The part of `absorbed` taken after a reflection by the isothermal body (its emission grows by it).
     occlusion_rays, closest_rays : int
         Rays cast here: towards the source from the sample points (none when a `Lit` gave
         their results), and traced after reflections.
@@ -77,6 +81,7 @@ class Budget:
     absorbed: float = 0.0
     escaped: float = 0.0
     cut: float = 0.0
+    isothermal: float = 0.0
     occlusion_rays: int = 0
     closest_rays: int = 0
 
@@ -133,7 +138,7 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
         rows, cols = np.nonzero(lit.cos > 0.0)
         bounds = np.searchsorted(rows, np.arange(len(directions) + 1))
     acc = np.zeros((len(directions), count, 6))
-    budget = np.zeros((len(directions), 4))
+    budget = np.zeros((len(directions), 5))
     rays = np.zeros((len(directions), 2), np.int64)  # occlusion, closest hit
     # One BLAS limit around all (the Embree calls on the pool's threads each set it too).
     with single_threaded_blas(), ThreadPoolExecutor(vis.threads) if vis.threads > 1 else nullcontext() as pool:
@@ -156,8 +161,22 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
                 batch, size = [], 0
         if batch:
             scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
-    return acc, [Budget(*b, cut=c, occlusion_rays=int(o), closest_rays=int(h))
-                 for b, c, (o, h) in zip(budget[:, :3].tolist(), budget[:, 3].tolist(), rays)]
+    _add_isothermal_emission(acc, budget[:, kernels.ISOTHERMAL], tracer, normals, areas, material, bins, count)
+    return acc, [Budget(*b[:3], cut=b[3], isothermal=b[4], occlusion_rays=int(o), closest_rays=int(h))
+                 for b, (o, h) in zip(budget.tolist(), rays)]
+
+
+def _add_isothermal_emission(acc: np.ndarray, absorbed: np.ndarray, tracer: Tracer, normals: np.ndarray, areas: np.ndarray,
+                             material: MaterialArrays, bins: np.ndarray, count: int) -> None:
+    """Add to `acc` (m, count, 6) the isothermal body's emission of the momentum flux `absorbed` (m,) it took from
+    reflected light: along each element's normal at its centroid (`radiation.isothermal_emission`), summed by bin."""
+    share = isothermal_emission(material, areas)
+    if share is None or not absorbed.any():
+        return
+    force = share[:, None] * normals  # per unit absorbed flux, (n, 3)
+    per_bin = np.zeros((count, 6))
+    np.add.at(per_bin, bins, np.hstack([force, np.cross(tracer.centroids, force)]))
+    acc += absorbed[:, None, None] * per_bin
 
 
 class _Scene:
@@ -171,6 +190,7 @@ class _Scene:
         self.normals, self.areas = f64(normals), f64(areas)
         self.specular, self.diffuse, self.absorbed = f64(material.specular), f64(material.diffuse), f64(material.absorbed)
         self.recoil = f64(diffuse_recoil(material))
+        self.isothermal = f64(isothermal_absorptance(material))
         self.triangle_normals = f64(tracer.normals)
         self.blocker_of = np.ascontiguousarray(tracer.blocker_of, np.int64)
         self.front, self.rear = np.ascontiguousarray(tracer.front, np.int64), np.ascontiguousarray(tracer.rear, np.int64)
@@ -217,7 +237,8 @@ class _Scene:
             for a, (hit, distance) in zip(starts, done):
                 ns, nd = kernels.settle(a, hit, distance, origin, direction, weight, primary, source, level == st.bounces,
                                         st.min_power, vis.offset, self.origin, self.triangle_normals, self.front,
-                                        self.rear, self.specular, self.diffuse, self.absorbed, self.recoil, self.bins,
+                                        self.rear, self.specular, self.diffuse, self.absorbed, self.isothermal,
+                                        self.recoil, self.bins,
                                         sub_acc, sub_budget, *out, *emitted, counts, ns, nd)
         acc[index], budget[index] = sub_acc, sub_budget
 

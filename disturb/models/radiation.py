@@ -23,6 +23,8 @@ Thermal re-emission of the absorbed light, per material `reemission`:
   `-(2/3) epsilon sigma T^4 / c n dA` at its centroid. With uniform `epsilon` and `alpha`
   this is the seed's `-(2/3) p alpha (A_p/A_t) n dA` (4.18), (4.31); the absorbed power is
   linear in the source pressure, so summing over many sources (Earth elements) is exact.
+  With `radiation.bounces > 1` the power bounced light leaves on the body is absorbed too, and
+  `bounces` adds the emission it raises.
 
 Loads are returned as `SurfaceLoads` (`dF = a n + b s` per element, the lit part of a partly
 lit element at its lit centroid, emission at the centroid), so they sum exactly.
@@ -49,6 +51,22 @@ def diffuse_recoil(material: MaterialArrays) -> np.ndarray:
     `nu = 1` only for `reemission = "insulated"`; the other settings emit independently of the source.
     """
     return (2.0 / 3.0) * (material.diffuse + (material.reemission == _INSULATED) * material.absorbed)
+
+
+def isothermal_absorptance(material: MaterialArrays) -> np.ndarray:
+    """(n,) absorptance of the elements of the isothermal body, 0 for the others."""
+    return np.where(material.reemission == _ISOTHERMAL, material.absorbed, 0.0)
+
+
+def isothermal_emission(material: MaterialArrays, areas: np.ndarray) -> np.ndarray | None:
+    """(n,) normal force (along n, N) on each element of the isothermal body per unit momentum flux it absorbs
+    (N: absorbed power over c): `-(2/3) eps dA / sum(eps dA)` (4.17, 4.20), 0 off the body; None if there is no
+    isothermal element. Absorbed = emitted power, shared by emissivity times area."""
+    iso = material.reemission == _ISOTHERMAL
+    if not iso.any():
+        return None
+    emissivity_area = np.where(iso, material.emissivity * areas, 0.0)
+    return -(2.0 / 3.0) * emissivity_area / emissivity_area.sum()
 
 
 def surface_loads(
@@ -79,7 +97,7 @@ def surface_loads(
     """
     direction = np.asarray(direction, dtype=float)
     pressure = np.broadcast_to(np.asarray(pressure, dtype=float), direction.shape[:1])
-    e, alpha, kind = material.specular, material.absorbed, material.reemission
+    e, kind = material.specular, material.reemission
     diffuse = diffuse_recoil(material)
 
     c = np.clip(lit.cos, 0.0, None)
@@ -93,10 +111,9 @@ def surface_loads(
     if hot.any():
         exitance = material.emissivity * STEFAN_BOLTZMANN * material.wall_temperature**4
         a += np.where(hot, -(2.0 / 3.0) * exitance / SPEED_OF_LIGHT * areas, 0.0)
-    iso = kind == _ISOTHERMAL
-    if iso.any():
-        emissivity_area = np.where(iso, material.emissivity * areas, 0.0)
-        a -= (2.0 / 3.0) * (pc @ np.where(iso, alpha, 0.0))[:, None] * (emissivity_area / emissivity_area.sum())
+    share = isothermal_emission(material, areas)
+    if share is not None:
+        a += (pc @ isothermal_absorptance(material))[:, None] * share
     # The lit part of a partly lit element acts at its lit centroid.
     rows, cols = lit.partial
     return SurfaceLoads(a, f_s, -direction, lit.partial, lit.partial_centroid - centroids[cols], f_n[rows, cols], f_s[rows, cols])
