@@ -160,3 +160,31 @@ def test_earth_bounces_false_traces_the_sun_only(cubesat):
         assert not np.allclose(every.by_model[m].force, one.by_model[m].force, rtol=1e-6, atol=0)
     assert np.array_equal(sun_only.by_model["srp"].force, every.by_model["srp"].force)
     assert not np.allclose(sun_only.by_model["srp"].force, one.by_model["srp"].force, rtol=1e-6, atol=0)
+
+
+def test_isothermal_emission_of_bounced_earth_light_is_in_the_cached_and_element_loads():
+    """An isothermal CubeSat: what bounced albedo and infrared leave on it raises its emission, in the cached
+    per-group totals and in the per-element loads alike (they agree to rounding), and by a non-zero amount. The
+    panels' backs emit less than their fronts (emissivity 0.3 against 0.85): a body of one emissivity, closed or
+    of two-sided sheets, emits no net force."""
+    materials = [f'materials.{m}.reemission="isothermal"' for m in ("aluminium", "solar_cell", "cfrp")]
+    materials.append("materials.cfrp.emissivity=0.3")
+    config = load_config(CONFIGS / "cubesat-3u.toml", ["models.albedo=true", "models.earth_ir=true",
+                                                       "environment.earth_elements=48", *materials])
+    sc, env = build_spacecraft(config), from_config(config)
+    settings = TraceSettings(bounces=3, diffuse_rays=2)
+    cached = evaluate(sc, env, CASES, EARTH, tracing=settings)
+    kept = evaluate(sc, env, CASES, EARTH, tracing=settings, keep_elements=True)
+    plain = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml", ["models.albedo=true", "models.earth_ir=true",
+                                                                       "environment.earth_elements=48", materials[-1]]))
+    for m in EARTH:
+        assert np.allclose(kept.elements[m].force.sum(axis=1), cached.by_model[m].force, rtol=1e-12, atol=0)
+        assert np.allclose(kept.by_model[m].torque, cached.by_model[m].torque, rtol=1e-10, atol=1e-22)
+    # The emission of the bounced light alone: (isothermal - none) with bounces, less the same without.
+    emission = {}
+    for tracing in (None, settings):
+        iso = evaluate(sc, env, CASES, EARTH, tracing=tracing).by_model["albedo"].force
+        emission[tracing is None] = iso - evaluate(plain, env, CASES, EARTH, tracing=tracing).by_model["albedo"].force
+    assert np.all(np.linalg.norm(emission[True], axis=1) > 1e-3 * np.linalg.norm(cached.by_model["albedo"].force, axis=1))
+    bounced = np.linalg.norm(emission[False] - emission[True], axis=1) / np.linalg.norm(emission[True], axis=1)
+    assert np.all(bounced > 1e-4)

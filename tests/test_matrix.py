@@ -148,6 +148,12 @@ OPTIONS = {
     "tpmc": (CONFIGS / "cubesat-3u.toml", ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000"]),
     "bounces-earth": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2",
                                                     "--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
+    # The isothermal body's emission of bounced light, through the cached Earth-cap loads and per element alike.
+    "bounces-earth-isothermal": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2",
+                                                               "--set", "models.albedo=true", "--set", "models.earth_ir=true",
+                                                               *(a for m in ("aluminium", "solar_cell", "cfrp")
+                                                                 for a in ("--set", f'materials.{m}.reemission="isothermal"')),
+                                                               "--set", "materials.cfrp.emissivity=0.3"]),
     "bounces-sun-only": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.earth_bounces=false",
                                                        "--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
     # Molecules and bounced light among parts that turn with the attitude (several Embree scenes, posed per case).
