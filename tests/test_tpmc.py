@@ -337,3 +337,21 @@ def test_few_slots_refilled_many_times_give_the_same_physics(sphere, monkeypatch
     # grow) and the totals (the molecules' own sums) are two accumulations of the same deposits.
     assert np.allclose(out.elements.force.sum(axis=0), out.force, rtol=0, atol=1e-12 * np.abs(out.force).max())
     assert np.allclose(out.elements.moment.sum(axis=0), out.moment, rtol=0, atol=1e-12 * np.abs(out.moment).max())
+
+
+def test_attitudes_run_on_their_own_threads_equal_each_alone(cubesat):
+    """Several attitudes in one call run whole on each thread (`ATTITUDES_PER_THREAD`), one attitude's batches run on
+    every thread: the numbers are the same bit for bit (they depend on the seed, the flow and the molecules only)."""
+    _, sc = cubesat
+    assert sc.tracer.visibility.threads > 1
+    env = from_config(load_config(CONFIGS / "cubesat-3u.toml"))
+    d = np.array([[1.0, 0.0, 0.0], [0.8, 0.6, 0.0], [0.6, 0.0, 0.8], [0.0, 1.0, 0.0], [0.3, -0.4, 0.866]])
+    flows = d / np.linalg.norm(d, axis=1)[:, None]
+    settings = TraceSettings(aero_method="tpmc", standard_error=0.02)
+    assert len(flows) >= tpmc.ATTITUDES_PER_THREAD * sc.tracer.visibility.threads
+    together = tpmc.evaluate(sc.tracer, sc.material, flows, env.stream, settings, sc.center_of_mass)
+    for flow, run in zip(flows, together.runs):
+        (alone,) = tpmc.evaluate(sc.tracer, sc.material, flow[None], env.stream, settings, sc.center_of_mass).runs
+        assert run.molecules == alone.molecules and run.segments == alone.segments
+        assert np.array_equal(run.force, alone.force) and np.array_equal(run.covariance, alone.covariance)
+        assert np.array_equal(run.elements.force, alone.elements.force)

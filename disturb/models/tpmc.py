@@ -74,7 +74,9 @@ generator seeded by `(seed, flow direction, batch)` (`raytrace.direction_seed`),
 threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
 molecule count, not on the threads nor on which other attitudes share the call, so a table
 point equals `disturb run` at that attitude. With a standard-error target the batches run in
-rounds of `ROUND` and stop after the first round that reaches it.
+rounds of `ROUND` and stop after the first round that reaches it. A call with at least
+`ATTITUDES_PER_THREAD` attitudes per thread runs whole attitudes on each thread instead (the same
+numbers): no thread then waits for a round's last batch (11 % faster on 8 CubeSat attitudes).
 """
 
 from __future__ import annotations
@@ -126,6 +128,9 @@ CELLS = 16
 PILOT = 16_384
 # The pilot's batches (two: on 2 threads each takes one): fixed, so the numbers do not depend on the threads.
 PILOT_BATCHES = 2
+# Attitudes per thread from which `evaluate` runs whole attitudes on each thread rather than each attitude's
+# batches on all (fewer, and the last attitudes would leave threads idle).
+ATTITUDES_PER_THREAD = 2
 
 
 def kernel_name(kernel: str, gas_surface: str) -> str:
@@ -342,10 +347,18 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     gas-surface model `gas_surface`."""
     u = -unit(flows, "flow direction")
     gas = _Gas.of(tracer, material, stream, kernel_name(settings.kernel, gas_surface))
+    threads = tracer.visibility.threads
+    pool = _pool(threads)
     runs = []
     with bar("TPMC", len(u), unit="attitudes", quiet=not settings.progress) as advance:
-        for flow in u:
-            runs.append(_attitude(tracer, gas, flow, stream, settings))
+        if threads > 1 and len(u) >= ATTITUDES_PER_THREAD * threads:
+            # Whole attitudes on each thread, their batches in turn: no thread waits at a round's end, and one
+            # attitude's serial work (the importance of entry cells, the standard errors) overlaps the others'.
+            work = pool.map(lambda flow: _attitude(tracer, gas, flow, stream, settings, map), u)
+        else:
+            work = (_attitude(tracer, gas, flow, stream, settings, pool.map) for flow in u)
+        for run in work:
+            runs.append(run)
             advance(1)
     se = [r.standard_errors(flow, center_of_mass) for r, flow in zip(runs, u)]
     elements = ElementLoads(np.stack([r.elements.force for r in runs]), np.stack([r.elements.moment for r in runs]))
@@ -395,7 +408,8 @@ class _Gas:
         return density * self.fractions * np.array([self.box.volume_rate(drift, c) for c in self.cm])
 
 
-def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings) -> TpmcLoads:
+def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings, each=map) -> TpmcLoads:
+    """One attitude's run, its batches through `each` (`map`, or a pool's: the numbers are the same)."""
     from . import molecules as compiled
 
     n = len(gas.elements)
@@ -410,19 +424,18 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     total = np.zeros((n, 6))
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     entropy = direction_seed(settings.seed, u)
-    pool = _pool(tracer.visibility.threads)
     species = gas.box.species_table(np.tile(drift, (len(gas.cm), 1)), gas.cm, flows)
     # The pilot: where entering molecules carry momentum, for the importance of entry cells; in PILOT_BATCHES
     # batches so that every thread takes part.
     uniform = entry_tables(None)
     pilot_run = lambda b: _batch(tracer, gas, species, PILOT // PILOT_BATCHES, generator_state([*entropy, 2**32 + b]), uniform)
-    pilot = list(pool.map(pilot_run, range(PILOT_BATCHES)))
+    pilot = list(each(pilot_run, range(PILOT_BATCHES)))
     tables = entry_tables(gas.box.importance(sum(p[6] for p in pilot), sum(p[7] for p in pilot)))
     segments, interactions = sum(p[4] for p in pilot), sum(p[5] for p in pilot)
     molecules = 0
     run = lambda b: _batch(tracer, gas, species, sizes[b], generator_state([*entropy, b]), tables)
     for first in range(0, len(sizes), ROUND):
-        for part in pool.map(run, range(first, min(first + ROUND, len(sizes)))):
+        for part in each(run, range(first, min(first + ROUND, len(sizes)))):
             compiled.fold(total, part[0])
             s1 += part[1]
             s2 += part[2]
