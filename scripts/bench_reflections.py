@@ -19,11 +19,13 @@
    re-emissions), as many threads, in bare calls as TPMC makes them (hit ids only) and through
    `Visibility.closest`, and on as many uniform entry rays (the old column, most of which
    miss), every column timed in turn with the others; the TPMC-minus-panel differences with
-   their standard errors; and the batches of one attitude on one thread with Embree, the
-   compiled pass and (apart, on as many molecules) the seeding timed. Measured at load 0.8-1
-   on 2 shared cores: 0.03-0.06 s per attitude, 3.0-5.0 M segments/s, 29-43 % of bare Embree
-   on the same rays (10-13 M/s); on one thread Embree is 42-47 % of the batches, seeding
-   20-25 %, the interactions 28-30 %.
+   their standard errors; every attitude in one call (as a sweep's chunk: whole attitudes on
+   each thread) against bare Embree on its rays; and the batches of one attitude on one thread
+   with Embree, the compiled pass and (apart, on as many molecules) the seeding timed.
+   Measured at load 0.8-1 on 2 shared cores: 0.03-0.06 s per attitude, 3.4-5.5 M segments/s,
+   33-44 % of bare Embree on the same rays (10-14 M/s), 39 % for the four attitudes in one
+   call; on one thread 36-42 %, Embree 42-47 % of the batches, seeding 20-25 %, the
+   interactions 27-30 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
@@ -229,6 +231,26 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
               f"{rate / raw:4.0%}/{rate_tpmc / raw:4.0%}  {cd_p:8.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
               f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
     print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree on TPMC's own rays")
+
+    # Every attitude in one call (as a sweep's chunk makes it): whole attitudes on each thread (`ATTITUDES_PER_THREAD`).
+    flows = np.concatenate([flow_direction_of(a) for a in attitudes])
+    together = lambda: tpmc.evaluate(tracer, sc.material, flows, st, settings, sc.center_of_mass, model).runs
+    rays = []
+    tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
+    try:
+        with single_threaded_blas():
+            runs = together()
+    finally:
+        del tracer.hits
+    o, d = np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
+    bare = lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK)))
+    with single_threaded_blas():
+        t = fastest({"tpmc": together, "bare": bare}, REPEAT_TPMC)
+    segments = sum(r.segments for r in runs)
+    mode = "whole attitudes on each thread" if len(flows) >= tpmc.ATTITUDES_PER_THREAD * threads else "batches on every thread"
+    print(f"  the {len(flows)} attitudes in one call ({mode}): {t['tpmc'] / len(flows):.3f} s per attitude, "
+          f"{segments / t['tpmc'] / 1e6:.2f} M segments/s, raw Embree {len(o) / t['bare'] / 1e6:.2f} M/s on the same rays: "
+          f"{t['bare'] / t['tpmc'] * segments / len(o):.0%}")
 
     # The same comparison on one thread (the first attitude, `tpmc.evaluate` alone): two threads share this
     # machine's caches (and, in a VM, perhaps one physical core), which costs TPMC's compiled work more than Embree.
