@@ -15,7 +15,11 @@ of each case is
   With the target along the axis the angle is `angle`;
 - `law = "FILE.csv"`: t (s since the orbit epoch), angle (degrees), linear in time.
 
-Groups with `follow = "OTHER"` turn with OTHER's hinge. Cases that share every hinge angle
+Groups with `follow = "OTHER"` turn with OTHER's hinge. A hinge with `parent = "OTHER"` is carried
+by OTHER's part (a chain): its axis, point and reference normal are given as meshed and move with
+that part, so its part moves by `x -> M_parent(p + R (x - p))`, `M_parent` the parent's motion at its
+angle (itself carried by its own parent, if any); a tracking angle is found in the parent's turned
+frame. Motions compose as rotations and translations `x -> R x + t`. Cases that share every hinge angle
 are evaluated together on one moved geometry (`posed`): the moved elements' triangles,
 normals, centroids and per-group sums are recomputed, the Embree scenes are not (a moving
 part's scene is built once as meshed and its rays are turned instead, `visibility`).
@@ -71,6 +75,8 @@ class Hinge:
         Unit reference normal turned by `track`, as meshed.
     law : ((k,) s, (k,) degrees) or None
         Angle against time since the orbit epoch.
+    parent : str or None
+        The hinge whose part carries this one (`Articulation.hinges` lists it earlier).
     """
 
     name: str
@@ -82,6 +88,7 @@ class Hinge:
     limits: tuple[float, float] | None = None
     normal: np.ndarray | None = None
     law: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    parent: str | None = None
 
     def describe(self) -> str:
         """How the angle is chosen, in words."""
@@ -93,7 +100,8 @@ class Hinge:
             how = f"angle from a time law ({len(self.law[0])} points)"
         else:
             how = f"fixed at {self.angle:g} deg"
-        return f"{'+'.join(self.groups)}: {how}, {where}"
+        carried = f" (as meshed; carried by {self.parent}'s part)" if self.parent else ""
+        return f"{'+'.join(self.groups)}: {how}, {where}{carried}"
 
 
 @dataclass
@@ -133,13 +141,23 @@ class Articulation:
             return "follow the parts (spacecraft.com_follows_parts)"
         return "held fixed at the meshed angles (spacecraft.com_follows_parts = false)"
 
+    @property
+    def parents(self) -> list[int | None]:
+        """Index in `hinges` of each hinge's parent (None: carried by the body)."""
+        index = {h.name: k for k, h in enumerate(self.hinges)}
+        return [None if h.parent is None else index[h.parent] for h in self.hinges]
+
     def angles(self, cases) -> np.ndarray:
         """(m, h) angle of each hinge for each case, degrees."""
         m = len(cases)
         out = np.empty((m, len(self.hinges)))
+        parents = self.parents
         for k, h in enumerate(self.hinges):
             if h.track:
                 target = {"sun": cases.sun, "flow": cases.flow, "anti-flow": -np.asarray(cases.flow)}[h.track]
+                if parents[k] is not None:  # the target in the parent part's meshed frame: R^T target
+                    turn = self._rotations(parents[k], out)
+                    target = np.einsum("mji,mj->mi", turn, np.atleast_2d(np.asarray(target, float)))
                 out[:, k] = tracking_angle(h, target)
             elif h.law is not None:
                 time = getattr(cases, "time", None)
@@ -152,18 +170,38 @@ class Articulation:
         return out
 
     def poses_of(self, angles: Sequence[float]) -> list[tuple[np.ndarray, np.ndarray] | None]:
-        """(R, p) of each hinge at `angles` (degrees); None where the angle is 0."""
-        return [None if a == 0.0 else (rotation(h.axis, np.radians(a)), h.point) for h, a in zip(self.hinges, angles)]
+        """Motion `(R, t)`, `x -> R x + t`, of each hinge's part at `angles` (degrees), its parents' included; None
+        where the part stays as meshed (its angle and its parents' are 0)."""
+        out: list[tuple[np.ndarray, np.ndarray] | None] = []
+        for h, a, parent in zip(self.hinges, angles, self.parents):
+            own = None
+            if a != 0.0:
+                r = rotation(h.axis, np.radians(a))
+                own = (r, h.point - r @ h.point)
+            carrier = None if parent is None else out[parent]
+            if carrier is not None:
+                own = carrier if own is None else (carrier[0] @ own[0], carrier[0] @ own[1] + carrier[1])
+            out.append(own)
+        return out
+
+    def _rotations(self, k: int, angles: np.ndarray) -> np.ndarray:
+        """(m, 3, 3) rotation of hinge k's part at each case's `angles` (m, h) (its parents' included: only theirs need
+        be set yet)."""
+        r = np.broadcast_to(np.eye(3), (len(angles), 3, 3))
+        while k is not None:
+            r = rotation(self.hinges[k].axis, np.radians(angles[:, k])) @ r
+            k = self.parents[k]
+        return r
 
     def moved(self, triangles: np.ndarray, masks: list[np.ndarray], angles: Sequence[float]) -> np.ndarray:
-        """`triangles` (n, 3, 3) with each hinge's `masks` rows turned to `angles` (degrees)."""
+        """`triangles` (n, 3, 3) with each hinge's `masks` rows moved to `angles` (degrees)."""
         out = triangles.copy()
         for mask, pose in zip(masks, self.poses_of(angles)):
             if pose is not None:
-                r, p = pose
+                r, t = pose
                 rows = np.flatnonzero(mask)
                 # One (3k, 3) @ (3, 3) product: much faster than k stacked 3 x 3 ones.
-                out[rows] = ((triangles[rows].reshape(-1, 3) - p) @ r.T + p).reshape(-1, 3, 3)
+                out[rows] = (triangles[rows].reshape(-1, 3) @ r.T + t).reshape(-1, 3, 3)
         return out
 
     def mass_at(self, angles: Sequence[float]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -173,17 +211,19 @@ class Articulation:
         total, first, second = self.rest_mass
         for (m, c, j), pose in zip(self.parts_mass, self.poses_of(angles)):
             if pose is not None:
-                r, p = pose
-                c, j = p + r @ (c - p), r @ j @ r.T
+                r, t = pose
+                c, j = r @ c + t, r @ j @ r.T
             total, first, second = total + m, first + m * c, second + j + parallel_axis(m, c)
         com = first / total
         return com, second - parallel_axis(total, com)
 
 
-def rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation matrix (3, 3) by `angle` radians, right hand about the unit `axis` (Rodrigues)."""
+def rotation(axis: np.ndarray, angle) -> np.ndarray:
+    """Rotation matrix (3, 3) by `angle` radians, right hand about the unit `axis` (Rodrigues); (..., 3, 3) for an
+    array of angles."""
     x, y, z = axis
     k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    angle = np.asarray(angle, float)[..., None, None]
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 

@@ -77,6 +77,8 @@ HINGE = {
     "normal": Key("vec3", None, "reference normal that track turns, body frame as meshed; default the group's (flat) face normal"),
     "law": Key("str", None, "CSV of t (s since the orbit epoch), angle (degrees), interpolated linearly (disturb orbit)"),
     "follow": Key("str", None, "turn with the hinge of this group (same axis, point and angle); no other key"),
+    "parent": Key("str", None, "the group whose hinged part carries this hinge (a chain: an array on a yoke on a boom); "
+                  "axis, point and normal as meshed, turned with that part"),
 }
 SUBTABLES = {"hinge": HINGE}
 

@@ -56,7 +56,8 @@ def from_config(config: Config, surface: Surface, tables: list[str | None], clos
         followers[t["follow"]].append(name)
     hinges, elements, blockers = [], [], []
     taken = np.zeros(len(surface), bool)
-    for name, t in own.items():
+    for name in _carried_after_carriers(own, config):
+        t = own[name]
         where = lambda key: config.where(f"groups.{name}.hinge.{key}")
         names = [name, *followers[name]]
         index = members(names)
@@ -104,7 +105,28 @@ def _hinge(t: dict, name: str, groups: tuple[str, ...], exposed: Surface, front:
         raise DisturbError(f"{where('normal')}: the reference normal goes with track")
     law = _read_law(base / t["law"], t["law"], where("law")) if t["law"] is not None else None
     return Hinge(name, groups, axis, np.array(t["point"]), t["angle"], track,
-                 None if t["limits"] is None else tuple(t["limits"]), normal, law)
+                 None if t["limits"] is None else tuple(t["limits"]), normal, law, t["parent"])
+
+
+def _carried_after_carriers(own: dict[str, dict], config: Config) -> list[str]:
+    """The hinges of `own` (name: settings) in an order that puts each `parent` before the hinges it carries;
+    a parent that is not a hinge of its own, or a loop of parents, is an error."""
+    order: list[str] = []
+    for name in own:
+        chain = [name]
+        while chain[-1] not in order:
+            parent = own[chain[-1]]["parent"]
+            if parent is None:
+                break
+            if parent not in own:
+                raise DisturbError(f"{config.where(f'groups.{chain[-1]}.hinge.parent')} = {parent!r}: no group of that name "
+                                   f"has a hinge of its own (hinges: {', '.join(own)})")
+            if parent in chain:
+                loop = " -> ".join([*chain[chain.index(parent):], parent])
+                raise DisturbError(f"{config.where(f'groups.{chain[-1]}.hinge.parent')} = {parent!r}: a loop of parents ({loop})")
+            chain.append(parent)
+        order += [n for n in reversed(chain) if n not in order]
+    return order
 
 
 def _reference_normal(t: dict, name: str, exposed: Surface, front: np.ndarray, where) -> np.ndarray:

@@ -220,8 +220,8 @@ class Visibility:
         and each moving part turned.
 
         `moved` indexes the elements that differ from this object's; `poses` holds, per
-        part, `(R, p)`: the rotation (3, 3) about the point `p` (3,) that carries the part
-        from as meshed to where it is, or None where it is as meshed.
+        part, `(R, t)`: the rotation (3, 3) and translation (3,), `x -> R x + t`, that carry
+        the part from as meshed to where it is, or None where it is as meshed.
         """
         out = copy.copy(self)
         out._triangles = np.ascontiguousarray(surface.triangles, dtype=float)
@@ -251,10 +251,10 @@ class Visibility:
             if pose is None:
                 yield scene, origins + (self.origin - origin).astype(np.float32), directions
             else:
-                # Row vectors: x @ R is R^T x, the ray carried back to the part as meshed.
-                rotation, point = pose
+                # Row vectors: (x - t) @ R is R^T (x - t), the ray carried back to the part as meshed.
+                rotation, shift = pose
                 r32 = rotation.astype(np.float32)
-                yield scene, origins @ r32 + ((self.origin - point) @ rotation + (point - origin)).astype(np.float32), directions @ r32
+                yield scene, origins @ r32 + ((self.origin - shift) @ rotation - origin).astype(np.float32), directions @ r32
 
     def _closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Embree's closest hit over every scene: blocker index (-1 for a miss) and distance."""

@@ -261,3 +261,94 @@ def test_a_tracking_angle_axis_is_a_one_line_error(capsys, tmp_path):
     code = main(["sweep", str(TRACKING), "--aoa", "0:10:10", "--axis", "groups.array.hinge.angle=0:90:15", "--out", str(tmp_path / "t.nc")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "the hinge tracks" in err[0]
+
+
+def chain_turned_box_wing(tmp_path, turns):
+    """box-wing.obj with each (groups, axis, point, degrees) of `turns` applied in order to those groups' vertices."""
+    lines, current = [], None
+    for line in (MESHES / "box-wing.obj").read_text().splitlines():
+        if line.startswith("o "):
+            current = line.split()[1]
+        if line.startswith("v "):
+            v = np.array([float(x) for x in line.split()[1:4]])
+            for groups, axis, point, deg in turns:
+                if current in groups:
+                    turn = Rotation.from_rotvec(np.radians(deg) * np.asarray(axis, float) / np.linalg.norm(axis))
+                    v = turn.apply(v - point) + point
+            line = "v " + " ".join(repr(float(x)) for x in v)
+        lines.append(line)
+    (tmp_path / "turned.obj").write_text("\n".join(lines) + "\n")
+    shutil.copy(MESHES / "box-wing.mtl", tmp_path / "box-wing.mtl")
+    return tmp_path / "turned.obj"
+
+
+# A boom turned about its own line, and the array on it flipped about an axis across the boom, through its middle
+# (as meshed). (A boom tilted at its root would push into the bus: elements against another part are found as meshed.)
+BOOM = ([0.0, 1.0, 0.0], [0.0, 0.0, 0.0])
+ARRAY = ([1.0, 0.0, 0.0], [0.0, 2.0, 0.0])
+CHAIN = (f"\n[groups.boom.hinge]\naxis = {BOOM[0]}\npoint = {BOOM[1]}\nangle = 20.0\n"
+         f"\n[groups.array.hinge]\nparent = \"boom\"\naxis = {ARRAY[0]}\npoint = {ARRAY[1]}\nangle = 40.0\n")
+
+
+def test_chained_hinges_equal_the_mesh_turned_beforehand(tmp_path):
+    """The array turned 40 deg about its axis across the boom, then boom and array 20 deg about the boom line: aero and
+    SRP of the moving panels to 1e-12, of the whole to 1e-6 (the fixed boom2's SRP differs by 5e-7: a ray that grazes
+    it, cast in float32 from scene coordinates whose origin, the middle of the bounding box, moved with the parts),
+    and with the masses following the parts the centre of mass and inertia of that mesh."""
+    mesh = chain_turned_box_wing(tmp_path, [(("array",), *ARRAY, 40.0), (("boom", "array"), *BOOM, 20.0)])
+    turned = box_wing_config(tmp_path, mesh, name="turned.toml")
+    chained = box_wing_config(tmp_path, MESHES / "box-wing.obj", CHAIN, name="chained.toml")
+    want = evaluate(build_spacecraft(turned), from_config(turned), CASES, ["aero", "srp"], keep_elements=True)
+    got = evaluate(build_spacecraft(chained), from_config(chained), CASES, ["aero", "srp"])
+    lit = want.lit_fraction["sun"]
+    assert ((lit > 0) & (lit < 1)).sum() > 20  # the bus shades the turned array partly
+    moving = [want.by_model["aero"].groups.index(g) for g in ("boom", "array")]
+    for m in ("aero", "srp"):
+        for key in ("panel_force", "panel_torque"):
+            a, b = getattr(want.by_model[m], key), getattr(got.by_model[m], key)
+            assert np.abs(a - b)[:, moving].max() <= 1e-12 * np.abs(a).max()
+            assert np.abs(a - b).max() <= 1e-6 * np.abs(a).max()
+    # Mass properties from the mesh: the boom 5 kg, the array 20 kg of the 500, moving with the parts.
+    base = BOX_WING.replace("center_of_mass = [0.0, 0.0, 0.0]\n", "").replace(
+        "inertia = [[420.0, 0.0, 0.0], [0.0, 180.0, 0.0], [0.0, 0.0, 480.0]]\n", "")
+    base = base.replace('back_material = "cfrp"\n', 'back_material = "cfrp"\nmass = 20.0\n', 1) + '\n[groups.boom]\nmass = 5.0\n'
+    turned = build_spacecraft(box_wing_config(tmp_path, mesh, name="turned_m.toml", base=base))
+    cfg = box_wing_config(tmp_path, MESHES / "box-wing.obj", CHAIN, name="chained_m.toml", base=base)
+    cfg.data["spacecraft"]["com_follows_parts"] = True
+    posed = articulation.posed(build_spacecraft(cfg), (20.0, 40.0))
+    np.testing.assert_allclose(posed.center_of_mass, turned.center_of_mass, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(posed.inertia, turned.inertia, rtol=0, atol=1e-12 * np.abs(turned.inertia).max())
+
+
+def test_a_tracking_array_on_a_turned_boom_tracks_about_the_turned_axis(tmp_path):
+    """A boom tilted 20 deg about x at its root, the array on it tracking the Sun about the boom line: the array's
+    normal lands on the Sun's projection on the plane normal to the boom line as the boom turned it."""
+    tilt, line = [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]
+    hinge = (f"\n[groups.boom.hinge]\naxis = {tilt}\npoint = [0.0, 0.5, 0.0]\nangle = 20.0\n"
+             f"\n[groups.array.hinge]\nparent = \"boom\"\naxis = {line}\npoint = [0.0, 0.0, 0.0]\ntrack = \"sun\"\n")
+    cfg = box_wing_config(tmp_path, MESHES / "box-wing.obj", hinge, name="tracking.toml")
+    sc = build_spacecraft(cfg)
+    sun = unit(np.random.default_rng(3).normal(size=(8, 3)))
+    result = evaluate(sc, from_config(cfg), Cases(sun, sun, np.tile([0, 0, 1.0], (len(sun), 1))), ["srp"])
+    np.testing.assert_array_equal(result.hinge_angles["boom"], 20.0)
+    axis = Rotation.from_rotvec(np.radians(20.0) * np.array(tilt)).apply(line)  # the boom line, turned
+    array = np.flatnonzero(sc.surface.group == sc.surface.group_names.index("array"))
+    for s, phi in zip(sun, result.hinge_angles["array"]):
+        posed = articulation.posed(sc, (20.0, phi))
+        front = array[~sc.back[array]]
+        n = posed.surface.normals[front]
+        s_perp = s - (s @ axis) * axis
+        np.testing.assert_allclose(n, np.tile(s_perp / np.linalg.norm(s_perp), (len(n), 1)), atol=1e-12)
+
+
+@pytest.mark.parametrize("sets, message", [
+    (['groups.array.hinge.parent="nosuch"'], "groups.array.hinge.parent = 'nosuch': no group of that name has a hinge of its own"),
+    (['groups.boom.hinge.axis=[1,0,0]', 'groups.boom.hinge.point=[0,0.5,0]', 'groups.boom.hinge.parent="array"',
+      'groups.array.hinge.parent="boom"'], "a loop of parents"),
+    (['groups.array.hinge.parent="array"'], "groups.array.hinge.parent = 'array': a loop of parents (array -> array)"),
+    (['groups.array2.hinge.parent="array"'], "groups.array2.hinge: follow = 'array' takes no other key (got parent)"),
+])
+def test_bad_chains_are_one_line_errors(capsys, sets, message):
+    code = main(["run", str(TRACKING), *[a for s in sets for a in ("--set", s)]])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0], err
