@@ -250,6 +250,11 @@ def test_run_info_and_view_show_the_hinges(capsys, tmp_path):
     (["groups.array.hinge.point=[1,2]"], "groups.array.hinge.point = [1, 2]: expected 3 numbers"),
     (["groups.array.hinge.track=\"moon\""], "groups.array.hinge.track = 'moon': expected one of"),
     (["groups.boom.hinge.angle=30"], "groups.boom.hinge.axis: missing"),
+    (['groups.array.hinge.parent="nosuch"'], "groups.array.hinge.parent = 'nosuch': no group of that name has a hinge of its own"),
+    (['groups.boom.hinge.axis=[1,0,0]', 'groups.boom.hinge.point=[0,0.5,0]', 'groups.boom.hinge.parent="array"',
+      'groups.array.hinge.parent="boom"'], "a loop of parents"),
+    (['groups.array.hinge.parent="array"'], "groups.array.hinge.parent = 'array': a loop of parents (array -> array)"),
+    (['groups.array2.hinge.parent="array"'], "groups.array2.hinge: follow = 'array' takes no other key (got parent)"),
 ])
 def test_bad_hinges_are_one_line_errors(capsys, sets, message):
     code = main(["run", str(TRACKING), *[a for s in sets for a in ("--set", s)]])
@@ -339,16 +344,3 @@ def test_a_tracking_array_on_a_turned_boom_tracks_about_the_turned_axis(tmp_path
         n = posed.surface.normals[front]
         s_perp = s - (s @ axis) * axis
         np.testing.assert_allclose(n, np.tile(s_perp / np.linalg.norm(s_perp), (len(n), 1)), atol=1e-12)
-
-
-@pytest.mark.parametrize("sets, message", [
-    (['groups.array.hinge.parent="nosuch"'], "groups.array.hinge.parent = 'nosuch': no group of that name has a hinge of its own"),
-    (['groups.boom.hinge.axis=[1,0,0]', 'groups.boom.hinge.point=[0,0.5,0]', 'groups.boom.hinge.parent="array"',
-      'groups.array.hinge.parent="boom"'], "a loop of parents"),
-    (['groups.array.hinge.parent="array"'], "groups.array.hinge.parent = 'array': a loop of parents (array -> array)"),
-    (['groups.array2.hinge.parent="array"'], "groups.array2.hinge: follow = 'array' takes no other key (got parent)"),
-])
-def test_bad_chains_are_one_line_errors(capsys, sets, message):
-    code = main(["run", str(TRACKING), *[a for s in sets for a in ("--set", s)]])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and message in err[0], err
