@@ -220,6 +220,11 @@ def build_spacecraft(config: Config) -> Spacecraft:
         exposed, index, back, exposed_closed = exposed.subset(keep), index[keep], back[keep], exposed_closed[keep]
         blocker_of = blocker_of[keep]
     material = MaterialArrays.from_materials([materials[n] for n in names], index)
+    isothermal = [n for n in names if materials[n].reemission == "isothermal"]
+    if isothermal and all(materials[n].emissivity == 0.0 for n in isothermal):
+        raise DisturbError(f"{config.where(f'materials.{isothermal[0]}.emissivity')} = 0: the isothermal body "
+                           f"(reemission = \"isothermal\": {', '.join(isothermal)}) cannot emit what it absorbs; "
+                           "give it an emissivity above 0")
     if len(exposed) > LARGE_MESH:
         warnings.append(f"{len(exposed):,} elements: expect about {len(exposed) * BYTES_PER_ELEMENT / 1e9:.1f} GB of memory "
                         "(a larger visibility.max_edge, or 0 for no refinement, makes fewer)")

@@ -220,6 +220,8 @@ CAMPAIGN = [
     (["run", CUBESAT, "--set", "models.gas_surface=bogus"], "models.gas_surface"),
     (["run", CUBESAT, "--set", "nonsense.key=1"], "nonsense"),
     (["run", CUBESAT, "--set", "models.aero=false", "--set", "models.srp=false"], "no model is enabled"),
+    (["run", CUBESAT, "--set", 'materials.aluminium.reemission="isothermal"', "--set", "materials.aluminium.emissivity=0"],
+     "materials.aluminium.emissivity = 0: the isothermal body"),
     # values of flags, checked before the mesh is read
     (["run", "{box}", "--quat", "1,0,0"], "--quat '1,0,0': expected 4"),
     (["run", CUBESAT, "--euler", "XYZ"], "--euler"),
