@@ -135,6 +135,9 @@ class Tracer:
         For each exposed element, the blocker triangle it is a copy of.
     back : (n,) bool
         True for the back-face copies of two-sided sheets.
+    closed : (n,) bool, optional
+        True for the elements of closed parts (default none): the rear of a one-sided triangle
+        faces the outside only on an open part.
 
     Attributes
     ----------
@@ -153,10 +156,11 @@ class Tracer:
     """
 
     def __init__(self, visibility: Visibility, triangles: np.ndarray, normals: np.ndarray, blocker_of: np.ndarray,
-                 back: np.ndarray) -> None:
+                 back: np.ndarray, closed: np.ndarray | None = None) -> None:
         self.visibility = visibility
         self.origin = visibility.origin
         self.centroids = triangles.mean(axis=1)
+        self._elements = (triangles, normals, back, np.zeros(len(back), bool) if closed is None else closed)
         self.offset = visibility.offset
         k = int(blocker_of.max()) + 1 if len(blocker_of) else 0
         # Each blocker's normal from its exposed copies (a back copy's normal reversed): right
@@ -178,6 +182,23 @@ class Tracer:
         self.front = np.where(side[:, 0] >= 0, side[:, 0], side[:, 1])
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
         self.blocker_of_hit = np.ascontiguousarray(visibility.hit_blockers, np.int64)
+
+    @cached_property
+    def sides(self) -> tuple[np.ndarray, np.ndarray]:
+        """The faces molecules can meet first, from outside: (S, 13) rows of the outward unit normal, a vertex and the
+        two edges from it (scene coordinates), and the exposed element that takes the load; and their areas (S,).
+        Every exposed element's own face, and the rear of each one-sided triangle of an open part (its front
+        element takes that load, as for a hit, `front`/`rear`); the rear of a closed part's face is inside it."""
+        triangles, normals, back, closed = self._elements
+        single = np.ones(len(self.normals), bool)
+        single[self.blocker_of[back]] = False  # the triangles with a back copy have it as an element
+        rear = np.flatnonzero(~back & ~closed & single[self.blocker_of])
+        elements = np.r_[np.arange(len(normals)), rear]
+        corners = np.concatenate([triangles, triangles[rear][:, ::-1]]) - self.origin
+        table = np.column_stack([np.concatenate([normals, -normals[rear]]), corners[:, 0], corners[:, 1] - corners[:, 0],
+                                 corners[:, 2] - corners[:, 0], elements])
+        areas = 0.5 * np.linalg.norm(np.cross(table[:, 6:9], table[:, 9:12]), axis=1)
+        return np.ascontiguousarray(table), areas
 
     @cached_property
     def hit_table(self) -> np.ndarray:

@@ -120,7 +120,8 @@ class Spacecraft:
         cached = self.__dict__.get("_tracer")
         if cached is None or cached.visibility is not self.visibility:
             s = self.surface
-            cached = self.__dict__["_tracer"] = Tracer(self.visibility, s.triangles, s.normals, self.blocker_of, self.back)
+            cached = self.__dict__["_tracer"] = Tracer(self.visibility, s.triangles, s.normals, self.blocker_of, self.back,
+                                                              self.closed)
         return cached
 
     @cached_property

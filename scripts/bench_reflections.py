@@ -15,17 +15,17 @@
 3. TPMC drag of the bundled 3U CubeSat (deployed panels) to 0.5 % standard error at each
    angle of attack of `--attitudes`: seconds per attitude, the molecule-segment rate (of the
    whole attitude, and of `tpmc.evaluate` alone) against raw Embree closest hits on exactly
-   the rays that attitude's molecules traced (recorded: importance-drawn entries and
-   re-emissions), as many threads, in bare calls as TPMC makes them (hit ids only) and through
-   `Visibility.closest`, and on as many uniform entry rays (the old column, most of which
-   miss), every column timed in turn with the others; the TPMC-minus-panel differences with
+   the rays that attitude's molecules traced (recorded: the backward rays of the molecules drawn
+   where they meet the spacecraft, and the re-emissions), as many threads, in bare calls as TPMC
+   makes them (hit ids only) and through `Visibility.closest`, every column timed in turn with
+   the others; the TPMC-minus-panel differences with
    their standard errors; every attitude in one call (as a sweep's chunk: whole attitudes on
    each thread) against bare Embree on its rays; and the batches of one attitude on one thread
    with Embree, the compiled pass and (apart, on as many molecules) the seeding timed.
-   Measured at load 0.8-1 on 2 shared cores: 0.03-0.06 s per attitude, 3.4-5.5 M segments/s,
-   33-44 % of bare Embree on the same rays (10-14 M/s), 39 % for the four attitudes in one
-   call; on one thread 36-42 %, Embree 42-47 % of the batches, seeding 20-25 %, the
-   interactions 27-30 %.
+   Measured at load 0.8-1 on 2 shared cores: 0.009-0.010 s per attitude (8,192 molecules),
+   1.6-1.8 M segments/s (2.6-2.9 in `tpmc.evaluate` alone), 16-32 % of bare Embree on the same
+   rays (8-11 M/s), 30 % for the four attitudes in one call (0.007 s each); on one thread 16 %,
+   Embree 32 % of the batches, seeding 18 %, the interactions 36 %, Python 13 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
@@ -47,7 +47,6 @@ from disturb.attitude import flow_direction, from_angles
 from disturb.config import load_config
 from disturb.environment import from_config
 from disturb.models import bounces, molecules, tpmc
-from disturb.constants import UNIVERSAL_GAS_CONSTANT
 from disturb.raytrace import TraceSettings, cosine_directions
 from disturb.spacecraft import build_spacecraft
 from disturb.visibility import CHUNK, single_threaded_blas
@@ -191,10 +190,8 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
           f"target 0.5 % SE, {threads} threads; rates in M segments (rays) per second, fastest of {REPEAT_TPMC}")
     evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"], model,
              tracing=TraceSettings(aero_method="tpmc", molecules=50_000))  # warm-up
-    print("  aoa  s/attitude  molecules  segments  hits  TPMC rate (attitude / tpmc)  raw Embree  Visibility.closest  uniform  "
+    print("  aoa  s/attitude  molecules  segments  hits  TPMC rate (attitude / tpmc)  raw Embree  Visibility.closest  "
           "ratio   CD panel  CD tpmc +- SE     d(CD)/SE  Cmy panel  Cmy tpmc +- SE")
-    box = tpmc._control_box(tracer)
-    cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * st.temperature / st.molar_mass)
     pool = ThreadPoolExecutor(threads)
     hits_of = tracer.hits
     for aoa in attitudes:
@@ -204,7 +201,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         whole = lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings)
         tpmc_only = lambda: tpmc.evaluate(tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
         traced = whole()
-        # Every ray this attitude's molecules traced (entries, then re-emissions), in the order traced.
+        # Every ray this attitude's molecules traced (the backward rays, then re-emissions), in the order traced.
         rays = []
         tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
         try:
@@ -214,20 +211,18 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
             del tracer.hits
         o, d = np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
         hits = np.mean(hits_of(o, d) >= 0)
-        entries = box.sample(len(o), -st.speed * flow[0], cm, tpmc.generator_state(0))
         # Raw Embree on exactly those rays, as many threads: bare closest-hit calls (what TPMC calls), and
-        # `Visibility.closest` (with its merge of scenes in numpy); the old column, uniform entries, most of which miss.
+        # `Visibility.closest` (with its merge of scenes in numpy).
         bare = lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK)))
         with single_threaded_blas():
-            t = fastest({"whole": whole, "tpmc": tpmc_only, "bare": bare, "vis": lambda: vis.closest(o, d),
-                         "uniform": lambda: vis.closest(entries.origins, entries.directions)}, REPEAT_TPMC)
+            t = fastest({"whole": whole, "tpmc": tpmc_only, "bare": bare, "vis": lambda: vis.closest(o, d)}, REPEAT_TPMC)
         seconds, tpmc_seconds = t["whole"], t["tpmc"]
-        raw, raw_vis, raw_uniform = len(o) / t["bare"], len(o) / t["vis"], len(o) / t["uniform"]
+        raw, raw_vis = len(o) / t["bare"], len(o) / t["vis"]
         rate, rate_tpmc = run.segments / seconds, run.segments / tpmc_seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
         print(f"  {aoa:3.0f}  {seconds:10.3f}  {run.molecules:9,d}  {run.segments:8,d}  {hits:4.0%}  {rate / 1e6:12.2f} / "
-              f"{rate_tpmc / 1e6:4.2f}  {raw / 1e6:10.2f}  {raw_vis / 1e6:18.2f}  {raw_uniform / 1e6:7.2f}  "
+              f"{rate_tpmc / 1e6:4.2f}  {raw / 1e6:10.2f}  {raw_vis / 1e6:18.2f}  "
               f"{rate / raw:4.0%}/{rate_tpmc / raw:4.0%}  {cd_p:8.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
               f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
     print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree on TPMC's own rays")
@@ -276,11 +271,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     # machine disturbs less than the two-thread one (where either may get less than two cores).
     flow = flow_direction_of(attitudes[0])
     gas = tpmc._Gas.of(tracer, sc.material, st, tpmc.kernel_name(settings.kernel, model))
-    drift = -st.speed * flow[0]
-    flows = gas.mass_flows(drift, st.density)
-    species = gas.box.species_table(drift, gas.cm, flows)
-    pilot = tpmc._batch(tracer, gas, species, tpmc.PILOT, tpmc.generator_state(99), tpmc.entry_tables(None))
-    tables = tpmc.entry_tables(gas.box.importance(pilot[6], pilot[7]))  # the rays as an attitude traces them
+    inflow = gas.inflow(tracer, -st.speed * flow[0], st.density)
     parts: dict[str, float] = {}
 
     def timed(name, f):
@@ -294,7 +285,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     def batches():
         parts.clear()
         t = time.perf_counter()
-        segments = sum(tpmc._batch(tracer, gas, species, tpmc.BATCH, tpmc.generator_state(b), tables)[4] for b in range(tpmc.ROUND))
+        segments = sum(tpmc._batch(tracer, gas, inflow, tpmc.BATCH, tpmc.generator_state(b))[4] for b in range(tpmc.ROUND))
         return time.perf_counter() - t, dict(parts), segments
 
     compiled = {"advance": molecules.advance}
@@ -312,8 +303,9 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     # Seeding happens inside `advance` (the freed slots' refill): timed apart on as many molecules by `seed`.
     slot, tags = np.empty((tpmc.SLOTS, molecules.FLOATS)), np.empty((tpmc.SLOTS, molecules.INTS), np.int64)
     o32, d32 = np.empty((tpmc.SLOTS, 3), np.float32), np.empty((tpmc.SLOTS, 3), np.float32)
-    state, corners = tpmc.generator_state(7), gas.box.corners()
-    seed = lambda: [molecules.seed(corners, species, tpmc.CELLS, tables, state, slot, tags, o32, d32) for _ in range(n // tpmc.SLOTS)]
+    state, sides = tpmc.generator_state(7), tracer.sides[0]
+    seed = lambda: [molecules.seed(tracer.offset, inflow.drift, inflow.species, sides, inflow.tables, state, slot, tags, o32, d32)
+                    for _ in range(n // tpmc.SLOTS)]
     seeding = fastest({"seed": seed}, REPEAT_TPMC)["seed"]
     split["advance"] -= seeding
     split = {"seeding": seeding, "interactions (the rest of advance)": split.pop("advance"), **split}

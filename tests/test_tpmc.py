@@ -21,7 +21,7 @@ from disturb.raytrace import TraceSettings
 from disturb.spacecraft import build_spacecraft
 
 from .conftest import CONFIGS
-from .scenes import dihedral, plate, scene
+from .scenes import dihedral, plate, quad, scene
 
 MOLAR_MASS, TEMPERATURE = 16.0, 1000.0
 CM = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * TEMPERATURE / MOLAR_MASS)
@@ -133,56 +133,69 @@ def test_cll_sampling_moments():
     assert abs(np.mean(out[:, 1])) < 5e-3
 
 
-def test_control_box_rate_is_the_maxwellian_flux():
-    """At s -> 0 the inward flux through a cube is n c_m/(2 sqrt(pi)) per unit area (effusion); the samples' mean
-    inward normal velocity through the +x face is the flux-weighted one, c_m sqrt(pi)/2."""
-    box = tpmc.ControlBox(-np.ones(3), np.ones(3))
-    assert box.volume_rate(np.zeros(3), CM) == pytest.approx(24.0 * CM / (2.0 * np.sqrt(np.pi)), rel=1e-12)
-    seeded = box.sample(300_000, np.zeros(3), CM, tpmc.generator_state(0))
-    points, v, weight = seeded.pos, seeded.vel, seeded.weight
-    assert np.all(weight == 1.0)
-    through = points[:, 0] == 1.0
-    assert through.mean() == pytest.approx(1.0 / 6.0, rel=0.02)
-    assert np.mean(-v[through, 0]) == pytest.approx(CM * np.sqrt(np.pi) / 2.0, rel=0.01)
+def flux_moments(a: float) -> tuple[float, float]:
+    """Closed forms of the molecules crossing a face, drift `a` towards it in thermal speeds: `Gamma(a)` (the number
+    flux per unit density and thermal speed) and the mean speed towards the face in thermal speeds,
+    `E[x] = [a e^-a^2 / 2 + (a^2 + 1/2) (sqrt(pi)/2) (1 + erf a)] / (sqrt(pi) Gamma(a))` (density `x e^-(x - a)^2`)."""
+    gamma = np.exp(-a * a) / (2 * np.sqrt(np.pi)) + a * (1 + erf(a)) / 2
+    mean = (a * np.exp(-a * a) / 2 + (a * a + 0.5) * np.sqrt(np.pi) / 2 * (1 + erf(a))) / (np.sqrt(np.pi) * gamma)
+    return gamma, mean
 
 
-def test_importance_of_entry_cells_keeps_the_estimate_unbiased():
-    """A pilot with 100 times the momentum in ten cells of each face draws them tens of times more often: the
-    weighted face shares and the weighted mean entry point are those of the uniform seeding, within their sampling error."""
-    box = tpmc.ControlBox(-np.ones(3), np.ones(3))
-    cells = tpmc.CELLS**2
-    entries = np.full(6 * cells, 100.0)
-    sum_square = entries.copy()
-    sum_square.reshape(6, cells)[:, :10] = 1e6
-    q = box.importance(sum_square, entries)
-    assert q[0, 0] / q[0, -1] > 30
-    seeded = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, tpmc.generator_state(1), q)
-    points, weight = seeded.pos, seeded.weight
-    assert weight.max() / weight.min() > 30
-    uniform = box.sample(300_000, np.array([CM, 0.0, 0.0]), CM, tpmc.generator_state(2)).pos
-    for k in range(3):
-        for side in (-1.0, 1.0):
-            on = points[:, k] == side
-            assert weight[on].sum() / weight.sum() == pytest.approx(np.mean(uniform[:, k] == side), abs=0.01)
-            other = (k + 1) % 3
-            assert abs(np.sum(weight[on] * points[on, other]) / weight[on].sum()) < 0.02
+@pytest.mark.parametrize("s, incidence_deg", [(0.0, 0.0), (0.7, 30.0), (3.0, 60.0), (8.0, 10.0)])
+def test_molecules_meet_a_plate_with_its_flux_and_velocities(s, incidence_deg):
+    """A two-sided 1 m^2 plate, the stream at `incidence` from its front normal: the mass flow onto it is
+    `rho c_m (Gamma(a) + Gamma(-a))`, `a = s cos(incidence)`, to 1e-12; the molecules meet the front with the chance
+    `Gamma(a) / (Gamma(a) + Gamma(-a))`, move towards each face at the flux-weighted mean speed `E[x] c_m`, along
+    it at the drift's tangential part, and land uniformly (mean point the centre), each within 4 standard errors."""
+    sc = plate(0.0)  # front normal +x
+    inc = np.radians(incidence_deg)
+    drift = -s * CM * np.array([np.cos(inc), np.sin(inc), 0.0])  # towards the front face
+    rho = 1e-12
+    inflow = tpmc.Inflow.of(sc.tracer.sides, drift, np.array([CM]), np.array([rho]))
+    a = s * np.cos(inc)
+    (front_flux, front_speed), (back_flux, back_speed) = flux_moments(a), flux_moments(-a)
+    assert inflow.mass_flow == pytest.approx(rho * CM * (front_flux + back_flux), rel=1e-12)
+    n = 200_000
+    drawn = inflow.sample(n, sc.tracer.sides[0], sc.tracer.offset, tpmc.generator_state(5))
+    normal = sc.tracer.sides[0][drawn.side, :3]
+    front = normal[:, 0] > 0
+    share = front_flux / (front_flux + back_flux)
+    assert abs(front.mean() - share) <= 4 * np.sqrt(share * (1 - share) / n) + 1.0 / n
+    for on, speed in ((front, front_speed), (~front, back_speed)):
+        if on.sum() < 1000:
+            continue
+        towards = -np.einsum("ij,ij->i", drawn.vel[on], normal[on]) / CM
+        assert abs(towards.mean() - speed) < 4 * towards.std() / np.sqrt(on.sum())
+        tangential = drawn.vel[on, 1] / CM
+        assert abs(tangential.mean() - drift[1] / CM) < 4 * tangential.std() / np.sqrt(on.sum())
+        assert tangential.var() == pytest.approx(0.5, rel=0.03)
+        centre = drawn.pos[on, 1:] + sc.tracer.origin[1:]
+        assert np.all(np.abs(centre.mean(axis=0)) < 4 * centre.std(axis=0) / np.sqrt(on.sum()))
+    # The backward rays leave each face towards where the molecule came from.
+    assert np.all(np.einsum("ij,ij->i", drawn.directions.astype(float), normal) > 0)
 
 
-def test_entry_cells_are_drawn_with_their_probabilities():
-    """The alias tables draw each face's entry cells with the probabilities given (uneven ones: a few cells 100
-    times the rest): per face, Pearson's chi-square over its 256 cells stays below its mean + 5 standard
-    deviations (255 + 5 sqrt(510)), and the weight of each molecule is `1 / (cells q)`."""
-    box = tpmc.ControlBox(-np.ones(3), np.ones(3))
-    cells = tpmc.CELLS**2
-    q = np.random.default_rng(3).random((6, cells)) + 0.01
-    q[:, ::37] *= 100.0
-    q /= q.sum(axis=1, keepdims=True)
-    seeded = box.sample(600_000, np.array([0.3 * CM, 0.0, 0.0]), CM, tpmc.generator_state(4), q)
-    counts = np.bincount(seeded.cell, minlength=6 * cells).reshape(6, cells)
-    for face in range(6):
-        expected = counts[face].sum() * q[face]
-        assert np.sum((counts[face] - expected) ** 2 / expected) < cells - 1 + 5 * np.sqrt(2 * (cells - 1))
-    assert np.allclose(seeded.weight, 1.0 / (cells * q.reshape(-1)[seeded.cell]), rtol=1e-12)
+def test_a_plate_in_the_shadow_of_a_larger_one_gets_nothing():
+    """Two parallel plates along the flow, hyperthermal (s = 30), the front one larger: no line reaches the rear plate's
+    front face (the molecules drawn there are blocked), so it takes no load within 1e-3 of the total, and the total
+    is the front plate's Schaaf-Chambre drag at normal incidence within 3 standard errors."""
+    big = quad([0.0, -1.0, -1.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0], [1.0, 0.0, 0.0])
+    small = quad([-1.0, -0.5, -0.5], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    sc = scene(np.array(big + small), two_sided=True)
+    material = sc.material(sigma_n=1.0, sigma_t=1.0, wall_temperature=TEMPERATURE)
+    st = stream(30.0)
+    out = tpmc.evaluate(sc.tracer, material, X, st, TraceSettings(aero_method="tpmc", molecules=40_000), np.zeros(3))
+    run, = out.runs
+    behind = np.isin(np.arange(len(sc.normals)) % 4, [2, 3])  # the small plate's two faces
+    assert np.abs(run.elements.force[behind]).max() < 1e-3 * np.abs(run.force).max()
+    u, t = -X[0], 1.0
+    expected = np.zeros(3)
+    for n in sc.normals[[0, 4]]:  # the large plate's front and back, 4 m^2 each
+        p_n, p_u = gas_surface.schaaf_chambre(np.array([X[0] @ n]), 30.0, t, 1.0, 1.0)
+        expected += 4.0 * st.dynamic_pressure * (p_n[0] * n + p_u[0] * u)
+    se = np.sqrt(np.diag(run.covariance)[:3])
+    assert np.all(np.abs(run.force - expected) < 3 * se + 1e-9 * np.abs(expected).max())
 
 
 @pytest.fixture(scope="module")
@@ -330,9 +343,8 @@ def test_few_slots_refilled_many_times_give_the_same_physics(sphere, monkeypatch
     out = tpmc.evaluate(sc.tracer, sc.material(sigma_n=0.0, sigma_t=0.0), X, hyper,
                         TraceSettings(aero_method="tpmc", molecules=20_000, kernel="specular"), np.zeros(3)).runs[0]
     assert -out.force[0] == pytest.approx(2.0 * hyper.density * hyper.speed**2 * np.sqrt(2.0) * 0.5, rel=3e-3)
-    # Each molecule through the aperture meets both walls, once each: twice as many interactions as molecules
-    # that hit, and one segment more per molecule than interactions (the last one leaves).
-    assert out.segments == out.interactions + out.molecules + tpmc.PILOT
+    # Each molecule meets both walls, once each, then leaves: a backward ray, then one ray after each interaction.
+    assert out.segments == out.interactions + out.molecules
     # The per-element loads (each interaction recorded with its element; two per molecule here, so the records
     # grow) and the totals (the molecules' own sums) are two accumulations of the same deposits.
     assert np.allclose(out.elements.force.sum(axis=0), out.force, rtol=0, atol=1e-12 * np.abs(out.force).max())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.special import erf
 import pytest
 import trimesh
 
@@ -64,7 +65,10 @@ def test_flat_plate_equals_the_models_panel_formula(kernel, parameters, s, incid
             p_n, p_u = gas_surface.MODELS[kernel].pressures(np.array([X[0] @ n]), s, MOLAR_MASS, TEMPERATURE, material.take([face]))
             expected += st.dynamic_pressure * (p_n[0] * n + p_u[0] * U)
         assert np.linalg.norm(se) < 0.01 * np.linalg.norm(expected), incidence
-        assert np.all(np.abs(force - expected) < 3 * se + 1e-3 * np.abs(expected).max()), (incidence, force, expected, se)
+        # In the cold-gas cases the kernels' thermal part shows: the normal momentum flux onto a face exceeds the
+        # cold-gas limit by rho c_m^2 / 2 = q / s^2 (1.25e-3 of the load at 60 degrees, s = 40).
+        allowed = max(1e-3 * np.abs(expected).max(), 2.0 * st.dynamic_pressure / s**2 if s >= 40 else 0.0)
+        assert np.all(np.abs(force - expected) < 3 * se + allowed), (incidence, force, expected, se)
 
 
 def test_kernels_moments_per_molecule():
@@ -117,8 +121,13 @@ def test_two_species_are_their_mass_weighted_sum():
     assert abs(parts[0][0][0] - parts[1][0][0]) > 10 * se[0]
     st = mixture_stream(MIXTURE)
     gas = tpmc._Gas.of(sc.tracer, material, st, "schaaf-chambre")
-    flows = gas.mass_flows(st.speed * U, st.density)
-    drawn = gas.box.sample(200_000, np.tile(st.speed * U, (2, 1)), gas.cm, tpmc.generator_state(0), mass_flow=flows).species
+    inflow = gas.inflow(sc.tracer, st.speed * U, st.density)
+    # Each species' mass flow onto the plate's two faces: rho_j c_j (Gamma(a_j) + Gamma(-a_j)) A.
+    a = (st.speed * U @ sc.normals[0]) / gas.cm
+    gamma = lambda x: np.exp(-x * x) / (2 * np.sqrt(np.pi)) + x * (1 + erf(x)) / 2
+    flows = st.density * gas.fractions * gas.cm * (gamma(a) + gamma(-a))
+    assert inflow.mass_flow == pytest.approx(flows.sum(), rel=1e-12)
+    drawn = inflow.sample(200_000, sc.tracer.sides[0], sc.tracer.offset, tpmc.generator_state(0)).species
     assert np.mean(drawn == 1) == pytest.approx(flows[1] / flows.sum(), abs=3e-3)
 
 

@@ -2,22 +2,25 @@
 
 Imported by `tpmc` only when molecules run, so the panel method never loads numba. A batch's
 molecules live in a fixed number of slots (a row each: position, velocity, what it has
-exchanged so far, weight; entry cell, species, interactions), and `tpmc` alternates Embree's
-closest hits of the slots' rays with one compiled pass, `advance`:
+exchanged so far; the side it first meets, species, interactions), and `tpmc` alternates
+Embree's closest hits of the slots' rays with one compiled pass, `advance`:
 
-- for each ray that hit, the exposed element and its facing normal, the hit point, the
-  velocity drawn from the scattering kernel, the momentum `w m (v_in - v_out)` and its moment
-  added to the molecule's sums and recorded with the element (`fold` adds a batch's records
-  to the per-element loads, batch after batch); the molecules that go on are compacted;
-- a molecule that ends adds its sums to the batch's first and second moments and to its entry
-  cell's (the standard errors and the importance of entry cells are made of them);
-- the freed slots take new molecules crossing the control box inwards (`_refill`: the drifting
-  Maxwellian's inward flux, importance of entry cells; `tpmc` notes).
+- a new molecule is drawn where it first meets the spacecraft (`_refill`: a side by its
+  inward flux, a point on it, the velocity of the molecules crossing it; `tpmc` notes) and
+  its first ray is the backward one: if it meets anything the line is blocked and the
+  molecule ends with nothing, else the molecule meets its side;
+- at each interaction (that side, or the element a later ray hits, with its facing normal
+  and the hit point) the velocity is drawn from the scattering kernel, and the momentum
+  `m (v_in - v_out)` and its moment are added to the molecule's sums and recorded with the
+  element (`fold` adds a batch's records to the per-element loads, batch after batch); the
+  molecules that go on are compacted;
+- a molecule that ends adds its sums to the batch's first and second moments (the standard
+  errors are made of them), and its slot takes a new molecule.
 
 Refilling keeps every Embree call full until the batch's last molecules, and the slots few
 enough that their rows stay in the core's cache: with a whole batch of 16,384 molecules in
 flight at once (2.5 MB of rows), the interactions cost 94 ns a molecule against 63-75 with
-2,048-4,096 in flight. `seed` fills slots with entering molecules alone (`tpmc.ControlBox.sample`).
+2,048-4,096 in flight. `seed` fills slots with new molecules alone (`tpmc.Sides.sample`).
 
 Random numbers come from one generator per batch (`draws`; state seeded by `tpmc` from
 the seed, the flow direction and the batch), so a batch's numbers do not depend on which
@@ -43,6 +46,9 @@ SENTMAN, DRIA, COOK, NEWTON = _ID["sentman"], _ID["dria"], _ID["cook"], _ID["new
 KAPPA_SENTMAN, KAPPA_DRIA = 2.0 / 3.0, 0.5
 TWO_PI = 2.0 * np.pi
 SQRT_HALF = np.sqrt(0.5)
+SQRT_PI = np.sqrt(np.pi)
+
+
 @njit(cache=True, nogil=True, inline="always")
 def _frame(nx, ny, nz):
     """A unit tangent (x, y, z) and its partner completing the unit normal n to a right-handed frame
@@ -151,35 +157,30 @@ def scatter_many(kernel, v, n, beta, params, state):
 
 
 @njit(cache=True, nogil=True)
-def entry_tables(importance, cells):
-    """The entry cells' alias table, (6, cells^2, 3) per face and cell: the chance to keep the cell, the cell drawn
-    otherwise, and the weight of a molecule entering it, side by side so that a draw reads one cache line (it had
-    three arrays, and a table of the cells' corners, that the ray tracing between refills pushed out of the cache).
-    `importance` (6, cells^2) the cell probabilities (each face's summing to 1), or an empty (0, 0) array for
-    uniform entry points (then the table is empty)."""
-    per_face = cells * cells
-    faces = 6 if importance.shape[0] else 0
-    table = np.empty((faces, per_face, 3))
-    prob, alias = np.empty(per_face), np.empty(per_face, np.int64)
-    for face in range(faces):
-        alias_table(importance[face], prob, alias)
-        for k in range(per_face):
-            table[face, k, 0], table[face, k, 1] = prob[k], alias[k]
-            table[face, k, 2] = 1.0 / (per_face * importance[face, k])
-    return table
+def side_tables(flux, a, out):
+    """Fill `out` (J, S, 3) per species and side with Walker's alias table of the sides' inward fluxes `flux` (J, S)
+    (the chance to keep the side, the side drawn otherwise) and the side's `a` (J, S), the drift towards it in units of
+    the species' thermal speed, side by side so that a draw reads one cache line."""
+    prob, alias = np.empty(flux.shape[1]), np.empty(flux.shape[1], np.int64)
+    for j in range(flux.shape[0]):
+        alias_table(flux[j], prob, alias)
+        for k in range(flux.shape[1]):
+            out[j, k, 0], out[j, k, 1], out[j, k, 2] = prob[k], alias[k], a[j, k]
 
 
-# Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the weighted (dv, r x dv)
-# it has exchanged so far, its weight; and of its integer row: entry cell, species, interactions so far.
-POS, VEL, LOAD, WEIGHT, FLOATS = 0, 3, 6, 12, 13
-CELL, SPECIES, HITS, INTS = 0, 1, 2, 3
+# Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the (dv, r x dv) it has exchanged
+# so far; and of its integer row: the side it first meets, species, interactions so far (0: still entering).
+POS, VEL, LOAD, FLOATS = 0, 3, 6, 12
+SIDE, SPECIES, HITS, INTS = 0, 1, 2, 3
+# Columns of a side's row (`tpmc.Sides.table`): outward unit normal, a vertex, the two edges from it, the element.
+NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _place(i, px, py, pz, vx, vy, vz, slot, o32, d32):
     """Put a molecule at (px, py, pz) moving at (vx, vy, vz) in slot i, and its ray in Embree's float32 arrays: the
     velocity is the ray's direction (Embree needs no unit vector, nor the plane distance of `advance`; a square root
-    and a division a ray, 7 % of the seeding)."""
+    and a division a ray)."""
     slot[i, POS], slot[i, POS + 1], slot[i, POS + 2] = px, py, pz
     slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2] = vx, vy, vz
     o32[i, 0], o32[i, 1], o32[i, 2] = px, py, pz
@@ -187,141 +188,141 @@ def _place(i, px, py, pz, vx, vy, vz, slot, o32, d32):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _velocity(ux, uy, uz, c, p0, p1, p2, a0, a1, a2, s):
-    """A velocity crossing the box inwards, drawn from `f(v) sum_k |v_k| A_k` by rejection (`tpmc` notes): drift
-    (ux, uy, uz), most probable thermal speed `c`, the proposal's cumulative weights `p0`, `p1`, `p2` (of its first
-    three parts), face areas `a0`, `a1`, `a2` per axis. Returns the velocity, the entry axis and the generator state.
-    Inlined in `_refill`'s loop (a call cost 10 ns of its 45)."""
-    base = a0 * abs(ux) + a1 * abs(uy) + a2 * abs(uz)
-    scale = c * SQRT_HALF
-    while True:
-        c0, s = normal(s)
-        c1, s = normal(s)
-        c2, s = normal(s)
-        c0, c1, c2 = c0 * scale, c1 * scale, c2 * scale
-        u, s = uniform(s)
-        if u >= p0:  # the |c_k|-weighted k component
-            e, s = exponential(s)
-            size = c * np.sqrt(e)
-            if u < p1:
-                c0 = size if c0 >= 0.0 else -size
-            elif u < p2:
-                c1 = size if c1 >= 0.0 else -size
+def _inflow(a, s):
+    """The speed `x > 0` towards a face, in units of the thermal speed, of the molecules that cross it: density
+    `x exp(-(x - a)^2)` (`a` the drift towards the face in those units), and the generator state after. For `a >= 0`
+    by rejection from `(a + |z|) exp(-z^2)` (`z = x - a`: a normal with chance `a sqrt(pi) / (a sqrt(pi) + 1)`, else a
+    Rayleigh of either sign), accepted with `x / (a + |z|)`; for `a < 0` a Rayleigh accepted with `exp(2 a x)`."""
+    if a >= 0.0:
+        mix = a * SQRT_PI / (a * SQRT_PI + 1.0)
+        while True:
+            u, s = uniform(s)
+            if u < mix:
+                z, s = normal(s)
+                z *= SQRT_HALF
             else:
-                c2 = size if c2 >= 0.0 else -size
-        v0, v1, v2 = c0 + ux, c1 + uy, c2 + uz
-        f0, f1, f2 = a0 * abs(v0), a1 * abs(v1), a2 * abs(v2)
-        bound = base + a0 * abs(c0) + a1 * abs(c1) + a2 * abs(c2)
-        # Accepted, u is uniform on [0, f0 + f1 + f2): it picks the entry axis too.
-        u, s = uniform(s)
-        u *= bound
-        if u < f0 + f1 + f2:
-            return v0, v1, v2, 0 if u < f0 else (1 if u < f0 + f1 else 2), s
+                e, s = exponential(s)
+                z = np.sqrt(e) if u < 0.5 * (1.0 + mix) else -np.sqrt(e)
+            x = a + z
+            u, s = uniform(s)
+            if x > 0.0 and u * (a + abs(z)) < x:
+                return x, s
+    while True:
+        e, s = exponential(s)
+        x = np.sqrt(e)
+        e, s = exponential(s)
+        if e > -2.0 * a * x:
+            return x, s
 
 
 @njit(cache=True, nogil=True)
-def _refill(start, stop, slot, tags, o32, d32, box, species_table, cells, table, s):
-    """Put in slots start to stop molecules crossing the control box inwards (`tpmc.ControlBox.sample`), nothing
-    exchanged yet, their rays in `o32`, `d32`; return the generator state after. One call a refill, the molecules'
-    work in its loop: an array passed to a call per molecule costs numba an atomic reference count each.
+def _refill(start, stop, slot, tags, o32, d32, offset, drift, species_table, sides, tables, s):
+    """Put in slots start to stop molecules on their way to the side of the spacecraft they first meet (`tpmc` notes):
+    a side drawn by its inward flux, a point uniform on it, the velocity of the molecules crossing it; the ray cast
+    is the backward one, from the point towards where the molecule came from. Returns the generator state after. One
+    call a refill, the molecules' work in its loop: an array passed to a call per molecule costs numba an atomic
+    reference count each.
 
-    `box` (3, 3) the box's low and high corners and its face areas per axis; `species_table` (J, 8) per species
-    the drift (3), the most probable thermal speed, the cumulative chance of the species by mass flow and the
-    cumulative weights of the rejection proposal's first three parts; `cells` per face side (a power of 2: a cell's
-    row and column by shift and mask, where an integer division costs about as much as a velocity) and the table
-    of `entry_tables`.
+    `drift` (3,) the stream velocity, `species_table` (J, 2) per species the most probable thermal speed and the
+    cumulative chance of the species by mass flow, `sides` (S, SIDE_COLUMNS) and `tables` (J, S, 3) (`side_tables`).
     """
-    per_face, width, shift = cells * cells, 1.0 / cells, 0
-    while (1 << shift) < cells:
-        shift += 1
+    count = tables.shape[1]
     for i in range(start, stop):
         j = 0
         if len(species_table) > 1:
             u, s = uniform(s)
-            while j < len(species_table) - 1 and species_table[j, 4] <= u:
+            while j < len(species_table) - 1 and species_table[j, 1] <= u:
                 j += 1
-        v0, v1, v2, axis, s = _velocity(species_table[j, 0], species_table[j, 1], species_table[j, 2], species_table[j, 3],
-                                        species_table[j, 5], species_table[j, 6], species_table[j, 7], box[2, 0], box[2, 1],
-                                        box[2, 2], s)
-        va = v0 if axis == 0 else (v1 if axis == 1 else v2)
-        side = 1 if va < 0.0 else 0  # moving down the axis: in through the hi face
-        face = 2 * axis + side
-        first, second = (1, 2) if axis == 0 else ((0, 2) if axis == 1 else (0, 1))
-        x1, s = uniform(s)
-        x2, s = uniform(s)
-        if table.shape[0]:
-            x, s = uniform(s)
-            x *= per_face
-            k = min(int(x), per_face - 1)
-            other = int(table[face, k, 1])
-            k = other if x - k >= table[face, k, 0] else k  # a select, not a branch the draw mispredicts
-            weight = table[face, k, 2]
-            x1, x2 = ((k >> shift) + x1) * width, ((k & (cells - 1)) + x2) * width
-        else:
-            weight = 1.0
-            k = min(int(x1 * cells), cells - 1) * cells + min(int(x2 * cells), cells - 1)
-        q1 = box[0, first] + x1 * (box[1, first] - box[0, first])
-        q2 = box[0, second] + x2 * (box[1, second] - box[0, second])
-        qa = box[side, axis]
-        px = qa if axis == 0 else q1
-        py = qa if axis == 1 else (q1 if axis == 0 else q2)
-        pz = qa if axis == 2 else q2
-        _place(i, px, py, pz, v0, v1, v2, slot, o32, d32)
-        for a in range(LOAD, WEIGHT):
-            slot[i, a] = 0.0
-        slot[i, WEIGHT] = weight
-        tags[i, CELL], tags[i, SPECIES], tags[i, HITS] = face * per_face + k, j, 0
+        x, s = uniform(s)
+        x *= count
+        k = min(int(x), count - 1)
+        other = int(tables[j, k, 1])
+        k = other if x - k >= tables[j, k, 0] else k  # a select, not a branch the draw mispredicts
+        a = tables[j, k, 2]
+        nx, ny, nz = sides[k, NORMAL], sides[k, NORMAL + 1], sides[k, NORMAL + 2]
+        r1, s = uniform(s)
+        r2, s = uniform(s)
+        if r1 + r2 > 1.0:
+            r1, r2 = 1.0 - r1, 1.0 - r2
+        px = sides[k, VERTEX] + r1 * sides[k, EDGE1] + r2 * sides[k, EDGE2]
+        py = sides[k, VERTEX + 1] + r1 * sides[k, EDGE1 + 1] + r2 * sides[k, EDGE2 + 1]
+        pz = sides[k, VERTEX + 2] + r1 * sides[k, EDGE1 + 2] + r2 * sides[k, EDGE2 + 2]
+        c = species_table[j, 0]
+        speed, s = _inflow(a, s)
+        # An isotropic Gaussian projected on the side's plane: the thermal tangential velocity (variance 1/2 each).
+        g0, s = normal(s)
+        g1, s = normal(s)
+        g2, s = normal(s)
+        gn = g0 * nx + g1 * ny + g2 * nz
+        un = drift[0] * nx + drift[1] * ny + drift[2] * nz
+        along = c * SQRT_HALF
+        vx = drift[0] + along * (g0 - gn * nx) - (un + c * speed) * nx
+        vy = drift[1] + along * (g1 - gn * ny) - (un + c * speed) * ny
+        vz = drift[2] + along * (g2 - gn * nz) - (un + c * speed) * nz
+        slot[i, POS], slot[i, POS + 1], slot[i, POS + 2] = px, py, pz
+        slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2] = vx, vy, vz
+        o32[i, 0], o32[i, 1], o32[i, 2] = px + offset * nx, py + offset * ny, pz + offset * nz
+        d32[i, 0], d32[i, 1], d32[i, 2] = -vx, -vy, -vz
+        for b in range(LOAD, FLOATS):
+            slot[i, b] = 0.0
+        tags[i, SIDE], tags[i, SPECIES], tags[i, HITS] = k, j, 0
     return s
 
 
 @njit(cache=True, nogil=True)
-def seed(box, species_table, cells, table, state, slot, tags, o32, d32):
-    """Fill every row of the slots `slot` (r, FLOATS), `tags` (r, INTS) and the rays `o32`, `d32` (r, 3) with a
-    molecule entering the box (`_refill`'s arguments), from the generator `state` (4,) (advanced)."""
-    store_state(state, _refill(0, len(slot), slot, tags, o32, d32, box, species_table, cells, table,
-                          load_state(state)))
+def seed(offset, drift, species_table, sides, tables, state, slot, tags, o32, d32):
+    """Fill every row of the slots `slot` (r, FLOATS), `tags` (r, INTS) and the backward rays `o32`, `d32` (r, 3) with
+    a molecule on its way to the spacecraft (`_refill`'s arguments), from the generator `state` (4,) (advanced)."""
+    store_state(state, _refill(0, len(slot), slot, tags, o32, d32, offset, drift, species_table, sides, tables,
+                               load_state(state)))
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _finish(slot, tags, i, first, second, per_cell):
-    """Add the molecule of slot i to the moments and to its entry cell's sums (`advance`)."""
-    c = tags[i, CELL]
-    per_cell[1, c] += 1.0
+def _finish(slot, i, first, second):
+    """Add the molecule of slot i to the moments (`advance`)."""
     x0, x1, x2 = slot[i, LOAD], slot[i, LOAD + 1], slot[i, LOAD + 2]
-    if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:  # a miss (most molecules): nothing to add
+    if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:  # blocked on its way: nothing to add
         return
     for a in range(6):
         first[a] += slot[i, LOAD + a]
         for b in range(a, 6):
             second[a, b] += slot[i, LOAD + a] * slot[i, LOAD + b]
-    w = slot[i, WEIGHT]
-    per_cell[0, c] += (x0 * x0 + x1 * x1 + x2 * x2) / (w * w)
 
 
 @njit(cache=True, nogil=True)
 def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, element_table, max_hits, state, pending,
-            box, species_table, cells, table, records, used, first, second, per_cell):
+            drift, species_table, sides, tables, records, used, first, second):
     """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
 
     `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss), the row of
-    `hit_table` that holds the hit triangle's unit normal, plane and elements (`raytrace.Tracer.hit_table`). A hit
-    from a triangle's front goes to its front element, else to its rear one (`Tracer`): the velocity leaves by the
-    kernel (`element_table` (n, 2 + J): the kernel's two parameters and `sqrt(2 R T_w / M_j)` per species), and
-    the momentum `w (v_in - v_out)` and its moment about the body origin (`origin` + scene point) go to the
-    molecule's sums and, with the element, to the rows of `records` (k, 7) from `used` on (element, the 6 loads;
-    at most `rays` rows: the caller keeps that room). A molecule ends on a miss, on a buried face (no element),
-    when it stops (Newton's kernel at normal incidence) or after `max_hits` interactions: its sums go into `first`
-    (6,) and the upper triangle of `second` (6, 6), and, per entry cell, the unweighted `|dv|^2` and the entry into
-    `per_cell` (2, cells). The molecules that go on are compacted to the front and up to `pending` new ones
-    (`_refill`'s arguments) fill the slots after them. Returns (rays to trace, interactions, molecules seeded).
+    `hit_table` that holds the hit triangle's unit normal, plane and elements (`raytrace.Tracer.hit_table`).
+    A molecule still entering (no interaction yet) traced its backward ray: if that ray met anything the line is
+    blocked and the molecule ends with nothing; else it meets its side where it was drawn. A molecule in flight
+    that hits a triangle from its front goes to its front element, else to its rear one (`Tracer`). At an
+    interaction the velocity leaves by the kernel (`element_table` (n, 2 + J): the kernel's two parameters and
+    `sqrt(2 R T_w / M_j)` per species), and the momentum `v_in - v_out` and its moment about the body origin
+    (`origin` + scene point) go to the molecule's sums and, with the element, to the rows of `records` (k, 7) from
+    `used` on (element, the 6 loads; at most `rays` rows: the caller keeps that room). A molecule ends on a miss, on
+    a buried face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits`
+    interactions: its sums go into `first` (6,) and the upper triangle of `second` (6, 6). The molecules that go
+    on are compacted to the front and up to `pending` new ones (`_refill`'s arguments) fill the slots after them.
+    Returns (rays to trace, interactions, molecules seeded).
     """
     kept = hits = 0
     s = load_state(state)
     for i in range(rays):
         h = hit[i]
         going = False
-        if h >= 0:
-            vx, vy, vz = slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2]
+        meets = False
+        vx, vy, vz = slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2]
+        if tags[i, HITS] == 0:
+            if h < 0:  # the line is free: the molecule meets its side at the point drawn
+                k = tags[i, SIDE]
+                nx, ny, nz = sides[k, NORMAL], sides[k, NORMAL + 1], sides[k, NORMAL + 2]
+                e = int(sides[k, ELEMENT])
+                px, py, pz = slot[i, POS], slot[i, POS + 1], slot[i, POS + 2]
+                meets = True
+        elif h >= 0:
             dx, dy, dz = np.float64(d32[i, 0]), np.float64(d32[i, 1]), np.float64(d32[i, 2])  # the ray Embree traced, m/s
             # One row a hit: on a large mesh each of the triangle's arrays cost a cache miss.
             nx, ny, nz = hit_table[h, 0], hit_table[h, 1], hit_table[h, 2]
@@ -334,38 +335,38 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
             else:
                 e = int(hit_table[h, 5])
                 nx, ny, nz = -nx, -ny, -nz
-            if e >= 0:
-                px, py, pz = px + t * dx, py + t * dy, pz + t * dz
-                ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, element_table[e, 2 + tags[i, SPECIES]],
-                                         element_table[e, 0], element_table[e, 1], s)
-                w = slot[i, WEIGHT]
-                fx, fy, fz = (vx - ox) * w, (vy - oy) * w, (vz - oz) * w
-                rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]
-                mx, my, mz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
-                slot[i, LOAD] += fx
-                slot[i, LOAD + 1] += fy
-                slot[i, LOAD + 2] += fz
-                slot[i, LOAD + 3] += mx
-                slot[i, LOAD + 4] += my
-                slot[i, LOAD + 5] += mz
-                row = used + hits
-                records[row, 0], records[row, 1], records[row, 2], records[row, 3] = e, fx, fy, fz
-                records[row, 4], records[row, 5], records[row, 6] = mx, my, mz
-                hits += 1
-                tags[i, HITS] += 1
-                if (ox != 0.0 or oy != 0.0 or oz != 0.0) and tags[i, HITS] < max_hits:
-                    going = True
-                    if kept != i:  # element by element: a row view costs numba an atomic reference count
-                        for a in range(LOAD, FLOATS):
-                            slot[kept, a] = slot[i, a]
-                        for a in range(INTS):
-                            tags[kept, a] = tags[i, a]
-                    _place(kept, px + offset * nx, py + offset * ny, pz + offset * nz, ox, oy, oz, slot, o32, d32)
-                    kept += 1
+            px, py, pz = px + t * dx, py + t * dy, pz + t * dz
+            meets = e >= 0
+        if meets:
+            ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, element_table[e, 2 + tags[i, SPECIES]],
+                                     element_table[e, 0], element_table[e, 1], s)
+            fx, fy, fz = vx - ox, vy - oy, vz - oz
+            rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]
+            mx, my, mz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+            slot[i, LOAD] += fx
+            slot[i, LOAD + 1] += fy
+            slot[i, LOAD + 2] += fz
+            slot[i, LOAD + 3] += mx
+            slot[i, LOAD + 4] += my
+            slot[i, LOAD + 5] += mz
+            row = used + hits
+            records[row, 0], records[row, 1], records[row, 2], records[row, 3] = e, fx, fy, fz
+            records[row, 4], records[row, 5], records[row, 6] = mx, my, mz
+            hits += 1
+            tags[i, HITS] += 1
+            if (ox != 0.0 or oy != 0.0 or oz != 0.0) and tags[i, HITS] < max_hits:
+                going = True
+                if kept != i:  # element by element: a row view costs numba an atomic reference count
+                    for a in range(LOAD, FLOATS):
+                        slot[kept, a] = slot[i, a]
+                    for a in range(INTS):
+                        tags[kept, a] = tags[i, a]
+                _place(kept, px + offset * nx, py + offset * ny, pz + offset * nz, ox, oy, oz, slot, o32, d32)
+                kept += 1
         if not going:
-            _finish(slot, tags, i, first, second, per_cell)
+            _finish(slot, i, first, second)
     seeded = min(len(slot) - kept, pending)
-    s = _refill(kept, kept + seeded, slot, tags, o32, d32, box, species_table, cells, table, s)
+    s = _refill(kept, kept + seeded, slot, tags, o32, d32, offset, drift, species_table, sides, tables, s)
     store_state(state, s)
     return kept + seeded, hits, seeded
 

@@ -4,18 +4,26 @@ The panel method (`aero.surface_loads`) gives each element the flux of the undis
 free stream and lets every re-emitted molecule leave (seed 3.6.4). Here test molecules are
 followed through the Embree scene until they leave:
 
-- **Seeding** through a control box, the spacecraft's bounding box: a molecule of velocity
-  `v` from the drifting Maxwellian `f` (drift `U = V u`, most probable thermal speed
-  `c_m = sqrt(2 R T_i / M)`) crosses the box inwards at the rate `n f(v) sum_k |v_k| A_k`
-  (`A_k` the area of the box faces normal to axis k; every line meets a box at most once
-  inwards). Velocities are drawn from `f(v) sum_k |v_k| A_k` exactly, at any speed ratio,
-  by rejection from the proposal `f(c) sum_k A_k (|U_k| + |c_k|)` (`c = v - U`; a mixture of `f`
-  and, per axis, `f` with a `|c_k|`-weighted k component), accepted with probability
-  `sum_k A_k |v_k| / sum_k A_k (|U_k| + |c_k|)` (<= 1, near 1 at every speed ratio). The entry
-  face is axis k with probability `|v_k| A_k / sum`, the point uniform on it. Seeding only an
-  upstream plane would miss the thermal flux on lee and side faces (Parham & Barba 2014).
-- **Mass flow** through the box: `mdot = rho sum_k A_k E|v_k|`,
-  `E|v_k| = c_m [exp(-s_k^2)/sqrt(pi) + s_k erf(s_k)]`, `s_k = U_k / c_m`.
+- **Seeding where molecules first meet the spacecraft.** Molecules of the drifting Maxwellian
+  `f` (drift `U = V u`, most probable thermal speed `c_m = sqrt(2 R T_i / M)`) that enter any
+  control surface enclosing the spacecraft (a box, a sphere) and meet it first meet it on one of
+  its outer faces, arriving along a line that nothing else blocks. They are drawn there, which
+  samples the same process exactly at any speed ratio and spends nothing on lines that miss:
+  - a face (`Tracer.sides`: each exposed element's face, and the rear of each one-sided triangle
+    of an open part) with probability `A Gamma(a) / sum`, the face's inward number flux per unit
+    density and thermal speed, `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`,
+    `a = -U . n / c_m` the drift towards the face (Schaaf & Chambre's flux on a plate);
+  - a point uniform on it;
+  - the velocity of the molecules crossing it: towards the face `x c_m` with density
+    `x exp(-(x - a)^2)` (`molecules._inflow`, exact at any `a`), along it the drift's part
+    plus the 2-D thermal Maxwellian;
+  - one backward ray, from the point along `-v`: if it meets anything the line is blocked
+    (those molecules meet that other face first, where they are drawn too) and the molecule
+    counts with nothing exchanged.
+  Seeding only an upstream plane would miss the thermal flux on lee and side faces (Parham &
+  Barba 2014); this seeding has it, face by face.
+- **Mass flow** onto those faces: `mdot = rho c_m sum A Gamma(a)`, each molecule standing for
+  `mdot / N` of it, the blocked ones included.
 - **Tracing**: each molecule goes to its closest hit, deposits `m (v_in - v_out)` on the
   element hit, leaves with a velocity from the scattering kernel and is traced again until
   it misses. `N` molecules each stand for `mdot / N` of mass flow: the force is
@@ -48,16 +56,10 @@ followed through the Embree scene until they leave:
   - "specular": `v_out = v_in - 2 (v_in . n) n`.
   The energy accommodation from the environment (`environment.accommodation`) goes where the
   kernel's model reads it, as for the panel method (`mixture.accommodated`).
-- **Species**: a mixture's species j enters at the mass flow `rho_j sum_k A_k E|v_k|` of its own
-  thermal speed; each molecule is of species j with probability `mdot_j / mdot`, so every molecule
-  still stands for `mdot / N` and the estimate is the mass-weighted sum over species.
-- **Importance of entry points**: each box face is cut into `CELLS x CELLS` cells; a pilot run
-  of `PILOT` molecules (traced, then left out of the estimate; in `PILOT_BATCHES` batches, so
-  on every thread) measures the momentum the molecules entering each cell exchange, and the
-  entry cell is then drawn (by Walker's alias tables: one uniform a molecule) with probability
-  `q ~ sqrt(E[|dv|^2 | cell])` (floored), the molecule weighing `(1/CELLS^2) / q`. Weighted
-  sums stay unbiased; far fewer molecules are spent on lines that miss the spacecraft (on
-  the CubeSat with deployed panels, 83 % of uniformly seeded molecules miss).
+- **Species**: a mixture's species j meets the faces at the mass flow `rho_j c_j sum A Gamma(a_j)` of
+  its own thermal speed `c_j`, on faces drawn by its own fluxes; each molecule is of species j with
+  probability `mdot_j / mdot`, so every molecule still stands for `mdot / N` and the estimate is the
+  mass-weighted sum over species.
 - **Standard errors** from the per-molecule variance (molecules are independent): the
   covariance of the mean of `(dv, r x dv)` per molecule times `mdot^2`, so any linear
   function (a torque about the centre of mass, the drag) gets its own standard error, and the
@@ -81,7 +83,6 @@ numbers): no thread then waits for a round's last batch (11 % faster on 8 CubeSa
 
 from __future__ import annotations
 
-import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
@@ -96,6 +97,7 @@ from ..progress import bar
 from ..raytrace import TraceSettings, Tracer, direction_seed
 from ..vectors import unit
 from .aero import FreeStream
+from ..special import erf
 from .gas_surface import MODELS, SQRT_PI
 from .mixture import accommodated
 
@@ -113,21 +115,16 @@ KERNEL_PARAMETERS = {
 }
 # The number the compiled kernels know each kernel by.
 KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
-# Molecules per batch, each with its own generator.
-BATCH = 16_384
+# Molecules per batch, each with its own generator: a batch in the slots at once. On the CubeSat 8,192 molecules
+# give 0.26-0.48 % of the drag (aoa 0-90 degrees), so the standard error is checked every 8,192.
+BATCH = 4096
 # Molecules in flight at once in a batch (`molecules` notes): their rows (152 bytes each) stay in the core's cache,
 # and Embree's calls long enough that their fixed cost (about 5 us) is small.
 SLOTS = 4096
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
-ROUND = 4
+ROUND = 2
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
 MAX_INTERACTIONS = 200
-# Cells per side of each control-box face for the importance of entry points (a power of 2: `molecules._refill`),
-# and the molecules of the pilot run that sets it (traced, then left out of the estimate).
-CELLS = 16
-PILOT = 16_384
-# The pilot's batches (two: on 2 threads each takes one): fixed, so the numbers do not depend on the threads.
-PILOT_BATCHES = 2
 # Attitudes per thread from which `evaluate` runs whole attitudes on each thread rather than each attitude's
 # batches on all (fewer, and the last attitudes would leave threads idle).
 ATTITUDES_PER_THREAD = 2
@@ -179,7 +176,7 @@ class TpmcLoads:
     molecules : int
         Test molecules traced.
     segments : int
-        Ray segments traced (closest-hit queries), the pilot's included.
+        Ray segments traced (closest-hit queries): each molecule's backward ray, and one after each interaction.
     interactions : int
         Molecule-surface interactions.
     """
@@ -217,18 +214,16 @@ def _skew(r: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Entries:
-    """Molecules entering the control box (`ControlBox.sample`).
+    """Molecules on their way to the face they first meet (`Inflow.sample`).
 
     Attributes
     ----------
     pos, vel : (r, 3) float64
-        Entry points (scene coordinates) and velocities.
+        The point on the face (scene coordinates) and the velocity.
     origins, directions : (r, 3) float32
-        The same as Embree takes them: the points and the velocities (Embree's rays need no unit direction).
-    weight : (r,)
-        Importance weight of each molecule (1 with uniform entry points).
-    cell : (r,) int
-        Entry cell, `face * CELLS^2 + cell` (face `2 axis + side`, side 1 on the `hi` face).
+        Their backward rays as Embree takes them: from the point, off the face, along `-vel`.
+    side : (r,) int
+        The face (a row of `Tracer.sides`).
     species : (r,) int
         Species of each molecule.
     """
@@ -237,87 +232,63 @@ class Entries:
     vel: np.ndarray
     origins: np.ndarray
     directions: np.ndarray
-    weight: np.ndarray
-    cell: np.ndarray
+    side: np.ndarray
     species: np.ndarray
 
 
-class ControlBox:
-    """The box molecules enter through: the scene's bounding box, a little enlarged, scene coordinates.
+def inward_flux(a: np.ndarray) -> np.ndarray:
+    """`Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`: the number flux onto a face per unit density and most
+    probable thermal speed, `a` the drift towards the face in units of that speed."""
+    return np.exp(-a * a) / (2.0 * SQRT_PI) + 0.5 * a * (1.0 + erf(a))
 
-    Parameters
+
+@dataclass
+class Inflow:
+    """The molecules of one free stream meeting the spacecraft at one attitude (module notes).
+
+    Attributes
     ----------
-    lo, hi : (3,)
-        Corners, m.
+    drift : (3,)
+        The stream velocity, m/s, scene axes (the body's).
+    species : (J, 2)
+        Per species the most probable thermal speed and the cumulative chance of the species by mass flow
+        (`molecules._refill`).
+    tables : (J, S, 3)
+        Per species and face the alias table of the faces' fluxes and the drift `a` towards each (`molecules.side_tables`).
+    mass_flow : float
+        Onto the faces, kg/s: what the molecules stand for.
     """
 
-    def __init__(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        self.lo, self.hi = np.asarray(lo, float), np.asarray(hi, float)
-        size = self.hi - self.lo
-        self.areas = np.array([size[1] * size[2], size[0] * size[2], size[0] * size[1]])
+    drift: np.ndarray
+    species: np.ndarray
+    tables: np.ndarray
+    mass_flow: float
 
-    def importance(self, sum_square: np.ndarray, entries: np.ndarray) -> np.ndarray:
-        """Cell probabilities (6, CELLS^2) per face from a pilot's per-cell sums of `|dv|^2` and entries.
+    @classmethod
+    def of(cls, sides: tuple[np.ndarray, np.ndarray], drift: np.ndarray, cm: np.ndarray, density: np.ndarray) -> "Inflow":
+        """`sides` (`Tracer.sides`), the stream velocity `drift` (3,), each species' most probable thermal speed `cm`
+        (J,) and density `density` (J,), kg/m^3."""
+        from . import molecules as compiled
 
-        `q_c ~ sqrt(E[|dv|^2 | c])` (the variance-minimising choice for one quantity), smoothed by
-        one prior molecule at the overall mean and floored at a tenth of the mean so that no cell
-        where a molecule could matter is left out; uniform if no pilot molecule exchanged momentum.
-        """
-        prior = sum_square.sum() / max(entries.sum(), 1)
-        if prior == 0.0:
-            return np.full((6, CELLS**2), 1.0 / CELLS**2)
-        rms = np.sqrt((sum_square + prior) / (entries + 1.0)).reshape(6, -1)
-        q = np.maximum(rms, 0.03 * np.sqrt(prior))
-        return q / q.sum(axis=1, keepdims=True)
+        table, areas = sides
+        a = -(table[:, :3] @ np.asarray(drift, float))[None, :] / cm[:, None]
+        flux = areas * cm[:, None] * inward_flux(a)  # (J, S) volume rate onto each face, m^3/s
+        mass = density * flux.sum(axis=1)
+        tables = np.empty(flux.shape + (3,))
+        compiled.side_tables(flux, a, tables)
+        species = np.column_stack([cm, np.cumsum(mass) / mass.sum() if mass.sum() > 0 else np.ones(len(cm))])
+        return cls(np.asarray(drift, float), species, tables, float(mass.sum()))
 
-    def volume_rate(self, drift: np.ndarray, cm: float) -> float:
-        """Inward volume flow `sum_k A_k E|v_k|` of the drifting Maxwellian, m^3/s (times density: mass flow)."""
-        # Three scalars: the standard library's erf (numpy's Cody erf costs a tenth of a millisecond a call).
-        s = [float(x) / cm for x in drift]
-        return sum(a * cm * (math.exp(-x * x) / SQRT_PI + x * math.erf(x)) for a, x in zip(self.areas, s))
-
-    def species_table(self, drift: np.ndarray, cm, mass_flow: np.ndarray | None = None) -> np.ndarray:
-        """(J, 8) per species what the compiled seeding reads (`molecules._refill`): the drift (3), the most probable
-        thermal speed, the cumulative chance of the species by mass flow and the cumulative weights of the
-        rejection proposal's first three parts (of four). `drift` (3,) or (J, 3), `cm` () or (J,), `mass_flow` (J,)
-        (default one species)."""
-        drift, cm = np.atleast_2d(np.asarray(drift, float)), np.atleast_1d(np.asarray(cm, float))
-        flows = np.ones(len(cm)) if mass_flow is None else np.asarray(mass_flow, float)
-        # The proposal's parts per species: f itself, and per axis k f with |c_k|-weighted k component.
-        parts = np.column_stack([np.abs(drift) @ self.areas, cm[:, None] * self.areas / SQRT_PI])
-        proposal = np.cumsum(parts, axis=1)[:, :3] / parts.sum(axis=1, keepdims=True)
-        return np.column_stack([drift, cm, np.cumsum(flows) / flows.sum(), proposal])
-
-    def corners(self) -> np.ndarray:
-        """(3, 3): the low corner, the high corner, and the face areas per axis (`molecules._refill`)."""
-        return np.array([self.lo, self.hi, self.areas])
-
-    def sample(self, count: int, drift: np.ndarray, cm, state: np.ndarray, importance: np.ndarray | None = None,
-               mass_flow: np.ndarray | None = None) -> Entries:
-        """`count` molecules crossing the box inwards (module notes), drawn with the generator `state`
-        (`generator_state`, advanced).
-
-        `drift`, `cm` and `mass_flow` as for `species_table`. The entry point is uniform on the face, or, with
-        `importance` (`importance()`), in a cell drawn with those probabilities and uniform in it, the
-        molecule then weighing `(1 / CELLS^2) / q_cell` so that weighted sums stay unbiased.
-        """
+    def sample(self, count: int, sides: np.ndarray, offset: float, state: np.ndarray) -> Entries:
+        """`count` molecules (module notes), drawn with the generator `state` (`generator_state`, advanced); `sides` the
+        faces' rows (`Tracer.sides[0]`), `offset` the distance of the backward rays' origins off the faces."""
         from . import molecules as compiled
 
         slot, tags = np.empty((count, compiled.FLOATS)), np.empty((count, compiled.INTS), np.int64)
         o32, d32 = np.empty((count, 3), np.float32), np.empty((count, 3), np.float32)
-        compiled.seed(self.corners(), self.species_table(drift, cm, mass_flow), CELLS, entry_tables(importance), state,
-                      slot, tags, o32, d32)
+        compiled.seed(offset, self.drift, self.species, sides, self.tables, state, slot, tags, o32, d32)
         p, v = compiled.POS, compiled.VEL
-        return Entries(slot[:, p : p + 3], slot[:, v : v + 3], o32, d32, slot[:, compiled.WEIGHT], tags[:, compiled.CELL],
-                       tags[:, compiled.SPECIES])
-
-
-def entry_tables(importance: np.ndarray | None) -> np.ndarray:
-    """The compiled seeding's table of entry cells (`molecules.entry_tables`) for `importance` (6, CELLS^2) or, None,
-    uniform entry points."""
-    from . import molecules as compiled
-
-    return compiled.entry_tables(np.zeros((0, 0)) if importance is None else np.ascontiguousarray(importance), CELLS)
+        return Entries(slot[:, p : p + 3], slot[:, v : v + 3], o32, d32, tags[:, compiled.SIDE], tags[:, compiled.SPECIES])
 
 
 @dataclass
@@ -353,7 +324,7 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     with bar("TPMC", len(u), unit="attitudes", quiet=not settings.progress) as advance:
         if threads > 1 and len(u) >= ATTITUDES_PER_THREAD * threads:
             # Whole attitudes on each thread, their batches in turn: no thread waits at a round's end, and one
-            # attitude's serial work (the importance of entry cells, the standard errors) overlaps the others'.
+            # attitude's serial work (its inflow tables, the standard errors) overlaps the others'.
             work = pool.map(lambda flow: _attitude(tracer, gas, flow, stream, settings, map), u)
         else:
             work = (_attitude(tracer, gas, flow, stream, settings, pool.map) for flow in u)
@@ -390,7 +361,6 @@ class _Gas:
     elements: np.ndarray
     cm: np.ndarray
     fractions: np.ndarray
-    box: ControlBox
 
     @classmethod
     def of(cls, tracer: Tracer, material: MaterialArrays, stream: FreeStream, kernel: str) -> "_Gas":
@@ -401,11 +371,11 @@ class _Gas:
         cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * stream.temperature / molar_mass)
         beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature[:, None] / molar_mass[None, :])
         elements = np.ascontiguousarray(np.hstack([kernel_parameters(kernel, used), beta]))
-        return cls(KERNEL_ID[kernel], elements, cm, stream.mass_fractions, _control_box(tracer))
+        return cls(KERNEL_ID[kernel], elements, cm, stream.mass_fractions)
 
-    def mass_flows(self, drift: np.ndarray, density: float) -> np.ndarray:
-        """(J,) each species' inward mass flow through the box, kg/s: the chance that a molecule is of it."""
-        return density * self.fractions * np.array([self.box.volume_rate(drift, c) for c in self.cm])
+    def inflow(self, tracer: Tracer, drift: np.ndarray, density: float) -> Inflow:
+        """The molecules meeting the spacecraft in a stream of velocity `drift` (3,) and density `density`."""
+        return Inflow.of(tracer.sides, drift, self.cm, density * self.fractions)
 
 
 def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings, each=map) -> TpmcLoads:
@@ -413,9 +383,8 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     from . import molecules as compiled
 
     n = len(gas.elements)
-    drift = stream.speed * u
-    flows = gas.mass_flows(drift, stream.density)
-    mdot = float(flows.sum())
+    inflow = gas.inflow(tracer, stream.speed * u, stream.density)
+    mdot = inflow.mass_flow
     if mdot == 0.0:  # a vacuum: no molecules, no load
         zero = np.zeros((n, 3))
         return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), ElementLoads(zero, zero.copy()), 0, 0, 0)
@@ -424,16 +393,8 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     total = np.zeros((n, 6))
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     entropy = direction_seed(settings.seed, u)
-    species = gas.box.species_table(np.tile(drift, (len(gas.cm), 1)), gas.cm, flows)
-    # The pilot: where entering molecules carry momentum, for the importance of entry cells; in PILOT_BATCHES
-    # batches so that every thread takes part.
-    uniform = entry_tables(None)
-    pilot_run = lambda b: _batch(tracer, gas, species, PILOT // PILOT_BATCHES, generator_state([*entropy, 2**32 + b]), uniform)
-    pilot = list(each(pilot_run, range(PILOT_BATCHES)))
-    tables = entry_tables(gas.box.importance(sum(p[6] for p in pilot), sum(p[7] for p in pilot)))
-    segments, interactions = sum(p[4] for p in pilot), sum(p[5] for p in pilot)
-    molecules = 0
-    run = lambda b: _batch(tracer, gas, species, sizes[b], generator_state([*entropy, b]), tables)
+    molecules = segments = interactions = 0
+    run = lambda b: _batch(tracer, gas, inflow, sizes[b], generator_state([*entropy, b]))
     for first in range(0, len(sizes), ROUND):
         for part in each(run, range(first, min(first + ROUND, len(sizes)))):
             compiled.fold(total, part[0])
@@ -454,40 +415,32 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
                      molecules, segments, interactions)
 
 
-def _batch(tracer: Tracer, gas: _Gas, species: np.ndarray, count: int, state: np.ndarray, tables: np.ndarray):
-    """Trace `count` molecules (seeded with `species`, `ControlBox.species_table`, and the entry cells' table
-    `tables`, `entry_tables`) through at most SLOTS at a time. Returns each interaction's element and weighted
+def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
+    """Trace `count` molecules of `inflow` through at most SLOTS at a time. Returns each interaction's element and
     (dv, r x dv) (k, 7: a batch's hits as rows, not an (n, 6) array per batch, whose zeroing and adding cost 1.6 ms
-    a batch on 86k elements), the per-molecule first and second moments of the weighted (dv, r x dv) (the
-    second's upper triangle), the counts of molecules, segments and interactions, and per entry cell the sum of
-    `|dv|^2` and the entries (for `ControlBox.importance`)."""
+    a batch on 86k elements), the per-molecule first and second moments of (dv, r x dv) (the second's upper
+    triangle), and the counts of molecules, segments and interactions."""
     from . import molecules as compiled
 
     slots = min(SLOTS, count)
     slot, tags = np.empty((slots, compiled.FLOATS)), np.empty((slots, compiled.INTS), np.int64)
     o32, d32 = np.empty((slots, 3), np.float32), np.empty((slots, 3), np.float32)
-    first, second, per_cell = np.zeros(6), np.zeros((6, 6)), np.zeros((2, 6 * CELLS**2))
-    box, hit, records = gas.box.corners(), np.empty(0, np.int32), np.empty((count, 7))
+    first, second = np.zeros(6), np.zeros((6, 6))
+    sides, hit, records = tracer.sides[0], np.empty(0, np.int32), np.empty((count, 7))
     rays, pending, segments, interactions = 0, count, 0, 0
     while True:
         if interactions + rays > len(records):  # room for a hit of every ray
             records = np.concatenate([records, np.empty((len(records) + rays, 7))])
         rays, hits, seeded = compiled.advance(rays, hit, tracer.hit_table, slot, tags, o32, d32, tracer.origin, tracer.offset,
-                                              gas.kernel, gas.elements, MAX_INTERACTIONS, state, pending, box, species, CELLS,
-                                              tables, records, interactions, first, second, per_cell)
+                                              gas.kernel, gas.elements, MAX_INTERACTIONS, state, pending, inflow.drift,
+                                              inflow.species, sides, inflow.tables, records, interactions, first, second)
         pending -= seeded
         interactions += hits
         if not rays:
             break
         hit = tracer.hits(o32[:rays], d32[:rays])
         segments += rays
-    return records[:interactions], first, second, count, segments, interactions, per_cell[0], per_cell[1]
-
-
-def _control_box(tracer: Tracer) -> ControlBox:
-    # Enlarged so that entry points lie off every face of the mesh.
-    margin = 1e-3 * np.linalg.norm(tracer.hi - tracer.lo)
-    return ControlBox(tracer.lo - margin, tracer.hi + margin)
+    return records[:interactions], first, second, count, segments, interactions
 
 
 @cache
