@@ -4,11 +4,12 @@ The panel method (`aero.surface_loads`) gives each element the flux of the undis
 free stream and lets every re-emitted molecule leave (seed 3.6.4). Here test molecules are
 followed through the Embree scene until they leave:
 
-- **Seeding where molecules first meet the spacecraft.** Molecules of the drifting Maxwellian
-  `f` (drift `U = V u`, most probable thermal speed `c_m = sqrt(2 R T_i / M)`) that enter any
-  control surface enclosing the spacecraft (a box, a sphere) and meet it first meet it on one of
-  its outer faces, arriving along a line that nothing else blocks. They are drawn there, which
-  samples the same process exactly at any speed ratio and spends nothing on lines that miss:
+- **Seeding where molecules first meet the spacecraft.** Of the molecules of the drifting
+  Maxwellian `f` (drift `U = V u`, most probable thermal speed `c_m = sqrt(2 R T_i / M)`) that
+  cross a control surface enclosing the spacecraft (a box, a sphere), those that meet the
+  spacecraft meet it first on one of its outer faces, along a line that nothing else blocks.
+  They are drawn there, which samples the same process exactly at any speed ratio and spends
+  nothing on lines that miss:
   - a face (`Tracer.sides`: each exposed element's face, and the rear of each one-sided triangle
     of an open part) with probability `A Gamma(a) / sum`, the face's inward number flux per unit
     density and thermal speed, `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`,
