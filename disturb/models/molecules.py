@@ -30,6 +30,8 @@ tracks this file only: that order is append-only).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -156,24 +158,41 @@ def scatter_many(kernel, v, n, beta, params, state):
     return out
 
 
+# Columns of a face's row (`raytrace.Tracer.sides`): outward unit normal, a vertex, the two edges from it, the element.
+NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13
+
+
 @njit(cache=True, nogil=True)
-def side_tables(flux, a, out):
-    """Fill `out` (J, S, 3) per species and side with Walker's alias table of the sides' inward fluxes `flux` (J, S)
-    (the chance to keep the side, the side drawn otherwise) and the side's `a` (J, S), the drift towards it in units of
-    the species' thermal speed, side by side so that a draw reads one cache line."""
-    prob, alias = np.empty(flux.shape[1]), np.empty(flux.shape[1], np.int64)
-    for j in range(flux.shape[0]):
-        alias_table(flux[j], prob, alias)
-        for k in range(flux.shape[1]):
-            out[j, k, 0], out[j, k, 1], out[j, k, 2] = prob[k], alias[k], a[j, k]
+def side_tables(sides, areas, drift, cm, out):
+    """Per species j and face k of `sides` (S, SIDE_COLUMNS) and `areas` (S,): the drift towards the face in thermal
+    speeds `a = -U . n / c_j` (`drift` U (3,), `cm` c_j (J,)) and the face's inward volume flow `A c_j Gamma(a)`,
+    `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2` (Schaaf & Chambre's plate flux per unit density). Fills
+    `out` (J, S, 3) with the faces' alias table (the chance to keep the face, the face drawn otherwise) and `a`, side
+    by side so that a draw reads one cache line; returns each species' volume flow onto all faces (J,), m^3/s."""
+    count = len(areas)
+    flux, a = np.empty(count), np.empty(count)
+    prob, alias = np.empty(count), np.empty(count, np.int64)
+    total = np.zeros(len(cm))
+    for j in range(len(cm)):
+        for k in range(count):
+            x = -(drift[0] * sides[k, NORMAL] + drift[1] * sides[k, NORMAL + 1] + drift[2] * sides[k, NORMAL + 2]) / cm[j]
+            a[k] = x
+            flux[k] = areas[k] * cm[j] * (np.exp(-x * x) / (2.0 * SQRT_PI) + 0.5 * x * (1.0 + math.erf(x)))
+            total[j] += flux[k]
+        if total[j] > 0.0:
+            alias_table(flux, prob, alias)
+        else:  # no flow onto any face: any table (`tpmc` draws nothing then)
+            prob[:] = 1.0
+            alias[:] = np.arange(count)
+        for k in range(count):
+            out[j, k, 0], out[j, k, 1], out[j, k, 2] = prob[k], alias[k], a[k]
+    return total
 
 
 # Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the (dv, r x dv) it has exchanged
 # so far; and of its integer row: the side it first meets, species, interactions so far (0: still entering).
 POS, VEL, LOAD, FLOATS = 0, 3, 6, 12
 SIDE, SPECIES, HITS, INTS = 0, 1, 2, 3
-# Columns of a side's row (`tpmc.Sides.table`): outward unit normal, a vertex, the two edges from it, the element.
-NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -98,7 +98,6 @@ from ..progress import bar
 from ..raytrace import TraceSettings, Tracer, direction_seed
 from ..vectors import unit
 from .aero import FreeStream
-from ..special import erf
 from .gas_surface import MODELS, SQRT_PI
 from .mixture import accommodated
 
@@ -237,12 +236,6 @@ class Entries:
     species: np.ndarray
 
 
-def inward_flux(a: np.ndarray) -> np.ndarray:
-    """`Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`: the number flux onto a face per unit density and most
-    probable thermal speed, `a` the drift towards the face in units of that speed."""
-    return np.exp(-a * a) / (2.0 * SQRT_PI) + 0.5 * a * (1.0 + erf(a))
-
-
 @dataclass
 class Inflow:
     """The molecules of one free stream meeting the spacecraft at one attitude (module notes).
@@ -272,13 +265,11 @@ class Inflow:
         from . import molecules as compiled
 
         table, areas = sides
-        a = -(table[:, :3] @ np.asarray(drift, float))[None, :] / cm[:, None]
-        flux = areas * cm[:, None] * inward_flux(a)  # (J, S) volume rate onto each face, m^3/s
-        mass = density * flux.sum(axis=1)
-        tables = np.empty(flux.shape + (3,))
-        compiled.side_tables(flux, a, tables)
+        drift = np.ascontiguousarray(drift, float)
+        tables = np.empty((len(cm), len(areas), 3))
+        mass = density * compiled.side_tables(table, areas, drift, np.ascontiguousarray(cm, float), tables)
         species = np.column_stack([cm, np.cumsum(mass) / mass.sum() if mass.sum() > 0 else np.ones(len(cm))])
-        return cls(np.asarray(drift, float), species, tables, float(mass.sum()))
+        return cls(drift, species, tables, float(mass.sum()))
 
     def sample(self, count: int, sides: np.ndarray, offset: float, state: np.ndarray) -> Entries:
         """`count` molecules (module notes), drawn with the generator `state` (`generator_state`, advanced); `sides` the
