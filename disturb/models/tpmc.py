@@ -195,9 +195,10 @@ class TpmcLoads:
         c = self.covariance
         # T = M - r_cg x F is linear in (F, M): its covariance is L C L^T.
         lin = np.hstack([-_skew(center_of_mass), np.eye(3)])
-        lift = np.cross(self.force, u)
+        # Cross products of single vectors as skew matrices: np.cross's axis handling costs 0.1 ms a call.
+        lift = _skew(self.force) @ u
         norm = np.linalg.norm(lift)
-        a = np.cross(u, lift / norm) if norm > 0 else np.zeros(3)
+        a = _skew(u) @ (lift / norm) if norm > 0 else np.zeros(3)
         se = lambda v, cov: float(np.sqrt(max(v @ cov @ v, 0.0)))
         return {
             "force": np.sqrt(np.clip(np.diag(c)[:3], 0.0, None)),
