@@ -23,9 +23,10 @@
    each thread) against bare Embree on its rays; and the batches of one attitude on one thread
    with Embree, the compiled pass and (apart, on as many molecules) the seeding timed.
    Measured at load 0.8-1 on 2 shared cores: 0.009-0.010 s per attitude (8,192 molecules),
-   1.6-1.8 M segments/s (2.6-2.9 in `tpmc.evaluate` alone), 16-32 % of bare Embree on the same
-   rays (8-11 M/s), 30 % for the four attitudes in one call (0.007 s each); on one thread 16 %,
-   Embree 32 % of the batches, seeding 18 %, the interactions 36 %, Python 13 %.
+   1.6-2.0 M segments/s (2.6-3.1 in `tpmc.evaluate` alone), 18-23 % of bare Embree on the same
+   rays for the whole attitude and 29-40 % for `tpmc.evaluate` (7.4-10.6 M/s), 33 % for the four
+   attitudes in one call (0.006 s each); on one thread 21 %, Embree 32-33 % of the batches,
+   seeding 18-22 %, the interactions 34-36 %, Python 11-13 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
