@@ -46,7 +46,6 @@ from .errors import DisturbError
 from .geometry import Surface
 from .loads import GroupSums
 from .lru_cache import LruCache
-from .mass import mass_properties
 
 # Posed spacecraft kept per base spacecraft: enough for a sweep's hinge axis.
 POSES_KEPT = 16

@@ -224,7 +224,6 @@ def test_hidden_part_gets_the_lee_side_value(name):
     model = gs.MODELS[name]
     fs = stream(5.0)
     mat = material(3, accommodation=0.9, alpha_n=0.8, sigma_t=0.9, gas_specular=0.2)
-    normals = np.array([[0.0, 0.0, 1.0]] * 3)
     centroids = np.zeros((3, 3))
     cos = np.array([[0.3, 0.01, -0.4]])
     fraction = np.array([[0.25, 0.6, 0.0]])

@@ -16,7 +16,6 @@ from disturb.constants import SPEED_OF_LIGHT, STEFAN_BOLTZMANN
 from disturb.environment import Environment
 from disturb.geometry import Surface, refine
 from disturb.materials import Material, MaterialArrays
-from disturb.models import radiation
 from disturb.models.aero import FreeStream
 from disturb.spacecraft import Spacecraft
 

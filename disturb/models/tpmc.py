@@ -98,7 +98,7 @@ from ..progress import bar
 from ..raytrace import TraceSettings, Tracer, direction_seed
 from ..vectors import unit
 from .aero import FreeStream
-from .gas_surface import MODELS, SQRT_PI
+from .gas_surface import MODELS
 from .mixture import accommodated
 
 # Each scattering kernel and the material columns it reads (`molecules._scatter`'s p0, p1); the
