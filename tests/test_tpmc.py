@@ -157,7 +157,7 @@ def test_molecules_meet_a_plate_with_its_flux_and_velocities(s, incidence_deg):
     (front_flux, front_speed), (back_flux, back_speed) = flux_moments(a), flux_moments(-a)
     assert inflow.mass_flow == pytest.approx(rho * CM * (front_flux + back_flux), rel=1e-12)
     n = 200_000
-    drawn = inflow.sample(n, sc.tracer.sides[0], sc.tracer.offset, tpmc.generator_state(5))
+    drawn = inflow.sample(n, sc.tracer, tpmc.generator_state(5))
     normal = sc.tracer.sides[0][drawn.side, :3]
     front = normal[:, 0] > 0
     share = front_flux / (front_flux + back_flux)

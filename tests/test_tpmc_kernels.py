@@ -120,14 +120,14 @@ def test_two_species_are_their_mass_weighted_sum():
     # The two species differ by more than the errors: the test sees the weighting.
     assert abs(parts[0][0][0] - parts[1][0][0]) > 10 * se[0]
     st = mixture_stream(MIXTURE)
-    gas = tpmc._Gas.of(sc.tracer, material, st, "schaaf-chambre")
+    gas = tpmc._Gas.of(material, st, "schaaf-chambre")
     inflow = gas.inflow(sc.tracer, st.speed * U, st.density)
     # Each species' mass flow onto the plate's two faces: rho_j c_j (Gamma(a_j) + Gamma(-a_j)) A.
     a = (st.speed * U @ sc.normals[0]) / gas.cm
     gamma = lambda x: np.exp(-x * x) / (2 * np.sqrt(np.pi)) + x * (1 + erf(x)) / 2
     flows = st.density * gas.fractions * gas.cm * (gamma(a) + gamma(-a))
     assert inflow.mass_flow == pytest.approx(flows.sum(), rel=1e-12)
-    drawn = inflow.sample(200_000, sc.tracer.sides[0], sc.tracer.offset, tpmc.generator_state(0)).species
+    drawn = inflow.sample(200_000, sc.tracer, tpmc.generator_state(0)).species
     assert np.mean(drawn == 1) == pytest.approx(flows[1] / flows.sum(), abs=3e-3)
 
 

@@ -272,14 +272,14 @@ class Inflow:
         species = np.column_stack([cm, np.cumsum(mass) / mass.sum() if mass.sum() > 0 else np.ones(len(cm))])
         return cls(drift, species, tables, float(mass.sum()))
 
-    def sample(self, count: int, sides: np.ndarray, offset: float, state: np.ndarray) -> Entries:
-        """`count` molecules (module notes), drawn with the generator `state` (`generator_state`, advanced); `sides` the
-        faces' rows (`Tracer.sides[0]`), `offset` the distance of the backward rays' origins off the faces."""
+    def sample(self, count: int, tracer: Tracer, state: np.ndarray) -> Entries:
+        """`count` molecules (module notes) meeting the faces of `tracer` (those this inflow was made for), drawn with
+        the generator `state` (`generator_state`, advanced)."""
         from . import molecules as compiled
 
         slot, tags = np.empty((count, compiled.FLOATS)), np.empty((count, compiled.INTS), np.int64)
         o32, d32 = np.empty((count, 3), np.float32), np.empty((count, 3), np.float32)
-        compiled.seed(offset, self.drift, self.species, sides, self.tables, state, slot, tags, o32, d32)
+        compiled.seed(tracer.offset, self.drift, self.species, tracer.sides[0], self.tables, state, slot, tags, o32, d32)
         p, v = compiled.POS, compiled.VEL
         return Entries(slot[:, p : p + 3], slot[:, v : v + 3], o32, d32, tags[:, compiled.SIDE], tags[:, compiled.SPECIES])
 
@@ -310,7 +310,7 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     the velocity relative to the gas, as in `aero`), with the kernel `settings.kernel` selects given the
     gas-surface model `gas_surface`."""
     u = -unit(flows, "flow direction")
-    gas = _Gas.of(tracer, material, stream, kernel_name(settings.kernel, gas_surface))
+    gas = _Gas.of(material, stream, kernel_name(settings.kernel, gas_surface))
     threads = tracer.visibility.threads
     pool = _pool(threads)
     runs = []
@@ -356,7 +356,7 @@ class _Gas:
     fractions: np.ndarray
 
     @classmethod
-    def of(cls, tracer: Tracer, material: MaterialArrays, stream: FreeStream, kernel: str) -> "_Gas":
+    def of(cls, material: MaterialArrays, stream: FreeStream, kernel: str) -> "_Gas":
         model = MODELS.get(kernel)
         # The environment's accommodation where the kernel's gas-surface model reads it, as in the panel method.
         used = material if model is None else accommodated(model, stream, material)
