@@ -61,6 +61,18 @@ def _frame(nx, ny, nz):
     return 1.0 + sign * nx * nx * a, sign * b, -sign * nx, b, sign + ny * ny * a, -ny
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _tangential(c, nx, ny, nz, s):
+    """The thermal velocity along a face of unit normal n of a Maxwellian of most probable speed `c` (an isotropic
+    Gaussian of variance c^2/2 per component, projected on the face: the 2-D Maxwellian), and the generator state."""
+    gx, s = normal(s)
+    gy, s = normal(s)
+    gz, s = normal(s)
+    gx, gy, gz = c * SQRT_HALF * gx, c * SQRT_HALF * gy, c * SQRT_HALF * gz
+    gn = gx * nx + gy * ny + gz * nz
+    return gx - gn * nx, gy - gn * ny, gz - gn * nz, s
+
+
 @njit(cache=True, nogil=True)
 def _diffuse(c, nx, ny, nz, s):
     """A velocity re-emitted diffusely (flux-weighted half-Maxwellian) of most probable speed `c` about normal n,
@@ -93,13 +105,7 @@ def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
     if kernel == SCHAAF_CHAMBRE:  # p0 sigma_n, p1 sigma_t: normal and tangential parts accommodate independently
         u, s = uniform(s)
         if u < p1:
-            # An isotropic Gaussian projected on the tangent plane: the 2-D tangential Maxwellian (variance 1/2 each).
-            gx, s = normal(s)
-            gy, s = normal(s)
-            gz, s = normal(s)
-            gx, gy, gz = beta * SQRT_HALF * gx, beta * SQRT_HALF * gy, beta * SQRT_HALF * gz
-            gn = gx * nx + gy * ny + gz * nz
-            tx, ty, tz = gx - gn * nx, gy - gn * ny, gz - gn * nz
+            tx, ty, tz, s = _tangential(beta, nx, ny, nz, s)
         else:
             tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         u, s = uniform(s)
@@ -179,11 +185,8 @@ def side_tables(sides, areas, drift, cm, out):
             a[k] = x
             flux[k] = areas[k] * cm[j] * (np.exp(-x * x) / (2.0 * SQRT_PI) + 0.5 * x * (1.0 + math.erf(x)))
             total[j] += flux[k]
-        if total[j] > 0.0:
+        if total[j] > 0.0:  # else no flow (every face's underflows): `tpmc` draws nothing from the table
             alias_table(flux, prob, alias)
-        else:  # no flow onto any face: any table (`tpmc` draws nothing then)
-            prob[:] = 1.0
-            alias[:] = np.arange(count)
         for k in range(count):
             out[j, k, 0], out[j, k, 1], out[j, k, 2] = prob[k], alias[k], a[k]
     return total
@@ -268,16 +271,11 @@ def _refill(start, stop, slot, tags, o32, d32, offset, drift, species_table, sid
         pz = sides[k, VERTEX + 2] + r1 * sides[k, EDGE1 + 2] + r2 * sides[k, EDGE2 + 2]
         c = species_table[j, 0]
         speed, s = _inflow(a, s)
-        # An isotropic Gaussian projected on the side's plane: the thermal tangential velocity (variance 1/2 each).
-        g0, s = normal(s)
-        g1, s = normal(s)
-        g2, s = normal(s)
-        gn = g0 * nx + g1 * ny + g2 * nz
+        tx, ty, tz, s = _tangential(c, nx, ny, nz, s)
         un = drift[0] * nx + drift[1] * ny + drift[2] * nz
-        along = c * SQRT_HALF
-        vx = drift[0] + along * (g0 - gn * nx) - (un + c * speed) * nx
-        vy = drift[1] + along * (g1 - gn * ny) - (un + c * speed) * ny
-        vz = drift[2] + along * (g2 - gn * nz) - (un + c * speed) * nz
+        vx = drift[0] + tx - (un + c * speed) * nx
+        vy = drift[1] + ty - (un + c * speed) * ny
+        vz = drift[2] + tz - (un + c * speed) * nz
         slot[i, POS], slot[i, POS + 1], slot[i, POS + 2] = px, py, pz
         slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2] = vx, vy, vz
         o32[i, 0], o32[i, 1], o32[i, 2] = px + offset * nx, py + offset * ny, pz + offset * nz
