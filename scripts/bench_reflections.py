@@ -181,6 +181,18 @@ def bench_earth(threads: int, elements: list[int]) -> None:
               + "; ".join(f"{m} |F| changes by {', '.join(f'{c:.2%}' for c in v)}" for m, v in change.items()))
 
 
+def recorded(tracer, run):
+    """(`run()`, and the origins and directions (float32) of every ray TPMC traced in it through `tracer`, in order)."""
+    rays, hits_of = [], tracer.hits
+    tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
+    try:
+        with single_threaded_blas():
+            out = run()
+    finally:
+        del tracer.hits
+    return out, np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
+
+
 def bench_tpmc(attitudes: list[float], threads: int) -> None:
     config = load_config(ROOT / "configs/cubesat-3u.toml", [f"visibility.threads={threads}"])
     sc = build_spacecraft(config)
@@ -203,14 +215,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         tpmc_only = lambda: tpmc.evaluate(tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
         traced = whole()
         # Every ray this attitude's molecules traced (the backward rays, then re-emissions), in the order traced.
-        rays = []
-        tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
-        try:
-            with single_threaded_blas():
-                run = tpmc_only()
-        finally:
-            del tracer.hits
-        o, d = np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
+        run, o, d = recorded(tracer, tpmc_only)
         hits = np.mean(hits_of(o, d) >= 0)
         # Raw Embree on exactly those rays, as many threads: bare closest-hit calls (what TPMC calls), and
         # `Visibility.closest` (with its merge of scenes in numpy).
@@ -231,14 +236,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     # Every attitude in one call (as a sweep's chunk makes it): whole attitudes on each thread (`ATTITUDES_PER_THREAD`).
     flows = np.concatenate([flow_direction_of(a) for a in attitudes])
     together = lambda: tpmc.evaluate(tracer, sc.material, flows, st, settings, sc.center_of_mass, model).runs
-    rays = []
-    tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
-    try:
-        with single_threaded_blas():
-            runs = together()
-    finally:
-        del tracer.hits
-    o, d = np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
+    runs, o, d = recorded(tracer, together)
     bare = lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK)))
     with single_threaded_blas():
         t = fastest({"tpmc": together, "bare": bare}, REPEAT_TPMC)
@@ -253,14 +251,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     one = build_spacecraft(load_config(ROOT / "configs/cubesat-3u.toml", ["visibility.threads=1"]))
     flow = flow_direction_of(attitudes[0])
     alone = lambda: tpmc.evaluate(one.tracer, one.material, flow, st, settings, one.center_of_mass, model).runs[0]
-    rays = []
-    one.tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
-    try:
-        with single_threaded_blas():
-            run = alone()
-    finally:
-        del one.tracer.hits
-    o, d = np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
+    run, o, d = recorded(one.tracer, alone)
     with single_threaded_blas():
         t = fastest({"tpmc": alone, "bare": lambda: [hits_of(o[a : a + CHUNK], d[a : a + CHUNK]) for a in range(0, len(o), CHUNK)]},
                     REPEAT_TPMC)
@@ -271,7 +262,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     # Embree's share is also TPMC's rate over raw Embree's on the same rays, one thread each: a ratio a shared
     # machine disturbs less than the two-thread one (where either may get less than two cores).
     flow = flow_direction_of(attitudes[0])
-    gas = tpmc._Gas.of(tracer, sc.material, st, tpmc.kernel_name(settings.kernel, model))
+    gas = tpmc._Gas.of(sc.material, st, tpmc.kernel_name(settings.kernel, model))
     inflow = gas.inflow(tracer, -st.speed * flow[0], st.density)
     parts: dict[str, float] = {}
 
