@@ -144,6 +144,12 @@ def test_run_every_model_subset_with_each_method(method, models, capsys):
 OPTIONS = {
     **{f"gas-{name}": (CONFIGS / "cubesat-3u.toml", ["--set", f"models.gas_surface={name}"]) for name in GAS_MODELS},
     "hinge-tracking": (CONFIGS / "box-wing-tracking.toml", ["--set", "models.gravity_gradient=false"]),
+    # A chain: the tracking array carried by a turned boom (its angle found in the boom's frame).
+    "hinge-chain-tracking": (CONFIGS / "box-wing-tracking.toml", ["--set", "models.gravity_gradient=false",
+                                                                  "--set", "groups.boom.hinge.axis=[0.0, 0.0, 1.0]",
+                                                                  "--set", "groups.boom.hinge.point=[0.0, 0.5, 0.0]",
+                                                                  "--set", "groups.boom.hinge.angle=15.0",
+                                                                  "--set", 'groups.array.hinge.parent="boom"']),
     "bounces": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2"]),
     "tpmc": (CONFIGS / "cubesat-3u.toml", ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000"]),
     "bounces-earth": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.diffuse_rays=2",
