@@ -14,17 +14,17 @@ Embree's closest hits of the slots' rays with one compiled pass, `advance`:
   `m (v_in - v_out)` and its moment are added to the molecule's sums and recorded with the
   element (`fold` adds a batch's records to the per-element loads, batch after batch); the
   molecules that go on are compacted;
-- a molecule that ends adds its sums to the batch's first and second moments (the standard
-  errors are made of them), and its slot takes a new molecule.
+- a molecule that ends leaves its sums in a row of the batch's (the standard errors are
+  made of their moments), and its slot takes a new molecule.
 
 Refilling keeps every Embree call full until the batch's last molecules, and the slots few
 enough that their rows stay in the core's cache: with a whole batch of 16,384 molecules in
 flight at once (2.5 MB of rows), the interactions cost 94 ns a molecule against 63-75 with
 2,048-4,096 in flight. `seed` fills slots with new molecules alone (`tpmc.Sides.sample`).
 
-Random numbers come from one generator per batch (`draws`; state seeded by `tpmc` from
-the seed, the flow direction and the batch), so a batch's numbers do not depend on which
-thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
+Random numbers come from one generator per batch (`draws`; `tpmc` seeds an attitude's from
+the seed and the flow direction, and jumps it on per batch), so a batch's numbers do not
+depend on which thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
 tracks this file only: that order is append-only).
 """
 
@@ -295,20 +295,41 @@ def seed(offset, drift, species_table, sides, tables, state, slot, tags, o32, d3
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _finish(slot, i, first, second):
-    """Add the molecule of slot i to the moments (`advance`)."""
-    x0, x1, x2 = slot[i, LOAD], slot[i, LOAD + 1], slot[i, LOAD + 2]
-    if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:  # blocked on its way: nothing to add
-        return
+def _finish(slot, i, sums, ended):
+    """Copy the sums of the molecule of slot i to row `ended` of `sums` (`advance`); returns the rows filled."""
+    if slot[i, LOAD] == 0.0 and slot[i, LOAD + 1] == 0.0 and slot[i, LOAD + 2] == 0.0:  # blocked on its way: nothing
+        return ended
     for a in range(6):
-        first[a] += slot[i, LOAD + a]
+        sums[ended, a] = slot[i, LOAD + a]
+    return ended + 1
+
+
+@njit(cache=True, nogil=True)
+def moments(sums):
+    """The first (6,) and second (6, 6) moments (sums over rows) of the molecules' sums (r, 6), in one pass kept in
+    registers: added to arrays molecule by molecule as they ended, they cost 80 ns a molecule of `advance`'s 400."""
+    first, second = np.zeros(6), np.zeros((6, 6))
+    f0 = f1 = f2 = f3 = f4 = f5 = 0.0
+    for i in range(len(sums)):
+        f0 += sums[i, 0]
+        f1 += sums[i, 1]
+        f2 += sums[i, 2]
+        f3 += sums[i, 3]
+        f4 += sums[i, 4]
+        f5 += sums[i, 5]
+    first[0], first[1], first[2], first[3], first[4], first[5] = f0, f1, f2, f3, f4, f5
+    for a in range(6):
         for b in range(a, 6):
-            second[a, b] += slot[i, LOAD + a] * slot[i, LOAD + b]
+            total = 0.0
+            for i in range(len(sums)):
+                total += sums[i, a] * sums[i, b]
+            second[a, b] = second[b, a] = total
+    return first, second
 
 
 @njit(cache=True, nogil=True)
 def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, element_table, max_hits, state, pending,
-            drift, species_table, sides, tables, records, used, first, second):
+            drift, species_table, sides, tables, records, used, sums, ended):
     """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
 
     `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss), the row of
@@ -321,9 +342,10 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
     (`origin` + scene point) go to the molecule's sums and, with the element, to the rows of `records` (k, 7) from
     `used` on (element, the 6 loads; at most `rays` rows: the caller keeps that room). A molecule ends on a miss, on
     a buried face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits`
-    interactions: its sums go into `first` (6,) and the upper triangle of `second` (6, 6). The molecules that go
-    on are compacted to the front and up to `pending` new ones (`_refill`'s arguments) fill the slots after them.
-    Returns (rays to trace, interactions, molecules seeded).
+    interactions: its sums go into the rows of `sums` (k, 6) from `ended` on (not those of a blocked one, which are
+    zero; `moments` adds them up). The molecules that go on are compacted to the front and up to `pending` new ones
+    (`_refill`'s arguments) fill the slots after them. Returns (rays to trace, interactions, molecules seeded, rows of
+    `sums` filled).
     """
     kept = hits = 0
     s = load_state(state)
@@ -381,11 +403,11 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
                 _place(kept, px + offset * nx, py + offset * ny, pz + offset * nz, ox, oy, oz, slot, o32, d32)
                 kept += 1
         if not going:
-            _finish(slot, i, first, second)
+            ended = _finish(slot, i, sums, ended)
     seeded = min(len(slot) - kept, pending)
     s = _refill(kept, kept + seeded, slot, tags, o32, d32, offset, drift, species_table, sides, tables, s)
     store_state(state, s)
-    return kept + seeded, hits, seeded
+    return kept + seeded, hits, seeded, ended
 
 
 @njit(cache=True, nogil=True)

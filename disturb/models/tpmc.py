@@ -73,7 +73,8 @@ rows stay in the core's cache; Embree answers with its own primitive ids only, w
 compiled loop maps to triangles, the distance coming from the triangle's plane (`Tracer.hits`).
 Each interaction is recorded with its element, and the records are added to the per-element
 loads batch after batch (`molecules.fold`). Molecules run in batches of `BATCH`, each with its own
-generator seeded by `(seed, flow direction, batch)` (`raytrace.direction_seed`), on a pool of
+generator: the attitude's, seeded by `(seed, flow direction)` (`raytrace.direction_seed`), jumped
+2^128 draws on per batch (`draws.streams`), on a pool of
 threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
 molecule count, not on the threads nor on which other attitudes share the call, so a table
 point equals `disturb run` at that attitude. With a standard-error target the batches run in
@@ -84,6 +85,7 @@ numbers): no thread then waits for a round's last batch (11 % faster on 8 CubeSa
 
 from __future__ import annotations
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
@@ -312,15 +314,15 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     u = -unit(flows, "flow direction")
     gas = _Gas.of(material, stream, kernel_name(settings.kernel, gas_surface))
     threads = tracer.visibility.threads
-    pool = _pool(threads)
     runs = []
     with bar("TPMC", len(u), unit="attitudes", quiet=not settings.progress) as advance:
         if threads > 1 and len(u) >= ATTITUDES_PER_THREAD * threads:
             # Whole attitudes on each thread, their batches in turn: no thread waits at a round's end, and one
             # attitude's serial work (its inflow tables, the standard errors) overlaps the others'.
-            work = pool.map(lambda flow: _attitude(tracer, gas, flow, stream, settings, map), u)
+            work = _pool(threads).map(lambda flow: _attitude(tracer, gas, flow, stream, settings, map), u)
         else:
-            work = (_attitude(tracer, gas, flow, stream, settings, pool.map) for flow in u)
+            each = _spread(threads)
+            work = (_attitude(tracer, gas, flow, stream, settings, each) for flow in u)
         for run in work:
             runs.append(run)
             advance(1)
@@ -374,6 +376,7 @@ class _Gas:
 def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings, each=map) -> TpmcLoads:
     """One attitude's run, its batches through `each` (`map`, or a pool's: the numbers are the same)."""
     from . import molecules as compiled
+    from .draws import streams
 
     n = len(gas.elements)
     inflow = gas.inflow(tracer, stream.speed * u, stream.density)
@@ -385,11 +388,13 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     sizes = [BATCH] * (target // BATCH) + ([target % BATCH] if target % BATCH else [])
     total = np.zeros((n, 6))
     s1, s2 = np.zeros(6), np.zeros((6, 6))
-    entropy = direction_seed(settings.seed, u)
+    root = generator_state(direction_seed(settings.seed, u))
     molecules = segments = interactions = 0
-    run = lambda b: _batch(tracer, gas, inflow, sizes[b], generator_state([*entropy, b]))
     for first in range(0, len(sizes), ROUND):
-        for part in each(run, range(first, min(first + ROUND, len(sizes)))):
+        batches = range(first, min(first + ROUND, len(sizes)))
+        # A generator a batch, jumped on from the attitude's: a seed sequence a batch cost 60 us each.
+        states = streams(root, len(batches))
+        for part in each(lambda b: _batch(tracer, gas, inflow, sizes[b], states[b - first]), batches):
             compiled.fold(total, part[0])
             s1 += part[1]
             s2 += part[2]
@@ -397,8 +402,7 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
             segments += part[4]
             interactions += part[5]
         mean = s1 / molecules
-        second = s2 + np.triu(s2, 1).T  # the batches sum upper triangles
-        covariance = (second / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
+        covariance = (s2 / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
         drag, drag_se = mdot * mean[:3] @ u, np.sqrt(max(u @ covariance[:3, :3] @ u, 0.0))
         if settings.molecules is None and molecules >= 2 * BATCH and drag_se <= settings.standard_error * abs(drag):
             break
@@ -411,29 +415,61 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
 def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
     """Trace `count` molecules of `inflow` through at most SLOTS at a time. Returns each interaction's element and
     (dv, r x dv) (k, 7: a batch's hits as rows, not an (n, 6) array per batch, whose zeroing and adding cost 1.6 ms
-    a batch on 86k elements), the per-molecule first and second moments of (dv, r x dv) (the second's upper
-    triangle), and the counts of molecules, segments and interactions."""
+    a batch on 86k elements), the first and second moments of the molecules' (dv, r x dv), and the counts of
+    molecules, segments and interactions."""
     from . import molecules as compiled
 
     slots = min(SLOTS, count)
-    slot, tags = np.empty((slots, compiled.FLOATS)), np.empty((slots, compiled.INTS), np.int64)
-    o32, d32 = np.empty((slots, 3), np.float32), np.empty((slots, 3), np.float32)
-    first, second = np.zeros(6), np.zeros((6, 6))
-    sides, hit, records = tracer.sides[0], np.empty(0, np.int32), np.empty((count, 7))
+    slot, tags, o32, d32, sums = _buffers(slots, count)
+    ended = 0
+    # Room for the interactions of most batches at once (1-1.3 a molecule on the CubeSat): growing it cost 4 %.
+    sides, hit, records = tracer.sides[0], np.empty(0, np.int32), np.empty((2 * count + slots, 7))
     rays, pending, segments, interactions = 0, count, 0, 0
     while True:
         if interactions + rays > len(records):  # room for a hit of every ray
             records = np.concatenate([records, np.empty((len(records) + rays, 7))])
-        rays, hits, seeded = compiled.advance(rays, hit, tracer.hit_table, slot, tags, o32, d32, tracer.origin, tracer.offset,
-                                              gas.kernel, gas.elements, MAX_INTERACTIONS, state, pending, inflow.drift,
-                                              inflow.species, sides, inflow.tables, records, interactions, first, second)
+        rays, hits, seeded, ended = compiled.advance(rays, hit, tracer.hit_table, slot, tags, o32, d32, tracer.origin,
+                                                     tracer.offset, gas.kernel, gas.elements, MAX_INTERACTIONS, state, pending,
+                                                     inflow.drift, inflow.species, sides, inflow.tables, records, interactions,
+                                                     sums, ended)
         pending -= seeded
         interactions += hits
         if not rays:
             break
         hit = tracer.hits(o32[:rays], d32[:rays])
         segments += rays
+    first, second = compiled.moments(sums[:ended])
     return records[:interactions], first, second, count, segments, interactions
+
+
+def _buffers(slots: int, count: int):
+    """This thread's slot rows (`molecules`), backward rays and molecule sums for `slots` molecules in flight of `count`:
+    kept from batch to batch, as new arrays' pages cost the kernel a fault each on first touch (0.1-0.4 ms a batch)."""
+    from . import molecules as compiled
+
+    have = getattr(_local, "buffers", None)
+    if have is None or len(have[0]) < slots or len(have[4]) < count:
+        have = _local.buffers = (np.empty((slots, compiled.FLOATS)), np.empty((slots, compiled.INTS), np.int64),
+                                 np.empty((slots, 3), np.float32), np.empty((slots, 3), np.float32), np.empty((count, 6)))
+    return have[0][:slots], have[1][:slots], have[2][:slots], have[3][:slots], have[4][:count]
+
+
+_local = threading.local()
+
+
+def _spread(threads: int):
+    """A `map` that runs its first call on this thread and the others on `threads - 1` more, in order: handing every
+    call to a pool's thread and waiting cost 0.1 ms a round on a 2-core VM (a thread waking), 3-4 % of an attitude."""
+    if threads == 1:
+        return map
+    pool = _pool(threads - 1)
+
+    def each(f, items):
+        first, *rest = items
+        later = pool.map(f, rest)  # submitted now, run while this thread runs the first
+        return [f(first), *later]
+
+    return each
 
 
 @cache
