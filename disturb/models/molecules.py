@@ -306,24 +306,44 @@ def _finish(slot, i, sums, ended):
 
 @njit(cache=True, nogil=True)
 def moments(sums):
-    """The first (6,) and second (6, 6) moments (sums over rows) of the molecules' sums (r, 6), in one pass kept in
-    registers: added to arrays molecule by molecule as they ended, they cost 80 ns a molecule of `advance`'s 400."""
-    first, second = np.zeros(6), np.zeros((6, 6))
+    """The first (6,) and second (6, 6) moments (sums over rows) of the molecules' sums (r, 6). One pass with the 27
+    sums as scalars: 20 ns a molecule, against 25-30 for loops over arrays or BLAS's product, and about 50 added
+    to arrays in `advance` as each molecule ended."""
     f0 = f1 = f2 = f3 = f4 = f5 = 0.0
+    s00 = s01 = s02 = s03 = s04 = s05 = s11 = s12 = s13 = s14 = s15 = 0.0
+    s22 = s23 = s24 = s25 = s33 = s34 = s35 = s44 = s45 = s55 = 0.0
     for i in range(len(sums)):
-        f0 += sums[i, 0]
-        f1 += sums[i, 1]
-        f2 += sums[i, 2]
-        f3 += sums[i, 3]
-        f4 += sums[i, 4]
-        f5 += sums[i, 5]
-    first[0], first[1], first[2], first[3], first[4], first[5] = f0, f1, f2, f3, f4, f5
-    for a in range(6):
-        for b in range(a, 6):
-            total = 0.0
-            for i in range(len(sums)):
-                total += sums[i, a] * sums[i, b]
-            second[a, b] = second[b, a] = total
+        x0, x1, x2, x3, x4, x5 = sums[i, 0], sums[i, 1], sums[i, 2], sums[i, 3], sums[i, 4], sums[i, 5]
+        f0 += x0
+        f1 += x1
+        f2 += x2
+        f3 += x3
+        f4 += x4
+        f5 += x5
+        s00 += x0 * x0
+        s01 += x0 * x1
+        s02 += x0 * x2
+        s03 += x0 * x3
+        s04 += x0 * x4
+        s05 += x0 * x5
+        s11 += x1 * x1
+        s12 += x1 * x2
+        s13 += x1 * x3
+        s14 += x1 * x4
+        s15 += x1 * x5
+        s22 += x2 * x2
+        s23 += x2 * x3
+        s24 += x2 * x4
+        s25 += x2 * x5
+        s33 += x3 * x3
+        s34 += x3 * x4
+        s35 += x3 * x5
+        s44 += x4 * x4
+        s45 += x4 * x5
+        s55 += x5 * x5
+    first = np.array([f0, f1, f2, f3, f4, f5])
+    second = np.array([[s00, s01, s02, s03, s04, s05], [s01, s11, s12, s13, s14, s15], [s02, s12, s22, s23, s24, s25],
+                       [s03, s13, s23, s33, s34, s35], [s04, s14, s24, s34, s44, s45], [s05, s15, s25, s35, s45, s55]])
     return first, second
 
 
