@@ -32,8 +32,9 @@ def quad(corner, a, b, normal) -> list[np.ndarray]:
     return out
 
 
-def scene(triangles: np.ndarray, two_sided: bool = False, samples: int = 16) -> Scene:
-    """Elements of `triangles` (and of their reversed copies if `two_sided`), each triangle once as a blocker."""
+def scene(triangles: np.ndarray, two_sided: bool = False, samples: int = 16, closed: bool = False) -> Scene:
+    """Elements of `triangles` (and of their reversed copies if `two_sided`), each triangle once as a blocker; `closed`
+    marks them a closed part (no molecule meets a triangle's rear first)."""
     triangles = np.asarray(triangles, float)
     k = len(triangles)
     exposed = np.concatenate([triangles, triangles[:, ::-1]]) if two_sided else triangles
@@ -43,7 +44,8 @@ def scene(triangles: np.ndarray, two_sided: bool = False, samples: int = 16) -> 
     vis = Visibility(exposed, normals, blockers=triangles, samples=samples, threads=2)
     blocker_of = np.r_[np.arange(k), np.arange(k)] if two_sided else np.arange(k)
     back = np.r_[np.zeros(k, bool), np.ones(k, bool)] if two_sided else np.zeros(k, bool)
-    return Scene(Tracer(vis, exposed, normals, blocker_of, back), exposed, normals, areas, exposed.mean(axis=1))
+    return Scene(Tracer(vis, exposed, normals, blocker_of, back, np.full(len(exposed), closed)), exposed, normals, areas,
+                 exposed.mean(axis=1))
 
 
 def dihedral(side: float = 1.0, height: float = 1.0) -> Scene:

@@ -66,6 +66,25 @@ def test_sphere_with_diffuse_reemission_is_3_201(sphere, s, kernel):
     assert abs(cd - (-panel.elements(sphere.normals, sphere.centroids).force.sum(axis=(0, 1))[0] / qa)) < 3 * cd_se
 
 
+def test_a_closed_sphere_meets_molecules_outside_only_and_is_its_facets_panel_value(sphere):
+    """Marked closed, no molecule is drawn on the rear of a face (inside): each meets the sphere once and leaves
+    (2 segments, 1 interaction a molecule), the drag is the panel method's on the same facets within 3 SE, and the
+    SE is over 3 times smaller than the open sphere's on as many molecules (half of those drawn inside, blocked)."""
+    closed = scene(sphere.triangles, closed=True)
+    material = closed.material(sigma_n=1.0, sigma_t=1.0, wall_temperature=TEMPERATURE)
+    st = stream(8.0)
+    out = tpmc.evaluate(closed.tracer, material, X, st, TraceSettings(aero_method="tpmc", molecules=100_000), np.zeros(3))
+    r = out.runs[0]
+    assert (r.segments, r.interactions) == (2 * r.molecules, r.molecules)
+    lit = closed.tracer.visibility.lit(X)
+    panel = aero.surface_loads(closed.areas, closed.centroids, material, lit, X, st, gas_surface.SchaafChambre())
+    drag_se = out.standard_error["drag_aero"][0]
+    assert abs(r.force[0] - panel.elements(closed.normals, closed.centroids).force.sum(axis=(0, 1))[0]) < 3 * drag_se
+    assert drag_se < 1e-3 * abs(r.force[0])
+    opened = run(sphere, material, X, st, molecules=100_000)[1]["drag"]
+    assert opened > 3 * drag_se
+
+
 @pytest.mark.parametrize("incidence_deg", [0.0, 30.0, 60.0, 85.0])
 def test_flat_plate_is_schaaf_chambre(incidence_deg):
     """A two-sided plate, sigma = 1, s = 3: both force components equal (3.164)-(3.165) on its two faces within 3 SE."""

@@ -133,7 +133,7 @@ def test_two_species_are_their_mass_weighted_sum():
 
 @pytest.fixture(scope="module")
 def sphere():
-    return scene(trimesh.creation.icosphere(subdivisions=4, radius=1.0).triangles)
+    return scene(trimesh.creation.icosphere(subdivisions=4, radius=1.0).triangles, closed=True)
 
 
 def test_environment_accommodation_changes_tpmc_as_the_panel_method(sphere):
@@ -143,7 +143,7 @@ def test_environment_accommodation_changes_tpmc_as_the_panel_method(sphere):
     drag = {}
     for kind in ("fixed", "goodman"):
         st = mixture_stream((("O", 1.0),), accommodation=Accommodation(kind))
-        force, se = tpmc_force(sphere, material, st, "maxwell", 150_000)
+        force, se = tpmc_force(sphere, material, st, "maxwell", 60_000)
         drag[kind] = -force[0], se[0], -panel_force(sphere, material, st, "maxwell")[0]
         assert abs(drag[kind][0] - drag[kind][2]) < 3 * se[0], kind
     change = drag["goodman"][0] - drag["fixed"][0]
