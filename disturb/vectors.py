@@ -25,11 +25,13 @@ def unit(vectors: ArrayLike, name: str) -> NDArray[np.float64]:
     the vector is), with the value when there is one vector.
     """
     v = np.asarray(vectors, dtype=float)
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    if v.ndim == 0 or v.shape[-1] != 3 or not np.all(np.isfinite(n)) or np.any(n == 0.0):
-        shown = f" = {v.tolist()}" if v.ndim <= 1 else ""
-        raise DisturbError(f"{name}{shown} must be finite, non-zero 3-vectors" if v.ndim > 1 else f"{name}{shown} must be a finite, non-zero 3-vector")
-    return v / n
+    if v.ndim and v.shape[-1] == 3:
+        n = np.sqrt((v * v).sum(axis=-1, keepdims=True))
+        # No zero, infinite or NaN norm (NaN fails both tests) in two reductions: a call per attitude costs this.
+        if n.size == 0 or (n.min() > 0.0 and n.max() < np.inf):
+            return v / n
+    shown = f" = {v.tolist()}" if v.ndim <= 1 else ""
+    raise DisturbError(f"{name}{shown} must be finite, non-zero 3-vectors" if v.ndim > 1 else f"{name}{shown} must be a finite, non-zero 3-vector")
 
 
 def parse_vector(text: str, n: int, flag: str) -> NDArray[np.float64]:

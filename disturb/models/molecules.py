@@ -431,9 +431,11 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
 
 
 @njit(cache=True, nogil=True)
-def fold(per_element, records):
-    """Add the loads of `records` (k, 7: element, then the 6 loads; `advance`) to `per_element` (n, 6), in order."""
+def fold(force, moment, records):
+    """Add the loads of `records` (k, 7: element, then the 6 loads; `advance`) to the per-element `force` and `moment`
+    (n, 3), in order."""
     for k in range(len(records)):
         e = int(records[k, 0])
-        for a in range(6):
-            per_element[e, a] += records[k, 1 + a]
+        for a in range(3):
+            force[e, a] += records[k, 1 + a]
+            moment[e, a] += records[k, 4 + a]

@@ -141,22 +141,38 @@ def kernel_name(kernel: str, gas_surface: str) -> str:
     return name
 
 
-def kernel_parameters(kernel: str, material: MaterialArrays) -> np.ndarray:
-    """(n, 2) per-element parameters of `kernel` (`KERNEL_PARAMETERS`; unused columns 0)."""
-    out = np.zeros((len(material.sigma_n), 2))
-    for k, column in enumerate(KERNEL_PARAMETERS[kernel]):
-        out[:, k] = getattr(material, column)
-    return out
+def generator_state(entropy: int | list[int]) -> np.ndarray:
+    """(4,) uint64 state of the compiled generator (`draws`) from `entropy`, an integer or a list of them.
+
+    The words are absorbed one by one by SplitMix64's mixer (Steele, Lea & Flood 2014), whose outputs then fill the
+    state, as xoshiro's authors advise seeding it; numpy's SeedSequence did the same job in 60-140 us an attitude.
+    """
+    words = [entropy] if isinstance(entropy, (int, np.integer)) else entropy
+    x = 0
+    for word in words:
+        x = _mix64((x ^ (int(word) & _MASK64)) + _GOLDEN64)
+    out = []
+    for _ in range(4):
+        x = (x + _GOLDEN64) & _MASK64
+        out.append(_mix64(x))
+    return np.array(out, np.uint64)
 
 
-def generator_state(entropy) -> np.ndarray:
-    """(4,) uint64 state of the compiled generator (`molecules`) from `entropy` (a seed sequence's)."""
-    return np.random.SeedSequence(entropy).generate_state(4, np.uint64)
+_MASK64, _GOLDEN64 = (1 << 64) - 1, 0x9E3779B97F4A7C15
+
+
+def _mix64(z: int) -> int:
+    """SplitMix64's output function: a bijection of 64-bit words whose every output bit depends on every input bit."""
+    z &= _MASK64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return z ^ (z >> 31)
 
 
 def scatter(kernel: str, v: np.ndarray, n: np.ndarray, beta: np.ndarray, params: np.ndarray, state: np.ndarray) -> np.ndarray:
     """Velocities (r, 3) leaving faces of unit normal `n` (r, 3, facing the molecule) hit at `v` (r, 3), the kernel
-    of the molecules themselves; `beta` (r,) is `sqrt(2 R T_w / M)`, `params` (r, 2) `kernel_parameters`."""
+    of the molecules themselves; `beta` (r,) is `sqrt(2 R T_w / M)`, `params` (r, 2) the kernel's material
+    parameters (`KERNEL_PARAMETERS`, unused columns 0)."""
     from . import molecules
 
     f = lambda x: np.ascontiguousarray(x, float)
@@ -193,26 +209,21 @@ class TpmcLoads:
 
     def standard_errors(self, flow: np.ndarray, center_of_mass: np.ndarray) -> dict[str, np.ndarray]:
         """Standard errors of the force (3,), the torque about `center_of_mass` (3,), the drag `F . u` and the lift `|F x u|`."""
-        u = np.asarray(flow, float)
-        c = self.covariance
-        # T = M - r_cg x F is linear in (F, M): its covariance is L C L^T.
-        lin = np.hstack([-_skew(center_of_mass), np.eye(3)])
-        # Cross products of single vectors as skew matrices: np.cross's axis handling costs 0.1 ms a call.
-        lift = _skew(self.force) @ u
-        norm = np.linalg.norm(lift)
-        a = _skew(u) @ (lift / norm) if norm > 0 else np.zeros(3)
-        se = lambda v, cov: float(np.sqrt(max(v @ cov @ v, 0.0)))
-        return {
-            "force": np.sqrt(np.clip(np.diag(c)[:3], 0.0, None)),
-            "torque": np.sqrt(np.clip(np.diag(lin @ c @ lin.T), 0.0, None)),
-            "drag": se(u, c[:3, :3]),
-            "lift": se(a, c[:3, :3]),
-        }
-
-
-def _skew(r: np.ndarray) -> np.ndarray:
-    x, y, z = r
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+        ux, uy, uz = np.asarray(flow, float).tolist()
+        rx, ry, rz = np.asarray(center_of_mass, float).tolist()
+        fx, fy, fz = self.force.tolist()
+        # Each a linear function of (F, M), a row here: the variance of v . (F, M) is v C v^T. The torque
+        # M - r_cg x F; the lift by linearisation, its gradient u x w with w = (F x u) / |F x u|.
+        wx, wy, wz = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux
+        norm = (wx * wx + wy * wy + wz * wz) ** 0.5
+        wx, wy, wz = (wx / norm, wy / norm, wz / norm) if norm > 0 else (0.0, 0.0, 0.0)
+        rows = np.array([
+            [1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0],
+            [0, rz, -ry, 1, 0, 0], [-rz, 0, rx, 0, 1, 0], [ry, -rx, 0, 0, 0, 1],
+            [ux, uy, uz, 0, 0, 0], [uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx, 0, 0, 0]], float)
+        # Small arrays in few numpy calls: their fixed cost, not the arithmetic, is what a call takes.
+        se = np.sqrt(np.maximum(((rows @ self.covariance) * rows).sum(axis=1), 0.0))
+        return {"force": se[:3], "torque": se[3:6], "drag": float(se[6]), "lift": float(se[7])}
 
 
 @dataclass
@@ -270,9 +281,13 @@ class Inflow:
         table, areas = sides
         drift = np.ascontiguousarray(drift, float)
         tables = np.empty((len(cm), len(areas), 3))
-        mass = density * compiled.side_tables(table, areas, drift, np.ascontiguousarray(cm, float), tables)
-        species = np.column_stack([cm, np.cumsum(mass) / mass.sum() if mass.sum() > 0 else np.ones(len(cm))])
-        return cls(drift, species, tables, float(mass.sum()))
+        mass = (density * compiled.side_tables(table, areas, drift, np.ascontiguousarray(cm, float), tables)).tolist()
+        total, below = sum(mass), 0.0
+        species = []
+        for c, m in zip(np.asarray(cm, float).tolist(), mass):  # a few species: Python's floats, not numpy's calls
+            below += m
+            species.append((c, below / total if total > 0 else 1.0))
+        return cls(drift, np.array(species), tables, total)
 
     def sample(self, count: int, tracer: Tracer, state: np.ndarray) -> Entries:
         """`count` molecules (module notes) meeting the faces of `tracer` (those this inflow was made for), drawn with
@@ -314,20 +329,22 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     u = -unit(flows, "flow direction")
     gas = _Gas.of(material, stream, kernel_name(settings.kernel, gas_surface))
     threads = tracer.visibility.threads
+    # Each attitude's per-element loads are added up in its rows of these: no copies per attitude.
+    elements = ElementLoads(np.zeros((len(u), len(gas.elements), 3)), np.zeros((len(u), len(gas.elements), 3)))
+    at = lambda i, each: _attitude(tracer, gas, u[i], stream, settings, ElementLoads(elements.force[i], elements.moment[i]), each)
     runs = []
     with bar("TPMC", len(u), unit="attitudes", quiet=not settings.progress) as advance:
         if threads > 1 and len(u) >= ATTITUDES_PER_THREAD * threads:
             # Whole attitudes on each thread, their batches in turn: no thread waits at a round's end, and one
             # attitude's serial work (its inflow tables, the standard errors) overlaps the others'.
-            work = _pool(threads).map(lambda flow: _attitude(tracer, gas, flow, stream, settings, map), u)
+            work = _pool(threads).map(lambda i: at(i, map), range(len(u)))
         else:
             each = _spread(threads)
-            work = (_attitude(tracer, gas, flow, stream, settings, each) for flow in u)
+            work = (at(i, each) for i in range(len(u)))
         for run in work:
             runs.append(run)
             advance(1)
     se = [r.standard_errors(flow, center_of_mass) for r, flow in zip(runs, u)]
-    elements = ElementLoads(np.stack([r.elements.force for r in runs]), np.stack([r.elements.moment for r in runs]))
     errors = {f"{k}_aero": np.array([e[k] for e in se]) for k in ("force", "torque", "drag", "lift")}
     errors["molecules"] = np.array([r.molecules for r in runs])
     return Evaluation(elements, errors, runs)
@@ -364,8 +381,12 @@ class _Gas:
         used = material if model is None else accommodated(model, stream, material)
         molar_mass = stream.species_molar_mass
         cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * stream.temperature / molar_mass)
-        beta = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature[:, None] / molar_mass[None, :])
-        elements = np.ascontiguousarray(np.hstack([kernel_parameters(kernel, used), beta]))
+        elements = np.zeros((len(material.wall_temperature), 2 + len(cm)))
+        # Column by column: numpy's copies over rows of 2 or 3 cost 10 ns a row.
+        for k, column in enumerate(KERNEL_PARAMETERS[kernel]):
+            elements[:, k] = getattr(used, column)
+        for j, m in enumerate(molar_mass):
+            elements[:, 2 + j] = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature / m)
         return cls(KERNEL_ID[kernel], elements, cm, stream.mass_fractions)
 
     def inflow(self, tracer: Tracer, drift: np.ndarray, density: float) -> Inflow:
@@ -373,20 +394,19 @@ class _Gas:
         return Inflow.of(tracer.sides, drift, self.cm, density * self.fractions)
 
 
-def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings, each=map) -> TpmcLoads:
-    """One attitude's run, its batches through `each` (`map`, or a pool's: the numbers are the same)."""
+def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings, out: ElementLoads,
+              each=map) -> TpmcLoads:
+    """One attitude's run, its batches through `each` (`map`, or a pool's: the numbers are the same), its per-element
+    loads added to `out` ((n, 3) each, zero)."""
     from . import molecules as compiled
     from .draws import streams
 
-    n = len(gas.elements)
     inflow = gas.inflow(tracer, stream.speed * u, stream.density)
     mdot = inflow.mass_flow
     if mdot == 0.0:  # a vacuum: no molecules, no load
-        zero = np.zeros((n, 3))
-        return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), ElementLoads(zero, zero.copy()), 0, 0, 0)
+        return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), out, 0, 0, 0)
     target = settings.molecules or settings.max_molecules
     sizes = [BATCH] * (target // BATCH) + ([target % BATCH] if target % BATCH else [])
-    total = np.zeros((n, 6))
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     root = generator_state(direction_seed(settings.seed, u))
     molecules = segments = interactions = 0
@@ -395,21 +415,22 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
         # A generator a batch, jumped on from the attitude's: a seed sequence a batch cost 60 us each.
         states = streams(root, len(batches))
         for part in each(lambda b: _batch(tracer, gas, inflow, sizes[b], states[b - first]), batches):
-            compiled.fold(total, part[0])
+            compiled.fold(out.force, out.moment, part[0])
             s1 += part[1]
             s2 += part[2]
             molecules += part[3]
             segments += part[4]
             interactions += part[5]
-        mean = s1 / molecules
-        covariance = (s2 / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
-        drag, drag_se = mdot * mean[:3] @ u, np.sqrt(max(u @ covariance[:3, :3] @ u, 0.0))
-        if settings.molecules is None and molecules >= 2 * BATCH and drag_se <= settings.standard_error * abs(drag):
-            break
-    scale = mdot / molecules
-    force = total[:, :3] * scale
-    return TpmcLoads(mdot * mean[:3], mdot * mean[3:], covariance, ElementLoads(force, total[:, 3:] * scale),
-                     molecules, segments, interactions)
+        if settings.molecules is None and molecules >= 2 * BATCH:
+            # The drag's standard error, relative: that of the mean of the molecules' drag impulses.
+            mean, second = float(s1[:3] @ u) / molecules, float(u @ s2[:3, :3] @ u) / molecules
+            if max(second - mean * mean, 0.0) / (molecules - 1) <= (settings.standard_error * mean) ** 2:
+                break
+    mean = s1 / molecules
+    covariance = (s2 / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
+    out.force *= mdot / molecules
+    out.moment *= mdot / molecules
+    return TpmcLoads(mdot * mean[:3], mdot * mean[3:], covariance, out, molecules, segments, interactions)
 
 
 def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
@@ -458,8 +479,9 @@ _local = threading.local()
 
 
 def _spread(threads: int):
-    """A `map` that runs its first call on this thread and the others on `threads - 1` more, in order: handing every
-    call to a pool's thread and waiting cost 0.1 ms a round on a 2-core VM (a thread waking), 3-4 % of an attitude."""
+    """A `map` that runs its first call on this thread and the others on `threads - 1` more, results in order: handing
+    every call to a pool's thread and waiting cost 0.1 ms a round on a 2-core VM (a thread waking), 3-4 % of an
+    attitude."""
     if threads == 1:
         return map
     pool = _pool(threads - 1)
@@ -467,7 +489,8 @@ def _spread(threads: int):
     def each(f, items):
         first, *rest = items
         later = pool.map(f, rest)  # submitted now, run while this thread runs the first
-        return [f(first), *later]
+        yield f(first)  # and its caller adds it up while the others run
+        yield from later
 
     return each
 
