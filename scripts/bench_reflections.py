@@ -17,16 +17,17 @@
    whole attitude, and of `tpmc.evaluate` alone) against raw Embree closest hits on exactly
    the rays that attitude's molecules traced (recorded: the backward rays of the molecules drawn
    where they meet the spacecraft, and the re-emissions), as many threads, in bare calls as TPMC
-   makes them (hit ids only) and through `Visibility.closest`, every column timed in turn with
-   the others; the TPMC-minus-panel differences with
+   makes them (hit ids only: the faster of `CHUNK`s through a pool and one call a thread on equal
+   parts; an attitude's 17 k rays are one `CHUNK`, one thread) and through `Visibility.closest`,
+   every column timed in turn with the others; the TPMC-minus-panel differences with
    their standard errors; every attitude in one call (as a sweep's chunk: whole attitudes on
    each thread) against bare Embree on its rays; and the batches of one attitude on one thread
    with Embree, the compiled pass and (apart, on as many molecules) the seeding timed.
-   Measured at load 0.8-1 on 2 shared cores: 0.009-0.010 s per attitude (8,192 molecules),
-   1.6-2.0 M segments/s (2.6-3.1 in `tpmc.evaluate` alone), 18-23 % of bare Embree on the same
-   rays for the whole attitude and 29-40 % for `tpmc.evaluate` (7.4-10.6 M/s), 33 % for the four
-   attitudes in one call (0.006 s each); on one thread 21 %, Embree 32-33 % of the batches,
-   seeding 18-22 %, the interactions 34-36 %, Python 11-13 %.
+   Measured at load 0.5-0.8 on 2 shared cores: 0.005-0.009 s per attitude (8,192 molecules),
+   1.9-3.2 M segments/s (3.6-6.2 in `tpmc.evaluate` alone), 13-19 % of bare Embree on the same
+   rays (11-21 M/s, one call a thread) for the whole attitude and 26-33 % for `tpmc.evaluate`,
+   30-33 % for the four attitudes in one call (0.003-0.004 s each); on one thread 24-27 %,
+   Embree 34-39 % of the batches, seeding 22-24 %, the interactions 30-36 %, Python 7-9 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
@@ -83,6 +84,21 @@ def fastest(runs: dict, repeat: int) -> dict[str, float]:
             run()
             out[name] = min(out[name], time.perf_counter() - t)
     return out
+
+
+def bare_calls(hits_of, pool: ThreadPoolExecutor, threads: int, o: np.ndarray, d: np.ndarray) -> dict:
+    """Raw Embree closest hits (`hits_of`, TPMC's bare call) on the rays `o`, `d`, as two columns for `fastest`: in
+    `CHUNK`s through `pool`, and in one call a thread on `threads` equal parts (this thread and the pool's), which
+    spends the least on hand-offs; the baseline is the faster of the two."""
+    parts = np.array_split(np.arange(len(o)), threads)
+
+    def halves():
+        rest = [pool.submit(hits_of, o[p[0] : p[-1] + 1], d[p[0] : p[-1] + 1]) for p in parts[1:] if len(p)]
+        hits_of(o[parts[0][0] : parts[0][-1] + 1], d[parts[0][0] : parts[0][-1] + 1])
+        return [r.result() for r in rest]
+
+    return {"bare": lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK))),
+            "parts": halves}
 
 
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
@@ -219,11 +235,11 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         hits = np.mean(hits_of(o, d) >= 0)
         # Raw Embree on exactly those rays, as many threads: bare closest-hit calls (what TPMC calls), and
         # `Visibility.closest` (with its merge of scenes in numpy).
-        bare = lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK)))
         with single_threaded_blas():
-            t = fastest({"whole": whole, "tpmc": tpmc_only, "bare": bare, "vis": lambda: vis.closest(o, d)}, REPEAT_TPMC)
+            t = fastest({"whole": whole, "tpmc": tpmc_only, **bare_calls(hits_of, pool, threads, o, d),
+                         "vis": lambda: vis.closest(o, d)}, REPEAT_TPMC)
         seconds, tpmc_seconds = t["whole"], t["tpmc"]
-        raw, raw_vis = len(o) / t["bare"], len(o) / t["vis"]
+        raw, raw_vis = len(o) / min(t["bare"], t["parts"]), len(o) / t["vis"]
         rate, rate_tpmc = run.segments / seconds, run.segments / tpmc_seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
@@ -237,9 +253,9 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     flows = np.concatenate([flow_direction_of(a) for a in attitudes])
     together = lambda: tpmc.evaluate(tracer, sc.material, flows, st, settings, sc.center_of_mass, model).runs
     runs, o, d = recorded(tracer, together)
-    bare = lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK)))
     with single_threaded_blas():
-        t = fastest({"tpmc": together, "bare": bare}, REPEAT_TPMC)
+        t = fastest({"tpmc": together, **bare_calls(hits_of, pool, threads, o, d)}, REPEAT_TPMC)
+    t["bare"] = min(t["bare"], t["parts"])
     segments = sum(r.segments for r in runs)
     mode = "whole attitudes on each thread" if len(flows) >= tpmc.ATTITUDES_PER_THREAD * threads else "batches on every thread"
     print(f"  the {len(flows)} attitudes in one call ({mode}): {t['tpmc'] / len(flows):.3f} s per attitude, "
@@ -253,8 +269,9 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     alone = lambda: tpmc.evaluate(one.tracer, one.material, flow, st, settings, one.center_of_mass, model).runs[0]
     run, o, d = recorded(one.tracer, alone)
     with single_threaded_blas():
-        t = fastest({"tpmc": alone, "bare": lambda: [hits_of(o[a : a + CHUNK], d[a : a + CHUNK]) for a in range(0, len(o), CHUNK)]},
-                    REPEAT_TPMC)
+        t = fastest({"tpmc": alone, "bare": lambda: [hits_of(o[a : a + CHUNK], d[a : a + CHUNK]) for a in range(0, len(o), CHUNK)],
+                     "parts": lambda: hits_of(o, d)}, REPEAT_TPMC)
+    t["bare"] = min(t["bare"], t["parts"])
     print(f"  one thread, aoa {attitudes[0]:.0f}: TPMC {run.segments / t['tpmc'] / 1e6:.2f} M segments/s, raw Embree "
           f"{len(o) / t['bare'] / 1e6:.2f} M/s on the same rays: {t['bare'] / t['tpmc'] * len(o) / run.segments:.0%}")
 
