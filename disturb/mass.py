@@ -16,7 +16,7 @@ from collections.abc import Hashable, Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from disturb.errors import DisturbError
+from .errors import DisturbError
 
 
 def _part_moments(tri: NDArray[np.float64], closed: bool, label: str) -> tuple[NDArray, NDArray]:

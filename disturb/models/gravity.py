@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from disturb.errors import DisturbError
-from disturb.constants import EARTH_GM
+from ..errors import DisturbError
+from ..constants import EARTH_GM
 
 
 def gravity_gradient_torque(
