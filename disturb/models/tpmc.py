@@ -406,15 +406,15 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     if mdot == 0.0:  # a vacuum: no molecules, no load
         return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), out, 0, 0, 0)
     target = settings.molecules or settings.max_molecules
-    sizes = [BATCH] * (target // BATCH) + ([target % BATCH] if target % BATCH else [])
+    batch_count = -(-target // BATCH)  # batches of BATCH, the last what is left
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     root = generator_state(direction_seed(settings.seed, u))
     molecules = segments = interactions = 0
-    for first in range(0, len(sizes), ROUND):
-        batches = range(first, min(first + ROUND, len(sizes)))
+    for first in range(0, batch_count, ROUND):
+        batches = range(first, min(first + ROUND, batch_count))
         # A generator a batch, jumped on from the attitude's: a seed sequence a batch cost 60 us each.
         states = streams(root, len(batches))
-        for part in each(lambda b: _batch(tracer, gas, inflow, sizes[b], states[b - first]), batches):
+        for part in each(lambda b: _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH), states[b - first]), batches):
             compiled.fold(out.force, out.moment, part[0])
             s1 += part[1]
             s2 += part[2]
