@@ -1,12 +1,15 @@
-"""The error function in numpy, so the gas-surface models need no scipy.special (~0.3 s to import).
+"""The complementary error function in numpy, so the gas-surface models need no scipy.special (~0.3 s to
+import).
 
 W. J. Cody, "Rational Chebyshev approximations for the error function", Mathematics of
 Computation 23 (1969) 631-637, with the coefficients of his CALERF routine (SPECFUN,
 netlib): a rational function of x^2 for |x| <= 0.46875, and erfc(|x|) = exp(-x^2) R(|x|)
 for 0.46875 < |x| <= 4 and exp(-x^2) (1/sqrt(pi) - R(1/x^2) / x^2) / |x| above, with
 exp(-x^2) split as exp(-t^2) exp(-(|x| - t)(|x| + t)), t = |x| rounded down to 1/16, to
-keep its relative accuracy. Measured against scipy.special.erf over [-30, 30]: within
-7e-16 relative, 3 units in the last place (tests/test_special.py checks 1e-15).
+keep its relative accuracy. The gas-surface models take `1 + erf(x)` as `erfc(-x)`: on a lee face
+(x < -6) `1 + erf(x)` rounds to 0 and its loads to nothing. Measured against the C library's
+erfc (glibc, within an ulp) over [-30, 26.5]: within 9e-16 relative, 4 units in the last place,
+where scipy's erfc strays by up to 6e-14 beyond x = 10 (tests/test_special.py checks 1e-15).
 """
 
 from __future__ import annotations
@@ -27,35 +30,43 @@ _P = (3.05326634961232344e-1, 3.60344899949804439e-1, 1.25781726111229246e-1, 1.
 _Q = (2.56852019228982242e00, 1.87295284992346725e00, 5.27905102951428412e-1, 6.05183413124413191e-2,
       2.33520497626869185e-3)
 _ONE_OVER_SQRT_PI = 5.6418958354775628695e-1
-# Cody's interval bounds; above _BIG erfc underflows and erf is 1.
+# Cody's interval bounds; above _BIG erfc underflows.
 _SMALL, _BIG = 0.46875, 26.543
 
 
-def erf(x: ArrayLike) -> NDArray[np.float64] | float:
-    """Error function `2/sqrt(pi) int_0^x exp(-t^2) dt`, elementwise (a float for a scalar)."""
+def erfc(x: ArrayLike) -> NDArray[np.float64] | float:
+    """Complementary error function `1 - erf(x)`, elementwise, to full relative precision where it is small
+    (x > 0.5: `1 - erf` would keep none of it beyond x = 6, where `erfc(x) < 2e-17`)."""
     x = np.asarray(x, dtype=float)
     y = np.abs(x)
-    out = np.empty_like(y)
-
     small = y <= _SMALL
-    num, den = _rational(y[small] ** 2, _A, _B)
-    out[small] = y[small] * num / den
+    tail = _erfc_above(y, small)
+    out = np.where(x < 0.0, 2.0 - tail, tail)
+    out[small] = 1.0 - np.copysign(_erf_small(y[small]), x[small])
+    return float(out) if out.ndim == 0 else out
 
+
+def _erf_small(y: np.ndarray) -> np.ndarray:
+    """erf(y) for 0 <= y <= 0.46875 (Cody's first interval)."""
+    num, den = _rational(y**2, _A, _B)
+    return y * num / den
+
+
+def _erfc_above(y: np.ndarray, small: np.ndarray) -> np.ndarray:
+    """erfc(y) for y >= 0 outside `small` (y <= 0.46875, where it is left 0): Cody's second and third intervals,
+    0 where it underflows, NaN kept."""
+    out = np.zeros_like(y)
     middle = ~small & (y <= 4.0)
     z = y[middle]
     num, den = _rational(z, _C, _D)
-    out[middle] = 1.0 - _gauss(z) * num / den
-
+    out[middle] = _gauss(z) * num / den
     large = (y > 4.0) & (y < _BIG)
     z = y[large]
     w = 1.0 / z**2
     num, den = _rational(w, _P, _Q)
-    out[large] = 1.0 - _gauss(z) * (_ONE_OVER_SQRT_PI - w * num / den) / z
-
-    out[y >= _BIG] = 1.0
+    out[large] = _gauss(z) * (_ONE_OVER_SQRT_PI - w * num / den) / z
     out[np.isnan(y)] = np.nan
-    out = np.copysign(out, x)
-    return float(out) if out.ndim == 0 else out
+    return out
 
 
 def _rational(z: np.ndarray, p: tuple, q: tuple) -> tuple[np.ndarray, np.ndarray]:

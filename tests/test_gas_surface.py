@@ -217,6 +217,26 @@ def test_dria_and_sentman_differ_only_in_reemission_speed():
     np.testing.assert_allclose(s_n - d_n, -(ratio_sentman - ratio_dria) * term, rtol=1e-12, atol=1e-15)
 
 
+def maxwellian_moments(x):
+    """(I1, I2): the incident number and normal-momentum fluxes `int_0^inf w^k exp(-(w - x)^2) dw / sqrt(pi)` of a
+    drifting Maxwellian, by quadrature of their positive integrands (exp(-x^2) taken out): no cancellation at any x."""
+    j = [quad(lambda w: w**k * np.exp(w * (2.0 * x - w)), 0.0, np.inf, epsabs=0.0, epsrel=1e-13)[0] for k in (1, 2)]
+    return np.exp(-x * x) * j[0] / SQRT_PI, np.exp(-x * x) * j[1] / SQRT_PI
+
+
+@pytest.mark.parametrize("x", [-20.0, -12.0, -8.0, -6.5, -5.0, -3.0, -1.0, 0.0, 0.7, 3.0])
+def test_schaaf_chambre_is_the_momentum_balance_to_1e_10_also_deep_in_the_lee(x):
+    """(3.164)-(3.165) against the incident Maxwellian's fluxes (quadrature): p_u = 2 sigma_t I1 / s and
+    p_n = -[2 (2 - sigma_n) I2 + sigma_n sqrt(pi) t I1 - 2 sigma_t x I1] / s^2, x = s c. Computed with `1 + erf(x)`
+    the lee loads lost their digits below x = -5 (2e-4 off there) and past x = -6, where it rounds to 0, came out
+    20-130 times too large (at 1e-22 of the ram pressure, but per-element outputs show them)."""
+    s, t, sn, st = 7.0, 0.6, 0.8, 0.9
+    i1, i2 = maxwellian_moments(x)
+    p_n, p_u = gs.schaaf_chambre(np.array([x / s]), s, t, sn, st)
+    np.testing.assert_allclose(p_u[0], 2.0 * st * i1 / s, rtol=1e-10, atol=0.0)
+    np.testing.assert_allclose(p_n[0], -(2.0 * (2.0 - sn) * i2 + sn * SQRT_PI * t * i1 - 2.0 * st * x * i1) / s**2, rtol=1e-10, atol=0.0)
+
+
 # --- partial shadow: every model keeps the lee-side rule ------------------------------------
 
 @pytest.mark.parametrize("name", list(gs.MODELS))

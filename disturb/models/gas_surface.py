@@ -22,7 +22,7 @@ from typing import Protocol
 
 import numpy as np
 from ..errors import DisturbError
-from ..special import erf
+from ..special import erfc
 from ..materials import MaterialArrays
 
 SQRT_PI = np.sqrt(np.pi)
@@ -64,7 +64,7 @@ def schaaf_chambre(c, s, t, sigma_n, sigma_t):
     """
     sc = s * c
     e = np.exp(-(sc**2))
-    f = 1.0 + erf(sc)
+    f = erfc(-sc)  # 1 + erf(sc), without the cancellation that leaves nothing of it on lee faces (sc < -6)
     a = 2.0 - sigma_n - sigma_t
     p_n = -((a / SQRT_PI * sc + 0.5 * sigma_n * t) * e + (a * sc**2 + 1.0 - 0.5 * sigma_n + 0.5 * sigma_n * SQRT_PI * t * sc) * f) / s**2
     p_u = sigma_t / (s * SQRT_PI) * (e + SQRT_PI * sc * f)
@@ -190,7 +190,7 @@ class CLL:
         alpha_n, sigma_t = material.alpha_n, material.sigma_t
         ratio = material.wall_temperature / temperature
         x = s * c
-        e, f = np.exp(-(x**2)), 1.0 + erf(x)
+        e, f = np.exp(-(x**2)), erfc(-x)  # 1 + erf(x)
         gamma1 = (x * e + 0.5 * SQRT_PI * (1.0 + 2.0 * x**2) * f) / SQRT_PI
         gamma2 = (e + SQRT_PI * x * f) / SQRT_PI
         b, g, ex, z = np.moveaxis(CLL_FIT[cll_fit_species(molar_mass), np.searchsorted(CLL_BANDS, alpha_n)], -1, 0)
