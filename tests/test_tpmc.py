@@ -22,6 +22,7 @@ from disturb.spacecraft import build_spacecraft
 
 from .conftest import CONFIGS
 from .scenes import dihedral, plate, quad, scene
+from .test_gas_surface import maxwellian_moments
 
 MOLAR_MASS, TEMPERATURE = 16.0, 1000.0
 CM = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * TEMPERATURE / MOLAR_MASS)
@@ -193,6 +194,21 @@ def test_molecules_meet_a_plate_with_its_flux_and_velocities(s, incidence_deg):
         assert np.all(np.abs(centre.mean(axis=0)) < 4 * centre.std(axis=0) / np.sqrt(on.sum()))
     # The backward rays leave each face towards where the molecule came from.
     assert np.all(np.einsum("ij,ij->i", drawn.directions.astype(float), normal) > 0)
+
+
+@pytest.mark.parametrize("a", [-20.0, -8.0, -3.0, 0.0, 2.5])
+def test_a_faces_inflow_is_the_plate_flux_also_deep_in_the_lee(a):
+    """The faces' inward flux `A c Gamma(a)` the molecules are drawn by (`molecules.side_tables`) against the
+    drifting Maxwellian's flux by quadrature, to 1e-10: `Gamma` takes `1 + erf a` as `erfc(-a)`, which keeps its
+    digits on lee faces (a < -6, where `1 + erf a` rounds to 0)."""
+    from disturb.models import molecules
+
+    sides = np.zeros((1, molecules.SIDE_COLUMNS))
+    sides[0, molecules.NORMAL + 2] = 1.0
+    out = np.empty((1, 1, 3))
+    flow = molecules.side_tables(sides, np.array([2.0]), np.array([0.0, 0.0, -3.0 * a]), np.array([3.0]), out)
+    assert out[0, 0, 2] == pytest.approx(a, rel=1e-15)
+    np.testing.assert_allclose(flow[0], 2.0 * 3.0 * maxwellian_moments(a)[0], rtol=1e-10, atol=0.0)
 
 
 def test_a_plate_in_the_shadow_of_a_larger_one_gets_nothing():

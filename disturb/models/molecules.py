@@ -183,7 +183,7 @@ def side_tables(sides, areas, drift, cm, out):
         for k in range(count):
             x = -(drift[0] * sides[k, NORMAL] + drift[1] * sides[k, NORMAL + 1] + drift[2] * sides[k, NORMAL + 2]) / cm[j]
             a[k] = x
-            flux[k] = areas[k] * cm[j] * (np.exp(-x * x) / (2.0 * SQRT_PI) + 0.5 * x * (1.0 + math.erf(x)))
+            flux[k] = areas[k] * cm[j] * (np.exp(-x * x) / (2.0 * SQRT_PI) + 0.5 * x * math.erfc(-x))  # erfc(-x) = 1 + erf x
             total[j] += flux[k]
         if total[j] > 0.0:  # else no flow (every face's underflows): `tpmc` draws nothing from the table
             alias_table(flux, prob, alias)
