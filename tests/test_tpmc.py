@@ -86,6 +86,21 @@ def test_a_closed_sphere_meets_molecules_outside_only_and_is_its_facets_panel_va
     assert opened > 3 * drag_se
 
 
+@pytest.mark.parametrize("s", [2.0, 8.0])
+def test_an_open_spheres_molecules_drawn_inside_are_all_blocked_and_those_outside_never(sphere, s):
+    """Not marked closed, the sphere's rears are faces too, with half the flux: every molecule drawn on one (inside)
+    has its backward line blocked by the sphere, every one drawn outside a free line (convex), so the open
+    sphere's estimate is the closed one's plus molecules that exchange nothing (no float32 crack lets one through)."""
+    material = sphere.material(wall_temperature=TEMPERATURE)
+    st = stream(s)
+    gas = tpmc._Gas.of(material, st, "maxwell")
+    drawn = gas.inflow(sphere.tracer, st.speed * -X[0], st.density).sample(100_000, sphere.tracer, tpmc.generator_state(3))
+    inside = drawn.side >= len(sphere.normals)
+    assert abs(inside.mean() - 0.5) < 0.01
+    blocked = sphere.tracer.hits(drawn.origins, drawn.directions) >= 0
+    np.testing.assert_array_equal(blocked, inside)
+
+
 @pytest.mark.parametrize("incidence_deg", [0.0, 30.0, 60.0, 85.0])
 def test_flat_plate_is_schaaf_chambre(incidence_deg):
     """A two-sided plate, sigma = 1, s = 3: both force components equal (3.164)-(3.165) on its two faces within 3 SE."""
