@@ -403,7 +403,8 @@ def test_few_slots_refilled_many_times_give_the_same_physics(sphere, monkeypatch
 
 def test_attitudes_run_on_their_own_threads_equal_each_alone(cubesat):
     """Several attitudes in one call run whole on each thread (`ATTITUDES_PER_THREAD`), one attitude's batches run on
-    every thread: the numbers are the same bit for bit (they depend on the seed, the flow and the molecules only)."""
+    every thread, or on one: the numbers are the same bit for bit (they depend on the seed, the flow and the molecules
+    only)."""
     _, sc = cubesat
     assert sc.tracer.visibility.threads > 1
     env = from_config(load_config(CONFIGS / "cubesat-3u.toml"))
@@ -417,3 +418,7 @@ def test_attitudes_run_on_their_own_threads_equal_each_alone(cubesat):
         assert run.molecules == alone.molecules and run.segments == alone.segments
         assert np.array_equal(run.force, alone.force) and np.array_equal(run.covariance, alone.covariance)
         assert np.array_equal(run.elements.force, alone.elements.force)
+    # And on one thread (the batches in turn on the calling thread).
+    single = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml", ["visibility.threads=1"]))
+    (one,) = tpmc.evaluate(single.tracer, single.material, flows[-1:], env.stream, settings, single.center_of_mass).runs
+    assert np.array_equal(one.force, together.runs[-1].force) and np.array_equal(one.elements.moment, together.runs[-1].elements.moment)

@@ -487,10 +487,11 @@ def _spread(threads: int):
     pool = _pool(threads - 1)
 
     def each(f, items):
-        first, *rest = items
-        later = pool.map(f, rest)  # submitted now, run while this thread runs the first
-        yield f(first)  # and its caller adds it up while the others run
-        yield from later
+        items = list(items)
+        if items:
+            later = pool.map(f, items[1:])  # submitted now, run while this thread runs the first
+            yield f(items[0])  # and its caller adds it up while the others run
+            yield from later
 
     return each
 
