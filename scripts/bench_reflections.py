@@ -313,7 +313,8 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     slot, tags = np.empty((tpmc.SLOTS, molecules.FLOATS)), np.empty((tpmc.SLOTS, molecules.INTS), np.int64)
     o32, d32 = np.empty((tpmc.SLOTS, 3), np.float32), np.empty((tpmc.SLOTS, 3), np.float32)
     state, sides = tpmc.generator_state(7), tracer.sides[0]
-    seed = lambda: [molecules.seed(tracer.offset, inflow.drift, inflow.species, sides, inflow.tables, state, slot, tags, o32, d32)
+    seed = lambda: [molecules.seed(tracer.offset, inflow.drift, inflow.species, sides, inflow.tables, inflow.groups.start,
+                                   inflow.groups.members, state, slot, tags, o32, d32)
                     for _ in range(n // tpmc.SLOTS)]
     seeding = fastest({"seed": seed}, REPEAT_TPMC)["seed"]
     split["advance"] -= seeding

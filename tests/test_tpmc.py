@@ -187,7 +187,7 @@ def test_molecules_meet_a_plate_with_its_flux_and_velocities(s, incidence_deg):
     inc = np.radians(incidence_deg)
     drift = -s * CM * np.array([np.cos(inc), np.sin(inc), 0.0])  # towards the front face
     rho = 1e-12
-    inflow = tpmc.Inflow.of(sc.tracer.sides, drift, np.array([CM]), np.array([rho]))
+    inflow = tpmc.Inflow.of(tpmc.face_groups(sc.tracer), drift, np.array([CM]), np.array([rho]))
     a = s * np.cos(inc)
     (front_flux, front_speed), (back_flux, back_speed) = flux_moments(a), flux_moments(-a)
     assert inflow.mass_flow == pytest.approx(rho * CM * (front_flux + back_flux), rel=1e-12)
@@ -218,12 +218,39 @@ def test_a_faces_inflow_is_the_plate_flux_also_deep_in_the_lee(a):
     digits on lee faces (a < -6, where `1 + erf a` rounds to 0)."""
     from disturb.models import molecules
 
-    sides = np.zeros((1, molecules.SIDE_COLUMNS))
-    sides[0, molecules.NORMAL + 2] = 1.0
     out = np.empty((1, 1, 3))
-    flow = molecules.side_tables(sides, np.array([2.0]), np.array([0.0, 0.0, -3.0 * a]), np.array([3.0]), out)
+    flow = molecules.side_tables(np.array([[0.0, 0.0, 1.0]]), np.array([2.0]), np.array([0.0, 0.0, -3.0 * a]), np.array([3.0]), out)
     assert out[0, 0, 2] == pytest.approx(a, rel=1e-15)
     np.testing.assert_allclose(flow[0], 2.0 * 3.0 * maxwellian_moments(a)[0], rtol=1e-10, atol=0.0)
+
+
+@pytest.mark.parametrize("geometry", ["cubesat", "sphere"])
+def test_faces_are_drawn_by_their_flux_through_their_normals_groups(geometry, cubesat, sphere):
+    """Each face is drawn with probability `A Gamma(a) / sum` when drawn as a group of one normal by the group's flux
+    and a face of it by area (`FaceGroups`): a chi-square over the faces (those expected 20 times or more, the rest
+    pooled) of 300,000 draws, p > 1e-4; the groups' faces share their normal to 1e-12: 6 groups on the CubeSat's
+    3,136 faces; on the open sphere's 10,240 (fronts and rears), 5,120 of 2, since an icosphere is centrally
+    symmetric: each face's rear has the normal of the opposite face's front."""
+    from scipy.stats import chi2
+
+    sc = cubesat[1] if geometry == "cubesat" else sphere
+    groups = tpmc.face_groups(sc.tracer)
+    table, areas = sc.tracer.sides
+    face = groups.members[:, 2].astype(int)
+    group = np.repeat(np.arange(len(groups.areas)), np.diff(groups.start))
+    assert (len(groups.areas), len(areas)) == ((6, 3136) if geometry == "cubesat" else (5120, 10240))
+    assert np.abs(table[face, :3] - groups.normals[group]).max() < 1e-12
+    np.testing.assert_allclose(groups.areas, np.bincount(group, areas[face]), rtol=1e-12)
+    drift = np.array([5000.0, 2000.0, -1000.0])
+    inflow = tpmc.Inflow.of(groups, drift, np.array([CM]), np.array([1e-12]))
+    a = -(table[:, :3] @ drift) / CM
+    flux = areas * (np.exp(-a * a) / (2 * np.sqrt(np.pi)) + 0.5 * a * (1 + erf(a)))
+    expected = 300_000 * flux / flux.sum()
+    counts = np.bincount(inflow.sample(300_000, sc.tracer, tpmc.generator_state(11)).side, minlength=len(areas))
+    big = expected >= 20
+    observed, wanted = np.r_[counts[big], counts[~big].sum()], np.r_[expected[big], expected[~big].sum()]
+    statistic = np.sum((observed - wanted) ** 2 / wanted)
+    assert chi2.sf(statistic, len(observed) - 1) > 1e-4
 
 
 def test_a_plate_in_the_shadow_of_a_larger_one_gets_nothing():

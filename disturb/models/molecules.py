@@ -20,7 +20,7 @@ Embree's closest hits of the slots' rays with one compiled pass, `advance`:
 Refilling keeps every Embree call full until the batch's last molecules, and the slots few
 enough that their rows stay in the core's cache: with a whole batch of 16,384 molecules in
 flight at once (2.5 MB of rows), the interactions cost 94 ns a molecule against 63-75 with
-2,048-4,096 in flight. `seed` fills slots with new molecules alone (`tpmc.Sides.sample`).
+2,048-4,096 in flight. `seed` fills slots with new molecules alone (`tpmc.Inflow.sample`).
 
 Random numbers come from one generator per batch (`draws`; `tpmc` seeds an attitude's from
 the seed and the flow direction, and jumps it on per batch), so a batch's numbers do not
@@ -169,19 +169,21 @@ NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13
 
 
 @njit(cache=True, nogil=True)
-def side_tables(sides, areas, drift, cm, out):
-    """Per species j and face k of `sides` (S, SIDE_COLUMNS) and `areas` (S,): the drift towards the face in thermal
-    speeds `a = -U . n / c_j` (`drift` U (3,), `cm` c_j (J,)) and the face's inward volume flow `A c_j Gamma(a)`,
-    `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2` (Schaaf & Chambre's plate flux per unit density). Fills
-    `out` (J, S, 3) with the faces' alias table (the chance to keep the face, the face drawn otherwise) and `a`, side
-    by side so that a draw reads one cache line; returns each species' volume flow onto all faces (J,), m^3/s."""
+def side_tables(normals, areas, drift, cm, out):
+    """Per species j and face k of unit outward normal `normals[k]` ((K, 3) or wider, the normal first) and area
+    `areas[k]` (K,): the drift towards the face in thermal speeds `a = -U . n / c_j` (`drift` U (3,), `cm` c_j (J,))
+    and the face's inward volume flow `A c_j Gamma(a)`, `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`
+    (Schaaf & Chambre's plate flux per unit density). Fills `out` (J, K, 3) with the faces' alias table (the chance
+    to keep the face, the face drawn otherwise) and `a`, side by side so that a draw reads one cache line; returns
+    each species' volume flow onto all faces (J,), m^3/s. `tpmc` passes the groups of faces of one normal
+    (`tpmc.FaceGroups`): their flux per area is one."""
     count = len(areas)
     flux, a = np.empty(count), np.empty(count)
     prob, alias = np.empty(count), np.empty(count, np.int64)
     total = np.zeros(len(cm))
     for j in range(len(cm)):
         for k in range(count):
-            x = -(drift[0] * sides[k, NORMAL] + drift[1] * sides[k, NORMAL + 1] + drift[2] * sides[k, NORMAL + 2]) / cm[j]
+            x = -(drift[0] * normals[k, 0] + drift[1] * normals[k, 1] + drift[2] * normals[k, 2]) / cm[j]
             a[k] = x
             flux[k] = areas[k] * cm[j] * (np.exp(-x * x) / (2.0 * SQRT_PI) + 0.5 * x * math.erfc(-x))  # erfc(-x) = 1 + erf x
             total[j] += flux[k]
@@ -190,6 +192,20 @@ def side_tables(sides, areas, drift, cm, out):
         for k in range(count):
             out[j, k, 0], out[j, k, 1], out[j, k, 2] = prob[k], alias[k], a[k]
     return total
+
+
+@njit(cache=True, nogil=True)
+def group_tables(areas, start, members):
+    """Within each group g of faces (rows `start[g]` to `start[g + 1]` of `areas` (S,), each face's area) the alias
+    table of the faces by area: fills `members` (S, 3) columns 0 and 1 with the chance to keep a row and the row
+    drawn otherwise (column 2, the row's face, is the caller's). A group of no area keeps every row."""
+    for g in range(len(start) - 1):
+        lo, hi = start[g], start[g + 1]
+        prob, alias = np.ones(hi - lo), np.arange(hi - lo)
+        if areas[lo:hi].sum() > 0.0:
+            alias_table(areas[lo:hi], prob, alias)
+        for c in range(hi - lo):
+            members[lo + c, 0], members[lo + c, 1] = prob[c], lo + alias[c]
 
 
 # Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the (dv, r x dv) it has exchanged
@@ -238,42 +254,49 @@ def _inflow(a, s):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _face(species_table, tables, count, s):
-    """A molecule's species, by mass flow, and face, by its flux (`_refill`'s arguments), and the generator state."""
+def _face(species_table, tables, start, members, s):
+    """A molecule's species by mass flow, a group of faces of one normal by its flux and a face of it by area
+    (`_refill`'s arguments): (species, group, face, the generator state after). Two alias draws, no search."""
     j = 0
     if len(species_table) > 1:
         u, s = uniform(s)
         while j < len(species_table) - 1 and species_table[j, 1] <= u:
             j += 1
     x, s = uniform(s)
-    x *= count
-    k = min(int(x), count - 1)
-    other = int(tables[j, k, 1])
-    return j, (other if x - k >= tables[j, k, 0] else k), s  # a select, not a branch the draw mispredicts
+    x *= tables.shape[1]
+    g = min(int(x), tables.shape[1] - 1)
+    g = int(tables[j, g, 1]) if x - g >= tables[j, g, 0] else g  # a select, not a branch the draw mispredicts
+    n = start[g + 1] - start[g]
+    x, s = uniform(s)
+    x *= n
+    c = min(int(x), n - 1)
+    row = start[g] + c
+    row = int(members[row, 1]) if x - c >= members[row, 0] else row
+    return j, g, int(members[row, 2]), s
 
 
 @njit(cache=True, nogil=True)
-def _refill(start, stop, slot, tags, o32, d32, offset, drift, species_table, sides, tables, s):
-    """Put in slots start to stop molecules on their way to the side of the spacecraft they first meet (`tpmc` notes):
-    a side drawn by its inward flux, a point uniform on it, the velocity of the molecules crossing it; the ray cast
+def _refill(begin, stop, slot, tags, o32, d32, offset, drift, species_table, sides, tables, start, members, s):
+    """Put in slots begin to stop molecules on their way to the side of the spacecraft they first meet (`tpmc` notes):
+    a side drawn by its inward flux (its group's, then by area), a point uniform on it, the velocity of the molecules crossing it; the ray cast
     is the backward one, from the point towards where the molecule came from. Returns the generator state after. One
     call a refill, the molecules' work in its loop: an array passed to a call per molecule costs numba an atomic
     reference count each. Each molecule's face is drawn while the one before is placed: on the 86k-element
     box-wing the faces' rows (11 MB) miss the caches, and the seeding then took 15 % less time (2 % on the CubeSat).
 
     `drift` (3,) the stream velocity, `species_table` (J, 2) per species the most probable thermal speed and the
-    cumulative chance of the species by mass flow, `sides` (S, SIDE_COLUMNS) and `tables` (J, S, 3) (`side_tables`).
+    cumulative chance of the species by mass flow, `sides` (S, SIDE_COLUMNS), `tables` (J, G, 3) over the groups of
+    faces of one normal (`side_tables`), `start` (G + 1,) and `members` (S, 3) their faces (`tpmc.FaceGroups`).
     """
-    count = tables.shape[1]
-    if start >= stop:
+    if begin >= stop:
         return s
-    jn, kn, s = _face(species_table, tables, count, s)
-    for i in range(start, stop):
-        j, k = jn, kn
-        a = tables[j, k, 2]
+    jn, gn, kn, s = _face(species_table, tables, start, members, s)
+    for i in range(begin, stop):
+        j, g, k = jn, gn, kn
+        a = tables[j, g, 2]
         nx, ny, nz = sides[k, NORMAL], sides[k, NORMAL + 1], sides[k, NORMAL + 2]
         if i + 1 < stop:  # the next molecule's face now: its random reads (cache misses) overlap this one's work
-            jn, kn, s = _face(species_table, tables, count, s)
+            jn, gn, kn, s = _face(species_table, tables, start, members, s)
         r1, s = uniform(s)
         r2, s = uniform(s)
         if r1 + r2 > 1.0:
@@ -299,11 +322,11 @@ def _refill(start, stop, slot, tags, o32, d32, offset, drift, species_table, sid
 
 
 @njit(cache=True, nogil=True)
-def seed(offset, drift, species_table, sides, tables, state, slot, tags, o32, d32):
+def seed(offset, drift, species_table, sides, tables, start, members, state, slot, tags, o32, d32):
     """Fill every row of the slots `slot` (r, FLOATS), `tags` (r, INTS) and the backward rays `o32`, `d32` (r, 3) with
     a molecule on its way to the spacecraft (`_refill`'s arguments), from the generator `state` (4,) (advanced)."""
-    store_state(state, _refill(0, len(slot), slot, tags, o32, d32, offset, drift, species_table, sides, tables,
-                               load_state(state)))
+    store_state(state, _refill(0, len(slot), slot, tags, o32, d32, offset, drift, species_table, sides, tables, start,
+                               members, load_state(state)))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -361,7 +384,7 @@ def moments(sums):
 
 @njit(cache=True, nogil=True)
 def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, element_table, max_hits, state, pending,
-            drift, species_table, sides, tables, records, used, sums, ended):
+            drift, species_table, sides, tables, start, members, records, used, sums, ended):
     """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
 
     `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss), the row of
@@ -437,7 +460,7 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
         if not going:
             ended = _finish(slot, i, sums, ended)
     seeded = min(len(slot) - kept, pending)
-    s = _refill(kept, kept + seeded, slot, tags, o32, d32, offset, drift, species_table, sides, tables, s)
+    s = _refill(kept, kept + seeded, slot, tags, o32, d32, offset, drift, species_table, sides, tables, start, members, s)
     store_state(state, s)
     return kept + seeded, hits, seeded, ended
 

@@ -13,7 +13,8 @@ followed through the Embree scene until they leave:
   - a face (`Tracer.sides`: each exposed element's face, and the rear of each one-sided triangle
     of an open part) with probability `A Gamma(a) / sum`, the face's inward number flux per unit
     density and thermal speed, `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`,
-    `a = -U . n / c_m` the drift towards the face (Schaaf & Chambre's flux on a plate);
+    `a = -U . n / c_m` the drift towards the face (Schaaf & Chambre's flux on a plate): drawn as
+    a group of faces of one normal by the group's flux, then a face of it by area (`FaceGroups`);
   - a point uniform on it;
   - the velocity of the molecules crossing it: towards the face `x c_m` with density
     `x exp(-(x - a)^2)` (`molecules._inflow`, exact at any `a`), along it the drift's part
@@ -86,6 +87,7 @@ numbers): no thread then waits for a round's last batch (11 % faster on 8 CubeSa
 from __future__ import annotations
 
 import threading
+import weakref
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
@@ -250,6 +252,58 @@ class Entries:
     species: np.ndarray
 
 
+@dataclass(frozen=True)
+class FaceGroups:
+    """The faces molecules can meet first (`Tracer.sides`) in groups of one outward normal, whose flux per area is
+    one at any attitude: an attitude's inflow tables are over the groups (6 on the CubeSat's 3,136 faces and on the
+    refined box-wing's 86,008, whose per-face tables cost 0.2 and 5 ms an attitude), and within a group a face is
+    drawn by area from a table made once per mesh.
+
+    Attributes
+    ----------
+    normals : (G, 3)
+        Each group's outward unit normal (its first face's; the others' agree to 1e-12).
+    areas : (G,)
+        Each group's area.
+    start : (G + 1,) int64
+        Group g's faces are rows `start[g]` to `start[g + 1]` of `members`.
+    members : (S, 3)
+        Per row, the group's alias table by area (`molecules.group_tables`: the chance to keep the row, the row drawn
+        otherwise) and the row's face (a row of `Tracer.sides`).
+    """
+
+    normals: np.ndarray
+    areas: np.ndarray
+    start: np.ndarray
+    members: np.ndarray
+
+    @classmethod
+    def of(cls, sides: tuple[np.ndarray, np.ndarray]) -> "FaceGroups":
+        """The groups of `sides` (`Tracer.sides`): faces whose normals agree to 12 decimals."""
+        from . import molecules as compiled
+
+        table, areas = sides
+        _, first, group = np.unique(np.round(table[:, :3], 12) + 0.0, axis=0, return_index=True, return_inverse=True)
+        group = group.ravel()
+        order = np.argsort(group, kind="stable")
+        start = np.searchsorted(group[order], np.arange(len(first) + 1)).astype(np.int64)
+        members = np.zeros((len(order), 3))
+        members[:, 2] = order
+        compiled.group_tables(np.ascontiguousarray(areas[order]), start, members)
+        return cls(np.ascontiguousarray(table[first, :3]), np.bincount(group, areas, len(first)), start, members)
+
+
+_GROUPS: "weakref.WeakKeyDictionary[Tracer, FaceGroups]" = weakref.WeakKeyDictionary()
+
+
+def face_groups(tracer: Tracer) -> FaceGroups:
+    """The `FaceGroups` of `tracer`'s faces, made once per tracer (a mesh, or a pose of its moving parts)."""
+    groups = _GROUPS.get(tracer)
+    if groups is None:
+        groups = _GROUPS[tracer] = FaceGroups.of(tracer.sides)
+    return groups
+
+
 @dataclass
 class Inflow:
     """The molecules of one free stream meeting the spacecraft at one attitude (module notes).
@@ -261,33 +315,37 @@ class Inflow:
     species : (J, 2)
         Per species the most probable thermal speed and the cumulative chance of the species by mass flow
         (`molecules._refill`).
-    tables : (J, S, 3)
-        Per species and face the alias table of the faces' fluxes and the drift `a` towards each (`molecules.side_tables`).
+    tables : (J, G, 3)
+        Per species and group of faces the alias table of the groups' fluxes and the drift `a` towards each
+        (`molecules.side_tables`).
     mass_flow : float
         Onto the faces, kg/s: what the molecules stand for.
+    groups : FaceGroups
+        The faces' groups the tables are over.
     """
 
     drift: np.ndarray
     species: np.ndarray
     tables: np.ndarray
     mass_flow: float
+    groups: FaceGroups
 
     @classmethod
-    def of(cls, sides: tuple[np.ndarray, np.ndarray], drift: np.ndarray, cm: np.ndarray, density: np.ndarray) -> "Inflow":
-        """`sides` (`Tracer.sides`), the stream velocity `drift` (3,), each species' most probable thermal speed `cm`
-        (J,) and density `density` (J,), kg/m^3."""
+    def of(cls, groups: FaceGroups, drift: np.ndarray, cm: np.ndarray, density: np.ndarray) -> "Inflow":
+        """The faces' `groups` (`face_groups`), the stream velocity `drift` (3,), each species' most probable thermal
+        speed `cm` (J,) and density `density` (J,), kg/m^3."""
         from . import molecules as compiled
 
-        table, areas = sides
         drift = np.ascontiguousarray(drift, float)
-        tables = np.empty((len(cm), len(areas), 3))
-        mass = (density * compiled.side_tables(table, areas, drift, np.ascontiguousarray(cm, float), tables)).tolist()
+        tables = np.empty((len(cm), len(groups.areas), 3))
+        mass = (density * compiled.side_tables(groups.normals, groups.areas, drift, np.ascontiguousarray(cm, float),
+                                               tables)).tolist()
         total, below = sum(mass), 0.0
         species = []
         for c, m in zip(np.asarray(cm, float).tolist(), mass):  # a few species: Python's floats, not numpy's calls
             below += m
             species.append((c, below / total if total > 0 else 1.0))
-        return cls(drift, np.array(species), tables, total)
+        return cls(drift, np.array(species), tables, total, groups)
 
     def sample(self, count: int, tracer: Tracer, state: np.ndarray) -> Entries:
         """`count` molecules (module notes) meeting the faces of `tracer` (those this inflow was made for), drawn with
@@ -296,7 +354,8 @@ class Inflow:
 
         slot, tags = np.empty((count, compiled.FLOATS)), np.empty((count, compiled.INTS), np.int64)
         o32, d32 = np.empty((count, 3), np.float32), np.empty((count, 3), np.float32)
-        compiled.seed(tracer.offset, self.drift, self.species, tracer.sides[0], self.tables, state, slot, tags, o32, d32)
+        compiled.seed(tracer.offset, self.drift, self.species, tracer.sides[0], self.tables, self.groups.start,
+                      self.groups.members, state, slot, tags, o32, d32)
         p, v = compiled.POS, compiled.VEL
         return Entries(slot[:, p : p + 3], slot[:, v : v + 3], o32, d32, tags[:, compiled.SIDE], tags[:, compiled.SPECIES])
 
@@ -391,7 +450,7 @@ class _Gas:
 
     def inflow(self, tracer: Tracer, drift: np.ndarray, density: float) -> Inflow:
         """The molecules meeting the spacecraft in a stream of velocity `drift` (3,) and density `density`."""
-        return Inflow.of(tracer.sides, drift, self.cm, density * self.fractions)
+        return Inflow.of(face_groups(tracer), drift, self.cm, density * self.fractions)
 
 
 def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings, out: ElementLoads,
@@ -451,8 +510,8 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
             records = np.concatenate([records, np.empty((len(records) + rays, 7))])
         rays, hits, seeded, ended = compiled.advance(rays, hit, tracer.hit_table, slot, tags, o32, d32, tracer.origin,
                                                      tracer.offset, gas.kernel, gas.elements, MAX_INTERACTIONS, state, pending,
-                                                     inflow.drift, inflow.species, sides, inflow.tables, records, interactions,
-                                                     sums, ended)
+                                                     inflow.drift, inflow.species, sides, inflow.tables, inflow.groups.start,
+                                                     inflow.groups.members, records, interactions, sums, ended)
         pending -= seeded
         interactions += hits
         if not rays:
