@@ -23,11 +23,11 @@
    their standard errors; every attitude in one call (as a sweep's chunk: whole attitudes on
    each thread) against bare Embree on its rays; and the batches of one attitude on one thread
    with Embree, the compiled pass and (apart, on as many molecules) the seeding timed.
-   Measured at load 0.5-0.8 on 2 shared cores: 0.005-0.009 s per attitude (8,192 molecules),
-   1.9-3.2 M segments/s (3.6-6.2 in `tpmc.evaluate` alone), 13-19 % of bare Embree on the same
-   rays (11-21 M/s, one call a thread) for the whole attitude and 26-33 % for `tpmc.evaluate`,
-   30-33 % for the four attitudes in one call (0.003-0.004 s each); on one thread 24-27 %,
-   Embree 34-39 % of the batches, seeding 22-24 %, the interactions 30-36 %, Python 7-9 %.
+   Measured at load 0.5-0.8 on 2 shared cores (six runs): 0.005-0.009 s per attitude (8,192
+   molecules), 1.8-3.2 M segments/s (3.6-6.2 in `tpmc.evaluate` alone), 13-19 % of bare Embree on
+   the same rays (11-21 M/s, one call a thread) for the whole attitude and 23-33 % for
+   `tpmc.evaluate`, 25-33 % for the four attitudes in one call (0.003-0.004 s each); on one thread
+   24-27 %, Embree 31-39 % of the batches, seeding 22-29 %, the interactions 30-37 %, Python 7-9 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
