@@ -208,9 +208,11 @@ def group_tables(areas, start, members):
             members[lo + c, 0], members[lo + c, 1] = prob[c], lo + alias[c]
 
 
-# Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the (dv, r x dv) it has exchanged
-# so far; and of its integer row: the side it first meets, species, interactions so far (0: still entering).
-POS, VEL, LOAD, FLOATS = 0, 3, 6, 12
+# Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the unit normal and the element of
+# the side it first meets (kept from the seeding: read from the side's row again after Embree's call, a cache miss on a
+# large mesh, 8 % of a batch on the 86k-element box-wing), the (dv, r x dv) it has exchanged so far; and of its
+# integer row: that side, species, interactions so far (0: still entering).
+POS, VEL, FACE, LOAD, FLOATS = 0, 3, 6, 10, 16
 SIDE, SPECIES, HITS, INTS = 0, 1, 2, 3
 
 
@@ -313,6 +315,7 @@ def _refill(begin, stop, slot, tags, o32, d32, offset, drift, species_table, sid
         vz = drift[2] + tz - (un + c * speed) * nz
         slot[i, POS], slot[i, POS + 1], slot[i, POS + 2] = px, py, pz
         slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2] = vx, vy, vz
+        slot[i, FACE], slot[i, FACE + 1], slot[i, FACE + 2], slot[i, FACE + 3] = nx, ny, nz, sides[k, ELEMENT]
         o32[i, 0], o32[i, 1], o32[i, 2] = px + offset * nx, py + offset * ny, pz + offset * nz
         d32[i, 0], d32[i, 1], d32[i, 2] = -vx, -vy, -vz
         for b in range(LOAD, FLOATS):
@@ -411,9 +414,8 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
         vx, vy, vz = slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2]
         if tags[i, HITS] == 0:
             if h < 0:  # the line is free: the molecule meets its side at the point drawn
-                k = tags[i, SIDE]
-                nx, ny, nz = sides[k, NORMAL], sides[k, NORMAL + 1], sides[k, NORMAL + 2]
-                e = int(sides[k, ELEMENT])
+                nx, ny, nz = slot[i, FACE], slot[i, FACE + 1], slot[i, FACE + 2]
+                e = int(slot[i, FACE + 3])
                 px, py, pz = slot[i, POS], slot[i, POS + 1], slot[i, POS + 2]
                 meets = True
         elif h >= 0:

@@ -122,7 +122,7 @@ KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
 # Molecules per batch, each with its own generator: a batch in the slots at once. On the CubeSat 8,192 molecules
 # give 0.26-0.48 % of the drag (aoa 0-90 degrees), so the standard error is checked every 8,192.
 BATCH = 4096
-# Molecules in flight at once in a batch (`molecules` notes): their rows (152 bytes each) stay in the core's cache,
+# Molecules in flight at once in a batch (`molecules` notes): their rows (176 bytes each) stay in the core's cache,
 # and Embree's calls long enough that their fixed cost (about 5 us) is small.
 SLOTS = 4096
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
