@@ -24,16 +24,17 @@ U = -X[0]
 # (kernel, material, speed ratio, incidences in degrees). Where the panel formula is the kernel's exact mean
 # (Schaaf-Chambre, Maxwell, CLL at alpha_n = 1, the diffuse models at alpha = 1) at a thermal s = 3, lee side
 # included; the models that put the stream speed for each molecule's (Sentman, DRIA, Cook, Newton) in the
-# cold-gas limit s = 40, where the difference is O(1/s^2) ~ 1e-3 of the re-emitted part.
+# cold-gas limit s = 80, where the difference is O(1/s^2): the normal momentum flux onto a face exceeds its cold-gas
+# value by rho c_m^2 / 2 = q / s^2, 3e-4 of the load at 60 degrees (1.25e-3 at s = 40, over the 1e-3 allowed).
 CASES = [
     ("schaaf-chambre", {"sigma_n": 0.7, "sigma_t": 0.4}, 3.0, (0.0, 30.0, 60.0, 85.0)),
     ("maxwell", {"gas_specular": 0.3}, 3.0, (0.0, 30.0, 60.0, 85.0)),
     ("cll", {"alpha_n": 1.0, "sigma_t": 0.5}, 3.0, (0.0, 30.0, 60.0, 85.0)),
     ("dria", {"accommodation": 1.0}, 3.0, (0.0, 60.0)),
-    ("sentman", {"accommodation": 0.5}, 40.0, (0.0, 30.0, 60.0)),
-    ("dria", {"accommodation": 0.5}, 40.0, (0.0, 30.0, 60.0)),
-    ("cook", {"accommodation": 0.5}, 40.0, (0.0, 30.0, 60.0)),
-    ("newton", {}, 40.0, (0.0, 30.0, 60.0)),
+    ("sentman", {"accommodation": 0.5}, 80.0, (0.0, 30.0, 60.0)),
+    ("dria", {"accommodation": 0.5}, 80.0, (0.0, 30.0, 60.0)),
+    ("cook", {"accommodation": 0.5}, 80.0, (0.0, 30.0, 60.0)),
+    ("newton", {}, 80.0, (0.0, 30.0, 60.0)),
 ]
 
 
@@ -65,10 +66,7 @@ def test_flat_plate_equals_the_models_panel_formula(kernel, parameters, s, incid
             p_n, p_u = gas_surface.MODELS[kernel].pressures(np.array([X[0] @ n]), s, MOLAR_MASS, TEMPERATURE, material.take([face]))
             expected += st.dynamic_pressure * (p_n[0] * n + p_u[0] * U)
         assert np.linalg.norm(se) < 0.01 * np.linalg.norm(expected), incidence
-        # In the cold-gas cases the kernels' thermal part shows: the normal momentum flux onto a face exceeds the
-        # cold-gas limit by rho c_m^2 / 2 = q / s^2 (1.25e-3 of the load at 60 degrees, s = 40).
-        allowed = max(1e-3 * np.abs(expected).max(), 2.0 * st.dynamic_pressure / s**2 if s >= 40 else 0.0)
-        assert np.all(np.abs(force - expected) < 3 * se + allowed), (incidence, force, expected, se)
+        assert np.all(np.abs(force - expected) < 3 * se + 1e-3 * np.abs(expected).max()), (incidence, force, expected, se)
 
 
 def test_kernels_moments_per_molecule():
