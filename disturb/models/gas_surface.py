@@ -57,6 +57,14 @@ class GasSurfaceModel(Protocol):
         ...
 
 
+def _plate_flux(e, x, f):
+    """Number flux onto a plate per unit density and most probable thermal speed from a drifting Maxwellian, `x` the
+    drift towards the plate in thermal speeds (Schaaf & Chambre), from `e = exp(-x^2)` and `f = 1 + erf x`:
+    `Gamma(x) = int_0^inf w exp(-(w - x)^2) dw / sqrt(pi) = exp(-x^2) / (2 sqrt(pi)) + x (1 + erf x) / 2`
+    (`molecules.side_tables` draws molecules on faces by it, in compiled code)."""
+    return (e + SQRT_PI * x * f) / (2.0 * SQRT_PI)
+
+
 def schaaf_chambre(c, s, t, sigma_n, sigma_t):
     """Schaaf and Chambre's normal pressure and shear per unit q, seed (3.164)-(3.165).
 
@@ -67,7 +75,7 @@ def schaaf_chambre(c, s, t, sigma_n, sigma_t):
     f = erfc(-sc)  # 1 + erf(sc), without the cancellation that leaves nothing of it on lee faces (sc < -6)
     a = 2.0 - sigma_n - sigma_t
     p_n = -((a / SQRT_PI * sc + 0.5 * sigma_n * t) * e + (a * sc**2 + 1.0 - 0.5 * sigma_n + 0.5 * sigma_n * SQRT_PI * t * sc) * f) / s**2
-    p_u = sigma_t / (s * SQRT_PI) * (e + SQRT_PI * sc * f)
+    p_u = 2.0 * sigma_t / s * _plate_flux(e, sc, f)
     return p_n, p_u
 
 
@@ -114,11 +122,13 @@ class Sentman:
     name = "sentman"
     uses_accommodation = True
     parameters = ("accommodation", "wall_temperature")
+    # The unaccommodated re-emission's (v_r / v)^2 (Moe's 2/3; also the TPMC kernel's, `molecules`).
+    kappa = 2.0 / 3.0
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha = material.accommodation
-        # t^2 = s^2 (v_r/v)^2 = alpha T_w/T_i + (2/3)(1 - alpha) s^2.
-        return _diffuse(c, s, alpha * material.wall_temperature / temperature + (2.0 / 3.0) * (1.0 - alpha) * s**2)
+        # t^2 = s^2 (v_r/v)^2 = alpha T_w/T_i + kappa (1 - alpha) s^2.
+        return _diffuse(c, s, alpha * material.wall_temperature / temperature + self.kappa * (1.0 - alpha) * s**2)
 
     accommodate = staticmethod(_fixed)
 
@@ -134,10 +144,11 @@ class DRIA:
     name = "dria"
     uses_accommodation = True
     parameters = ("accommodation", "wall_temperature")
+    kappa = 0.5  # Doornbos's (v_r / v)^2 unaccommodated, as `Sentman.kappa`
 
     def pressures(self, c, s, molar_mass, temperature, material):
         alpha = material.accommodation
-        return _diffuse(c, s, alpha * material.wall_temperature / temperature + 0.5 * (1.0 - alpha) * s**2)
+        return _diffuse(c, s, alpha * material.wall_temperature / temperature + self.kappa * (1.0 - alpha) * s**2)
 
     accommodate = staticmethod(_fixed)
 
@@ -192,7 +203,7 @@ class CLL:
         x = s * c
         e, f = np.exp(-(x**2)), erfc(-x)  # 1 + erf(x)
         gamma1 = (x * e + 0.5 * SQRT_PI * (1.0 + 2.0 * x**2) * f) / SQRT_PI
-        gamma2 = (e + SQRT_PI * x * f) / SQRT_PI
+        gamma2 = 2.0 * _plate_flux(e, x, f)
         b, g, ex, z = np.moveaxis(CLL_FIT[cll_fit_species(molar_mass), np.searchsorted(CLL_BANDS, alpha_n)], -1, 0)
         rest = 1.0 - alpha_n
         fitted = np.exp(-b * rest**g) * ratio**ex * (z / s)

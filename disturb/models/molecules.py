@@ -25,7 +25,8 @@ flight at once (2.5 MB of rows), the interactions cost 94 ns a molecule against 
 Random numbers come from one generator per batch (`draws`; `tpmc` seeds an attitude's from
 the seed and the flow direction, and jumps it on per batch), so a batch's numbers do not
 depend on which thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
-tracks this file only: that order is append-only).
+tracks this file only: that order is append-only, and after a change of the constants taken from `gas_surface`, touch
+this file).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from numba import njit
 
 from ..progress import note_first_compile
 from .draws import alias_table, exponential, load_state, normal, store_state, uniform
+from .gas_surface import DRIA as _DRIA, SQRT_PI, Sentman as _Sentman
 from .tpmc import KERNEL_ID as _ID
 
 note_first_compile(__file__, "TPMC")
@@ -44,11 +46,10 @@ note_first_compile(__file__, "TPMC")
 SPECULAR, SCHAAF_CHAMBRE, MAXWELL, CLL = _ID["specular"], _ID["schaaf-chambre"], _ID["maxwell"], _ID["cll"]
 SENTMAN, DRIA, COOK, NEWTON = _ID["sentman"], _ID["dria"], _ID["cook"], _ID["newton"]
 # Re-emission temperature of the diffuse models per unit incident kinetic energy: `2 R T_r / M` takes
-# `kappa |v_in|^2` of it unaccommodated (Sentman/Moe's sqrt(2/3), Doornbos's sqrt(1/2); `gas_surface`).
-KAPPA_SENTMAN, KAPPA_DRIA = 2.0 / 3.0, 0.5
+# `kappa |v_in|^2` of it unaccommodated (Sentman/Moe's sqrt(2/3), Doornbos's sqrt(1/2)), the models' own.
+KAPPA_SENTMAN, KAPPA_DRIA = _Sentman.kappa, _DRIA.kappa
 TWO_PI = 2.0 * np.pi
 SQRT_HALF = np.sqrt(0.5)
-SQRT_PI = np.sqrt(np.pi)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -76,15 +77,11 @@ def _tangential(c, nx, ny, nz, s):
 @njit(cache=True, nogil=True)
 def _diffuse(c, nx, ny, nz, s):
     """A velocity re-emitted diffusely (flux-weighted half-Maxwellian) of most probable speed `c` about normal n,
-    and the generator state after."""
-    g0, s = normal(s)
-    g1, s = normal(s)
-    g2, s = normal(s)
-    g0, g1, g2 = g0 * SQRT_HALF, g1 * SQRT_HALF, g2 * SQRT_HALF
+    and the generator state after: the 2-D Maxwellian along the face, the normal speed `c sqrt(-ln U)`."""
+    tx, ty, tz, s = _tangential(c, nx, ny, nz, s)
     e, s = exponential(s)
-    # An isotropic Gaussian projected on the tangent plane is the 2-D tangential Maxwellian (variance 1/2 each).
-    un = np.sqrt(e) - (g0 * nx + g1 * ny + g2 * nz)
-    return c * (g0 + un * nx), c * (g1 + un * ny), c * (g2 + un * nz), s
+    un = c * np.sqrt(e)
+    return tx + un * nx, ty + un * ny, tz + un * nz, s
 
 
 # Inlined in `advance`: a call cost about 15 ns of an interaction's 60-140 (the whole batch 9-11 % faster, measured
@@ -173,7 +170,8 @@ def side_tables(normals, areas, drift, cm, out):
     """Per species j and face k of unit outward normal `normals[k]` ((K, 3) or wider, the normal first) and area
     `areas[k]` (K,): the drift towards the face in thermal speeds `a = -U . n / c_j` (`drift` U (3,), `cm` c_j (J,))
     and the face's inward volume flow `A c_j Gamma(a)`, `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`
-    (Schaaf & Chambre's plate flux per unit density). Fills `out` (J, K, 3) with the faces' alias table (the chance
+    (Schaaf & Chambre's plate flux per unit density: `gas_surface._plate_flux`, here compiled, where numpy's calls
+    would cost 0.3 ms an attitude). Fills `out` (J, K, 3) with the faces' alias table (the chance
     to keep the face, the face drawn otherwise) and `a`, side by side so that a draw reads one cache line; returns
     each species' volume flow onto all faces (J,), m^3/s. `tpmc` passes the groups of faces of one normal
     (`tpmc.FaceGroups`): their flux per area is one."""
@@ -280,8 +278,9 @@ def _face(species_table, tables, start, members, s):
 @njit(cache=True, nogil=True)
 def _refill(begin, stop, slot, tags, o32, d32, offset, drift, species_table, sides, tables, start, members, s):
     """Put in slots begin to stop molecules on their way to the side of the spacecraft they first meet (`tpmc` notes):
-    a side drawn by its inward flux (its group's, then by area), a point uniform on it, the velocity of the molecules crossing it; the ray cast
-    is the backward one, from the point towards where the molecule came from. Returns the generator state after. One
+    a side drawn by its inward flux (its group's, then by area), a point uniform on it, the velocity of the molecules
+    crossing it; the ray cast is the backward one, from the point towards where the molecule came from. Returns the
+    generator state after. One
     call a refill, the molecules' work in its loop: an array passed to a call per molecule costs numba an atomic
     reference count each. Each molecule's face is drawn while the one before is placed: on the 86k-element
     box-wing the faces' rows (11 MB) miss the caches, and the seeding then took 15 % less time (2 % on the CubeSat).
@@ -333,9 +332,9 @@ def seed(offset, drift, species_table, sides, tables, start, members, state, slo
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _finish(slot, i, sums, ended):
+def _finish(slot, tags, i, sums, ended):
     """Copy the sums of the molecule of slot i to row `ended` of `sums` (`advance`); returns the rows filled."""
-    if slot[i, LOAD] == 0.0 and slot[i, LOAD + 1] == 0.0 and slot[i, LOAD + 2] == 0.0:  # blocked on its way: nothing
+    if tags[i, HITS] == 0:  # blocked on its way: it exchanged nothing
         return ended
     for a in range(6):
         sums[ended, a] = slot[i, LOAD + a]
@@ -460,7 +459,7 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
                 _place(kept, px + offset * nx, py + offset * ny, pz + offset * nz, ox, oy, oz, slot, o32, d32)
                 kept += 1
         if not going:
-            ended = _finish(slot, i, sums, ended)
+            ended = _finish(slot, tags, i, sums, ended)
     seeded = min(len(slot) - kept, pending)
     s = _refill(kept, kept + seeded, slot, tags, o32, d32, offset, drift, species_table, sides, tables, start, members, s)
     store_state(state, s)
