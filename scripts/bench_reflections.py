@@ -48,7 +48,7 @@ from disturb.analysis import Cases, evaluate
 from disturb.attitude import flow_direction, from_angles
 from disturb.config import load_config
 from disturb.environment import from_config
-from disturb.models import bounces, molecules, tpmc
+from disturb.models import bounces, draws, molecules, tpmc
 from disturb.raytrace import TraceSettings, cosine_directions
 from disturb.spacecraft import build_spacecraft
 from disturb.visibility import CHUNK, single_threaded_blas
@@ -294,7 +294,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     def batches():
         parts.clear()
         t = time.perf_counter()
-        segments = sum(tpmc._batch(tracer, gas, inflow, tpmc.BATCH, tpmc.generator_state(b))[4] for b in range(tpmc.ROUND))
+        segments = sum(tpmc._batch(tracer, gas, inflow, tpmc.BATCH, draws.generator_state(b))[4] for b in range(tpmc.ROUND))
         return time.perf_counter() - t, dict(parts), segments
 
     compiled = {"advance": molecules.advance}
@@ -312,7 +312,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     # Seeding happens inside `advance` (the freed slots' refill): timed apart on as many molecules by `seed`.
     slot, tags = np.empty((tpmc.SLOTS, molecules.FLOATS)), np.empty((tpmc.SLOTS, molecules.INTS), np.int64)
     o32, d32 = np.empty((tpmc.SLOTS, 3), np.float32), np.empty((tpmc.SLOTS, 3), np.float32)
-    state, sides = tpmc.generator_state(7), tracer.sides[0]
+    state, sides = draws.generator_state(7), tracer.sides[0]
     seed = lambda: [molecules.seed(tracer.offset, inflow.drift, inflow.species, sides, inflow.tables, inflow.groups.start,
                                    inflow.groups.members, state, slot, tags, o32, d32)
                     for _ in range(n // tpmc.SLOTS)]

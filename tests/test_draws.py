@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from disturb.models import draws, tpmc
+from disturb.models import draws
 
 BITS = 256
 
@@ -65,10 +65,10 @@ def test_streams_match_the_reference_jump_and_go_on_from_where_they_stop():
 def test_generator_state_is_splitmix64_and_every_word_counts():
     """With no entropy the state is SplitMix64's first four outputs from 0 (its reference sequence); a change of any
     word, or of the words' order, changes every word of the state."""
-    assert [f"{int(x):016x}" for x in tpmc.generator_state([])] == [
+    assert [f"{int(x):016x}" for x in draws.generator_state([])] == [
         "e220a8397b1dcdaf", "6e789e6aa1b965f4", "06c45d188009454f", "f88bb8a8724c81ec"]
-    base = tpmc.generator_state([0, 1, 2, 3])
-    np.testing.assert_array_equal(base, tpmc.generator_state([0, 1, 2, 3]))
+    base = draws.generator_state([0, 1, 2, 3])
+    np.testing.assert_array_equal(base, draws.generator_state([0, 1, 2, 3]))
     for other in ([0, 1, 2, 4], [1, 0, 2, 3], [0, 1, 2, 3, 0], [2**64 + 0, 1, 2, 3 + 2**32]):
-        assert np.all(tpmc.generator_state(other) != base)
-    np.testing.assert_array_equal(tpmc.generator_state(7), tpmc.generator_state([7]))
+        assert np.all(draws.generator_state(other) != base)
+    np.testing.assert_array_equal(draws.generator_state(7), draws.generator_state([7]))

@@ -14,7 +14,7 @@ from disturb.analysis import Cases, evaluate
 from disturb.cli import main
 from disturb.config import load_config
 from disturb.environment import from_config
-from disturb.models import aero, gas_surface, tpmc
+from disturb.models import aero, draws, gas_surface, tpmc
 from disturb.constants import UNIVERSAL_GAS_CONSTANT
 from disturb.models.aero import FreeStream
 from disturb.raytrace import TraceSettings
@@ -94,7 +94,7 @@ def test_an_open_spheres_molecules_drawn_inside_are_all_blocked_and_those_outsid
     material = sphere.material(wall_temperature=TEMPERATURE)
     st = stream(s)
     gas = tpmc._Gas.of(material, st, "maxwell")
-    drawn = gas.inflow(sphere.tracer, st.speed * -X[0], st.density).sample(100_000, sphere.tracer, tpmc.generator_state(3))
+    drawn = gas.inflow(sphere.tracer, st.speed * -X[0], st.density).sample(100_000, sphere.tracer, draws.generator_state(3))
     inside = drawn.side >= len(sphere.normals)
     assert abs(inside.mean() - 0.5) < 0.01
     blocked = sphere.tracer.hits(drawn.origins, drawn.directions) >= 0
@@ -160,7 +160,7 @@ def test_cll_sampling_moments():
     n = np.tile([0.0, 0.0, 1.0], (r, 1))
     v = np.tile([1.5, 0.0, -2.0], (r, 1))
     alpha_n, sigma_t = np.full(r, 0.4), np.full(r, 0.3)
-    out = tpmc.scatter("cll", v, n, np.ones(r), np.column_stack([alpha_n, sigma_t]), tpmc.generator_state(3))
+    out = tpmc.scatter("cll", v, n, np.ones(r), np.column_stack([alpha_n, sigma_t]), draws.generator_state(3))
     assert np.all(out[:, 2] > 0)
     assert np.mean(out[:, 2] ** 2) == pytest.approx(0.4 + 0.6 * 4.0, rel=5e-3)
     alpha_t = 0.3 * 1.7
@@ -192,7 +192,7 @@ def test_molecules_meet_a_plate_with_its_flux_and_velocities(s, incidence_deg):
     (front_flux, front_speed), (back_flux, back_speed) = flux_moments(a), flux_moments(-a)
     assert inflow.mass_flow == pytest.approx(rho * CM * (front_flux + back_flux), rel=1e-12)
     n = 200_000
-    drawn = inflow.sample(n, sc.tracer, tpmc.generator_state(5))
+    drawn = inflow.sample(n, sc.tracer, draws.generator_state(5))
     normal = sc.tracer.sides[0][drawn.side, :3]
     front = normal[:, 0] > 0
     share = front_flux / (front_flux + back_flux)
@@ -249,7 +249,7 @@ def test_faces_are_drawn_by_their_flux_through_their_normals_groups(geometry, cu
     a = -(table[:, :3] @ drift) / CM
     flux = areas * (np.exp(-a * a) / (2 * np.sqrt(np.pi)) + 0.5 * a * (1 + erf(a)))
     expected = 300_000 * flux / flux.sum()
-    counts = np.bincount(inflow.sample(300_000, sc.tracer, tpmc.generator_state(11)).side, minlength=len(areas))
+    counts = np.bincount(inflow.sample(300_000, sc.tracer, draws.generator_state(11)).side, minlength=len(areas))
     big = expected >= 20
     observed, wanted = np.r_[counts[big], counts[~big].sum()], np.r_[expected[big], expected[~big].sum()]
     statistic = np.sum((observed - wanted) ** 2 / wanted)

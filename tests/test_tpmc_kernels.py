@@ -10,7 +10,7 @@ import trimesh
 from disturb.atmosphere import SPECIES_MOLAR_MASS
 from disturb.constants import UNIVERSAL_GAS_CONSTANT
 from disturb.errors import DisturbError
-from disturb.models import aero, gas_surface, tpmc
+from disturb.models import aero, draws, gas_surface, tpmc
 from disturb.models.accommodation import Accommodation, goodman
 from disturb.models.aero import FreeStream
 from disturb.models.mixture import mean_molar_mass
@@ -78,7 +78,7 @@ def test_kernels_moments_per_molecule():
     v = np.tile([1.5, 0.0, -2.0], (r, 1))
     v2, alpha = 6.25, 0.4
     one = np.ones(r)
-    out = {k: tpmc.scatter(k, v, n, one, np.column_stack([np.full(r, p0), np.full(r, p1)]), tpmc.generator_state(7))
+    out = {k: tpmc.scatter(k, v, n, one, np.column_stack([np.full(r, p0), np.full(r, p1)]), draws.generator_state(7))
            for k, p0, p1 in [("dria", alpha, 0.0), ("sentman", alpha, 0.0), ("cook", alpha, 0.0), ("newton", 0.0, 0.0),
                              ("schaaf-chambre", 0.7, 0.4)]}
     energy = lambda k: np.mean(np.sum(out[k] ** 2, axis=1))
@@ -125,7 +125,7 @@ def test_two_species_are_their_mass_weighted_sum():
     gamma = lambda x: np.exp(-x * x) / (2 * np.sqrt(np.pi)) + x * (1 + erf(x)) / 2
     flows = st.density * gas.fractions * gas.cm * (gamma(a) + gamma(-a))
     assert inflow.mass_flow == pytest.approx(flows.sum(), rel=1e-12)
-    drawn = inflow.sample(200_000, sc.tracer, tpmc.generator_state(0)).species
+    drawn = inflow.sample(200_000, sc.tracer, draws.generator_state(0)).species
     assert np.mean(drawn == 1) == pytest.approx(flows[1] / flows.sum(), abs=3e-3)
 
 

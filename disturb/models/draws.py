@@ -3,7 +3,7 @@ exponentials, and Walker's alias tables.
 
 The generator's state is a tuple of four uint64 that each draw returns with its value
 (`x, s = normal(s)`); `load_state` and `store_state` move it from and to the (4,) uint64 array
-`tpmc.generator_state` makes. Numbers are numpy's: the same ziggurat constants, the same 53-bit
+`generator_state` makes. Numbers are numpy's: the same ziggurat constants, the same 53-bit
 uniforms, so a draw can be checked against numpy's distributions.
 
 numba caches `molecules`' functions with these inlined, and its cache tracks `molecules.py`
@@ -73,7 +73,7 @@ def uniform(s):
 
 @njit(cache=True, nogil=True, inline="always")
 def load_state(state):
-    """The tuple state of the generator stored in `state` (4,) uint64 (`tpmc.generator_state`)."""
+    """The tuple state of the generator stored in `state` (4,) uint64 (`generator_state`)."""
     return state[0], state[1], state[2], state[3]
 
 
@@ -81,6 +81,34 @@ def load_state(state):
 def store_state(state, s):
     """Store the tuple state `s` back in `state` (4,), so that the caller's generator goes on from it."""
     state[0], state[1], state[2], state[3] = s
+
+
+def generator_state(entropy: int | list[int]) -> np.ndarray:
+    """(4,) uint64 state of the generator from `entropy`, an integer or a list of them.
+
+    The words are absorbed one by one by SplitMix64's mixer (Steele, Lea & Flood 2014), whose outputs then fill the
+    state, as xoshiro's authors advise seeding it; numpy's SeedSequence did the same job in 60-140 us an attitude.
+    """
+    words = [entropy] if isinstance(entropy, (int, np.integer)) else entropy
+    x = 0
+    for word in words:
+        x = _mix64((x ^ (int(word) & _MASK64)) + _GOLDEN64)
+    out = []
+    for _ in range(4):
+        x = (x + _GOLDEN64) & _MASK64
+        out.append(_mix64(x))
+    return np.array(out, np.uint64)
+
+
+_MASK64, _GOLDEN64 = (1 << 64) - 1, 0x9E3779B97F4A7C15
+
+
+def _mix64(z: int) -> int:
+    """SplitMix64's output function: a bijection of 64-bit words whose every output bit depends on every input bit."""
+    z &= _MASK64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return z ^ (z >> 31)
 
 
 # xoshiro256's jump polynomial (Blackman & Vigna): the state it gives is the state 2^128 draws on.

@@ -143,34 +143,6 @@ def kernel_name(kernel: str, gas_surface: str) -> str:
     return name
 
 
-def generator_state(entropy: int | list[int]) -> np.ndarray:
-    """(4,) uint64 state of the compiled generator (`draws`) from `entropy`, an integer or a list of them.
-
-    The words are absorbed one by one by SplitMix64's mixer (Steele, Lea & Flood 2014), whose outputs then fill the
-    state, as xoshiro's authors advise seeding it; numpy's SeedSequence did the same job in 60-140 us an attitude.
-    """
-    words = [entropy] if isinstance(entropy, (int, np.integer)) else entropy
-    x = 0
-    for word in words:
-        x = _mix64((x ^ (int(word) & _MASK64)) + _GOLDEN64)
-    out = []
-    for _ in range(4):
-        x = (x + _GOLDEN64) & _MASK64
-        out.append(_mix64(x))
-    return np.array(out, np.uint64)
-
-
-_MASK64, _GOLDEN64 = (1 << 64) - 1, 0x9E3779B97F4A7C15
-
-
-def _mix64(z: int) -> int:
-    """SplitMix64's output function: a bijection of 64-bit words whose every output bit depends on every input bit."""
-    z &= _MASK64
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
-    return z ^ (z >> 31)
-
-
 def scatter(kernel: str, v: np.ndarray, n: np.ndarray, beta: np.ndarray, params: np.ndarray, state: np.ndarray) -> np.ndarray:
     """Velocities (r, 3) leaving faces of unit normal `n` (r, 3, facing the molecule) hit at `v` (r, 3), the kernel
     of the molecules themselves; `beta` (r,) is `sqrt(2 R T_w / M)`, `params` (r, 2) the kernel's material
@@ -349,7 +321,7 @@ class Inflow:
 
     def sample(self, count: int, tracer: Tracer, state: np.ndarray) -> Entries:
         """`count` molecules (module notes) meeting the faces of `tracer` (those this inflow was made for), drawn with
-        the generator `state` (`generator_state`, advanced)."""
+        the generator `state` (`draws.generator_state`, advanced)."""
         from . import molecules as compiled
 
         slot, tags = np.empty((count, compiled.FLOATS)), np.empty((count, compiled.INTS), np.int64)
@@ -458,7 +430,7 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     """One attitude's run, its batches through `each` (`map`, or a pool's: the numbers are the same), its per-element
     loads added to `out` ((n, 3) each, zero)."""
     from . import molecules as compiled
-    from .draws import streams
+    from .draws import generator_state, streams
 
     inflow = gas.inflow(tracer, stream.speed * u, stream.density)
     mdot = inflow.mass_flow
@@ -524,7 +496,7 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
 
 def _buffers(slots: int, count: int):
     """This thread's slot rows (`molecules`), backward rays and molecule sums for `slots` molecules in flight of `count`:
-    kept from batch to batch, as new arrays' pages cost the kernel a fault each on first touch (0.1-0.4 ms a batch)."""
+    kept from batch to batch: new ones each batch cost 6 % of it (paired runs)."""
     from . import molecules as compiled
 
     have = getattr(_local, "buffers", None)
