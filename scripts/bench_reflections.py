@@ -90,11 +90,11 @@ def bare_calls(hits_of, pool: ThreadPoolExecutor, threads: int, o: np.ndarray, d
     """Raw Embree closest hits (`hits_of`, TPMC's bare call) on the rays `o`, `d`, as two columns for `fastest`: in
     `CHUNK`s through `pool`, and in one call a thread on `threads` equal parts (this thread and the pool's), which
     spends the least on hand-offs; the baseline is the faster of the two."""
-    parts = np.array_split(np.arange(len(o)), threads)
+    origins, directions = np.array_split(o, threads), np.array_split(d, threads)  # views: rows stay contiguous
 
     def halves():
-        rest = [pool.submit(hits_of, o[p[0] : p[-1] + 1], d[p[0] : p[-1] + 1]) for p in parts[1:] if len(p)]
-        hits_of(o[parts[0][0] : parts[0][-1] + 1], d[parts[0][0] : parts[0][-1] + 1])
+        rest = [pool.submit(hits_of, a, b) for a, b in zip(origins[1:], directions[1:])]
+        hits_of(origins[0], directions[0])
         return [r.result() for r in rest]
 
     return {"bare": lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK))),
