@@ -344,3 +344,24 @@ def test_a_tracking_array_on_a_turned_boom_tracks_about_the_turned_axis(tmp_path
         n = posed.surface.normals[front]
         s_perp = s - (s @ axis) * axis
         np.testing.assert_allclose(n, np.tile(s_perp / np.linalg.norm(s_perp), (len(n), 1)), atol=1e-12)
+
+
+def test_orbit_and_view_carry_a_tracking_array_on_a_turned_boom(tmp_path):
+    """Through `orbit`, the chained array's angle each step is the tracking angle of the Sun in the boom's turned
+    frame (the boom tilted 20 deg about x: the Sun carried back by R^T); `view` draws the chain."""
+    tilt = np.array([1.0, 0.0, 0.0])
+    hinge = ("\n[groups.boom.hinge]\naxis = [1.0, 0.0, 0.0]\npoint = [0.0, 0.5, 0.0]\nangle = 20.0\n"
+             "\n[groups.array.hinge]\nparent = \"boom\"\naxis = [0.0, 1.0, 0.0]\npoint = [0.0, 0.0, 0.0]\ntrack = \"sun\"\n")
+    cfg = box_wing_config(tmp_path, MESHES / "box-wing.obj", hinge, name="chain.toml")
+    sc = build_spacecraft(cfg)
+    epoch, times = orbit_budget.parse_epoch("2026-06-21T00:00:00"), np.linspace(0.0, 600.0, 5)
+    ds = orbit_budget.simulate(cfg, sc, attitude_laws.law("lvlh"), epoch, times)
+    turn = Rotation.from_rotvec(np.radians(20.0) * tilt).as_matrix()
+    array = next(h for h in sc.articulation.hinges if h.name == "array")
+    want = articulation.tracking_angle(array, ds["sun_body"].values @ turn)  # rows: R^T sun
+    np.testing.assert_allclose(ds["hinge_angle_array"].values, want, atol=1e-9)
+    np.testing.assert_array_equal(ds["hinge_angle_boom"].values, 20.0)
+    assert np.ptp(want) > 1.0
+    rrd = tmp_path / "v.rrd"
+    assert main(["view", str(tmp_path / "chain.toml"), "--aoa", "0:60:30", "--rrd", str(rrd), "--quiet"]) == 0
+    assert rrd.stat().st_size > 0
