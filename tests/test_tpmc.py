@@ -120,15 +120,25 @@ def test_flat_plate_is_schaaf_chambre(incidence_deg):
 
 @pytest.mark.parametrize("kernel, settings", [("specular", {}), ("cll", {"sigma_t": 0.0, "alpha_n": 0.0})])
 def test_specular_hyperthermal_dihedral_retro_reflects(kernel, settings):
-    """s = 2000, specular walls (or CLL with no accommodation): every molecule turns back, F = 2 rho V^2 A_proj, twice the panel method."""
-    sc = dihedral(side=1.0, height=0.5)
+    """s = 2000, specular walls (or CLL with no accommodation): a molecule turns back after two reflections, twice the
+    panel method's load, F = 2 rho V^2 A_proj, but for those the thermal spread takes past an edge of the second
+    mirror after the first. Mirrors of side L and height H along the edge, a thermal part of variance 1/(2 s^2) of
+    V^2 per component: past the far side (the second mirror is met at rho tan(45 deg + delta) ~ rho (1 + 2 delta)
+    from the edge) a fraction 1/(s sqrt(pi)); past the top and bottom (a drift of rms rho/s along the edge over the
+    path, rho uniform) sqrt(2/pi) L / (2 s H). Those interact once and exchange half the momentum."""
+    side, height, s = 1.0, 0.5, 2000.0
+    sc = dihedral(side=side, height=height)
     material = sc.material(sigma_n=0.0, **({"sigma_t": 0.0} | settings))
-    st = stream(2000.0, temperature=1e-4)
-    force, se = run(sc, material, X, st, molecules=50_000, kernel=kernel)
-    a_proj = np.sqrt(2.0) * 0.5
-    expected = 2.0 * st.density * st.speed**2 * a_proj
-    assert -force[0] == pytest.approx(expected, rel=2e-3)
-    assert abs(-force[0] - expected) < 3 * se["drag"] + 1e-3 * expected
+    st = stream(s, temperature=1e-4)
+    out = tpmc.evaluate(sc.tracer, material, X, st, TraceSettings(aero_method="tpmc", molecules=50_000, kernel=kernel),
+                        np.zeros(3))
+    force, drag_se, result = out.runs[0].force, out.standard_error["drag_aero"][0], out.runs[0]
+    once = 1.0 / (s * np.sqrt(np.pi)) + np.sqrt(2.0 / np.pi) * side / (2.0 * s * height)  # 6.8e-4
+    single = 2 * result.molecules - result.interactions  # every molecule meets a mirror: none is blocked
+    assert abs(single - once * result.molecules) < 4 * np.sqrt(once * result.molecules)
+    expected = 2.0 * st.density * st.speed**2 * 2.0 * side * height * np.cos(np.pi / 4) * (1.0 - once / 2)
+    assert drag_se < 1e-4 * expected  # so that the deficit (3.4e-4) is seen
+    assert abs(-force[0] - expected) < 3 * drag_se
     lit = sc.tracer.visibility.lit(X)
     panel = aero.surface_loads(sc.areas, sc.centroids, material, lit, X, st, gas_surface.SchaafChambre())
     assert -force[0] / -panel.elements(sc.normals, sc.centroids).force.sum(axis=(0, 1))[0] == pytest.approx(2.0, rel=3e-3)
