@@ -23,7 +23,7 @@ from .errors import DisturbError
 from .loads import ElementLoads, Loads, SurfaceLoads, total, zero
 from .models import aero, radiation
 from .models.gas_surface import gas_surface_model
-from .raytrace import TraceSettings
+from .raytrace import TraceSettings, keyed
 from .spacecraft import Spacecraft
 from .visibility import CHUNK, single_threaded_blas
 
@@ -304,8 +304,12 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
     # again, and the bounce tracing starts from the Sun rays' results (`keep_free`).
     same = "aero" in models and np.array_equal(cases.sun, cases.flow)
     bounced = "srp" in models and tracing.bounces > 1
+    # Bounced light draws by its direction to 12 decimals (`raytrace.keyed`) and runs on it, and so does the flow
+    # whose rays are the Sun's: the single-bounce models keep the directions as given.
+    sun_dir = keyed(cases.sun) if bounced else cases.sun
+    flow_dir = sun_dir if same else cases.flow
     if "aero" in models:
-        lit = vis.lit(cases.flow, keep_free=same and bounced)
+        lit = vis.lit(flow_dir, keep_free=same and bounced)
         area["flow"] = lit.projected_area(s.areas)
         if keep:
             fractions["flow"] = lit.fraction
@@ -317,29 +321,29 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
             if tracing.aero_method == "tpmc":
                 from .models import tpmc  # test molecules (numba) only when asked for
 
-                traced = tpmc.evaluate(sc.tracer, sc.material, cases.flow[rows], stream, tracing, sc.center_of_mass, gas_surface)
+                traced = tpmc.evaluate(sc.tracer, sc.material, flow_dir[rows], stream, tracing, sc.center_of_mass, gas_surface)
                 parts.append((rows, total(traced.elements, s.group, s.group_names, sc.center_of_mass), traced.elements))
                 for name, v in traced.standard_error.items():
                     standard_error.setdefault(name, np.zeros((len(cases),) + v.shape[1:], v.dtype))[rows] = v
                 continue
             sub = lit if len(envs.streams) == 1 else lit.rows(rows)
-            loads = aero.surface_loads(s.areas, s.centroids, sc.material, sub, cases.flow[rows], stream, model, sc.threads)
+            loads = aero.surface_loads(s.areas, s.centroids, sc.material, sub, flow_dir[rows], stream, model, sc.threads)
             parts.append((rows, sc.total(loads), loads.elements(s.normals, s.centroids) if keep else None))
         by_model["aero"] = _scatter([(rows, total) for rows, total, _ in parts], len(cases))
         if keep:
             elements["aero"] = _scatter_elements([(rows, kept) for rows, _, kept in parts], len(cases))
     if "srp" in models:
-        sun = lit if same else vis.lit(cases.sun, keep_free=bounced)
+        sun = lit if same else vis.lit(sun_dir, keep_free=bounced)
         area["sun"] = sun.projected_area(s.areas)
         if keep:
             fractions["sun"] = sun.fraction
         pressure = envs.eclipsed_solar_pressure * envs.visible_sun(cases.nadir, cases.sun)
-        primary = radiation.surface_loads(s.areas, s.centroids, sc.material, sun, cases.sun, pressure)
+        primary = radiation.surface_loads(s.areas, s.centroids, sc.material, sun, sun_dir, pressure)
         if bounced:
             from .models import bounces
 
             pressure = np.broadcast_to(pressure, (len(cases),))
-            add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, cases.sun, pressure, tracing,
+            add("srp", primary, bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, sun_dir, pressure, tracing,
                                                         lit=sun)[0])
         else:
             add("srp", primary)

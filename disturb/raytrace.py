@@ -95,12 +95,22 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def direction_seed(seed: int, direction: np.ndarray) -> list[int]:
     """Entropy for the random draws of one source direction: `seed` and the direction itself.
 
-    Keyed to the direction (rounded to 1e-12, below the last-bit differences of one attitude
-    computed in two batches), not to its place in a batch, so a table point, `disturb run`
-    and an orbit step at the same attitude draw the same molecules and rays.
+    Keyed to the direction (`keyed`), not to its place in a batch, so a table point,
+    `disturb run` and an orbit step at the same attitude draw the same molecules and rays.
     """
-    rounded = np.round(np.asarray(direction, float), 12) + 0.0  # + 0.0: -0.0 and 0.0 alike
-    return [int(seed), *np.frombuffer(rounded.tobytes(), np.uint32).tolist()]
+    return [int(seed), *np.frombuffer(keyed(direction).tobytes(), np.uint32).tolist()]
+
+
+def keyed(directions: np.ndarray) -> np.ndarray:
+    """Directions (..., 3) rounded to 12 decimals, the key of their random draws (`direction_seed`).
+
+    The random tracing (test molecules, bounced light) runs on these, not only seeds by them: one
+    attitude computed two ways (an orbit step, `disturb run`) differs in the last bits, and where a
+    face lies along the direction that flips a sign (the face lit or not, a drift towards it or
+    away), so the number of draws taken, and every draw after. Not renormalised, so that rounding
+    again changes nothing: the length is 1 within 1e-12.
+    """
+    return np.round(np.asarray(directions, float), 12) + 0.0  # + 0.0: -0.0 and 0.0 alike
 
 
 def cosine_directions(frames: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:

@@ -121,6 +121,26 @@ def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp
         np.testing.assert_allclose(torque[i], alone.by_model[m].torque[0], rtol=1e-12, atol=1e-30)
 
 
+@pytest.mark.parametrize("models, tracing", [(["aero"], {"aero_method": "tpmc", "molecules": 8192}),
+                                             (["srp", "albedo"], {"bounces": 2, "diffuse_rays": 4})], ids=["tpmc", "bounces"])
+def test_random_tracing_is_the_same_for_an_attitude_off_in_its_last_bits(models, tracing):
+    """The CubeSat along +x, where faces lie along the flow and the Sun: the same direction off by 1e-17 (an orbit
+    step's rotations against `disturb run`'s) gives the same test molecules and bounced rays, to 1e-12. It flipped
+    which faces count as lit or drifted towards, and with them the draws: 0.1 % on the torque's y, 200 % on x."""
+    from disturb.raytrace import TraceSettings
+
+    config = load_config(CUBESAT, [])
+    sc, env = build_spacecraft(config), from_config(config)
+    loads = []
+    for tilt in ([0.0, 0.0], [1e-17, -3e-17], [-1e-17, 2e-17]):
+        x = np.array([[1.0, *tilt]]) / np.linalg.norm([1.0, *tilt])
+        cases = Cases(x, x, np.array([[0.0, 0.0, 1.0]]))
+        result = evaluate(sc, env, cases, models, tracing=TraceSettings(**tracing))
+        loads.append(np.concatenate([result.by_model[m].torque[0] for m in models]))
+    for other in loads[1:]:
+        np.testing.assert_allclose(other, loads[0], rtol=1e-12, atol=1e-12 * np.abs(loads[0]).max())
+
+
 def plate(path):
     """A single 1 m x 1 m plate in the x-y plane (normal +z), one group."""
     trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]], process=False).export(path)

@@ -50,6 +50,7 @@ import numpy as np
 
 from ..constants import EARTH_EQUATORIAL_RADIUS, SPEED_OF_LIGHT
 from ..loads import ElementLoads, Loads, total
+from ..raytrace import keyed
 from . import bounces, radiation
 
 if TYPE_CHECKING:
@@ -235,6 +236,9 @@ def loads(
     """
     s = sc.surface
     m, g = len(nadir), len(s.group_names)
+    if tracing is not None and tracing.bounces > 1 and tracing.earth_bounces:
+        # Bounced light draws by its source's direction to 12 decimals (`raytrace.keyed`): the cap's come from these.
+        nadir, sun = keyed(nadir), keyed(sun)
     r = float(np.ravel(env.radius)[0]) / EARTH_EQUATORIAL_RADIUS
     src = sources(nadir, sun, r, env.earth_elements)
     pressure = source_pressures(src, env, [k for k in models if k in EARTH_MODELS])

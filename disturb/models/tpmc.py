@@ -99,7 +99,7 @@ from ..errors import DisturbError
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
 from ..progress import bar
-from ..raytrace import TraceSettings, Tracer, direction_seed
+from ..raytrace import TraceSettings, Tracer, direction_seed, keyed
 from ..vectors import unit
 from .aero import FreeStream
 from .gas_surface import MODELS
@@ -357,7 +357,7 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     """TPMC loads and standard errors of each attitude (flow directions `flows`, (m, 3), unit, body frame:
     the velocity relative to the gas, as in `aero`), with the kernel `settings.kernel` selects given the
     gas-surface model `gas_surface`."""
-    u = -unit(flows, "flow direction")
+    u = keyed(-unit(flows, "flow direction"))  # on a face along the flow the sign of the drift picks `_inflow`'s draws
     gas = _Gas.of(material, stream, kernel_name(settings.kernel, gas_surface))
     threads = tracer.visibility.threads
     # Each attitude's per-element loads are added up in its rows of these: no copies per attitude.
