@@ -48,9 +48,10 @@ from .files import atomic_path
 from .frames import altitude, geocentric_latitude_longitude, geodetic, relative_velocity
 from .models.gas_surface import gas_surface_model
 from .orbit import Elements, check_elements, period, propagate
-from .raytrace import TraceSettings
+from .raytrace import TraceSettings, direction_seed
 from .spacecraft import Spacecraft
 from .sun import shadow_fraction, sun_distance_au, sun_position
+from .vectors import unit
 
 AXES = ("x", "y", "z")
 # The orbit plot's log panel shows torques down to this fraction of the largest.
@@ -212,8 +213,9 @@ def simulate(
     st = orbit_steps(config, law, epoch, times)
     el, times, stamps, r, v, dcm, cases, envs = st.elements, st.times, st.stamps, st.r, st.v, st.dcm, st.cases, st.envs
     o, env_cfg = config["orbit"], config["environment"]
+    tracing = TraceSettings.from_config(config)
     result = evaluate(sc, envs, cases, enabled_models(config), config["models"]["gas_surface"], progress=progress,
-                      keep_elements=recording is not None, tracing=TraceSettings.from_config(config))
+                      keep_elements=recording is not None, tracing=tracing)
     names = [*result.by_model, "total"]
     loads = [*result.by_model.values(), result.total]
     force = np.stack([l.force for l in loads])
@@ -262,6 +264,8 @@ def simulate(
     if "aero" in result.by_model:
         gas, gas_coords = _gas_surface_variables(config, sc, envs)
         data.update(gas)
+    if "torque_aero" in result.standard_error:
+        data.update(_tpmc_variables(result.standard_error, times, dcm, cases.flow, tracing.seed))
     ds = xr.Dataset(
         {k: (dims, values, {"units": units, "long_name": doc}) for k, (dims, values, units, doc) in data.items()},
         coords={
@@ -285,16 +289,66 @@ def simulate(
         "corotating_atmosphere": int(o["corotating"]),
         "atmosphere": "explicit free stream" if env_cfg["density"] is not None else env_cfg["atmosphere"],
         "gas_surface": config["models"]["gas_surface"],
+        "aero_method": config["models"]["aero_method"],
+        "radiation_bounces": config["radiation"]["bounces"],
         "accommodation": env_cfg["accommodation"],
         "mass_kg": sc.mass,
         "center_of_mass_m": sc.center_of_mass,
         "inertia_kg_m2": sc.inertia.ravel(),
         "config": str(config.path or ""),
     }
+    if "torque_aero" in result.standard_error:
+        from .models.tpmc import kernel_name
+
+        target = f"{tracing.molecules} molecules" if tracing.molecules else f"drag standard error {tracing.standard_error:g}"
+        ds.attrs["tpmc"] = (f"kernel {kernel_name(tracing.kernel, config['models']['gas_surface'])}, seed {tracing.seed}, "
+                            f"{target} per step")
     if sc.articulation:
         ds.attrs["hinges"] = "; ".join(h.describe() for h in sc.articulation.hinges)
         ds.attrs["mass_properties"] = sc.articulation.mass_note
     return ds
+
+
+def _tpmc_variables(standard_error: dict, times: NDArray[np.float64], dcm: NDArray[np.float64], flow: NDArray[np.float64],
+                    seed: int) -> dict:
+    """The TPMC noise of each step (force, torque, molecules) and of the momentum it accumulates, as `data` entries.
+
+    The momentum's is an upper bound (`momentum_standard_error`): steps along one body-frame flow direction draw the
+    same molecules (`raytrace.direction_seed`), so their errors are added as fully correlated, and the ECI components
+    bound the unknown correlation of the body ones, `sum_j |C_ji| se_j`.
+    """
+    keys = [tuple(direction_seed(seed, u)) for u in -unit(flow, "flow direction")]
+    torque = standard_error["torque_aero"]
+    inertial = np.einsum("tji,tj->ti", np.abs(dcm), torque)
+    vec = ("time", "axis")
+    bound = "upper bound of the standard error (TPMC noise; steps of one flow direction draw the same molecules)"
+    return {
+        "force_aero_se": (vec, standard_error["force_aero"], "N", "standard error of the aerodynamic force (TPMC), body frame"),
+        "torque_aero_se": (vec, torque, "N m", "standard error of the aerodynamic torque about the centre of mass (TPMC), "
+                                                "body frame; the total's is the same"),
+        "momentum_body_aero_se": (vec, momentum_standard_error(times, torque, keys), "N m s", f"{bound} of momentum_body"),
+        "momentum_inertial_aero_se": (vec, momentum_standard_error(times, inertial, keys), "N m s",
+                                      f"{bound} of momentum_inertial"),
+        "tpmc_molecules": ("time", standard_error["molecules"], "1", "test molecules traced per step (TPMC)"),
+    }
+
+
+def momentum_standard_error(times: NDArray[np.float64], se: NDArray[np.float64], keys: list) -> NDArray[np.float64]:
+    """Upper bound of the standard error of the trapezoid integral `int_0^t x dt` at each of the m `times`, per
+    component, from the standard errors `se` (m, k) of the m steps' x: the errors of steps of one key (`keys`, m)
+    added as fully correlated (the sum of the weighted errors, the largest a correlation up to 1 gives), those of
+    different keys as independent (their squares added). (m, k), zero at the first step."""
+    half = np.diff(times) / 2.0
+    out = np.zeros_like(se, dtype=float)
+    partial: dict = {}  # per key, the sum of its steps' weighted errors so far
+    total = np.zeros(se.shape[1])  # the sum over keys of their squares
+    for n in range(1, len(times)):
+        for i in (n - 1, n):  # the interval (t_{n-1}, t_n) weighs both its ends by half its length
+            old = partial.get(keys[i], 0.0)
+            new = partial[keys[i]] = old + half[n - 1] * se[i]
+            total += new * new - old * old
+        out[n] = np.sqrt(np.maximum(total, 0.0))
+    return out
 
 
 def _gas_surface_variables(config: Config, sc: Spacecraft, envs: list[Environment]) -> tuple[dict, dict]:
@@ -340,6 +394,11 @@ def summarise(ds: xr.Dataset) -> dict:
             }
         out["models"][str(m)] = entry
     out["eclipse_fraction"] = float(np.mean(ds["sunlit_fraction"].values < 1.0))
+    if "torque_aero_se" in ds:  # TPMC: the noise of the torque and of the momentum
+        out["tpmc"] = {"molecules_per_step": float(ds["tpmc_molecules"].mean()),
+                       "rms_torque_se": float(np.sqrt(np.mean(np.sum(ds["torque_aero_se"].values ** 2, axis=1)))),
+                       **{f"momentum_{frame}_se_bound": [float(np.interp(at, t, ds[f"momentum_{frame}_aero_se"].values[:, k]))
+                                                          for k in range(3)] for frame in ("inertial", "body")}}
     return out
 
 
@@ -366,6 +425,11 @@ def format_summary(summary: dict, ds: xr.Dataset) -> str:
             f = e[frame]
             lines.append(f"  {m:<18} {when}: {vec(f['momentum_one_orbit'])}  secular/orbit {vec(f['secular_momentum_per_orbit'])}  "
                          f"cyclic amplitude {vec(f['cyclic_amplitude'])}")
+    if "tpmc" in summary:
+        e = summary["tpmc"]
+        lines.append(f"TPMC noise ({a['tpmc']}; {e['molecules_per_step']:,.0f} molecules a step on average): RMS torque SE "
+                     f"{e['rms_torque_se']:.3e} N m; momentum SE {when} at most H_I {vec(e['momentum_inertial_se_bound'])}, "
+                     f"H_B {vec(e['momentum_body_se_bound'])} N m s")
     return "\n".join(lines)
 
 

@@ -355,3 +355,52 @@ def test_nrlmsis_orbit_steps_use_geodetic_coordinates(setup):
     np.testing.assert_allclose(got, np.asarray(direct)[:, 0], rtol=1e-9)
     # The poles are where the sphere and the ellipsoid differ by 21 km: the old inputs were far off there.
     assert np.degrees(np.abs(lat)).max() > 80.0
+
+
+def test_tpmc_orbit_carries_the_noise_of_each_step_and_of_the_momentum(setup, tmp_path, capsys):
+    """TPMC in LVLH: the body sees one flow, so every step draws the same molecules (the same torque, to 1e-12) with
+    `disturb run`'s standard errors; their errors are then fully correlated and the momentum's SE grows as SE t."""
+    config, _, _ = setup
+    out = tmp_path / "tpmc.nc"
+    extra = ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=8192", "--set", "models.gravity_gradient=false"]
+    assert main(["orbit", str(config), "--epoch", "2026-03-20T00:00:00", "--duration", "600", "--step", "60",
+                 "--attitude", "lvlh", "--out", str(out), "--json", *extra]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    ds = table_files.read_netcdf(out)
+    assert ds.attrs["aero_method"] == "tpmc" and "seed 0" in ds.attrs["tpmc"] and "8192 molecules" in ds.attrs["tpmc"]
+    assert np.all(ds["tpmc_molecules"].values == 8192)
+    assert main(["run", str(config), "--aoa", "0", "--aos", "0", "--json", *extra]) == 0
+    run = json.loads(capsys.readouterr().out)
+    torque = ds["torque"].sel(model="aero").values
+    np.testing.assert_allclose(torque, np.broadcast_to(run["by_model"]["aero"]["torque"], torque.shape), rtol=1e-12)
+    se = ds["torque_aero_se"].values
+    np.testing.assert_allclose(se, np.broadcast_to(run["standard_error"]["torque_aero"], se.shape), rtol=1e-12)
+    np.testing.assert_allclose(ds["force_aero_se"].values[0], run["standard_error"]["force_aero"], rtol=1e-12)
+    t = ds["time"].values
+    np.testing.assert_allclose(ds["momentum_body_aero_se"].values, np.outer(t, se[0]), rtol=1e-9, atol=1e-30)
+    np.testing.assert_allclose(summary["tpmc"]["momentum_body_se_bound"], se[0] * t[-1], rtol=1e-9)
+
+
+def test_momentum_standard_error_is_the_trapezoid_variance_with_correlated_keys():
+    """Against the variance w^T C w of the trapezoid weights w at each step, C the steps' covariance: se_i se_j
+    for steps of one key (full correlation), 0 between keys; uneven steps, 3 components, to 1e-12."""
+    from disturb.orbit_budget import momentum_standard_error
+
+    rng = np.random.default_rng(5)
+    m = 40
+    times = np.cumsum(rng.uniform(1.0, 10.0, m)) - 1.0
+    se = rng.uniform(0.5, 2.0, (m, 3))
+    keys = rng.integers(0, 6, m).tolist()
+    same = np.equal.outer(keys, keys)
+    got = momentum_standard_error(times, se, keys)
+    for n in range(m):
+        w = np.zeros(m)
+        for i in range(n):  # H(t_n) = sum of (t_{i+1} - t_i) (x_i + x_{i+1}) / 2
+            w[i] += (times[i + 1] - times[i]) / 2
+            w[i + 1] += (times[i + 1] - times[i]) / 2
+        for k in range(3):
+            c = np.outer(se[:, k], se[:, k]) * same
+            assert got[n, k] == pytest.approx(np.sqrt(w @ c @ w), rel=1e-12, abs=1e-300)
+    # One key: the errors add up (the trapezoid of se); all keys distinct: their squares do.
+    np.testing.assert_allclose(momentum_standard_error(times, se, [0] * m)[-1],
+                               np.sum((se[1:] + se[:-1]) / 2 * np.diff(times)[:, None], axis=0), rtol=1e-12)
