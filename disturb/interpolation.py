@@ -2,7 +2,9 @@
 `interpolate` (a Dataset at some coordinates) and `lookup` (one attitude as JSON).
 
 Angle axes that close over 360 degrees wrap around; the other axes are queried inside
-their range.
+their range. The aerodynamic loads are interpolated per dynamic pressure, times the dynamic
+pressure interpolated (like the density) as its logarithm: along an altitude axis the free
+stream falls about exponentially, along attitude axes it is constant.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from .errors import DisturbError
 
 # "deg" in tables written before the UDUNITS spelling "degree".
 ANGLE_UNITS = ("degree", "deg")
+# Positive variables interpolated as their logarithms (`Interpolator`).
+LOG_VARIABLES = ("density", "dynamic_pressure")
 
 
 class Interpolator:
@@ -62,14 +66,28 @@ class Interpolator:
         for name, x in self.grids.items():
             if method == "cubic" and 1 < len(x) < 4 and self.periods[name] is None:
                 raise DisturbError(f"cubic interpolation needs at least 4 points along {name} (the table has {len(x)})")
-        # Variables over every queried axis, stacked along one trailing axis.
+        # Variables over any queried axis, stacked along one trailing axis.
         self.kept: dict[str, xr.DataArray] = {}
         self.layout: list[tuple[str, tuple[str, ...], tuple[int, ...], slice]] = []
+        # The aerodynamic loads scale with the dynamic pressure, which falls about exponentially with altitude: they are
+        # interpolated as loads per dynamic pressure (smooth along every axis) times the dynamic pressure, it and the
+        # density as their logarithms (exact for an exponential atmosphere; along attitude axes they are constant).
+        q = table.data_vars.get("dynamic_pressure")
+        scaled = q is not None and np.issubdtype(q.dtype, np.floating) and bool(np.all(q.values > 0))
+        self._log, self._per_q = set(), set()
         blocks, width = [], 0
         for var_name, var in table.data_vars.items():
-            if not set(axes) <= set(var.dims) or not np.issubdtype(var.dtype, np.floating):
+            if not set(axes) & set(var.dims) or not np.issubdtype(var.dtype, np.floating):
                 self.kept[var_name] = var
                 continue
+            if scaled and var_name in LOG_VARIABLES and bool(np.all(var.values > 0)):
+                var = np.log(var)
+                self._log.add(var_name)
+            elif scaled and var.attrs.get("model") == "aero" and not var_name.endswith("_norm"):
+                var = var / q
+                self._per_q.add(var_name)
+            # Over some of the axes only (the free stream over an altitude axis): constant along the others.
+            var = var.expand_dims({name: table.sizes[name] for name in axes if name not in var.dims})
             rest = tuple(d for d in var.dims if d not in axes)
             values = var.transpose(*axes, *rest).values
             shape = values.shape[len(axes):]
@@ -93,6 +111,7 @@ class Interpolator:
         # direct solve is exact whatever the magnitude.
         solver = {"solver": spsolve} if method == "cubic" else {}
         self._rgi = RegularGridInterpolator(grid_x, values, method=method, bounds_error=False, fill_value=None, **solver) if grid_x else None
+        self._q = float(q.values) if scaled and "dynamic_pressure" in self.kept else None  # one value for the whole table
 
     def __call__(self, **at) -> dict[str, np.ndarray]:
         """Each interpolated variable at the coordinates `at` (numbers or 1-D arrays of one length).
@@ -103,7 +122,14 @@ class Interpolator:
         queries, points = self._points(at)
         flat = self._rgi(points[:, self._use]) if self._rgi else np.broadcast_to(self._values, (len(points),) + self._values.shape)
         lead = queries[0].shape
-        return {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
+        out = {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
+        for name in self._log:
+            out[name] = np.exp(out[name])
+        if self._per_q:
+            q = out["dynamic_pressure"] if self._q is None else np.full(lead, self._q)
+            for name in self._per_q:
+                out[name] = out[name] * q.reshape(lead + (1,) * (out[name].ndim - len(lead)))
+        return out
 
     def _points(self, at: dict) -> tuple[list[np.ndarray], np.ndarray]:
         if set(at) != set(self.axes):

@@ -98,6 +98,36 @@ def test_table_points_equal_run_with_environment_axes(tmp_path, capsys):
             np.testing.assert_allclose(point[f"force_{model}"].values, run["by_model"][model]["force"], rtol=1e-12)
 
 
+def test_lookup_along_an_altitude_axis_follows_the_exponential_atmosphere(tmp_path, capsys):
+    """`lookup --at environment.altitude_km=H` (it raised a traceback: the free stream's variables have the altitude
+    axis only): at a grid point `run`'s loads to 1e-9; between points of a 50 km grid the aerodynamic loads, as loads
+    per dynamic pressure times the dynamic pressure interpolated as its logarithm, within 2 % (linear) and 0.5 %
+    (cubic) of `run`, where interpolating the loads themselves is 11 % off at 325 km."""
+    out = tmp_path / "alt.nc"
+    heights = [300, 350, 400, 450, 500]
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0", "--aos", "0", "--axis",
+                     "environment.altitude_km=" + ",".join(map(str, heights)), "--out", out, "--quiet", *FAST)
+    assert rc == 0, err
+    table = tables.open_table(out)
+    for h, tolerance in ((400, {"linear": 1e-9, "cubic": 1e-9}), (325, {"linear": 0.02, "cubic": 0.005}),
+                         (425, {"linear": 0.02, "cubic": 0.005})):
+        rc, text, err = cli(capsys, "run", CUBESAT, "--aoa", 0, "--aos", 0, "--set", f"environment.altitude_km={h}", *FAST, "--json")
+        run = json.loads(text)["by_model"]
+        for method, rel in tolerance.items():
+            rc, text, err = cli(capsys, "lookup", out, "--aoa", 0, "--aos", 0, "--at", f"environment.altitude_km={h}",
+                                "--method", method, "--json")
+            assert rc == 0, err
+            looked = json.loads(text)["by_model"]
+            for model in ("aero", "srp"):
+                for key in ("force", "torque"):
+                    expected = np.array(run[model][key])
+                    np.testing.assert_allclose(looked[model][key], expected, rtol=0, atol=rel * np.abs(expected).max(),
+                                               err_msg=(h, method, model, key))
+    naive = np.interp(325.0, heights, table["force_aero"].values[:, 0, 0, 0])
+    rc, text, err = cli(capsys, "run", CUBESAT, "--aoa", 0, "--aos", 0, "--set", "environment.altitude_km=325", *FAST, "--json")
+    assert abs(naive / json.loads(text)["by_model"]["aero"]["force"][0] - 1.0) > 0.05
+
+
 def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp_path, capsys):
     """A lit step of a corotating seed-atmosphere orbit, evaluated alone through the API with the
     step's altitude, speed, Sun distance and body-frame directions: the same loads to 1e-12."""
