@@ -2,9 +2,9 @@
 `interpolate` (a Dataset at some coordinates) and `lookup` (one attitude as JSON).
 
 Angle axes that close over 360 degrees wrap around; the other axes are queried inside
-their range. The aerodynamic loads are interpolated per dynamic pressure, times the dynamic
-pressure interpolated (like the density) as its logarithm: along an altitude axis the free
-stream falls about exponentially, along attitude axes it is constant.
+their range. Along an altitude axis, where the free stream falls about exponentially, the
+aerodynamic loads are interpolated per dynamic pressure, times the dynamic pressure
+interpolated (like the density) as its logarithm.
 """
 
 from __future__ import annotations
@@ -19,7 +19,9 @@ from .errors import DisturbError
 
 # "deg" in tables written before the UDUNITS spelling "degree".
 ANGLE_UNITS = ("degree", "deg")
-# Positive variables interpolated as their logarithms (`Interpolator`).
+# The environment axis along which the free stream falls about exponentially, and the variables then interpolated as
+# their logarithms (`Interpolator`).
+ALTITUDE = "environment.altitude_km"
 LOG_VARIABLES = ("density", "dynamic_pressure")
 
 
@@ -69,11 +71,12 @@ class Interpolator:
         # Variables over any queried axis, stacked along one trailing axis.
         self.kept: dict[str, xr.DataArray] = {}
         self.layout: list[tuple[str, tuple[str, ...], tuple[int, ...], slice]] = []
-        # The aerodynamic loads scale with the dynamic pressure, which falls about exponentially with altitude: they are
-        # interpolated as loads per dynamic pressure (smooth along every axis) times the dynamic pressure, it and the
-        # density as their logarithms (exact for an exponential atmosphere; along attitude axes they are constant).
+        # Along an altitude axis the dynamic pressure falls about exponentially: the aerodynamic loads are interpolated
+        # as loads per dynamic pressure (smooth in altitude) times the dynamic pressure, it and the density as their
+        # logarithms (exact for an exponential atmosphere; along attitude axes both are constant). Along other axes
+        # (an explicit density, to which the loads are proportional) they interpolate as they are.
         q = table.data_vars.get("dynamic_pressure")
-        scaled = q is not None and np.issubdtype(q.dtype, np.floating) and bool(np.all(q.values > 0))
+        scaled = ALTITUDE in axes and q is not None and np.issubdtype(q.dtype, np.floating) and bool(np.all(q.values > 0))
         self._log, self._per_q = set(), set()
         blocks, width = [], 0
         for var_name, var in table.data_vars.items():

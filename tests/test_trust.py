@@ -102,7 +102,8 @@ def test_lookup_along_an_altitude_axis_follows_the_exponential_atmosphere(tmp_pa
     """`lookup --at environment.altitude_km=H` (it raised a traceback: the free stream's variables have the altitude
     axis only): at a grid point `run`'s loads to 1e-9; between points of a 50 km grid the aerodynamic loads, as loads
     per dynamic pressure times the dynamic pressure interpolated as its logarithm, within 2 % (linear) and 0.5 %
-    (cubic) of `run`, where interpolating the loads themselves is 11 % off at 325 km."""
+    (cubic) of `run`, where interpolating the loads themselves is 11 % off at 325 km. Along an explicit density, to
+    which the loads are proportional, the plain interpolation is exact: 1e-9."""
     out = tmp_path / "alt.nc"
     heights = [300, 350, 400, 450, 500]
     rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0", "--aos", "0", "--axis",
@@ -126,6 +127,18 @@ def test_lookup_along_an_altitude_axis_follows_the_exponential_atmosphere(tmp_pa
     naive = np.interp(325.0, heights, table["force_aero"].values[:, 0, 0, 0])
     rc, text, err = cli(capsys, "run", CUBESAT, "--aoa", 0, "--aos", 0, "--set", "environment.altitude_km=325", *FAST, "--json")
     assert abs(naive / json.loads(text)["by_model"]["aero"]["force"][0] - 1.0) > 0.05
+    # Along an explicit density the loads are proportional to it: plain linear interpolation, exact.
+    out, stream = tmp_path / "rho.nc", ["--set", "environment.temperature=1000.0", "--set", "environment.molar_mass=16.0"]
+    base = ["--set", "environment.density=1e-12"]
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0", "--aos", "0", "--axis", "environment.density=1e-12,3e-12",
+                     "--out", out, "--quiet", *FAST, *stream, *base)
+    assert rc == 0, err
+    rc, text, err = cli(capsys, "lookup", out, "--aoa", 0, "--aos", 0, "--at", "environment.density=2e-12", "--json")
+    assert rc == 0, err
+    rc, run, _ = cli(capsys, "run", CUBESAT, "--aoa", 0, "--aos", 0, "--set", "environment.density=2e-12", *FAST, *stream,
+                     "--json")
+    np.testing.assert_allclose(json.loads(text)["by_model"]["aero"]["force"], json.loads(run)["by_model"]["aero"]["force"],
+                               rtol=1e-9)
 
 
 def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp_path, capsys):
