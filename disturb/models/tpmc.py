@@ -76,9 +76,9 @@ Each interaction is recorded with its element, and the records are added to the 
 loads batch after batch (`molecules.fold`). Molecules run in batches of `BATCH`, each with its own
 generator: the attitude's, seeded by `(seed, flow direction)` (`raytrace.direction_seed`), jumped
 2^128 draws on per batch (`draws.streams`), on a pool of
-threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction and the
-molecule count, not on the threads nor on which other attitudes share the call, so a table
-point equals `disturb run` at that attitude. With a standard-error target the batches run in
+threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction (to 12
+decimals, `raytrace.keyed`: the molecules run on it too) and the molecule count, not on the threads nor on which other
+attitudes share the call, so a table point and an orbit step equal `disturb run` at that attitude. With a standard-error target the batches run in
 rounds of `ROUND` and stop after the first round that reaches it. A call with at least
 `ATTITUDES_PER_THREAD` attitudes per thread runs whole attitudes on each thread instead (the same
 numbers): no thread then waits for a round's last batch (11 % faster on 8 CubeSat attitudes).
