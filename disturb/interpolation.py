@@ -114,7 +114,6 @@ class Interpolator:
         # direct solve is exact whatever the magnitude.
         solver = {"solver": spsolve} if method == "cubic" else {}
         self._rgi = RegularGridInterpolator(grid_x, values, method=method, bounds_error=False, fill_value=None, **solver) if grid_x else None
-        self._q = float(q.values) if scaled and "dynamic_pressure" in self.kept else None  # one value for the whole table
 
     def __call__(self, **at) -> dict[str, np.ndarray]:
         """Each interpolated variable at the coordinates `at` (numbers or 1-D arrays of one length).
@@ -128,10 +127,8 @@ class Interpolator:
         out = {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
         for name in self._log:
             out[name] = np.exp(out[name])
-        if self._per_q:
-            q = out["dynamic_pressure"] if self._q is None else np.full(lead, self._q)
-            for name in self._per_q:
-                out[name] = out[name] * q.reshape(lead + (1,) * (out[name].ndim - len(lead)))
+        for name in self._per_q:  # the dynamic pressure varies along the altitude axis: it is interpolated too
+            out[name] = out[name] * out["dynamic_pressure"].reshape(lead + (1,) * (out[name].ndim - len(lead)))
         return out
 
     def _points(self, at: dict) -> tuple[list[np.ndarray], np.ndarray]:
