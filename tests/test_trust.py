@@ -141,11 +141,53 @@ def test_lookup_along_an_altitude_axis_follows_the_exponential_atmosphere(tmp_pa
                                rtol=1e-9)
 
 
-def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp_path, capsys):
+def test_lookup_along_an_altitude_axis_with_tpmc_and_every_model(tmp_path, capsys):
+    """TPMC aerodynamics beside SRP, albedo, Earth IR and the gravity gradient over an altitude axis: at a grid point
+    `lookup` (linear and cubic) gives every model's loads and TPMC's standard errors of `run` there, to 1e-9; between
+    points the drag is `run`'s within 3 combined standard errors (the run draws its own molecules), and its standard
+    error, interpolated per dynamic pressure, is the run's within 20 %."""
+    flags = [*FAST, "--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000", "--set", "models.albedo=true",
+             "--set", "models.earth_ir=true", "--set", "models.gravity_gradient=true"]
+    out = tmp_path / "alt.nc"
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0", "--aos", "0", "--axis", "environment.altitude_km=300,350,400,450,500",
+                     "--out", out, "--quiet", *flags)
+    assert rc == 0, err
+    for h in (400, 325):
+        rc, text, err = cli(capsys, "run", CUBESAT, "--aoa", 0, "--aos", 0, "--set", f"environment.altitude_km={h}", *flags, "--json")
+        assert rc == 0, err
+        run = json.loads(text)
+        assert set(run["by_model"]) == {"aero", "srp", "albedo", "earth_ir", "gravity_gradient"}
+        for method in ("linear", "cubic"):
+            rc, text, err = cli(capsys, "lookup", out, "--aoa", 0, "--aos", 0, "--at", f"environment.altitude_km={h}",
+                                "--method", method, "--json")
+            assert rc == 0, err
+            looked = json.loads(text)
+            if h == 400:
+                for model, loads in run["by_model"].items():
+                    for key in ("force", "torque"):
+                        expected = np.array(loads[key])
+                        np.testing.assert_allclose(looked["by_model"][model][key], expected, rtol=0,
+                                                   atol=1e-9 * np.abs(expected).max(), err_msg=(method, model, key))
+                for key in ("force_aero", "torque_aero", "drag_aero", "lift_aero"):
+                    np.testing.assert_allclose(looked["standard_error"][key], run["standard_error"][key], rtol=1e-9,
+                                               err_msg=(method, key))
+            else:
+                drag = lambda d: -d["by_model"]["aero"]["force"][0]  # the flow along +x
+                se_run, se_looked = run["standard_error"]["drag_aero"], looked["standard_error"]["drag_aero"]
+                assert abs(drag(looked) - drag(run)) < 3 * np.hypot(se_run, se_looked), method
+                assert se_looked == pytest.approx(se_run, rel=0.2), method
+
+
+@pytest.mark.parametrize("extra", [[], ["radiation.bounces=2", "radiation.diffuse_rays=2", "models.aero_method=tpmc",
+                                         "tpmc.molecules=4000"]], ids=["panel", "tpmc-bounces"])
+def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp_path, capsys, extra):
     """A lit step of a corotating seed-atmosphere orbit, evaluated alone through the API with the
-    step's altitude, speed, Sun distance and body-frame directions: the same loads to 1e-12."""
+    step's altitude, speed, Sun distance and body-frame directions: the same loads to 1e-12, with the
+    panel models and with TPMC and bounced SRP (and the same TPMC standard errors)."""
     out = tmp_path / "o.nc"
-    rc, _, err = cli(capsys, "orbit", CUBESAT, "--duration", 600, "--step", 60, "--set", "orbit.i_deg=51.6", *FAST, "--out", out)
+    sets = [a for kv in extra for a in ("--set", kv)]
+    rc, _, err = cli(capsys, "orbit", CUBESAT, "--duration", 600, "--step", 60, "--set", "orbit.i_deg=51.6", *FAST, *sets,
+                     "--out", out)
     assert rc == 0, err
     ds = table_files.read_netcdf(out)
     lit = np.flatnonzero(ds["sunlit_fraction"].values == 1.0)
@@ -154,14 +196,18 @@ def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp
     step = {name: ds[name].values[k].tolist() for name in ("altitude", "speed", "sun_distance", "flow_body", "sun_body", "nadir_body")}
     models = list(ds["model"].values[:-1])
     force, torque = ds["force"].values[:, k], ds["torque"].values[:, k]
-    config = load_config(CUBESAT, [*(FAST[1::2]), f"environment.altitude_km={step['altitude'] / 1000.0!r}",
+    config = load_config(CUBESAT, [*(FAST[1::2]), *extra, f"environment.altitude_km={step['altitude'] / 1000.0!r}",
                                    f"environment.speed={step['speed']!r}", f"environment.sun_distance_au={step['sun_distance']!r}"])
     sc = build_spacecraft(config)
     cases = Cases(*(np.array([step[name]]) for name in ("flow_body", "sun_body", "nadir_body")))
-    alone = evaluate(sc, from_config(config), cases, models)
+    from disturb.raytrace import TraceSettings
+
+    alone = evaluate(sc, from_config(config), cases, models, tracing=TraceSettings.from_config(config))
     for i, m in enumerate(models):
         np.testing.assert_allclose(force[i], alone.by_model[m].force[0], rtol=1e-12, atol=1e-30)
         np.testing.assert_allclose(torque[i], alone.by_model[m].torque[0], rtol=1e-12, atol=1e-30)
+    if extra:
+        np.testing.assert_allclose(ds["torque_aero_se"].values[k], alone.standard_error["torque_aero"][0], rtol=1e-12)
 
 
 @pytest.mark.parametrize("models, tracing", [(["aero"], {"aero_method": "tpmc", "molecules": 8192}),
