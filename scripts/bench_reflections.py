@@ -101,6 +101,11 @@ def bare_calls(hits_of, pool: ThreadPoolExecutor, threads: int, o: np.ndarray, d
             "parts": halves}
 
 
+def baseline(t: dict[str, float]) -> float:
+    """Seconds of the raw Embree baseline among `fastest`'s columns: the faster of `bare_calls`' two."""
+    return min(t["bare"], t["parts"])
+
+
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
     """Seconds of `Visibility.closest` alone on float32 rays."""
     o, d = np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(directions, np.float32)
@@ -239,7 +244,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
             t = fastest({"whole": whole, "tpmc": tpmc_only, **bare_calls(hits_of, pool, threads, o, d),
                          "vis": lambda: vis.closest(o, d)}, REPEAT_TPMC)
         seconds, tpmc_seconds = t["whole"], t["tpmc"]
-        raw, raw_vis = len(o) / min(t["bare"], t["parts"]), len(o) / t["vis"]
+        raw, raw_vis = len(o) / baseline(t), len(o) / t["vis"]
         rate, rate_tpmc = run.segments / seconds, run.segments / tpmc_seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
@@ -255,7 +260,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     runs, o, d = recorded(tracer, together)
     with single_threaded_blas():
         t = fastest({"tpmc": together, **bare_calls(hits_of, pool, threads, o, d)}, REPEAT_TPMC)
-    t["bare"] = min(t["bare"], t["parts"])
+    t["bare"] = baseline(t)
     segments = sum(r.segments for r in runs)
     mode = "whole attitudes on each thread" if len(flows) >= tpmc.ATTITUDES_PER_THREAD * threads else "batches on every thread"
     print(f"  the {len(flows)} attitudes in one call ({mode}): {t['tpmc'] / len(flows):.3f} s per attitude, "
@@ -271,7 +276,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     with single_threaded_blas():
         t = fastest({"tpmc": alone, "bare": lambda: [hits_of(o[a : a + CHUNK], d[a : a + CHUNK]) for a in range(0, len(o), CHUNK)],
                      "parts": lambda: hits_of(o, d)}, REPEAT_TPMC)
-    t["bare"] = min(t["bare"], t["parts"])
+    t["bare"] = baseline(t)
     print(f"  one thread, aoa {attitudes[0]:.0f}: TPMC {run.segments / t['tpmc'] / 1e6:.2f} M segments/s, raw Embree "
           f"{len(o) / t['bare'] / 1e6:.2f} M/s on the same rays: {t['bare'] / t['tpmc'] * len(o) / run.segments:.0%}")
 
