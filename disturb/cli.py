@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import re
 import signal
@@ -219,8 +220,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _interrupt(signum, frame) -> None:
-    """The first Ctrl-C stops the command; the rest are ignored while it unwinds."""
+    """The first Ctrl-C stops the command; the rest are ignored while it unwinds, and so is what other threads log
+    meanwhile (Dask's event loop, cancelling the futures the interrupted wait held, logs its own tracebacks)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    logging.disable(logging.CRITICAL)
     raise KeyboardInterrupt
 
 
@@ -259,6 +262,7 @@ def main(argv: list[str] | None = None) -> int:
             # their own shutdown tracebacks while the interpreter waits for them.
             _end_children()
             os._exit(130)
+        logging.disable(logging.NOTSET)  # called from Python, which goes on
         return 130
     finally:
         if threading.current_thread() is threading.main_thread():
