@@ -220,11 +220,13 @@ class Tracer:
         return out
 
     def hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
-        """Closest hits of float32 rays in one Embree call on this thread (`Visibility.hit_ids`): (r,) int32 hit
-        index, -1 for a miss; the blocker is `blocker_of_hit[hit]`, and the distance to it along a ray from p in
-        direction d is `(planes[blocker] - normals[blocker] . p) / (normals[blocker] . d)` lengths of d (float64,
-        and closer than Embree's float32 distances)."""
-        return self.visibility.hit_ids(origins, directions)
+        """Closest hits of float32 rays (`Visibility.hit_scene`, what TPMC's compiled loop asks): (r,) int32 hit id,
+        -1 for a miss; the blocker is `blocker_of_hit[hit]`, and the distance to it along a ray from p in direction
+        d is `(planes[blocker] - normals[blocker] . p) / (normals[blocker] . d)` lengths of d (float64, and closer
+        than Embree's float32 distances)."""
+        from .closest_hits import hits
+
+        return hits(*self.visibility.hit_scene(), origins, directions)
 
     def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
         """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import os
+import threading
 from collections.abc import Sequence
 from functools import cache, cached_property
 from typing import TYPE_CHECKING
@@ -114,6 +115,9 @@ class Lit:
         return np.einsum("mn,mn,n->m", self.fraction, np.clip(self.cos, 0.0, None), areas)
 
 
+_HIT_SCENES = threading.Lock()
+
+
 def _scene(triangles: np.ndarray):
     """An Embree scene of triangles (k, 3, 3) already recentred."""
     from embreex import rtcore_scene  # deferred: the parser of `disturb --help` needs no ray tracer
@@ -183,10 +187,16 @@ class Visibility:
         self._blocker_index = [np.flatnonzero(rigid), *(np.flatnonzero(part) for part in parts)]
         # (scene, origin) of each moving part, in its own (meshed) coordinates.
         self._parts = []
+        # The triangles of each scene (float32, its coordinates), for `hit_scene`'s scenes, made on first use and
+        # shared with the posed copies: the rigid scene's (if any), then each part's.
+        self._scene_triangles = [(blockers[rigid] - self.origin).astype(np.float32)] if rigid.any() else []
+        self._hit_scenes: list = []
         for part in parts:
             part_flat = blockers[part].reshape(-1, 3)
             origin = 0.5 * (part_flat.min(axis=0) + part_flat.max(axis=0))
             self._parts.append((_scene(blockers[part] - origin), origin))
+            self._scene_triangles.append((blockers[part] - origin).astype(np.float32))
+        self._placed = None  # this pose's scene for `hit_scene`
         self._poses: list[tuple[np.ndarray, np.ndarray] | None] = [None] * len(self._parts)
         self._triangles = np.ascontiguousarray(triangles, dtype=float)
         self._centroids = self._triangles.mean(axis=1)
@@ -230,6 +240,7 @@ class Visibility:
         out._poses = list(poses)
         out._sample_sets = {}
         out._unposed = (self, moved)
+        out._placed = None
         return out
 
     def _run(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -272,24 +283,34 @@ class Visibility:
 
     @property
     def hit_blockers(self) -> np.ndarray:
-        """(h,) int64: the blocker triangle of each id `hit_ids` answers."""
-        if self._scene is not None and not self._parts:
-            return self._blocker_index[0]
-        return np.arange(sum(len(index) for index in self._blocker_index))
+        """(h,) int64: the blocker triangle of each hit id of `hit_scene`'s (each scene's triangles in turn)."""
+        return np.concatenate(self._blocker_index if self._scene is not None else self._blocker_index[1:])
 
-    def hit_ids(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
-        """Closest hits of float32 rays in one Embree call on this thread, without `closest`'s thread pool and
-        BLAS guard, nor its distances: (r,) int32 ids of `hit_blockers`, -1 for a miss.
+    def hit_scene(self):
+        """(`closest_hits.Scene` of every blocker where it is, (I,) int64 first hit id of each of its instances, or
+        None for the rigid blockers' scene alone) for closest hits from compiled code (`closest_compiled.closest`,
+        TPMC): the rigid scene, and each moving part's placed by its pose (only the top-level scene is new for a new
+        pose)."""
+        with _HIT_SCENES:  # made once, whichever thread asks first
+            return self._hit_scene()
 
-        For callers that batch their rays themselves (at most `CHUNK`) on their own threads, inside
-        `single_threaded_blas` (TPMC): entering the guard again per call cost about 0.3 ms, as much as the
-        rays of a small batch. A scene with no moving parts answers with Embree's own primitive ids, for the
-        caller's compiled loop to map: merging the hits of several scenes (`_closest`) costs, in numpy, a third
-        of Embree's own time per ray. Copying Embree's distances out with the ids cost a sixth of the call.
-        """
-        if self._scene is not None and not self._parts:
-            return self._scene.run(origins, directions)
-        return self._closest(origins, directions)[0].astype(np.int32)
+    def _hit_scene(self):
+        if self._placed is None:
+            from .closest_hits import Scene
+
+            if not self._hit_scenes:  # shared with the posed copies
+                self._hit_scenes.extend(Scene.triangles(t) for t in self._scene_triangles)
+            if not self._parts:
+                self._placed = self._hit_scenes[0], None
+            else:
+                placed = [(self._hit_scenes[0], np.eye(3), np.zeros(3))] if self._scene is not None else []
+                for (_, origin), pose in zip(self._parts, self._poses):
+                    rotation, shift = pose if pose is not None else (np.eye(3), np.zeros(3))
+                    # x = R (y + part origin) + t - scene origin, y the part's own coordinates
+                    placed.append((self._hit_scenes[len(placed)], rotation, rotation @ origin + shift - self.origin))
+                first = np.cumsum([0] + [len(t) for t in self._scene_triangles[:-1]]).astype(np.int64)
+                self._placed = Scene.instances(placed), first
+        return self._placed
 
     def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance.

@@ -1,0 +1,61 @@
+"""Closest hits from compiled code (`closest_hits`, `closest_compiled`: what TPMC's molecules ask) against embreex's."""
+
+from __future__ import annotations
+
+import importlib.metadata
+
+import numpy as np
+import pytest
+
+from disturb import articulation, closest_hits
+from disturb.config import load_config
+from disturb.errors import DisturbError
+from disturb.spacecraft import build_spacecraft
+
+from .conftest import CONFIGS
+
+
+def _rays(tracer, count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    origins = (tracer.lo + rng.random((count, 3)) * (tracer.hi - tracer.lo)) * 1.3
+    return origins.astype(np.float32), rng.normal(size=(count, 3)).astype(np.float32)
+
+
+def test_each_pose_of_a_moving_part_is_an_instance_of_one_scene():
+    """The tracking array at three poses (turned, as meshed, turned back): every hit names embreex's closest blocker
+    (its own scenes, the rays carried into each part's coordinates), and the part's triangles are built once, each
+    pose only placing them (one BVH per mesh)."""
+    config = load_config(CONFIGS / "box-wing-tracking.toml")
+    sc = build_spacecraft(config)
+    hinges = len(sc.articulation.elements)
+    inner = None
+    for angle in (40.0, 0.0, -75.0):
+        posed = articulation.posed(sc, [angle] * hinges)
+        tracer = posed.tracer
+        o, d = _rays(tracer, 20_000, int(angle) + 100)
+        hit = tracer.hits(o, d)
+        blocker, _ = posed.visibility.closest(o, d)
+        assert 2000 < (blocker >= 0).sum() < len(blocker)
+        assert np.array_equal(np.where(hit >= 0, tracer.blocker_of_hit[np.maximum(hit, 0)], -1), blocker)
+        scene, first = posed.visibility.hit_scene()
+        assert len(first) == 2 and first[0] == 0  # the rigid scene's ids, then the array's
+        shared = posed.visibility._hit_scenes
+        assert inner is None or all(a is b for a, b in zip(shared, inner))
+        inner = list(shared)
+
+
+def test_a_scene_of_one_mesh_answers_its_primitive_ids():
+    """With no moving part the hit ids are the mesh's triangles themselves (no instance table)."""
+    sc = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml"))
+    scene, first = sc.visibility.hit_scene()
+    assert first is None
+    o, d = _rays(sc.tracer, 20_000, 3)
+    hit = closest_hits.hits(scene, None, o, d)
+    assert np.array_equal(hit, sc.visibility._scene.run(o, d))
+    assert np.array_equal(sc.tracer.blocker_of_hit, np.arange(len(sc.blockers)))
+
+
+def test_no_embree_library_is_a_one_line_error(monkeypatch):
+    monkeypatch.setattr(importlib.metadata, "files", lambda name: [])
+    with pytest.raises(DisturbError, match="Embree library installed with embreex"):
+        closest_hits._library_path()
