@@ -15,19 +15,20 @@
 3. TPMC drag of the bundled 3U CubeSat (deployed panels) to 0.5 % standard error at each
    angle of attack of `--attitudes`: seconds per attitude, the molecule-segment rate (of the
    whole attitude, and of `tpmc.evaluate` alone) against raw Embree closest hits on exactly
-   the rays that attitude's molecules traced (recorded: the backward rays of the molecules drawn
-   where they meet the spacecraft, and the re-emissions), as many threads, in bare calls as TPMC
-   makes them (hit ids only: the faster of `CHUNK`s through a pool and one call a thread on equal
-   parts; an attitude's 17 k rays are one `CHUNK`, one thread) and through `Visibility.closest`,
-   every column timed in turn with the others; the TPMC-minus-panel differences with
-   their standard errors; every attitude in one call (as a sweep's chunk: whole attitudes on
-   each thread) against bare Embree on its rays; and the batches of one attitude on one thread
-   with Embree, the compiled pass and (apart, on as many molecules) the seeding timed.
-   Measured at load 0.5-0.8 on 2 shared cores (six runs): 0.005-0.009 s per attitude (8,192
-   molecules), 1.8-3.2 M segments/s (3.6-6.2 in `tpmc.evaluate` alone), 13-19 % of bare Embree on
-   the same rays (11-21 M/s, one call a thread) for the whole attitude and 23-33 % for
-   `tpmc.evaluate`, 25-33 % for the four attitudes in one call (0.003-0.004 s each); on one thread
-   24-27 %, Embree 31-39 % of the batches, seeding 22-29 %, the interactions 30-37 %, Python 7-9 %.
+   the rays that attitude's molecules traced (noted by `molecules.trace`: the backward rays of
+   the molecules drawn where they meet the spacecraft, and the re-emissions), as many threads,
+   through both bindings (the compiled loop of `rtcIntersect1` calls TPMC itself uses, and
+   embreex's calls), each in `CHUNK`s through a pool and in one call a thread on equal parts,
+   the fastest of the four the baseline; every column timed in turn with the others; the
+   TPMC-minus-panel differences with their standard errors; every attitude in one call (as a
+   sweep's chunk: whole attitudes on each thread) against raw Embree on its rays; and one
+   attitude's batches on one thread, timed whole and with their hits replayed (the molecules'
+   own work, Embree not called), with the seeding timed apart on as many molecules.
+   Measured at load 0.8 on 2 shared cores (two runs): 0.004-0.008 s per attitude (8,192
+   molecules), 4.2-6.9 M segments/s in `tpmc.evaluate`, 21-30 % of raw Embree on the same rays
+   (15-28 M/s), 11-14 % for the whole attitude, 24-28 % for the four attitudes in one call; on
+   one thread 29-33 %: 366-563 ns a molecule, the molecules' own work 210-352 of it, Embree
+   inside the loop 157-211 (bare calls on the same rays 120-162), the seeding 100-177.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
@@ -86,24 +87,28 @@ def fastest(runs: dict, repeat: int) -> dict[str, float]:
     return out
 
 
-def bare_calls(hits_of, pool: ThreadPoolExecutor, threads: int, o: np.ndarray, d: np.ndarray) -> dict:
-    """Raw Embree closest hits (`hits_of`, TPMC's bare call) on the rays `o`, `d`, as two columns for `fastest`: in
-    `CHUNK`s through `pool`, and in one call a thread on `threads` equal parts (this thread and the pool's), which
-    spends the least on hand-offs; the baseline is the faster of the two."""
+def bare_calls(pool: ThreadPoolExecutor, threads: int, tracer, o: np.ndarray, d: np.ndarray) -> dict:
+    """Raw Embree closest hits on the rays `o`, `d`, as columns for `fastest`, through both bindings: the compiled
+    loop of `rtcIntersect1` calls TPMC's molecules use (`Tracer.hits`) and embreex's `run` (its scene, as
+    `Visibility` builds it); each in `CHUNK`s through `pool` and in one call a thread on `threads` equal parts (this
+    thread and the pool's), which spends the least on hand-offs. The baseline is the fastest column (`baseline`)."""
     origins, directions = np.array_split(o, threads), np.array_split(d, threads)  # views: rows stay contiguous
+    out = {}
+    for name, hits_of in (("compiled", tracer.hits), ("embreex", tracer.visibility._scene.run)):
+        def halves(hits_of=hits_of):
+            rest = [pool.submit(hits_of, a, b) for a, b in zip(origins[1:], directions[1:])]
+            hits_of(origins[0], directions[0])
+            return [r.result() for r in rest]
 
-    def halves():
-        rest = [pool.submit(hits_of, a, b) for a, b in zip(origins[1:], directions[1:])]
-        hits_of(origins[0], directions[0])
-        return [r.result() for r in rest]
-
-    return {"bare": lambda: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]), range(0, len(o), CHUNK))),
-            "parts": halves}
+        out[f"{name} chunks"] = lambda hits_of=hits_of: list(pool.map(lambda a: hits_of(o[a : a + CHUNK], d[a : a + CHUNK]),
+                                                                      range(0, len(o), CHUNK)))
+        out[f"{name} parts"] = halves
+    return out
 
 
 def baseline(t: dict[str, float]) -> float:
-    """Seconds of the raw Embree baseline among `fastest`'s columns: the faster of `bare_calls`' two."""
-    return min(t["bare"], t["parts"])
+    """Seconds of the raw Embree baseline among `fastest`'s columns: the fastest of `bare_calls`'."""
+    return min(v for k, v in t.items() if k.startswith(("compiled ", "embreex ")))
 
 
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
@@ -202,32 +207,45 @@ def bench_earth(threads: int, elements: list[int]) -> None:
               + "; ".join(f"{m} |F| changes by {', '.join(f'{c:.2%}' for c in v)}" for m, v in change.items()))
 
 
-def recorded(tracer, run):
-    """(`run()`, and the origins and directions (float32) of every ray TPMC traced in it through `tracer`, in order)."""
-    rays, hits_of = [], tracer.hits
-    tracer.hits = lambda o, d: (rays.append((o.copy(), d.copy())), hits_of(o, d))[1]
+# Rays a molecule may trace at most in `recorded` (2.0-2.1 on the CubeSat): room to note them all.
+ROOM = 12
+
+
+def recorded(run):
+    """(`run()`, and the origins and directions (float32) of every ray TPMC's molecules traced in it, batch after
+    batch (`molecules.trace` notes them))."""
+    rays, trace = [], molecules.trace
+
+    def noting(*args):
+        room = np.empty((ROOM * args[8], 6), np.float32)
+        out = trace(*args, room)
+        assert out[3] <= len(room), "more rays than room to note them"
+        rays.append(room[: out[3]])
+        return out
+
+    molecules.trace = noting
     try:
         with single_threaded_blas():
             out = run()
     finally:
-        del tracer.hits
-    return out, np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays])
+        molecules.trace = trace
+    rays = np.concatenate(rays)
+    return out, np.ascontiguousarray(rays[:, :3]), np.ascontiguousarray(rays[:, 3:])
 
 
 def bench_tpmc(attitudes: list[float], threads: int) -> None:
     config = load_config(ROOT / "configs/cubesat-3u.toml", [f"visibility.threads={threads}"])
     sc = build_spacecraft(config)
-    env, vis, tracer = from_config(config), sc.visibility, sc.tracer
+    env, tracer = from_config(config), sc.tracer
     settings = TraceSettings(aero_method="tpmc", standard_error=0.005)
     st, model = env.stream, config["models"]["gas_surface"]
     print(f"\nTPMC drag, 3U CubeSat with deployed panels, {len(sc):,} elements, s = {st.speed_ratio:.2f}, "
           f"target 0.5 % SE, {threads} threads; rates in M segments (rays) per second, fastest of {REPEAT_TPMC}")
     evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"], model,
              tracing=TraceSettings(aero_method="tpmc", molecules=50_000))  # warm-up
-    print("  aoa  s/attitude  molecules  segments  hits  TPMC rate (attitude / tpmc)  raw Embree  Visibility.closest  "
+    print("  aoa  s/attitude  molecules  segments  hits  TPMC rate (attitude / tpmc)  raw Embree (compiled / embreex)  "
           "ratio   CD panel  CD tpmc +- SE     d(CD)/SE  Cmy panel  Cmy tpmc +- SE")
     pool = ThreadPoolExecutor(threads)
-    hits_of = tracer.hits
     for aoa in attitudes:
         flow = flow_direction_of(aoa)
         cases = Cases(flow, flow, np.array([[0.0, 0.0, 1.0]]))
@@ -235,98 +253,82 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         whole = lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings)
         tpmc_only = lambda: tpmc.evaluate(tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
         traced = whole()
-        # Every ray this attitude's molecules traced (the backward rays, then re-emissions), in the order traced.
-        run, o, d = recorded(tracer, tpmc_only)
-        hits = np.mean(hits_of(o, d) >= 0)
-        # Raw Embree on exactly those rays, as many threads: bare closest-hit calls (what TPMC calls), and
-        # `Visibility.closest` (with its merge of scenes in numpy).
+        # Every ray this attitude's molecules traced (the backward rays, then re-emissions).
+        run, o, d = recorded(tpmc_only)
+        hits = np.mean(tracer.hits(o, d) >= 0)
         with single_threaded_blas():
-            t = fastest({"whole": whole, "tpmc": tpmc_only, **bare_calls(hits_of, pool, threads, o, d),
-                         "vis": lambda: vis.closest(o, d)}, REPEAT_TPMC)
+            t = fastest({"whole": whole, "tpmc": tpmc_only, **bare_calls(pool, threads, tracer, o, d)}, REPEAT_TPMC)
         seconds, tpmc_seconds = t["whole"], t["tpmc"]
-        raw, raw_vis = len(o) / baseline(t), len(o) / t["vis"]
+        raw = len(o) / baseline(t)
+        compiled, embreex = (len(o) / min(t[f"{k} chunks"], t[f"{k} parts"]) for k in ("compiled", "embreex"))
         rate, rate_tpmc = run.segments / seconds, run.segments / tpmc_seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
         print(f"  {aoa:3.0f}  {seconds:10.3f}  {run.molecules:9,d}  {run.segments:8,d}  {hits:4.0%}  {rate / 1e6:12.2f} / "
-              f"{rate_tpmc / 1e6:4.2f}  {raw / 1e6:10.2f}  {raw_vis / 1e6:18.2f}  "
+              f"{rate_tpmc / 1e6:4.2f}  {compiled / 1e6:21.2f} / {embreex / 1e6:5.2f}  "
               f"{rate / raw:4.0%}/{rate_tpmc / raw:4.0%}  {cd_p:8.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
               f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
-    print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree on TPMC's own rays")
+    print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree (the faster binding) on TPMC's own rays")
 
     # Every attitude in one call (as a sweep's chunk makes it): whole attitudes on each thread (`ATTITUDES_PER_THREAD`).
     flows = np.concatenate([flow_direction_of(a) for a in attitudes])
     together = lambda: tpmc.evaluate(tracer, sc.material, flows, st, settings, sc.center_of_mass, model).runs
-    runs, o, d = recorded(tracer, together)
+    runs, o, d = recorded(together)
     with single_threaded_blas():
-        t = fastest({"tpmc": together, **bare_calls(hits_of, pool, threads, o, d)}, REPEAT_TPMC)
-    t["bare"] = baseline(t)
+        t = fastest({"tpmc": together, **bare_calls(pool, threads, tracer, o, d)}, REPEAT_TPMC)
+    bare = baseline(t)
     segments = sum(r.segments for r in runs)
     mode = "whole attitudes on each thread" if len(flows) >= tpmc.ATTITUDES_PER_THREAD * threads else "batches on every thread"
     print(f"  the {len(flows)} attitudes in one call ({mode}): {t['tpmc'] / len(flows):.3f} s per attitude, "
-          f"{segments / t['tpmc'] / 1e6:.2f} M segments/s, raw Embree {len(o) / t['bare'] / 1e6:.2f} M/s on the same rays: "
-          f"{t['bare'] / t['tpmc'] * segments / len(o):.0%}")
+          f"{segments / t['tpmc'] / 1e6:.2f} M segments/s, raw Embree {len(o) / bare / 1e6:.2f} M/s on the same rays: "
+          f"{bare / t['tpmc'] * segments / len(o):.0%}")
 
-    # The same comparison on one thread (the first attitude, `tpmc.evaluate` alone): two threads share this
-    # machine's caches (and, in a VM, perhaps one physical core), which costs TPMC's compiled work more than Embree.
-    one = build_spacecraft(load_config(ROOT / "configs/cubesat-3u.toml", ["visibility.threads=1"]))
-    flow = flow_direction_of(attitudes[0])
-    alone = lambda: tpmc.evaluate(one.tracer, one.material, flow, st, settings, one.center_of_mass, model).runs[0]
-    run, o, d = recorded(one.tracer, alone)
-    with single_threaded_blas():
-        t = fastest({"tpmc": alone, "bare": lambda: [hits_of(o[a : a + CHUNK], d[a : a + CHUNK]) for a in range(0, len(o), CHUNK)],
-                     "parts": lambda: hits_of(o, d)}, REPEAT_TPMC)
-    t["bare"] = baseline(t)
-    print(f"  one thread, aoa {attitudes[0]:.0f}: TPMC {run.segments / t['tpmc'] / 1e6:.2f} M segments/s, raw Embree "
-          f"{len(o) / t['bare'] / 1e6:.2f} M/s on the same rays: {t['bare'] / t['tpmc'] * len(o) / run.segments:.0%}")
-
-    # Where the time goes: the batches of one attitude on this thread, each compiled loop and Embree timed apart.
-    # Embree's share is also TPMC's rate over raw Embree's on the same rays, one thread each: a ratio a shared
-    # machine disturbs less than the two-thread one (where either may get less than two cores).
+    # One thread: the batches of one attitude, each timed whole and with the hits replayed (the molecules' own work,
+    # Embree not called), against the compiled bare calls on their rays. Two threads share this machine's caches (and,
+    # in a VM, perhaps one physical core): a ratio a shared machine disturbs less than the two-thread one.
     flow = flow_direction_of(attitudes[0])
     gas = tpmc._Gas.of(sc.material, st, tpmc.kernel_name(settings.kernel, model))
     inflow = gas.inflow(tracer, -st.speed * flow[0], st.density)
-    parts: dict[str, float] = {}
-
-    def timed(name, f):
-        def call(*args):
-            t = time.perf_counter()
-            out = f(*args)
-            parts[name] = parts.get(name, 0.0) + time.perf_counter() - t
-            return out
-        return call
-
-    def batches():
-        parts.clear()
-        t = time.perf_counter()
-        segments = sum(tpmc._batch(tracer, gas, inflow, tpmc.BATCH, draws.generator_state(b))[4] for b in range(tpmc.ROUND))
-        return time.perf_counter() - t, dict(parts), segments
-
-    compiled = {"advance": molecules.advance}
-    tracer.hits = timed("Embree closest hit", hits_of)
-    for name, f in compiled.items():
-        setattr(molecules, name, timed(name, f))
-    try:
-        with single_threaded_blas():
-            whole, split, segments = min((batches() for _ in range(REPEAT_TPMC)), key=lambda r: r[0])  # the fastest, its own split
-    finally:
-        del tracer.hits
-        for name, f in compiled.items():
-            setattr(molecules, name, f)
     n = tpmc.ROUND * tpmc.BATCH
-    # Seeding happens inside `advance` (the freed slots' refill): timed apart on as many molecules by `seed`.
-    slot, tags = np.empty((tpmc.SLOTS, molecules.FLOATS)), np.empty((tpmc.SLOTS, molecules.INTS), np.int64)
-    o32, d32 = np.empty((tpmc.SLOTS, 3), np.float32), np.empty((tpmc.SLOTS, 3), np.float32)
+    batch = lambda b: tpmc._batch(tracer, gas, inflow, tpmc.BATCH, draws.generator_state(b))
+    parts, o, d = recorded(lambda: [batch(b) for b in range(tpmc.ROUND)])
+    hit = tracer.hits(o, d).astype(np.int64)
+    trace = molecules.trace
+
+    def replayed():
+        left = [hit]
+
+        def replaying(*args):
+            out = trace(*args, None, left[0])
+            left[0] = left[0][out[3]:]
+            return out
+
+        molecules.trace = replaying
+        try:
+            return [batch(b) for b in range(tpmc.ROUND)]
+        finally:
+            molecules.trace = trace
+
+    with single_threaded_blas():
+        t = fastest({"batches": lambda: [batch(b) for b in range(tpmc.ROUND)], "replayed": replayed,
+                     "embree": lambda: tracer.hits(o, d)}, REPEAT_TPMC)
+    assert all(np.array_equal(a[0], b[0]) for a, b in zip(parts, replayed())), "the replayed hits changed the molecules"
+    ns = lambda seconds: seconds / n * 1e9
+    print(f"  one thread, aoa {attitudes[0]:.0f}, {n:,} molecules ({len(o) / n:.2f} segments a molecule): TPMC "
+          f"{len(o) / t['batches'] / 1e6:.2f} M segments/s, raw Embree {len(o) / t['embree'] / 1e6:.2f} M/s on the same "
+          f"rays: {t['embree'] / t['batches']:.0%}; {ns(t['batches']):.0f} ns a molecule, of which the molecules' own "
+          f"work (hits replayed) {ns(t['replayed']):.0f} and Embree in the loop {ns(t['batches'] - t['replayed']):.0f} "
+          f"(bare: {ns(t['embree']):.0f})")
+
+    # The molecules' own work split: seeding alone (`molecules.seed`, as many molecules) against the rest.
     state, sides = draws.generator_state(7), tracer.sides[0]
-    seed = lambda: [molecules.seed(tracer.offset, inflow.drift, inflow.species, sides, inflow.tables, inflow.groups.start,
-                                   inflow.groups.members, state, slot, tags, o32, d32)
-                    for _ in range(n // tpmc.SLOTS)]
+    buffers = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty((n, 3), np.float32),
+               np.empty(n, np.int64), np.empty(n, np.int64))
+    seed = lambda: molecules.seed(tracer.offset, inflow.drift, inflow.species, sides, inflow.tables, inflow.groups.start,
+                                  inflow.groups.members, state, *buffers)
     seeding = fastest({"seed": seed}, REPEAT_TPMC)["seed"]
-    split["advance"] -= seeding
-    split = {"seeding": seeding, "interactions (the rest of advance)": split.pop("advance"), **split}
-    print(f"  {n:,} molecules on one thread: {whole:.3f} s, " + ", ".join(f"{k} {v / whole:.0%} ({v / n * 1e9:.0f} ns a molecule)"
-                                                                   for k, v in split.items())
-          + f", Python between them {1 - sum(split.values()) / whole:.0%}; {segments / n:.2f} segments a molecule")
+    print(f"  the molecules' own work: seeding {ns(seeding):.0f} ns a molecule (drawn alone, into arrays), the "
+          f"interactions, their bookkeeping and the Python call {ns(t['replayed'] - seeding):.0f}")
 
 
 def flow_direction_of(aoa_deg: float) -> np.ndarray:

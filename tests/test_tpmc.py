@@ -418,11 +418,12 @@ def test_hits_and_plane_distances_are_embrees_closest_hits(angles):
     assert np.array_equal(rows[:, :3], tracer.normals[blocker[exposed]])
 
 
-@pytest.mark.parametrize("slots", [7, 64])
-def test_few_slots_refilled_many_times_give_the_same_physics(sphere, monkeypatch, slots):
-    """The slots' refills and compaction on every path: with a few slots (thousands of refills per batch) the
-    sphere still gives (3.201) within 3 SE, and the specular dihedral retro-reflects (every molecule twice)."""
-    monkeypatch.setattr(tpmc, "SLOTS", slots)
+@pytest.mark.parametrize("room", [0.0, 1e-3])
+def test_records_grown_many_times_give_the_same_physics(sphere, monkeypatch, room):
+    """The interaction records grown on every path (`molecules.trace` doubles them when full): from no room, or a few
+    rows a batch, the sphere still gives (3.201) within 3 SE, and the specular dihedral retro-reflects (every
+    molecule twice)."""
+    monkeypatch.setattr(tpmc, "RECORDS", room)
     material = sphere.material(sigma_n=1.0, sigma_t=1.0, wall_temperature=TEMPERATURE)
     st = stream(2.0)
     force, se = run(sphere, material, X, st, molecules=60_000)

@@ -1,32 +1,30 @@
 """The per-molecule work of the test-particle Monte Carlo (`tpmc`), compiled with numba.
 
-Imported by `tpmc` only when molecules run, so the panel method never loads numba. A batch's
-molecules live in a fixed number of slots (a row each: position, velocity, what it has
-exchanged so far; the side it first meets, species, interactions), and `tpmc` alternates
-Embree's closest hits of the slots' rays with one compiled pass, `advance`:
+Imported by `tpmc` only when molecules run, so the panel method never loads numba. `trace`
+follows a batch's molecules one after the other, each from its entry to its end, calling
+Embree for each of its rays (`closest_compiled`):
 
-- a new molecule is drawn where it first meets the spacecraft (`_refill`: a side by its
+- a new molecule is drawn where it first meets the spacecraft (`_face`, `_enter`: a side by its
   inward flux, a point on it, the velocity of the molecules crossing it; `tpmc` notes) and
   its first ray is the backward one: if it meets anything the line is blocked and the
   molecule ends with nothing, else the molecule meets its side;
 - at each interaction (that side, or the element a later ray hits, with its facing normal
   and the hit point) the velocity is drawn from the scattering kernel, and the momentum
   `m (v_in - v_out)` and its moment are added to the molecule's sums and recorded with the
-  element (`fold` adds a batch's records to the per-element loads, batch after batch); the
-  molecules that go on are compacted;
+  element (`fold` adds a batch's records to the per-element loads, batch after batch);
 - a molecule that ends leaves its sums in a row of the batch's (the standard errors are
-  made of their moments), and its slot takes a new molecule.
+  made of their moments).
 
-Refilling keeps every Embree call full until the batch's last molecules, and the slots few
-enough that their rows stay in the core's cache: with a whole batch of 16,384 molecules in
-flight at once (2.5 MB of rows), the interactions cost 94 ns a molecule against 63-75 with
-2,048-4,096 in flight. `seed` fills slots with new molecules alone (`tpmc.Inflow.sample`).
+A molecule's state lives in registers from its entry to its end. Before, the molecules waited
+in slots between Python calls of embreex on a slot's rays: the slots' bookkeeping and the Python
+between calls (a tenth of a batch) cost more than this loop's calls of Embree (whole
+`tpmc.evaluate` calls on the CubeSat, 7-8 % more time a segment, paired runs). `seed` draws molecules alone, as `trace` does (`tpmc.Inflow.sample`).
 
 Random numbers come from one generator per batch (`draws`; `tpmc` seeds an attitude's from
 the seed and the flow direction, and jumps it on per batch), so a batch's numbers do not
 depend on which thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
-tracks this file only: that order is append-only, and after a change of the constants taken from `gas_surface`, touch
-this file).
+tracks this file only: that order is append-only, and after a change of the constants taken from `gas_surface`, or of
+`draws` or `closest_compiled`, touch this file).
 """
 
 from __future__ import annotations
@@ -36,6 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..closest_compiled import closest, ray_buffer
 from ..progress import note_first_compile
 from .draws import alias_table, exponential, load_state, normal, store_state, uniform
 from .gas_surface import DRIA as _DRIA, SQRT_PI, Sentman as _Sentman
@@ -84,7 +83,7 @@ def _diffuse(c, nx, ny, nz, s):
     return tx + un * nx, ty + un * ny, tz + un * nz, s
 
 
-# Inlined in `advance`: a call cost about 15 ns of an interaction's 60-140 (the whole batch 9-11 % faster, measured
+# Inlined in `trace`: a call cost about 15 ns of an interaction's 60-140 (the whole batch 9-11 % faster, measured
 # in alternating runs), most of a specular reflection's.
 @njit(cache=True, nogil=True, inline="always")
 def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
@@ -206,25 +205,6 @@ def group_tables(areas, start, members):
             members[lo + c, 0], members[lo + c, 1] = prob[c], lo + alias[c]
 
 
-# Columns of a molecule slot's float64 row: position (scene coordinates), velocity, the unit normal and the element of
-# the side it first meets (kept from the seeding: read from the side's row again after Embree's call, a cache miss on a
-# large mesh, 8 % of a batch on the 86k-element box-wing), the (dv, r x dv) it has exchanged so far; and of its
-# integer row: that side, species, interactions so far (0: still entering).
-POS, VEL, FACE, LOAD, FLOATS = 0, 3, 6, 10, 16
-SIDE, SPECIES, HITS, INTS = 0, 1, 2, 3
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _place(i, px, py, pz, vx, vy, vz, slot, o32, d32):
-    """Put a molecule at (px, py, pz) moving at (vx, vy, vz) in slot i, and its ray in Embree's float32 arrays: the
-    velocity is the ray's direction (Embree needs no unit vector, nor the plane distance of `advance`; a square root
-    and a division a ray)."""
-    slot[i, POS], slot[i, POS + 1], slot[i, POS + 2] = px, py, pz
-    slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2] = vx, vy, vz
-    o32[i, 0], o32[i, 1], o32[i, 2] = px, py, pz
-    d32[i, 0], d32[i, 1], d32[i, 2] = vx, vy, vz
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _inflow(a, s):
     """The speed `x > 0` towards a face, in units of the thermal speed, of the molecules that cross it: density
@@ -256,7 +236,7 @@ def _inflow(a, s):
 @njit(cache=True, nogil=True, inline="always")
 def _face(species_table, tables, start, members, s):
     """A molecule's species by mass flow, a group of faces of one normal by its flux and a face of it by area
-    (`_refill`'s arguments): (species, group, face, the generator state after). Two alias draws, no search."""
+    (`trace`'s arguments): (species, group, face, the generator state after). Two alias draws, no search."""
     j = 0
     if len(species_table) > 1:
         u, s = uniform(s)
@@ -275,77 +255,48 @@ def _face(species_table, tables, start, members, s):
     return j, g, int(members[row, 2]), s
 
 
-@njit(cache=True, nogil=True)
-def _refill(begin, stop, slot, tags, o32, d32, offset, drift, species_table, sides, tables, start, members, s):
-    """Put in slots begin to stop molecules on their way to the side of the spacecraft they first meet (`tpmc` notes):
-    a side drawn by its inward flux (its group's, then by area), a point uniform on it, the velocity of the molecules
-    crossing it; the ray cast is the backward one, from the point towards where the molecule came from. Returns the
-    generator state after. One
-    call a refill, the molecules' work in its loop: an array passed to a call per molecule costs numba an atomic
-    reference count each. Each molecule's face is drawn while the one before is placed: on the 86k-element
-    box-wing the faces' rows (11 MB) miss the caches, and the seeding then took 15 % less time (2 % on the CubeSat).
+@njit(cache=True, nogil=True, inline="always")
+def _enter(j, g, k, drift, species_table, sides, tables, s):
+    """A molecule of species j on its way to face k (of group g): a point uniform on the face, the velocity of the
+    molecules crossing it (`_face`'s and `trace`'s arguments). Returns the point (3), the velocity (3), the face's
+    outward normal (3) and the generator state after."""
+    a = tables[j, g, 2]
+    nx, ny, nz = sides[k, NORMAL], sides[k, NORMAL + 1], sides[k, NORMAL + 2]
+    r1, s = uniform(s)
+    r2, s = uniform(s)
+    if r1 + r2 > 1.0:
+        r1, r2 = 1.0 - r1, 1.0 - r2
+    px = sides[k, VERTEX] + r1 * sides[k, EDGE1] + r2 * sides[k, EDGE2]
+    py = sides[k, VERTEX + 1] + r1 * sides[k, EDGE1 + 1] + r2 * sides[k, EDGE2 + 1]
+    pz = sides[k, VERTEX + 2] + r1 * sides[k, EDGE1 + 2] + r2 * sides[k, EDGE2 + 2]
+    c = species_table[j, 0]
+    speed, s = _inflow(a, s)
+    tx, ty, tz, s = _tangential(c, nx, ny, nz, s)
+    un = drift[0] * nx + drift[1] * ny + drift[2] * nz + c * speed
+    return px, py, pz, drift[0] + tx - un * nx, drift[1] + ty - un * ny, drift[2] + tz - un * nz, nx, ny, nz, s
 
-    `drift` (3,) the stream velocity, `species_table` (J, 2) per species the most probable thermal speed and the
-    cumulative chance of the species by mass flow, `sides` (S, SIDE_COLUMNS), `tables` (J, G, 3) over the groups of
-    faces of one normal (`side_tables`), `start` (G + 1,) and `members` (S, 3) their faces (`tpmc.FaceGroups`).
-    """
-    if begin >= stop:
-        return s
-    jn, gn, kn, s = _face(species_table, tables, start, members, s)
-    for i in range(begin, stop):
-        j, g, k = jn, gn, kn
-        a = tables[j, g, 2]
-        nx, ny, nz = sides[k, NORMAL], sides[k, NORMAL + 1], sides[k, NORMAL + 2]
-        if i + 1 < stop:  # the next molecule's face now: its random reads (cache misses) overlap this one's work
-            jn, gn, kn, s = _face(species_table, tables, start, members, s)
-        r1, s = uniform(s)
-        r2, s = uniform(s)
-        if r1 + r2 > 1.0:
-            r1, r2 = 1.0 - r1, 1.0 - r2
-        px = sides[k, VERTEX] + r1 * sides[k, EDGE1] + r2 * sides[k, EDGE2]
-        py = sides[k, VERTEX + 1] + r1 * sides[k, EDGE1 + 1] + r2 * sides[k, EDGE2 + 1]
-        pz = sides[k, VERTEX + 2] + r1 * sides[k, EDGE1 + 2] + r2 * sides[k, EDGE2 + 2]
-        c = species_table[j, 0]
-        speed, s = _inflow(a, s)
-        tx, ty, tz, s = _tangential(c, nx, ny, nz, s)
-        un = drift[0] * nx + drift[1] * ny + drift[2] * nz
-        vx = drift[0] + tx - (un + c * speed) * nx
-        vy = drift[1] + ty - (un + c * speed) * ny
-        vz = drift[2] + tz - (un + c * speed) * nz
-        slot[i, POS], slot[i, POS + 1], slot[i, POS + 2] = px, py, pz
-        slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2] = vx, vy, vz
-        slot[i, FACE], slot[i, FACE + 1], slot[i, FACE + 2], slot[i, FACE + 3] = nx, ny, nz, sides[k, ELEMENT]
+
+@njit(cache=True, nogil=True)
+def seed(offset, drift, species_table, sides, tables, start, members, state, pos, vel, o32, d32, side, species):
+    """Molecules on their way to the spacecraft (`trace`'s arguments), as `trace` draws them: into each row of the
+    points `pos` and velocities `vel` (r, 3), their backward rays `o32`, `d32` (r, 3) float32, their faces `side` and
+    species `species` (r,), from the generator `state` (4,) (advanced)."""
+    s = load_state(state)
+    for i in range(len(pos)):
+        j, g, k, s = _face(species_table, tables, start, members, s)
+        px, py, pz, vx, vy, vz, nx, ny, nz, s = _enter(j, g, k, drift, species_table, sides, tables, s)
+        pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2] = px, py, pz, vx, vy, vz
         o32[i, 0], o32[i, 1], o32[i, 2] = px + offset * nx, py + offset * ny, pz + offset * nz
         d32[i, 0], d32[i, 1], d32[i, 2] = -vx, -vy, -vz
-        for b in range(LOAD, FLOATS):
-            slot[i, b] = 0.0
-        tags[i, SIDE], tags[i, SPECIES], tags[i, HITS] = k, j, 0
-    return s
-
-
-@njit(cache=True, nogil=True)
-def seed(offset, drift, species_table, sides, tables, start, members, state, slot, tags, o32, d32):
-    """Fill every row of the slots `slot` (r, FLOATS), `tags` (r, INTS) and the backward rays `o32`, `d32` (r, 3) with
-    a molecule on its way to the spacecraft (`_refill`'s arguments), from the generator `state` (4,) (advanced)."""
-    store_state(state, _refill(0, len(slot), slot, tags, o32, d32, offset, drift, species_table, sides, tables, start,
-                               members, load_state(state)))
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _finish(slot, tags, i, sums, ended):
-    """Copy the sums of the molecule of slot i to row `ended` of `sums` (`advance`); returns the rows filled."""
-    if tags[i, HITS] == 0:  # blocked on its way: it exchanged nothing
-        return ended
-    for a in range(6):
-        sums[ended, a] = slot[i, LOAD + a]
-    return ended + 1
+        side[i], species[i] = k, j
+    store_state(state, s)
 
 
 @njit(cache=True, nogil=True)
 def moments(sums):
     """The first (6,) and second (6, 6) moments (sums over rows) of the molecules' sums (r, 6). One pass with the 27
     sums as scalars: 20 ns a molecule, against 25-30 for loops over arrays or BLAS's product, and about 50 added
-    to arrays in `advance` as each molecule ended."""
+    to arrays in the loop as each molecule ended."""
     f0 = f1 = f2 = f3 = f4 = f5 = 0.0
     s00 = s01 = s02 = s03 = s04 = s05 = s11 = s12 = s13 = s14 = s15 = 0.0
     s22 = s23 = s24 = s25 = s33 = s34 = s35 = s44 = s45 = s55 = 0.0
@@ -384,45 +335,97 @@ def moments(sums):
     return first, second
 
 
-@njit(cache=True, nogil=True)
-def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, element_table, max_hits, state, pending,
-            drift, species_table, sides, tables, start, members, records, used, sums, ended):
-    """One interaction of each of the first `rays` molecules of the slots, then new molecules in the freed slots.
+@njit(cache=True, nogil=True, inline="always")
+def _hit(scene, words, ids, first, ox, oy, oz, dx, dy, dz, rays, replay, segment):
+    """The closest hit of a ray (`closest_compiled.closest`), noted in `rays` (while it has room); or, with `replay`,
+    its `segment`-th hit (`trace`). numba compiles `trace` apart for `rays` and `replay` None: its molecules then do
+    neither (noting, even not done, made a molecule 40 % slower)."""
+    if rays is not None:
+        if segment < len(rays):
+            rays[segment, 0], rays[segment, 1], rays[segment, 2] = ox, oy, oz
+            rays[segment, 3], rays[segment, 4], rays[segment, 5] = dx, dy, dz
+    if replay is not None:
+        return np.int64(replay[segment])
+    return closest(scene, words, ids, first, ox, oy, oz, dx, dy, dz)
 
-    `hit` is Embree's answer for the rays `o32`, `d32` of the first `rays` slots (-1 a miss), the row of
-    `hit_table` that holds the hit triangle's unit normal, plane and elements (`raytrace.Tracer.hit_table`).
-    A molecule still entering (no interaction yet) traced its backward ray: if that ray met anything the line is
-    blocked and the molecule ends with nothing; else it meets its side where it was drawn. A molecule in flight
-    that hits a triangle from its front goes to its front element, else to its rear one (`Tracer`). At an
-    interaction the velocity leaves by the kernel (`element_table` (n, 2 + J): the kernel's two parameters and
-    `sqrt(2 R T_w / M_j)` per species), and the momentum `v_in - v_out` and its moment about the body origin
-    (`origin` + scene point) go to the molecule's sums and, with the element, to the rows of `records` (k, 7) from
-    `used` on (element, the 6 loads; at most `rays` rows: the caller keeps that room). A molecule ends on a miss, on
-    a buried face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits`
-    interactions: its sums go into the rows of `sums` (k, 6) from `ended` on (not those of a blocked one, which are
-    zero; `moments` adds them up). The molecules that go on are compacted to the front and up to `pending` new ones
-    (`_refill`'s arguments) fill the slots after them. Returns (rays to trace, interactions, molecules seeded, rows of
-    `sums` filled).
+
+@njit(cache=True, nogil=True)
+def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hits, count, state, drift, species_table,
+          sides, tables, start, members, records, sums, rays=None, replay=None):
+    """Trace `count` molecules, one after the other, from where each first meets the spacecraft until it leaves.
+
+    A molecule is drawn (`_face`, `_enter`: a face by its inward flux, a point on it, the velocity of the molecules
+    crossing it) and its backward ray cast, from the point towards where it came from: if that ray meets anything
+    the line is blocked and the molecule ends with nothing, else it meets its face. At each interaction the
+    velocity leaves by the kernel (`element_table` (n, 2 + J): the kernel's two parameters and `sqrt(2 R T_w / M_j)`
+    per species), the momentum `v_in - v_out` and its moment about the body origin (`origin` + scene point) go to
+    the molecule's sums and, with the element, to a row of `records` (element, the 6 loads; grown as needed), and
+    the molecule goes on from the point along its new velocity: Embree's closest hit (`scene`, `first`: a
+    `Visibility.hit_scene`) names the triangle, its row of `hit_table` (`Tracer.hit_table`) its unit normal, plane
+    and elements; from the front it meets the front element, else the rear one. A molecule ends on a miss, on a
+    buried face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits`
+    interactions; its sums go into the next row of `sums` (count, 6) (not those of a blocked one, which are zero;
+    `moments` adds them up).
+
+    `state` (4,) the generator (advanced), `drift` (3,) the stream velocity, `species_table` (J, 2) per species the
+    most probable thermal speed and the cumulative chance of the species by mass flow, `sides` (S, SIDE_COLUMNS)
+    the faces, `tables` (J, G, 3) over their groups of one normal (`side_tables`), `start` (G + 1,) and `members`
+    (S, 3) the groups' faces (`tpmc.FaceGroups`). For measurements (`scripts/bench_reflections.py`): every ray
+    traced is noted in `rays` (k, 6) float32 (origin, direction) while it has room, and with `replay` (the hit ids
+    of those rays, in order) the molecules take those hits and Embree is not called. Returns (`records`, its rows
+    filled, rows of `sums` filled, rays traced).
     """
-    kept = hits = 0
+    words, ids = ray_buffer()
     s = load_state(state)
-    for i in range(rays):
-        h = hit[i]
-        going = False
-        meets = False
-        vx, vy, vz = slot[i, VEL], slot[i, VEL + 1], slot[i, VEL + 2]
-        if tags[i, HITS] == 0:
-            if h < 0:  # the line is free: the molecule meets its side at the point drawn
-                nx, ny, nz = slot[i, FACE], slot[i, FACE + 1], slot[i, FACE + 2]
-                e = int(slot[i, FACE + 3])
-                px, py, pz = slot[i, POS], slot[i, POS + 1], slot[i, POS + 2]
-                meets = True
-        elif h >= 0:
-            dx, dy, dz = np.float64(d32[i, 0]), np.float64(d32[i, 1]), np.float64(d32[i, 2])  # the ray Embree traced, m/s
+    used = ended = segments = 0
+    # Each molecule's face is drawn before the molecule before it is traced: its random reads (cache misses on a
+    # large mesh) then overlap that molecule's work.
+    jn, gn, kn, s = _face(species_table, tables, start, members, s)
+    for m in range(count):
+        j, g, k = jn, gn, kn
+        if m + 1 < count:
+            jn, gn, kn, s = _face(species_table, tables, start, members, s)
+        px, py, pz, vx, vy, vz, nx, ny, nz, s = _enter(j, g, k, drift, species_table, sides, tables, s)
+        h = _hit(scene, words, ids, first, px + offset * nx, py + offset * ny, pz + offset * nz, -vx, -vy, -vz, rays,
+                 replay, segments)
+        segments += 1
+        if h >= 0:  # blocked on its way
+            continue
+        e = int(sides[k, ELEMENT])
+        f0 = f1 = f2 = f3 = f4 = f5 = 0.0
+        hits = 0
+        while True:
+            if used == len(records):
+                grown = np.empty((2 * len(records) + 16, 7))
+                grown[:used] = records[:used]
+                records = grown
+            ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, element_table[e, 2 + j], element_table[e, 0],
+                                     element_table[e, 1], s)
+            fx, fy, fz = vx - ox, vy - oy, vz - oz
+            rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]
+            mx, my, mz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+            f0 += fx
+            f1 += fy
+            f2 += fz
+            f3 += mx
+            f4 += my
+            f5 += mz
+            records[used, 0], records[used, 1], records[used, 2], records[used, 3] = e, fx, fy, fz
+            records[used, 4], records[used, 5], records[used, 6] = mx, my, mz
+            used += 1
+            hits += 1
+            if (ox == 0.0 and oy == 0.0 and oz == 0.0) or hits >= max_hits:
+                break
+            # The ray Embree traces (float32), m/s: the point moves along it, in float64.
+            dx, dy, dz = np.float64(np.float32(ox)), np.float64(np.float32(oy)), np.float64(np.float32(oz))
+            h = _hit(scene, words, ids, first, px + offset * nx, py + offset * ny, pz + offset * nz, dx, dy, dz, rays,
+                     replay, segments)
+            segments += 1
+            if h < 0:
+                break
             # One row a hit: on a large mesh each of the triangle's arrays cost a cache miss.
             nx, ny, nz = hit_table[h, 0], hit_table[h, 1], hit_table[h, 2]
             dn = dx * nx + dy * ny + dz * nz
-            px, py, pz = slot[i, POS], slot[i, POS + 1], slot[i, POS + 2]
             # To the blocker's plane; nowhere if the float64 ray runs along it (Embree's float32 one grazed it).
             t = (hit_table[h, 3] - px * nx - py * ny - pz * nz) / dn if dn != 0.0 else 0.0
             if dn < 0.0:
@@ -431,44 +434,18 @@ def advance(rays, hit, hit_table, slot, tags, o32, d32, origin, offset, kernel, 
                 e = int(hit_table[h, 5])
                 nx, ny, nz = -nx, -ny, -nz
             px, py, pz = px + t * dx, py + t * dy, pz + t * dz
-            meets = e >= 0
-        if meets:
-            ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, element_table[e, 2 + tags[i, SPECIES]],
-                                     element_table[e, 0], element_table[e, 1], s)
-            fx, fy, fz = vx - ox, vy - oy, vz - oz
-            rx, ry, rz = px + origin[0], py + origin[1], pz + origin[2]
-            mx, my, mz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
-            slot[i, LOAD] += fx
-            slot[i, LOAD + 1] += fy
-            slot[i, LOAD + 2] += fz
-            slot[i, LOAD + 3] += mx
-            slot[i, LOAD + 4] += my
-            slot[i, LOAD + 5] += mz
-            row = used + hits
-            records[row, 0], records[row, 1], records[row, 2], records[row, 3] = e, fx, fy, fz
-            records[row, 4], records[row, 5], records[row, 6] = mx, my, mz
-            hits += 1
-            tags[i, HITS] += 1
-            if (ox != 0.0 or oy != 0.0 or oz != 0.0) and tags[i, HITS] < max_hits:
-                going = True
-                if kept != i:  # element by element: a row view costs numba an atomic reference count
-                    for a in range(LOAD, FLOATS):
-                        slot[kept, a] = slot[i, a]
-                    for a in range(INTS):
-                        tags[kept, a] = tags[i, a]
-                _place(kept, px + offset * nx, py + offset * ny, pz + offset * nz, ox, oy, oz, slot, o32, d32)
-                kept += 1
-        if not going:
-            ended = _finish(slot, tags, i, sums, ended)
-    seeded = min(len(slot) - kept, pending)
-    s = _refill(kept, kept + seeded, slot, tags, o32, d32, offset, drift, species_table, sides, tables, start, members, s)
+            vx, vy, vz = ox, oy, oz
+            if e < 0:
+                break
+        sums[ended, 0], sums[ended, 1], sums[ended, 2], sums[ended, 3], sums[ended, 4], sums[ended, 5] = f0, f1, f2, f3, f4, f5
+        ended += 1
     store_state(state, s)
-    return kept + seeded, hits, seeded, ended
+    return records, used, ended, segments
 
 
 @njit(cache=True, nogil=True)
 def fold(force, moment, records):
-    """Add the loads of `records` (k, 7: element, then the 6 loads; `advance`) to the per-element `force` and `moment`
+    """Add the loads of `records` (k, 7: element, then the 6 loads; `trace`) to the per-element `force` and `moment`
     (n, 3), in order."""
     for k in range(len(records)):
         e = int(records[k, 0])

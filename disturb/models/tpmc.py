@@ -68,10 +68,10 @@ followed through the Embree scene until they leave:
   lift `|F x u|` one by linearisation.
 
 The per-molecule work (seeding, kernels, hit bookkeeping) is compiled (`molecules`, numba,
-imported only when molecules run). A batch keeps `SLOTS` molecules in flight and refills the
-slots of those that leave with new ones, so that Embree's calls stay full and the molecules'
-rows stay in the core's cache; Embree answers with its own primitive ids only, which the
-compiled loop maps to triangles, the distance coming from the triangle's plane (`Tracer.hits`).
+imported only when molecules run), and so are the closest-hit queries: the compiled loop calls
+Embree itself (`closest_compiled`), so each molecule runs from its entry to its end in one
+loop, with nothing between its rays. Embree names the hit triangle only, which the loop maps to
+elements, the distance coming from the triangle's plane (`Tracer.hits`).
 Each interaction is recorded with its element, and the records are added to the per-element
 loads batch after batch (`molecules.fold`). Molecules run in batches of `BATCH`, each with its own
 generator: the attitude's, seeded by `(seed, flow direction)` (`raytrace.direction_seed`), jumped
@@ -119,12 +119,12 @@ KERNEL_PARAMETERS = {
 }
 # The number the compiled kernels know each kernel by.
 KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
-# Molecules per batch, each with its own generator: a batch in the slots at once. On the CubeSat 8,192 molecules
+# Molecules per batch, each with its own generator. On the CubeSat 8,192 molecules
 # give 0.26-0.48 % of the drag (aoa 0-90 degrees), so the standard error is checked every 8,192.
 BATCH = 4096
-# Molecules in flight at once in a batch (`molecules` notes): their rows (176 bytes each) stay in the core's cache,
-# and Embree's calls long enough that their fixed cost (about 5 us) is small.
-SLOTS = 4096
+# Rows of interaction records a batch starts with, per molecule (1-1.3 interactions a molecule on the CubeSat):
+# `molecules.trace` doubles them when they run out.
+RECORDS = 1.5
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
 ROUND = 2
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
@@ -286,7 +286,7 @@ class Inflow:
         The stream velocity, m/s, scene axes (the body's).
     species : (J, 2)
         Per species the most probable thermal speed and the cumulative chance of the species by mass flow
-        (`molecules._refill`).
+        (`molecules.trace`).
     tables : (J, G, 3)
         Per species and group of faces the alias table of the groups' fluxes and the drift `a` towards each
         (`molecules.side_tables`).
@@ -324,12 +324,12 @@ class Inflow:
         the generator `state` (`draws.generator_state`, advanced)."""
         from . import molecules as compiled
 
-        slot, tags = np.empty((count, compiled.FLOATS)), np.empty((count, compiled.INTS), np.int64)
+        pos, vel = np.empty((count, 3)), np.empty((count, 3))
         o32, d32 = np.empty((count, 3), np.float32), np.empty((count, 3), np.float32)
+        side, species = np.empty(count, np.int64), np.empty(count, np.int64)
         compiled.seed(tracer.offset, self.drift, self.species, tracer.sides[0], self.tables, self.groups.start,
-                      self.groups.members, state, slot, tags, o32, d32)
-        p, v = compiled.POS, compiled.VEL
-        return Entries(slot[:, p : p + 3], slot[:, v : v + 3], o32, d32, tags[:, compiled.SIDE], tags[:, compiled.SPECIES])
+                      self.groups.members, state, pos, vel, o32, d32, side, species)
+        return Entries(pos, vel, o32, d32, side, species)
 
 
 @dataclass
@@ -396,7 +396,7 @@ class _Gas:
     """What the molecules of one free stream need that does not depend on the attitude.
 
     `kernel` is the kernel's number, `elements` (n, 2 + J) per element its two accommodated material
-    parameters and `sqrt(2 R T_w / M_j)` per species (one row a hit: `molecules.advance`), `cm` (J,)
+    parameters and `sqrt(2 R T_w / M_j)` per species (one row a hit: `molecules.trace`), `cm` (J,)
     each species' most probable thermal speed, `fractions` (J,) its mass fraction.
     """
 
@@ -465,45 +465,28 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
 
 
 def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
-    """Trace `count` molecules of `inflow` through at most SLOTS at a time. Returns each interaction's element and
-    (dv, r x dv) (k, 7: a batch's hits as rows, not an (n, 6) array per batch, whose zeroing and adding cost 1.6 ms
-    a batch on 86k elements), the first and second moments of the molecules' (dv, r x dv), and the counts of
-    molecules, segments and interactions."""
+    """Trace `count` molecules of `inflow` (`molecules.trace`). Returns each interaction's element and (dv, r x dv)
+    (k, 7: a batch's hits as rows, not an (n, 6) array per batch, whose zeroing and adding cost 1.6 ms a batch on 86k
+    elements), the first and second moments of the molecules' (dv, r x dv), and the counts of molecules, segments
+    and interactions."""
     from . import molecules as compiled
 
-    slots = min(SLOTS, count)
-    slot, tags, o32, d32, sums = _buffers(slots, count)
-    ended = 0
-    # Room for the interactions of most batches at once (1-1.3 a molecule on the CubeSat): growing it cost 4 %.
-    sides, hit, records = tracer.sides[0], np.empty(0, np.int32), np.empty((2 * count + slots, 7))
-    rays, pending, segments, interactions = 0, count, 0, 0
-    while True:
-        if interactions + rays > len(records):  # room for a hit of every ray
-            records = np.concatenate([records, np.empty((len(records) + rays, 7))])
-        rays, hits, seeded, ended = compiled.advance(rays, hit, tracer.hit_table, slot, tags, o32, d32, tracer.origin,
-                                                     tracer.offset, gas.kernel, gas.elements, MAX_INTERACTIONS, state, pending,
-                                                     inflow.drift, inflow.species, sides, inflow.tables, inflow.groups.start,
-                                                     inflow.groups.members, records, interactions, sums, ended)
-        pending -= seeded
-        interactions += hits
-        if not rays:
-            break
-        hit = tracer.hits(o32[:rays], d32[:rays])
-        segments += rays
-    first, second = compiled.moments(sums[:ended])
-    return records[:interactions], first, second, count, segments, interactions
+    scene, first = tracer.visibility.hit_scene()
+    sums = _sums(count)
+    records, interactions, ended, segments = compiled.trace(
+        scene.handle, first, tracer.hit_table, tracer.origin, tracer.offset, gas.kernel, gas.elements, MAX_INTERACTIONS,
+        count, state, inflow.drift, inflow.species, tracer.sides[0], inflow.tables, inflow.groups.start,
+        inflow.groups.members, np.empty((int(RECORDS * count), 7)), sums)
+    first_moment, second = compiled.moments(sums[:ended])
+    return records[:interactions], first_moment, second, count, segments, interactions
 
 
-def _buffers(slots: int, count: int):
-    """This thread's slot rows (`molecules`), backward rays and molecule sums for `slots` molecules in flight of `count`:
-    kept from batch to batch: new ones each batch cost 6 % of it (paired runs)."""
-    from . import molecules as compiled
-
-    have = getattr(_local, "buffers", None)
-    if have is None or len(have[0]) < slots or len(have[4]) < count:
-        have = _local.buffers = (np.empty((slots, compiled.FLOATS)), np.empty((slots, compiled.INTS), np.int64),
-                                 np.empty((slots, 3), np.float32), np.empty((slots, 3), np.float32), np.empty((count, 6)))
-    return have[0][:slots], have[1][:slots], have[2][:slots], have[3][:slots], have[4][:count]
+def _sums(count: int) -> np.ndarray:
+    """This thread's rows for `count` molecules' sums, kept from batch to batch (new ones cost 6 % of a batch)."""
+    have = getattr(_local, "sums", None)
+    if have is None or len(have) < count:
+        have = _local.sums = np.empty((count, 6))
+    return have[:count]
 
 
 _local = threading.local()
