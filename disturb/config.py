@@ -241,13 +241,27 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str] | tuple[str, ...])
         except tomllib.TOMLDecodeError:
             value = text
         node = raw
-        *parents, leaf = key.strip().split(".")
+        *parents, leaf = _key_path(key.strip(), item)
         for p in parents:
             node = node.setdefault(p, {})
             if not isinstance(node, dict):
                 raise DisturbError(f"--set {item!r}: {p} is not a table")
         node[leaf] = value
     return raw
+
+
+def _key_path(key: str, item: str) -> list[str]:
+    """The names of a dotted key as TOML reads it: `groups."panel.001".material` is three, not four."""
+    try:
+        node = tomllib.loads(f"{key} = 0")
+    except tomllib.TOMLDecodeError:
+        raise DisturbError(f"--set {item!r}: {key!r} is not a dotted key (quote a name that has dots or spaces: "
+                           f'groups."panel.001".material=...)') from None
+    path = []
+    while isinstance(node, dict):
+        (name, node), = node.items()
+        path.append(name)
+    return path
 
 
 def from_dict(raw: dict[str, Any], path: Path | None = None) -> Config:

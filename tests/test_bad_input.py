@@ -100,6 +100,20 @@ def test_bad_set_override(capsys, write_config):
     assert "models.aero" in msg and "true or false" in msg
 
 
+def test_set_reads_quoted_names_as_toml_does(capsys, write_config, tmp_path):
+    """A group whose name has a dot (Blender's `panel.001`) is set through `--set` with its name quoted, as in TOML;
+    a key TOML cannot read is a one-line error naming it."""
+    from disturb.config import load_config
+
+    mesh = tmp_path / "dotted.obj"
+    mesh.write_text((MESHES / "sphere.obj").read_text().replace("o sphere", "o panel.001", 1))
+    path = write_config('[groups."panel.001"]\nmaterial = "default"\n', mesh=mesh)
+    config = load_config(path, ['groups."panel.001".two_sided=true', 'groups."panel.001".material="mli"'])
+    assert config["groups"]["panel.001"]["two_sided"] is True and config["groups"]["panel.001"]["material"] == "mli"
+    msg = _error(capsys, ["run", str(path), "--set", 'groups."panel.001.material=mli'])
+    assert "is not a dotted key" in msg and 'groups."panel.001.material' in msg
+
+
 def test_group_not_in_mesh(capsys, write_config):
     path = write_config('[groups.solar_wing]\nmaterial = "default"\n', mesh="sphere.obj")
     msg = _error(capsys, ["info", str(path)])
