@@ -224,7 +224,20 @@ def _interrupt(signum, frame) -> None:
     meanwhile (Dask's event loop, cancelling the futures the interrupted wait held, logs its own tracebacks)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.disable(logging.CRITICAL)
+    _INTERRUPTED.set()
     raise KeyboardInterrupt
+
+
+# Set by `_interrupt`: its KeyboardInterrupt can land where Python swallows exceptions (distributed's gc callback printed
+# "Exception ignored in ... KeyboardInterrupt" and the sweep ran on to exit 0), so `main` checks this too.
+_INTERRUPTED = threading.Event()
+
+
+def _unraisable(info) -> None:
+    """`sys.unraisablehook` while a command runs: Ctrl-C's KeyboardInterrupt swallowed in a callback is not reported
+    (`main` ends the command as interrupted); anything else is, as Python does."""
+    if not (_INTERRUPTED.is_set() and isinstance(info.exc_value, KeyboardInterrupt)):
+        sys.__unraisablehook__(info)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -240,9 +253,14 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version and argparse's errors
         return int(exc.code or 0)
     if threading.current_thread() is threading.main_thread():
+        _INTERRUPTED.clear()
         previous = signal.signal(signal.SIGINT, _interrupt)
+        previous_hook, sys.unraisablehook = sys.unraisablehook, _unraisable
     try:
-        return importlib.import_module(f"{__package__}.commands.{args.command}").command(args)
+        status = importlib.import_module(f"{__package__}.commands.{args.command}").command(args)
+        if _INTERRUPTED.is_set():  # its KeyboardInterrupt was swallowed on the way: still a Ctrl-C
+            raise KeyboardInterrupt
+        return status
     except DisturbError as exc:
         print(f"disturb: error: {exc}", file=sys.stderr)
         return 2
@@ -267,6 +285,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, previous)
+            sys.unraisablehook = previous_hook
 
 
 def _end_children() -> None:

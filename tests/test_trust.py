@@ -424,6 +424,30 @@ def test_repeated_ctrl_c_prints_only_interrupted(tmp_path, dask):
     assert err.strip().splitlines() == ["disturb: interrupted"], err
 
 
+def test_a_ctrl_c_swallowed_on_its_way_still_ends_the_command(capsys, monkeypatch):
+    """Ctrl-C's KeyboardInterrupt raised inside a callback whose exceptions Python swallows (as distributed's gc
+    callback did under CI load, the sweep then running on to exit 0): the command still ends as interrupted, 130 and
+    one line, and the swallowed exception is not reported."""
+    import gc
+
+    from disturb import cli as cli_module
+    from disturb.commands import info
+
+    class Collected:
+        def __del__(self):  # an exception here is "ignored" by Python, as in a gc callback
+            cli_module._interrupt(signal.SIGINT, None)
+
+    def command(args):
+        Collected()
+        gc.collect()
+        return 0
+
+    monkeypatch.setattr(info, "command", command)
+    assert main(["info", str(CUBESAT)]) == 130
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == ["disturb: interrupted"], err
+
+
 @pytest.mark.parametrize("extra", [[], ["environment.composition={O = 0.7, N2 = 0.3}"],
                                    ["environment.composition={O = 0.2, N2 = 0.5, He = 0.3, basis = \"number\"}"],
                                    ["environment.accommodation=goodman", "models.gas_surface=dria"]])
