@@ -77,7 +77,7 @@ class Interpolator:
         # (an explicit density, to which the loads are proportional) they interpolate as they are.
         q = table.data_vars.get("dynamic_pressure")
         scaled = ALTITUDE in axes and q is not None and np.issubdtype(q.dtype, np.floating) and bool(np.all(q.values > 0))
-        self._log, self._per_q = set(), set()
+        self._log, self._per_q, self._unit = set(), set(), set()
         blocks, width = [], 0
         for var_name, var in table.data_vars.items():
             if not set(axes) & set(var.dims) or not np.issubdtype(var.dtype, np.floating):
@@ -89,6 +89,8 @@ class Interpolator:
             elif scaled and var.attrs.get("model") == "aero" and not var_name.endswith("_norm"):
                 var = var / q
                 self._per_q.add(var_name)
+            if str(var.attrs.get("long_name", "")).startswith("unit ") and var.dims[-1:] == ("axis",):
+                self._unit.add(var_name)  # a direction (flow_B, sun_B, nadir_B): unit again after interpolating
             # Over some of the axes only (the free stream over an altitude axis): constant along the others.
             var = var.expand_dims({name: table.sizes[name] for name in axes if name not in var.dims})
             rest = tuple(d for d in var.dims if d not in axes)
@@ -129,6 +131,10 @@ class Interpolator:
             out[name] = np.exp(out[name])
         for name in self._per_q:  # the dynamic pressure varies along the altitude axis: it is interpolated too
             out[name] = out[name] * out["dynamic_pressure"].reshape(lead + (1,) * (out[name].ndim - len(lead)))
+        for name in self._unit:
+            # Between grid points a chord of unit vectors is shorter than 1 (cos 2.5 degrees midway on a 5-degree grid).
+            norm = np.linalg.norm(out[name], axis=-1, keepdims=True)
+            out[name] = np.divide(out[name], norm, out=out[name].copy(), where=norm > 0)
         return out
 
     def _points(self, at: dict) -> tuple[list[np.ndarray], np.ndarray]:

@@ -64,6 +64,21 @@ def test_interpolation_reproduces_every_variable_at_the_grid_points(table_nc, me
 
 
 @pytest.mark.parametrize("method", ["linear", "cubic"])
+def test_interpolated_directions_are_unit_vectors(table_nc, method):
+    """`flow_B` and `sun_B` between grid points are unit vectors (a chord of the 30-degree grid is cos 15 degrees =
+    0.966 long midway); on the aos = 0 line, midway between two aoa points, the flow is the exact one."""
+    table = tables.open_table(table_nc)
+    at = interpolation.Interpolator(table, ["aoa", "aos"], method)
+    rng = np.random.default_rng(4)
+    got = at(aoa=rng.uniform(-180, 180, 50), aos=rng.uniform(-60, 60, 50))
+    for name in ("flow_B", "sun_B"):
+        np.testing.assert_allclose(np.linalg.norm(got[name], axis=-1), 1.0, rtol=0, atol=1e-12)
+    if method == "linear":
+        flow = at(aoa=15.0, aos=0.0)["flow_B"]
+        np.testing.assert_allclose(flow, [np.cos(np.radians(15.0)), 0.0, np.sin(np.radians(15.0))], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("method", ["linear", "cubic"])
 def test_lookup_at_a_grid_point_equals_the_table_and_run(table_nc, method, capsys):
     rc, out, err = cli(capsys, "lookup", table_nc, "--aoa", 30, "--aos", 30, "--method", method, "--json")
     assert rc == 0, err
