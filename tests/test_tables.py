@@ -306,8 +306,8 @@ def test_scattered_tables_are_not_interpolated(cube):
 def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
     """`Interpolator` interpolates all variables stacked in one scipy interpolator; each
     variable equals its own RegularGridInterpolator on the table's values to 1e-12 (aoa
-    from -180 to 150 closes the turn: the reference wraps by hand), and a call without
-    every axis is an error naming them."""
+    from -180 to 150 closes the turn: the reference wraps by hand; the unit vectors normalised
+    again), and a call without every axis is an error naming them."""
     from scipy.interpolate import RegularGridInterpolator
     from scipy.sparse.linalg import spsolve
 
@@ -326,6 +326,8 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
         # A direct spline solve: scipy's default iterative one misses variables of 1e-8 (SRP torques).
         solver = {"solver": spsolve} if method == "cubic" else {}
         want = RegularGridInterpolator((wrapped, aos), values, method=method, **solver)(np.column_stack([a, b]))
+        if name in ("flow_B", "sun_B", "nadir_B"):  # directions: unit again after interpolating
+            want = want / np.linalg.norm(want, axis=-1, keepdims=True)
         scale = np.abs(values).max()
         np.testing.assert_allclose(got[name], want, rtol=0, atol=1e-12 * scale + 1e-300, err_msg=name)
     assert at(aoa=10.0, aos=5.0)["force_aero"].shape == (3,)
