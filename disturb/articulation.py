@@ -41,7 +41,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .config import Config
+from .config import Config, table_key
 from .errors import DisturbError
 from .geometry import Surface
 from .loads import GroupSums
@@ -161,7 +161,7 @@ class Articulation:
             elif h.law is not None:
                 time = getattr(cases, "time", None)
                 if time is None:
-                    raise DisturbError(f"groups.{h.name}.hinge.law: an angle against time needs `disturb orbit`; "
+                    raise DisturbError(f"{table_key('groups', h.name)}.hinge.law: an angle against time needs `disturb orbit`; "
                                        "give `angle` for run, sweep and view")
                 out[:, k] = np.interp(time, *h.law)
             else:

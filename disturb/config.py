@@ -8,7 +8,9 @@ key, so a misspelt setting is never silently ignored.
 from __future__ import annotations
 
 import copy
+import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -250,6 +252,16 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str] | tuple[str, ...])
     return raw
 
 
+def toml_key(name: str) -> str:
+    """`name` as a TOML key: bare if it can be, else quoted (`"panel.001"`)."""
+    return name if re.fullmatch(r"[A-Za-z0-9_-]+", name) else json.dumps(name, ensure_ascii=False)
+
+
+def table_key(section: str, name: str) -> str:
+    """`section.name` as TOML (and `--set`) reads it: `groups."panel.001"` for a group named panel.001."""
+    return f"{section}.{toml_key(name)}"
+
+
 def _key_path(key: str, item: str) -> list[str]:
     """The names of a dotted key as TOML reads it: `groups."panel.001".material` is three, not four."""
     try:
@@ -277,9 +289,9 @@ def from_dict(raw: dict[str, Any], path: Path | None = None) -> Config:
         table = raw.get(section, {})
         if not isinstance(table, dict):
             raise DisturbError(f"{where(section)}: expected a table of named [{section}.NAME] tables")
-        data[section] = {name: _table(value, keys, f"{section}.{name}", where) for name, value in table.items()}
+        data[section] = {name: _table(value, keys, table_key(section, name), where) for name, value in table.items()}
     for name, material in data["materials"].items():
-        _check_fractions(material, f"materials.{name}", where)
+        _check_fractions(material, table_key("materials", name), where)
     if data["spacecraft"]["mesh"] is None:
         raise DisturbError(f"{where('spacecraft.mesh')}: missing (the mesh file of the spacecraft)")
     env = data["environment"]

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .articulation import Articulation, Hinge, parallel_axis
-from .config import HINGE, Config
+from .config import HINGE, Config, table_key
 from .errors import DisturbError
 from .geometry import Surface
 from .mass import mass_properties
@@ -49,23 +49,23 @@ def from_config(config: Config, surface: Surface, tables: list[str | None], clos
             continue
         others = [k for k, v in t.items() if k != "follow" and v != HINGE[k].default]
         if others:
-            raise DisturbError(f"{config.where(f'groups.{name}.hinge')}: follow = {t['follow']!r} takes no other key (got {', '.join(others)})")
+            raise DisturbError(f"{config.where(table_key('groups', name) + '.hinge')}: follow = {t['follow']!r} takes no other key (got {', '.join(others)})")
         if t["follow"] not in own:
-            raise DisturbError(f"{config.where(f'groups.{name}.hinge.follow')} = {t['follow']!r}: no group of that name "
+            raise DisturbError(f"{config.where(table_key('groups', name) + '.hinge.follow')} = {t['follow']!r}: no group of that name "
                                f"has a hinge of its own (hinges: {', '.join(own) or 'none'})")
         followers[t["follow"]].append(name)
     hinges, elements, blockers = [], [], []
     taken = np.zeros(len(surface), bool)
     for name in _carried_after_carriers(own, config):
         t = own[name]
-        where = lambda key: config.where(f"groups.{name}.hinge.{key}")
+        where = lambda key: config.where(f"{table_key('groups', name)}.hinge.{key}")
         names = [name, *followers[name]]
         index = members(names)
         in_exposed, in_blockers = np.isin(exposed.group, index), np.isin(surface.group, index)
         if not in_blockers.any():
-            raise DisturbError(f"{config.where(f'groups.{name}.hinge')}: group {name!r} has no element to turn")
+            raise DisturbError(f"{config.where(table_key('groups', name) + '.hinge')}: group {name!r} has no element to turn")
         if (taken & in_blockers).any():
-            raise DisturbError(f"{config.where(f'groups.{name}.hinge')}: its elements already turn with another hinge")
+            raise DisturbError(f"{config.where(table_key('groups', name) + '.hinge')}: its elements already turn with another hinge")
         taken |= in_blockers
         groups = tuple(surface.group_names[g] for g in index)
         hinges.append(_hinge(t, name, groups, exposed, in_exposed & ~back, where, config.base_dir))
@@ -119,11 +119,11 @@ def _carried_after_carriers(own: dict[str, dict], config: Config) -> list[str]:
             if parent is None:
                 break
             if parent not in own:
-                raise DisturbError(f"{config.where(f'groups.{chain[-1]}.hinge.parent')} = {parent!r}: no group of that name "
+                raise DisturbError(f"{config.where(table_key('groups', chain[-1]) + '.hinge.parent')} = {parent!r}: no group of that name "
                                    f"has a hinge of its own (hinges: {', '.join(own)})")
             if parent in chain:
                 loop = " -> ".join([*chain[chain.index(parent):], parent])
-                raise DisturbError(f"{config.where(f'groups.{chain[-1]}.hinge.parent')} = {parent!r}: a loop of parents ({loop})")
+                raise DisturbError(f"{config.where(table_key('groups', chain[-1]) + '.hinge.parent')} = {parent!r}: a loop of parents ({loop})")
             chain.append(parent)
         order += [n for n in reversed(chain) if n not in order]
     return order
@@ -178,7 +178,7 @@ def _add_masses(art: Articulation, config: Config, surface: Surface, tables: lis
         masses = {t: config["groups"][t]["mass"] for t in names}
         missing = [t for t, m in masses.items() if m is None]
         if missing:
-            raise DisturbError(f"{config.where('spacecraft.com_follows_parts')}: give groups.{missing[0]}.mass, "
+            raise DisturbError(f"{config.where('spacecraft.com_follows_parts')}: give {table_key('groups', missing[0])}.mass, "
                                "the mass that turns with the hinge")
         label = np.array(tables, dtype=object)[surface.group[mask]]
         flags = {t: bool(closed[mask][label == t].all()) for t in names}
@@ -203,7 +203,7 @@ def check_axis(config: Config, key: str) -> None:
     if hinge and (hinge["track"] != "none" or hinge["follow"] is not None or hinge["law"] is not None):
         how = "follows another hinge" if hinge["follow"] else "tracks" if hinge["track"] != "none" else "has a law"
         raise DisturbError(f"axis {key}: the hinge {how}, so its angle is not a free setting "
-                           f"(--set groups.{parts[1]}.hinge.track=none for a fixed angle)")
+                           f"(--set {table_key('groups', parts[1])}.hinge.track=none for a fixed angle)")
 
 
 def geometry_key(groups: dict) -> dict:

@@ -8,7 +8,6 @@ materials. Loading it reproduces the bare-mesh run exactly.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from dataclasses import asdict
@@ -18,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .bare_mesh import default_config_for_mesh, toml_value
-from .config import GROUP, MATERIAL, SCHEMA, Config, material_of
+from .config import GROUP, MATERIAL, SCHEMA, Config, material_of, toml_key
 from .environment import from_config
 from .errors import DisturbError
 from .files import atomic_path, check_writable
@@ -136,7 +135,7 @@ def _groups(sc: Spacecraft, mesh_path: Path, material: str) -> list[str]:
             continue
         closed, open_sheet = bool(sc.closed[front].all()), not sc.closed[front].any()
         kind = "closed body" if closed else "open sheet" if open_sheet else "closed and open parts"
-        header = f"[groups.{_key(group)}]"
+        header = f"[groups.{toml_key(group)}]"
         file_material = s.group_materials.get(group)
         about = f"{kind}, {s.areas[front].sum():.4g} m^2" + (f", file material {file_material!r}" if file_material else "")
         values = {"material": material, "two_sided": two_sided}
@@ -173,11 +172,11 @@ def _materials(config: Config, sc: Spacecraft, mesh_path: Path, material: str) -
             about = "the tool's default material" if name == "default" else LIBRARY_NOTES[name]
         else:
             about = f"the {material} values again, for the unnamed group"
-        lines += [f"# {name}: {about}"] + _table(f"[materials.{_key(name)}]", MATERIAL, chosen, {}, {}, {})
+        lines += [f"# {name}: {about}"] + _table(f"[materials.{toml_key(name)}]", MATERIAL, chosen, {}, {}, {})
     others = [n for n in LIBRARY if n != material]
     lines += ["# More built-in materials, ready to give to a group by name:", ""]
     for name in others:
-        lines += [f"# {name}: {LIBRARY_NOTES[name]}"] + _table(f"[materials.{_key(name)}]", MATERIAL, asdict(LIBRARY[name]), {}, {}, {})
+        lines += [f"# {name}: {LIBRARY_NOTES[name]}"] + _table(f"[materials.{toml_key(name)}]", MATERIAL, asdict(LIBRARY[name]), {}, {}, {})
     return lines
 
 
@@ -218,10 +217,6 @@ def _table(header: str, keys: dict, values: dict, notes: dict, hints: dict, hint
 def _unnamed(group: str, mesh_path: Path) -> bool:
     """True for a group name the loader made up: the file's name, or trimesh's `geometry_N`."""
     return group in (mesh_path.name, mesh_path.stem) or re.fullmatch(r"geometry_\d+", group) is not None
-
-
-def _key(name: str) -> str:
-    return name if re.fullmatch(r"[A-Za-z0-9_-]+", name) else json.dumps(name, ensure_ascii=False)
 
 
 def _short(x: float) -> float:

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import Config, material_of
+from .config import Config, material_of, table_key
 from .errors import DisturbError
 from .geometry import Surface, buried, default_max_edge, load_surface, refine
 from .loads import GroupSums, Loads, SurfaceLoads, total_surface
@@ -181,7 +181,7 @@ def build_spacecraft(config: Config) -> Spacecraft:
         elif two_sided:
             backs = members & ~closed
             if not backs.any():
-                raise DisturbError(f"{config.where(f'groups.{group}.two_sided')}: group {group!r} is a closed body; two_sided is for single sheets")
+                raise DisturbError(f"{config.where(table_key('groups', group) + '.two_sided')}: group {group!r} is a closed body; two_sided is for single sheets")
         else:
             backs = np.zeros(len(surface), bool)
         front = settings["material"]
@@ -292,7 +292,7 @@ def _mass_properties(config: Config, surface: Surface, closed: np.ndarray, warni
         if table is None or config["groups"][table].get("mass") is None or not members.any():
             continue
         if closed[members].any() and not closed[members].all():
-            raise DisturbError(f"{config.where(f'groups.{table}.mass')}: group {table!r} mixes closed and open parts; "
+            raise DisturbError(f"{config.where(table_key('groups', table) + '.mass')}: group {table!r} mixes closed and open parts; "
                                "split it with `box` or `normal` selections and give each part its mass")
         label[members] = table
         masses[table] = config["groups"][table]["mass"]
@@ -356,20 +356,20 @@ def _select_groups(surface: Surface, config: Config) -> Surface:
         if settings["normal"] is None and settings["box"] is None:
             if name not in names and name not in surface.group_materials.values():
                 known = ", ".join(names)
-                raise DisturbError(f"{config.where(f'groups.{name}')}: no mesh group {name!r} (mesh groups: {known}); add `normal` or `box` to select faces")
+                raise DisturbError(f"{config.where(table_key('groups', name))}: no mesh group {name!r} (mesh groups: {known}); add `normal` or `box` to select faces")
             continue
         mask = np.ones(len(surface), bool)
         if settings["normal"] is not None:
             axis = np.array(settings["normal"])
             if not np.linalg.norm(axis) > 0:
-                raise DisturbError(f"{config.where(f'groups.{name}.normal')}: must be a non-zero vector")
+                raise DisturbError(f"{config.where(table_key('groups', name) + '.normal')}: must be a non-zero vector")
             cos = surface.normals @ (axis / np.linalg.norm(axis))
             mask &= cos >= np.cos(np.radians(settings["within_deg"])) - 1e-12
         if settings["box"] is not None:
             lo, hi = np.array(settings["box"])
             mask &= np.all((surface.centroids >= lo) & (surface.centroids <= hi), axis=1)
         if not mask.any():
-            raise DisturbError(f"{config.where(f'groups.{name}')}: the selection matches no element")
+            raise DisturbError(f"{config.where(table_key('groups', name))}: the selection matches no element")
         if name not in names:
             names.append(name)
         group[mask] = names.index(name)

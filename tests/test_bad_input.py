@@ -112,6 +112,9 @@ def test_set_reads_quoted_names_as_toml_does(capsys, write_config, tmp_path):
     assert config["groups"]["panel.001"]["two_sided"] is True and config["groups"]["panel.001"]["material"] == "mli"
     msg = _error(capsys, ["run", str(path), "--set", 'groups."panel.001.material=mli'])
     assert "is not a dotted key" in msg and 'groups."panel.001.material' in msg
+    # Errors name the key as it is set: quoted (the sphere is closed, two_sided is for sheets).
+    msg = _error(capsys, ["info", str(path), "--set", 'groups."panel.001".two_sided=true'])
+    assert 'groups."panel.001".two_sided: group ' in msg
 
 
 def test_group_not_in_mesh(capsys, write_config):
