@@ -221,6 +221,28 @@ def test_molecules_meet_a_plate_with_its_flux_and_velocities(s, incidence_deg):
     assert np.all(np.einsum("ij,ij->i", drawn.directions.astype(float), normal) > 0)
 
 
+@pytest.mark.parametrize("a", [-1.5, -0.3, 0.0, 0.4, 1.5, 6.9])
+def test_speeds_towards_a_face_have_the_inflow_distribution(a):
+    """The speeds towards a face, in thermal speeds, follow the whole inflow density `x e^-(x - a)^2` (x > 0), not only
+    its mean: Kolmogorov-Smirnov against the closed-form distribution `F(x) = [(e^-a^2 - e^-(x-a)^2) / 2 +
+    a sqrt(pi)/2 (erf(x - a) + erf a)] / sqrt(pi) Gamma(a)`, p > 1e-3, 100,000 molecules on the plate's front face
+    (`a` its drift towards it; the back's, `-a`, as many more)."""
+    from scipy.stats import kstest
+
+    sc = plate(0.0)  # front normal +x
+    drift = -a * CM * np.array([1.0, 0.0, 0.0])
+    inflow = tpmc.Inflow.of(tpmc.face_groups(sc.tracer), drift, np.array([CM]), np.array([1e-12]))
+    gamma = flux_moments(a)[0]
+    share = gamma / (gamma + flux_moments(-a)[0])
+    drawn = inflow.sample(int(100_000 / share), sc.tracer, draws.generator_state(21))
+    normal = sc.tracer.sides[0][drawn.side, :3]
+    front = normal[:, 0] > 0
+    x = -np.einsum("ij,ij->i", drawn.vel[front], normal[front]) / CM
+    cdf = lambda x: ((np.exp(-a * a) - np.exp(-(x - a) ** 2)) / 2 + a * np.sqrt(np.pi) / 2 * (erf(x - a) + erf(a))) \
+        / (np.sqrt(np.pi) * gamma)
+    assert x.min() > 0 and kstest(x, cdf).pvalue > 1e-3
+
+
 @pytest.mark.parametrize("a", [-20.0, -8.0, -3.0, 0.0, 2.5])
 def test_a_faces_inflow_is_the_plate_flux_also_deep_in_the_lee(a):
     """The faces' inward flux `A c Gamma(a)` the molecules are drawn by (`molecules.side_tables`) against the
