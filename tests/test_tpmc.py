@@ -250,7 +250,7 @@ def test_a_faces_inflow_is_the_plate_flux_also_deep_in_the_lee(a):
     digits on lee faces (a < -6, where `1 + erf a` rounds to 0)."""
     from disturb.models import molecules
 
-    out = np.empty((1, 1, 3))
+    out = np.empty((1, 1, 4))
     flow = molecules.side_tables(np.array([[0.0, 0.0, 1.0]]), np.array([2.0]), np.array([0.0, 0.0, -3.0 * a]), np.array([3.0]), out)
     assert out[0, 0, 2] == pytest.approx(a, rel=1e-15)
     np.testing.assert_allclose(flow[0], 2.0 * 3.0 * maxwellian_moments(a)[0], rtol=1e-10, atol=0.0)

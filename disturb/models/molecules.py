@@ -170,10 +170,10 @@ def side_tables(normals, areas, drift, cm, out):
     `areas[k]` (K,): the drift towards the face in thermal speeds `a = -U . n / c_j` (`drift` U (3,), `cm` c_j (J,))
     and the face's inward volume flow `A c_j Gamma(a)`, `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`
     (Schaaf & Chambre's plate flux per unit density: `gas_surface._plate_flux`, here compiled, where numpy's calls
-    would cost 0.3 ms an attitude). Fills `out` (J, K, 3) with the faces' alias table (the chance
-    to keep the face, the face drawn otherwise) and `a`, side by side so that a draw reads one cache line; returns
-    each species' volume flow onto all faces (J,), m^3/s. `tpmc` passes the groups of faces of one normal
-    (`tpmc.FaceGroups`): their flux per area is one."""
+    would cost 0.3 ms an attitude). Fills `out` (J, K, 4) with the faces' alias table (the chance
+    to keep the face, the face drawn otherwise), `a` and the chance `_inflow` takes a speed below `a`, side by side so
+    that a draw reads one cache line; returns each species' volume flow onto all faces (J,), m^3/s. `tpmc` passes the
+    groups of faces of one normal (`tpmc.FaceGroups`): their flux per area is one."""
     count = len(areas)
     flux, a = np.empty(count), np.empty(count)
     prob, alias = np.empty(count), np.empty(count, np.int64)
@@ -187,8 +187,20 @@ def side_tables(normals, areas, drift, cm, out):
         if total[j] > 0.0:  # else no flow (every face's underflows): `tpmc` draws nothing from the table
             alias_table(flux, prob, alias)
         for k in range(count):
-            out[j, k, 0], out[j, k, 1], out[j, k, 2] = prob[k], alias[k], a[k]
+            out[j, k, 0], out[j, k, 1], out[j, k, 2], out[j, k, 3] = prob[k], alias[k], a[k], _below(a[k])
     return total
+
+
+@njit(cache=True, nogil=True)
+def _below(a):
+    """For a drift `a >= 0` towards a face, the chance that a molecule crossing it is slower than `a` (`_inflow`):
+    `M_L / sqrt(pi) Gamma(a)`, `M_L = a (sqrt(pi)/2) erf a - (1 - exp(-a^2)) / 2` the mass of `x exp(-(x - a)^2)` on
+    `0 < x < a` (about `a^2 / 2` for small `a`, kept from rounding below 0); 0 for `a < 0`."""
+    if a <= 0.0:
+        return 0.0
+    below = a * 0.5 * SQRT_PI * math.erf(a) + 0.5 * math.expm1(-a * a)
+    above = a * 0.5 * SQRT_PI + 0.5
+    return max(below, 0.0) / (max(below, 0.0) + above)
 
 
 @njit(cache=True, nogil=True)
@@ -206,25 +218,35 @@ def group_tables(areas, start, members):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _inflow(a, s):
+def _inflow(a, below, s):
     """The speed `x > 0` towards a face, in units of the thermal speed, of the molecules that cross it: density
-    `x exp(-(x - a)^2)` (`a` the drift towards the face in those units), and the generator state after. For `a >= 0`
-    by rejection from `(a + |z|) exp(-z^2)` (`z = x - a`: a normal with chance `a sqrt(pi) / (a sqrt(pi) + 1)`, else a
-    Rayleigh of either sign), accepted with `x / (a + |z|)`; for `a < 0` a Rayleigh accepted with `exp(2 a x)`."""
+    `x exp(-(x - a)^2)` (`a` the drift towards the face in those units), and the generator state after.
+
+    For `a >= 0`, in `z = x - a`, the density is `(a + z) exp(-z^2)`: above `a` (the chance `1 - below`, `_below`)
+    exactly, a half-normal of weight `a sqrt(pi)/2` or a half-Rayleigh of weight 1/2 (one uniform picks the side and
+    the part); below it by rejection from the same mixture mirrored, accepted with `(a - |z|) / (a + |z|)`. At `a = 0`
+    (a face along the stream) that is one Rayleigh draw, where a rejection over both sides wasted half its draws. For
+    `a < 0` a Rayleigh accepted with `exp(2 a x)`."""
     if a >= 0.0:
         mix = a * SQRT_PI / (a * SQRT_PI + 1.0)
+        u, s = uniform(s)
+        if u >= below:
+            if (u - below) < mix * (1.0 - below):
+                z, s = normal(s)
+                return a + abs(z) * SQRT_HALF, s
+            e, s = exponential(s)
+            return a + np.sqrt(e), s
         while True:
             u, s = uniform(s)
             if u < mix:
                 z, s = normal(s)
-                z *= SQRT_HALF
+                t = abs(z) * SQRT_HALF
             else:
                 e, s = exponential(s)
-                z = np.sqrt(e) if u < 0.5 * (1.0 + mix) else -np.sqrt(e)
-            x = a + z
+                t = np.sqrt(e)
             u, s = uniform(s)
-            if x > 0.0 and u * (a + abs(z)) < x:
-                return x, s
+            if t < a and u * (a + t) < a - t:
+                return a - t, s
     while True:
         e, s = exponential(s)
         x = np.sqrt(e)
@@ -260,7 +282,7 @@ def _enter(j, g, k, drift, species_table, sides, tables, s):
     """A molecule of species j on its way to face k (of group g): a point uniform on the face, the velocity of the
     molecules crossing it (`_face`'s and `trace`'s arguments). Returns the point (3), the velocity (3), the face's
     outward normal (3) and the generator state after."""
-    a = tables[j, g, 2]
+    a, below = tables[j, g, 2], tables[j, g, 3]
     nx, ny, nz = sides[k, NORMAL], sides[k, NORMAL + 1], sides[k, NORMAL + 2]
     r1, s = uniform(s)
     r2, s = uniform(s)
@@ -270,7 +292,7 @@ def _enter(j, g, k, drift, species_table, sides, tables, s):
     py = sides[k, VERTEX + 1] + r1 * sides[k, EDGE1 + 1] + r2 * sides[k, EDGE2 + 1]
     pz = sides[k, VERTEX + 2] + r1 * sides[k, EDGE1 + 2] + r2 * sides[k, EDGE2 + 2]
     c = species_table[j, 0]
-    speed, s = _inflow(a, s)
+    speed, s = _inflow(a, below, s)
     tx, ty, tz, s = _tangential(c, nx, ny, nz, s)
     un = drift[0] * nx + drift[1] * ny + drift[2] * nz + c * speed
     return px, py, pz, drift[0] + tx - un * nx, drift[1] + ty - un * ny, drift[2] + tz - un * nz, nx, ny, nz, s
@@ -369,7 +391,7 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
 
     `state` (4,) the generator (advanced), `drift` (3,) the stream velocity, `species_table` (J, 2) per species the
     most probable thermal speed and the cumulative chance of the species by mass flow, `sides` (S, SIDE_COLUMNS)
-    the faces, `tables` (J, G, 3) over their groups of one normal (`side_tables`), `start` (G + 1,) and `members`
+    the faces, `tables` (J, G, 4) over their groups of one normal (`side_tables`), `start` (G + 1,) and `members`
     (S, 3) the groups' faces (`tpmc.FaceGroups`). For measurements (`scripts/bench_reflections.py`): every ray
     traced is noted in `rays` (k, 6) float32 (origin, direction) while it has room, and with `replay` (the hit ids
     of those rays, in order) the molecules take those hits and Embree is not called. Returns (`records`, its rows

@@ -287,9 +287,9 @@ class Inflow:
     species : (J, 2)
         Per species the most probable thermal speed and the cumulative chance of the species by mass flow
         (`molecules.trace`).
-    tables : (J, G, 3)
-        Per species and group of faces the alias table of the groups' fluxes and the drift `a` towards each
-        (`molecules.side_tables`).
+    tables : (J, G, 4)
+        Per species and group of faces the alias table of the groups' fluxes, the drift `a` towards each and the
+        chance of a speed below it (`molecules.side_tables`).
     mass_flow : float
         Onto the faces, kg/s: what the molecules stand for.
     groups : FaceGroups
@@ -309,7 +309,7 @@ class Inflow:
         from . import molecules as compiled
 
         drift = np.ascontiguousarray(drift, float)
-        tables = np.empty((len(cm), len(groups.areas), 3))
+        tables = np.empty((len(cm), len(groups.areas), 4))
         mass = (density * compiled.side_tables(groups.normals, groups.areas, drift, np.ascontiguousarray(cm, float),
                                                tables)).tolist()
         total, below = sum(mass), 0.0
