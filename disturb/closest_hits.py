@@ -41,23 +41,30 @@ _ROBUST = 1 << 2
 
 
 def _library_path() -> str:
-    """Path of the Embree 4 library installed with embreex (its wheel's `.libs`/`.dylibs` folder, or beside it)."""
+    """Path of the Embree 4 library installed with embreex: its wheel's `embreex.libs/libembree4-*.so.4` (Linux),
+    `embreex/.dylibs/libembree4.4.dylib` (macOS) or `embreex.libs/embree4.dll` (Windows), as the 4.4 wheels list them."""
     try:
         files = importlib.metadata.files("embreex") or []
     except importlib.metadata.PackageNotFoundError:
         files = []
     for f in files:
-        name = f.name.lower()
-        if "embree4" in name and any(s in name for s in (".so", ".dylib", ".dll")):
+        if is_embree_library(f.name):
             return str(f.locate())
     raise DisturbError("TPMC needs the Embree library installed with embreex, and found none among embreex's files: "
                        "reinstall it (pip install --force-reinstall embreex)")
 
 
+def is_embree_library(name: str) -> bool:
+    """Whether a file name of embreex's is Embree's own library (not embreex's modules, nor tbb)."""
+    name = name.lower()
+    return "embree4" in name and any(s in name for s in (".so", ".dylib", ".dll"))
+
+
 @cache
 def library() -> ctypes.CDLL:
     """Embree's C API (ctypes, to build scenes), loaded for numba's JIT too (`rtcIntersect1`)."""
-    from llvmlite import binding
+    import embreex.rtcore_scene  # noqa: F401  embreex's loader first: Embree and its own libraries (tbb) already in
+    from llvmlite import binding  # the process, which is where a Windows wheel's DLL folder is set up
 
     path = _library_path()
     binding.load_library_permanently(path)

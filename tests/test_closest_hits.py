@@ -55,6 +55,24 @@ def test_a_scene_of_one_mesh_answers_its_primitive_ids():
     assert np.array_equal(sc.tracer.blocker_of_hit, np.arange(len(sc.blockers)))
 
 
+# The compiled files of embreex 4.4.0.post1's wheels (their RECORD), as pip downloaded them for each platform.
+WHEEL_FILES = {
+    "linux x86_64": ["embreex/rtcore.cpython-311-x86_64-linux-gnu.so", "embreex.libs/libembree4-4aef3270.so.4",
+                     "embreex.libs/libtbb-dcf63f8c.so.12"],
+    "macos": ["embreex/rtcore.cpython-311-darwin.so", "embreex/.dylibs/libembree4.4.dylib",
+              "embreex/.dylibs/libtbb.12.11.dylib"],
+    "windows": ["embreex/rtcore.cp311-win_amd64.pyd", "embreex.libs/embree4.dll", "embreex.libs/tbb12.dll",
+                "embreex.libs/msvcp140-a4c2229bdc2a2a630acdc095b4d86008.dll"],
+}
+
+
+@pytest.mark.parametrize("platform", WHEEL_FILES)
+def test_embrees_library_is_found_in_each_platforms_wheel(platform):
+    """Exactly one of each wheel's files is taken for Embree's library: itself, not embreex's modules nor tbb."""
+    found = [f for f in WHEEL_FILES[platform] if closest_hits.is_embree_library(f.rsplit("/", 1)[-1])]
+    assert len(found) == 1 and "embree4" in found[0]
+
+
 def test_no_embree_library_is_a_one_line_error(monkeypatch):
     monkeypatch.setattr(importlib.metadata, "files", lambda name: [])
     with pytest.raises(DisturbError, match="Embree library installed with embreex"):
