@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from scipy.special import erf
 import pytest
@@ -132,6 +134,24 @@ def test_two_species_are_their_mass_weighted_sum():
 @pytest.fixture(scope="module")
 def sphere():
     return scene(trimesh.creation.icosphere(subdivisions=4, radius=1.0).triangles, closed=True)
+
+
+def test_the_per_element_table_is_kept_per_material_and_species(sphere):
+    """`_Gas.of`'s per-element table is made once per material, kernel and species (an orbit step, a sweep's chunk,
+    finds it): another density shares it, another mixture or material gets its own, and one whose accommodation
+    comes from the environment is made for its stream each time."""
+    material = sphere.material(gas_specular=0.0, wall_temperature=WALL)
+    oxygen = mixture_stream((("O", 1.0),))
+    table = tpmc._Gas.of(material, oxygen, "maxwell").elements
+    denser = dataclasses.replace(oxygen, density=10 * oxygen.density)
+    assert tpmc._Gas.of(material, denser, "maxwell").elements is table
+    mixed = tpmc._Gas.of(material, mixture_stream((("O", 0.7), ("N2", 0.3))), "maxwell").elements
+    assert mixed is not table and mixed.shape[1] == 4
+    other = sphere.material(gas_specular=0.5, wall_temperature=WALL)
+    assert np.all(tpmc._Gas.of(other, oxygen, "maxwell").elements[:, 0] == 0.5)
+    goodman_o = mixture_stream((("O", 1.0),), accommodation=Accommodation("goodman"))
+    first, again = (tpmc._Gas.of(material, goodman_o, "maxwell").elements for _ in range(2))
+    assert first is not again and np.array_equal(first, again) and not np.array_equal(first[:, 0], table[:, 0])
 
 
 def test_environment_accommodation_changes_tpmc_as_the_panel_method(sphere):

@@ -97,6 +97,7 @@ import numpy as np
 from ..constants import UNIVERSAL_GAS_CONSTANT
 from ..errors import DisturbError
 from ..loads import ElementLoads
+from ..lru_cache import LruCache
 from ..materials import MaterialArrays
 from ..progress import bar
 from ..raytrace import TraceSettings, Tracer, direction_seed, keyed
@@ -410,19 +411,34 @@ class _Gas:
         model = MODELS.get(kernel)
         # The environment's accommodation where the kernel's gas-surface model reads it, as in the panel method.
         used = material if model is None else accommodated(model, stream, material)
-        molar_mass = stream.species_molar_mass
+        molar_mass = np.asarray(stream.species_molar_mass, float)
         cm = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * stream.temperature / molar_mass)
+        # The table depends on the stream only through its accommodation, where the model reads it, and its species:
+        # kept per material otherwise (1-1.5 ms a call on the 86k-element box-wing, a call an orbit step).
+        key = (id(material), kernel, molar_mass.tobytes()) if used is material else None
+        with _TABLES_LOCK:
+            kept = _TABLES.get(key) if key else None
+        if kept is not None and kept[0] is material:
+            return cls(KERNEL_ID[kernel], kept[1], cm, stream.mass_fractions)
         elements = np.zeros((len(material.wall_temperature), 2 + len(cm)))
         # Column by column: numpy's copies over rows of 2 or 3 cost 10 ns a row.
         for k, column in enumerate(KERNEL_PARAMETERS[kernel]):
             elements[:, k] = getattr(used, column)
         for j, m in enumerate(molar_mass):
             elements[:, 2 + j] = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature / m)
+        if key:  # shared by the calls that find it (not made read-only: numba would compile `trace` apart for that)
+            with _TABLES_LOCK:
+                _TABLES.put(key, (material, elements))  # the material kept with it: its id is not reused meanwhile
         return cls(KERNEL_ID[kernel], elements, cm, stream.mass_fractions)
 
     def inflow(self, tracer: Tracer, drift: np.ndarray, density: float) -> Inflow:
         """The molecules meeting the spacecraft in a stream of velocity `drift` (3,) and density `density`."""
         return Inflow.of(face_groups(tracer), drift, self.cm, density * self.fractions)
+
+
+# `_Gas.of`'s per-element tables by (material, kernel, species' molar masses), for materials whose table does not
+# depend on the stream (a few: a sweep's spacecraft, its poses).
+_TABLES, _TABLES_LOCK = LruCache(8), threading.Lock()
 
 
 def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings, out: ElementLoads,
