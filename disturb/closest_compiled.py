@@ -61,9 +61,11 @@ def closest(scene, words, ids, first, ox, oy, oz, dx, dy, dz):
 
 
 @njit(cache=True, nogil=True)
-def run(scene, first, origins, directions, out):
-    """`closest` of each ray (r, 3) into `out` (r,)."""
+def run(scene, first, origins, directions, out, far):
+    """`closest` of each ray (r, 3) into `out` (r,), and where `far` has rows Embree's distance (inf for a miss)."""
     words, ids = ray_buffer()
     for i in range(len(origins)):
         out[i] = closest(scene, words, ids, first, origins[i, 0], origins[i, 1], origins[i, 2], directions[i, 0],
                          directions[i, 1], directions[i, 2])
+        if len(far):
+            far[i] = words[8]  # tfar: the hit's distance, left at inf by a miss

@@ -155,12 +155,15 @@ class Scene:
             self.handle = 0
 
 
-def hits(scene: Scene, first: np.ndarray | None, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+def hits(scene: Scene, first: np.ndarray | None, origins: np.ndarray, directions: np.ndarray,
+         distances: bool = False):
     """Closest hits of float32 rays: (r,) int32 hit ids (`first` (I,) int64: each instance's first id; None, a
-    scene of one mesh), -1 a miss."""
+    scene of one mesh), -1 a miss; with `distances`, also Embree's (r,) float32 distance along each ray (in lengths of
+    its direction; inf for a miss)."""
     from . import closest_compiled
 
     out = np.empty(len(origins), np.int32)
+    far = np.empty(len(origins) if distances else 0, np.float32)
     closest_compiled.run(scene.handle, first, np.ascontiguousarray(origins, np.float32),
-                         np.ascontiguousarray(directions, np.float32), out)
-    return out
+                         np.ascontiguousarray(directions, np.float32), out, far)
+    return (out, far) if distances else out

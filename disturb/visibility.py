@@ -267,21 +267,7 @@ class Visibility:
                 r32 = rotation.astype(np.float32)
                 yield scene, origins @ r32 + ((self.origin - shift) @ rotation - origin).astype(np.float32), directions @ r32
 
-    def _closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Embree's closest hit over every scene: blocker index (-1 for a miss) and distance."""
-        prim = np.full(len(origins), -1, np.int64)
-        tfar = np.full(len(origins), np.inf, np.float32)
-        scenes = ([(self._scene, origins, directions)] if self._scene else []) + list(self._part_rays(origins, directions))
-        index = self._blocker_index if self._scene else self._blocker_index[1:]
-        for (scene, o, d), blockers in zip(scenes, index):
-            out = scene.run(o, d, output=1)
-            # Rotations keep lengths: the distances of every scene compare.
-            better = (out["primID"] >= 0) & (out["tfar"] < tfar)
-            prim[better] = blockers[out["primID"][better]]
-            tfar[better] = out["tfar"][better]
-        return prim, tfar
-
-    @property
+    @cached_property
     def hit_blockers(self) -> np.ndarray:
         """(h,) int64: the blocker triangle of each hit id of `hit_scene`'s (each scene's triangles in turn)."""
         return np.concatenate(self._blocker_index if self._scene is not None else self._blocker_index[1:])
@@ -313,17 +299,23 @@ class Visibility:
         return self._placed
 
     def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance.
+        """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance (inf for a miss).
 
         Arguments as for `occluded`; directions need not be unit (distances are in units
-        of their length).
+        of their length). The scene is `hit_scene`'s, as TPMC's: one query of the moving parts placed as instances,
+        not one per scene merged after.
         """
+        from .closest_hits import hits
+
+        scene, first = self.hit_scene()
         bounds = range(0, len(origins), CHUNK)
-        run = lambda a: self._closest(origins[a : a + CHUNK], directions[a : a + CHUNK])
+        run = lambda a: hits(scene, first, origins[a : a + CHUNK], directions[a : a + CHUNK], distances=True)
         parts = self._map(run, bounds)
         if not parts:
             return np.zeros(0, np.int64), np.zeros(0, np.float32)
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        hit = np.concatenate([p[0] for p in parts])
+        blocker = np.where(hit >= 0, self.hit_blockers[np.maximum(hit, 0)], -1)
+        return blocker, np.concatenate([p[1] for p in parts])
 
     def _samples(self, samples: int) -> tuple[np.ndarray, np.ndarray]:
         """Barycentric weights (s, 3) and float32 ray origins (n, s, 3) of `samples` rays per element."""

@@ -8,7 +8,8 @@
    `analysis.evaluate` for `--directions` random Sun directions: every ray it casts (the
    lit-fraction rays, which the bounces start from, and every reflected ray) per second, against raw
    `Visibility.closest` on as many rays from the same sample points in cosine-weighted
-   directions; and a profile of one direction on one thread that says where the time goes.
+   directions (and through embreex's calls with their distances, as it answered before);
+   and a profile of one direction on one thread that says where the time goes.
 2. Albedo and Earth infrared with 3 bounces on the same box-wing, each Earth-cap element's
    light traced on (`--earth-elements` cap elements): seconds per attitude against the
    single-bounce models, and what the bounced light changes.
@@ -112,10 +113,19 @@ def baseline(t: dict[str, float]) -> float:
 
 
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
-    """Seconds of `Visibility.closest` alone on float32 rays."""
+    """Seconds of `Visibility.closest` alone on float32 rays (the compiled loop of Embree calls, in chunks on the pool)."""
     o, d = np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(directions, np.float32)
     t = time.perf_counter()
     vis.closest(o, d)
+    return time.perf_counter() - t
+
+
+def raw_closest_embreex(vis, origins: np.ndarray, directions: np.ndarray) -> float:
+    """Seconds of embreex's closest hits with their distances (`run(..., output=1)`, what `Visibility.closest` called
+    before 2026-12-16 evening) on float32 rays of a scene with no moving parts, in the same chunks on the same pool."""
+    o, d = np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(directions, np.float32)
+    t = time.perf_counter()
+    vis._map(lambda a: vis._scene.run(o[a : a + CHUNK], d[a : a + CHUNK], output=1), range(0, len(o), CHUNK))
     return time.perf_counter() - t
 
 
@@ -138,7 +148,7 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     lit_rays = sum(len(vis.rays(d)[1]) for d in sun)
     rays = lit_rays + sum(b.closest_rays for b in budgets)  # evaluate traces on from the lit-fraction rays
     # Raw closest hits on as many rays: sample points of the lit elements, cosine-weighted directions.
-    raw, count = 0.0, 0
+    raw, raw_embreex, count = 0.0, 0.0, 0
     rng = np.random.default_rng(0)
     for d, b in zip(sun, budgets):
         front, origins, _ = vis.rays(d)
@@ -147,9 +157,11 @@ def bench_srp(n_dirs: int, threads: int) -> None:
         side = np.sign(np.einsum("rk,rk->r", s.normals[element], sc.tracer.normals[blocker]))
         k = max(1, round((b.occlusion_rays + b.closest_rays) / len(origins)))
         directions = cosine_directions(sc.tracer.frames(blocker, side), k, rng)
-        raw += raw_closest(vis, np.tile(origins, (k, 1)), directions)
+        tiled = np.tile(origins, (k, 1))
+        raw += raw_closest(vis, tiled, directions)
+        raw_embreex += raw_closest_embreex(vis, tiled, directions)
         count += len(directions)
-    raw_rate = count / raw
+    raw_rate, embreex_rate = count / raw, count / raw_embreex
     rate = rays / t_three
     change = np.linalg.norm(three.by_model["srp"].force - one.by_model["srp"].force, axis=1) / np.linalg.norm(one.by_model["srp"].force, axis=1)
     print(f"SRP, box-wing {len(sc):,} elements, {n_dirs} Sun directions, {threads} threads")
@@ -157,7 +169,8 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     print(f"  3 bounces:     {t_three / n_dirs:.3f} s per direction, {rays / n_dirs / 1e6:.2f} M rays each "
           f"({sum(b.closest_rays for b in budgets) / n_dirs / 1e6:.2f} M closest-hit)")
     print(f"  ray rate {rate / 1e6:.2f} M/s vs raw closest-hit {raw_rate / 1e6:.2f} M/s on {count / n_dirs / 1e6:.2f} M rays "
-          f"per direction: {rate / raw_rate:.0%}")
+          f"per direction: {rate / raw_rate:.0%} (through embreex's calls, with Embree's distances, the raw rate is "
+          f"{embreex_rate / 1e6:.2f} M/s: {rate / embreex_rate:.0%})")
     print(f"  secondary light changes |F| by {', '.join(f'{c:.2%}' for c in change)}; "
           f"bookkeeping |absorbed + escaped - incident| / incident <= "
           f"{max(abs(b.absorbed + b.escaped - b.incident) / b.incident for b in budgets):.1e}")
@@ -173,7 +186,9 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     stats = pstats.Stats(profile).stats
     own = lambda file, *names: sum(v[2] for f, v in stats.items() if f[0].endswith(file) and f[2] in names)
     whole = sum(v[3] for f, v in stats.items() if f[2] == "secondary_loads")
-    parts = {"Embree closest hit": own("visibility.py", "_closest"), "Embree occlusion": own("visibility.py", "_run"),
+    # The compiled closest-hit loop is a numba call: its time is `closest_hits.hits`' own with it.
+    cumulative = lambda file, name: sum(v[3] for f, v in stats.items() if f[0].endswith(file) and f[2] == name)
+    parts = {"Embree closest hit": cumulative("closest_hits.py", "hits"), "Embree occlusion": own("visibility.py", "_run"),
              "hits (settle)": own("bounce_kernels.py", "settle"), "lit rays (first_reflections)": own("bounce_kernels.py", "first_reflections"),
              "diffuse rays (copies)": own("bounce_kernels.py", "diffuse_copies", "diffuse_places"),
              "Lambertian draws (numpy)": own("bounces.py", "_lambertian", "part")}

@@ -15,6 +15,20 @@ from disturb.spacecraft import build_spacecraft
 from .conftest import CONFIGS
 
 
+def embreex_closest(vis, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The reference: embreex's closest hits in each of `vis`'s own scenes (the rigid one; each moving part's, the rays
+    carried into its coordinates), the nearest kept: blocker index (-1 a miss) and distance (inf a miss)."""
+    blocker = np.full(len(origins), -1, np.int64)
+    tfar = np.full(len(origins), np.inf, np.float32)
+    scenes = ([(vis._scene, origins, directions)] if vis._scene else []) + list(vis._part_rays(origins, directions))
+    for (scene, o, d), index in zip(scenes, vis._blocker_index if vis._scene else vis._blocker_index[1:]):
+        out = scene.run(o, d, output=1)
+        better = (out["primID"] >= 0) & (out["tfar"] < tfar)  # rotations keep lengths: the scenes' distances compare
+        blocker[better] = index[out["primID"][better]]
+        tfar[better] = out["tfar"][better]
+    return blocker, tfar
+
+
 def _rays(tracer, count: int, seed: int):
     rng = np.random.default_rng(seed)
     origins = (tracer.lo + rng.random((count, 3)) * (tracer.hi - tracer.lo)) * 1.3
@@ -23,8 +37,8 @@ def _rays(tracer, count: int, seed: int):
 
 def test_each_pose_of_a_moving_part_is_an_instance_of_one_scene():
     """The tracking array at three poses (turned, as meshed, turned back): every hit names embreex's closest blocker
-    (its own scenes, the rays carried into each part's coordinates), and the part's triangles are built once, each
-    pose only placing them (one BVH per mesh)."""
+    (its own scenes, the rays carried into each part's coordinates), `Visibility.closest` too with Embree's
+    distances, and the part's triangles are built once, each pose only placing them (one BVH per mesh)."""
     config = load_config(CONFIGS / "box-wing-tracking.toml")
     sc = build_spacecraft(config)
     hinges = len(sc.articulation.elements)
@@ -34,9 +48,16 @@ def test_each_pose_of_a_moving_part_is_an_instance_of_one_scene():
         tracer = posed.tracer
         o, d = _rays(tracer, 20_000, int(angle) + 100)
         hit = tracer.hits(o, d)
-        blocker, _ = posed.visibility.closest(o, d)
+        blocker, distance = embreex_closest(posed.visibility, o, d)
         assert 2000 < (blocker >= 0).sum() < len(blocker)
         assert np.array_equal(np.where(hit >= 0, tracer.blocker_of_hit[np.maximum(hit, 0)], -1), blocker)
+        # `Visibility.closest` (the bounces') asks the same scene: the blockers, and Embree's distances to 1e-6 of the
+        # span (an instance's transform, in Embree, rounds otherwise than the rays carried into the part in float32).
+        got, far = posed.visibility.closest(o, d)
+        assert np.array_equal(got, blocker) and np.array_equal(np.isinf(far), blocker < 0)
+        span = np.linalg.norm(tracer.hi - tracer.lo)
+        found = blocker >= 0
+        assert np.max(np.abs(far[found] - distance[found])) < 1e-6 * span
         scene, first = posed.visibility.hit_scene()
         assert len(first) == 2 and first[0] == 0  # the rigid scene's ids, then the array's
         shared = posed.visibility._hit_scenes

@@ -21,6 +21,7 @@ from disturb.raytrace import TraceSettings
 from disturb.spacecraft import build_spacecraft
 
 from .conftest import CONFIGS
+from .test_closest_hits import embreex_closest
 from .scenes import dihedral, plate, quad, scene
 from .test_gas_surface import maxwellian_moments
 
@@ -426,7 +427,7 @@ def test_hits_and_plane_distances_are_embrees_closest_hits(angles):
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
     o32, d32 = origins.astype(np.float32), directions.astype(np.float32)
     hit = tracer.hits(o32, d32)
-    blocker, distance = tracer.visibility.closest(o32, d32)
+    blocker, distance = embreex_closest(tracer.visibility, o32, d32)
     found = hit >= 0
     assert 1000 < found.sum() < len(found)
     assert np.array_equal(np.where(found, tracer.blocker_of_hit[np.maximum(hit, 0)], -1), blocker)
