@@ -227,3 +227,26 @@ def test_orbit_and_view_with_each_method_and_every_model(method, capsys, tmp_pat
     rc, _, err = cli(capsys, "view", CONFIGS / "cubesat-3u.toml", "--aoa", "0:20:20", *flags(models), *METHODS[method], "--rrd", rrd)
     assert rc == 0, err
     assert rrd.stat().st_size > 0
+
+
+def test_orbit_and_view_with_molecules_and_bounces_among_tracking_parts(capsys, tmp_path):
+    """TPMC and SRP bounces on the box-wing whose arrays track the Sun, through `orbit` (a new pose each step: the
+    arrays' Embree scene placed anew, not rebuilt) and `view`: finite per-step loads, total = sum of the models,
+    positive TPMC standard errors, and a recording written."""
+    config = CONFIGS / "box-wing-tracking.toml"
+    extra = [*FAST, "--set", "models.gravity_gradient=false", *METHODS["tpmc"], *METHODS["bounces"]]
+    out = tmp_path / "o.nc"
+    rc, _, err = cli(capsys, "orbit", config, "--duration", 60, "--step", 30, *extra, "--out", out, "--quiet")
+    assert rc == 0, err
+    from disturb import table_files
+
+    ds = table_files.read_netcdf(out)
+    for kind in ("force", "torque"):
+        values = ds[kind].values
+        assert np.all(np.isfinite(values)), kind
+        np.testing.assert_allclose(values[-1], values[:-1].sum(axis=0), rtol=1e-12, atol=1e-30)
+    assert np.all(ds["torque_aero_se"].values > 0) and ds.attrs["aero_method"] == "tpmc"
+    rrd = tmp_path / "v.rrd"
+    rc, _, err = cli(capsys, "view", config, "--aoa", "0:20:20", *extra, "--rrd", rrd, "--quiet")
+    assert rc == 0, err
+    assert rrd.stat().st_size > 0

@@ -418,7 +418,7 @@ class _Gas:
         key = (id(material), kernel, molar_mass.tobytes()) if used is material else None
         with _TABLES_LOCK:
             kept = _TABLES.get(key) if key else None
-        if kept is not None and kept[0] is material:
+        if kept is not None:
             return cls(KERNEL_ID[kernel], kept[1], cm, stream.mass_fractions)
         elements = np.zeros((len(material.wall_temperature), 2 + len(cm)))
         # Column by column: numpy's copies over rows of 2 or 3 cost 10 ns a row.
@@ -428,7 +428,7 @@ class _Gas:
             elements[:, 2 + j] = np.sqrt(2.0 * UNIVERSAL_GAS_CONSTANT * material.wall_temperature / m)
         if key:  # shared by the calls that find it (not made read-only: numba would compile `trace` apart for that)
             with _TABLES_LOCK:
-                _TABLES.put(key, (material, elements))  # the material kept with it: its id is not reused meanwhile
+                _TABLES.put(key, (material, elements))  # the material kept with it: its id is not reused while kept
         return cls(KERNEL_ID[kernel], elements, cm, stream.mass_fractions)
 
     def inflow(self, tracer: Tracer, drift: np.ndarray, density: float) -> Inflow:
