@@ -113,10 +113,14 @@ def baseline(t: dict[str, float]) -> float:
 
 
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
-    """Seconds of `Visibility.closest` alone on float32 rays (the compiled loop of Embree calls, in chunks on the pool)."""
+    """Seconds of Embree's closest hits with their distances alone on float32 rays (`closest_hits.hits`, the compiled
+    loop of `rtcIntersect1` calls the bounces ask), in chunks on the pool."""
+    from disturb.closest_hits import hits
+
     o, d = np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(directions, np.float32)
+    scene = vis.hit_scene()
     t = time.perf_counter()
-    vis.closest(o, d)
+    vis._map(lambda a: hits(*scene, o[a : a + CHUNK], d[a : a + CHUNK], distances=True), range(0, len(o), CHUNK))
     return time.perf_counter() - t
 
 
@@ -137,18 +141,12 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     sun = units(n_dirs, 1)
     cases = Cases(sun, sun, -sun)
     evaluate(sc, env, cases[:1], ["srp"], tracing=settings)  # warm-up: scene, sample points, compiled kernels
-    t = time.perf_counter()
-    one = evaluate(sc, env, cases, ["srp"])
-    t_one = time.perf_counter() - t
-    t = time.perf_counter()
-    three = evaluate(sc, env, cases, ["srp"], tracing=settings)
-    t_three = time.perf_counter() - t
     _, budgets = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, sun,
                                          np.full(n_dirs, env.eclipsed_solar_pressure), settings)
     lit_rays = sum(len(vis.rays(d)[1]) for d in sun)
     rays = lit_rays + sum(b.closest_rays for b in budgets)  # evaluate traces on from the lit-fraction rays
     # Raw closest hits on as many rays: sample points of the lit elements, cosine-weighted directions.
-    raw, raw_embreex, count = 0.0, 0.0, 0
+    raw_rays = []
     rng = np.random.default_rng(0)
     for d, b in zip(sun, budgets):
         front, origins, _ = vis.rays(d)
@@ -156,12 +154,17 @@ def bench_srp(n_dirs: int, threads: int) -> None:
         blocker = sc.tracer.blocker_of[element]
         side = np.sign(np.einsum("rk,rk->r", s.normals[element], sc.tracer.normals[blocker]))
         k = max(1, round((b.occlusion_rays + b.closest_rays) / len(origins)))
-        directions = cosine_directions(sc.tracer.frames(blocker, side), k, rng)
-        tiled = np.tile(origins, (k, 1))
-        raw += raw_closest(vis, tiled, directions)
-        raw_embreex += raw_closest_embreex(vis, tiled, directions)
-        count += len(directions)
-    raw_rate, embreex_rate = count / raw, count / raw_embreex
+        raw_rays.append((np.tile(origins, (k, 1)), cosine_directions(sc.tracer.frames(blocker, side), k, rng)))
+    count = sum(len(o) for o, _ in raw_rays)
+    results = {}
+    runs = {"single bounce": lambda: results.__setitem__("one", evaluate(sc, env, cases, ["srp"])),
+            "3 bounces": lambda: results.__setitem__("three", evaluate(sc, env, cases, ["srp"], tracing=settings)),
+            "raw compiled": lambda: sum(raw_closest(vis, o, d) for o, d in raw_rays),
+            "raw embreex": lambda: sum(raw_closest_embreex(vis, o, d) for o, d in raw_rays)}
+    t = fastest(runs, REPEAT)
+    one, three = results["one"], results["three"]
+    t_one, t_three = t["single bounce"], t["3 bounces"]
+    raw_rate, embreex_rate = count / t["raw compiled"], count / t["raw embreex"]
     rate = rays / t_three
     change = np.linalg.norm(three.by_model["srp"].force - one.by_model["srp"].force, axis=1) / np.linalg.norm(one.by_model["srp"].force, axis=1)
     print(f"SRP, box-wing {len(sc):,} elements, {n_dirs} Sun directions, {threads} threads")
@@ -189,9 +192,8 @@ def bench_srp(n_dirs: int, threads: int) -> None:
     # The compiled closest-hit loop is a numba call: its time is `closest_hits.hits`' own with it.
     cumulative = lambda file, name: sum(v[3] for f, v in stats.items() if f[0].endswith(file) and f[2] == name)
     parts = {"Embree closest hit": cumulative("closest_hits.py", "hits"), "Embree occlusion": own("visibility.py", "_run"),
-             "hits (settle)": own("bounce_kernels.py", "settle"), "lit rays (first_reflections)": own("bounce_kernels.py", "first_reflections"),
-             "diffuse rays (copies)": own("bounce_kernels.py", "diffuse_copies", "diffuse_places"),
-             "Lambertian draws (numpy)": own("bounces.py", "_lambertian", "part")}
+             "hits and their reflections (settle)": own("bounce_kernels.py", "settle"),
+             "lit rays and their reflections (first_reflections)": own("bounce_kernels.py", "first_reflections")}
     print(f"  one direction on one thread: {whole:.2f} s; " + ", ".join(f"{k} {v / whole:.0%}" for k, v in parts.items())
           + f", rest {1 - sum(parts.values()) / whole:.0%}")
 

@@ -10,6 +10,7 @@ import pytest
 from disturb.analysis import Cases, evaluate
 from disturb.config import load_config
 from disturb.environment import from_config
+from disturb.materials import Material, MaterialArrays
 from disturb.models import bounces, radiation
 from disturb.models.radiation import diffuse_recoil, isothermal_absorptance
 from disturb.raytrace import TraceSettings
@@ -17,7 +18,7 @@ from disturb.spacecraft import build_spacecraft
 from disturb.visibility import sample_weights
 
 from .conftest import CONFIGS
-from .scenes import dihedral
+from .scenes import dihedral, quad, scene
 
 BISECTOR = np.array([[1.0, 0.0, 0.0]])
 
@@ -58,14 +59,13 @@ def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
     f64 = lambda x: np.ascontiguousarray(x, np.float64)
     nothing = lambda dtype, *shape: np.zeros((0, *shape), dtype)
     out = (nothing(np.float32, 3), nothing(np.float32, 3), nothing(float), nothing(float), nothing(np.int64))
-    emitted = (nothing(np.float32, 3), nothing(np.int64), nothing(np.float32), nothing(float), nothing(float), nothing(np.int64))
-    kernels.settle(0, np.ascontiguousarray(tracer.blocker_of[element], np.int64), np.ones(r, np.float32), start,
-                   np.ascontiguousarray(np.broadcast_to(-d, (r, 3)), np.float32), w0, w0, np.zeros(r, np.int64), True, 0.0,
-                   vis.offset, f64(vis.origin), f64(tracer.normals), np.ascontiguousarray(tracer.front, np.int64),
+    kernels.settle(0, np.ascontiguousarray(tracer.blocker_of[element], np.int32), np.ones(r, np.float32), start,
+                   np.ascontiguousarray(np.broadcast_to(-d, (r, 3)), np.float32), w0, w0, np.zeros(r, np.int32), True, 0.0,
+                   vis.offset, f64(vis.origin), np.arange(len(tracer.normals)), f64(tracer.normals), np.ascontiguousarray(tracer.front, np.int64),
                    np.ascontiguousarray(tracer.rear, np.int64), f64(sc.material.specular), f64(sc.material.diffuse),
                    f64(sc.material.absorbed), f64(isothermal_absorptance(sc.material)), f64(diffuse_recoil(sc.material)),
-                   np.arange(len(s)), acc, budget,
-                   *out, *emitted, np.zeros(1, np.int64), 0, 0)
+                   np.arange(len(s)), nothing(np.float32, 3, 3), np.zeros((1, 4), np.uint64), acc, np.zeros(1, np.int64),
+                   budget, np.zeros(1, np.int64), *out, 0)
     scale = np.abs(today.force).max()
     assert np.abs(acc[0, :, :3] - today.force[0]).max() < 2e-7 * scale
     assert np.abs(acc[0, :, 3:] - today.moment[0]).max() < 2e-7 * scale * s.scale
@@ -102,6 +102,43 @@ def test_half_absorbing_dihedral_absorbs_three_quarters():
     _, (budget,) = bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, BISECTOR, np.ones(1), TraceSettings(bounces=4))
     assert budget.absorbed == pytest.approx(0.75 * budget.incident, rel=1e-12)
     assert budget.escaped == pytest.approx(0.25 * budget.incident, rel=1e-12)
+
+
+def perpendicular_view_factor(w: float, h: float) -> float:
+    """View factor from a w x 1 rectangle to an h x 1 rectangle at 90 degrees to it along their common edge of
+    length 1 (Hottel; Howell's catalogue of configuration factors, C-14)."""
+    r = np.hypot(w, h)
+    log = np.log((1 + w * w) * (1 + h * h) / (1 + r * r) * (w * w * (1 + r * r) / ((1 + w * w) * r * r)) ** (w * w)
+                 * (h * h * (1 + r * r) / ((1 + h * h) * r * r)) ** (h * h))
+    return (w * np.arctan(1 / w) + h * np.arctan(1 / h) - r * np.arctan(1 / r) + log / 4) / (np.pi * w)
+
+
+def test_lambertian_plate_sends_its_view_factor_to_a_black_plate_beside_it():
+    """A white Lambertian square lit along its normal beside a black square at 90 degrees (unlit: the light runs along
+    it): what the black one absorbs is the incident power times the view factor between them, 0.20004 (Hottel),
+    within 4 standard errors of the Monte Carlo fraction (binomial, about 0.4 %); the escaped rest closes the budget.
+    A uniform instead of a cosine-weighted re-emission sends 0.222 there (25 standard errors off, checked): this
+    tests the diffuse rays' law."""
+    cells = 10
+    white, black = [], []
+    step = 1.0 / cells
+    for i in range(cells):
+        for j in range(cells):
+            white += quad([i * step, j * step, 0], [step, 0, 0], [0, step, 0], [0, 0, 1])
+            black += quad([i * step, 0, j * step], [step, 0, 0], [0, 0, step], [0, 1, 0])
+    sc = scene(np.array(white + black))
+    material = MaterialArrays.from_materials([Material(specular=0.0, diffuse=1.0, absorbed=0.0),
+                                              Material(specular=0.0, diffuse=0.0, absorbed=1.0)],
+                                             np.repeat([0, 1], len(white)))
+    rays = 64
+    _, (budget,) = bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, np.array([[0.0, 0.0, 1.0]]),
+                                           np.ones(1), TraceSettings(bounces=2, diffuse_rays=rays))
+    f = perpendicular_view_factor(1.0, 1.0)
+    assert f == pytest.approx(0.20004, abs=1e-5)
+    assert budget.incident == pytest.approx(1.0, rel=1e-12)
+    se = np.sqrt(f * (1 - f) / (len(white) * sc.tracer.visibility.samples * rays))
+    assert abs(budget.absorbed / budget.incident - f) < 4 * se
+    assert budget.absorbed + budget.escaped == pytest.approx(budget.incident, rel=1e-12)
 
 
 @pytest.mark.parametrize("n, taken", [(1, 0.5), (2, 0.75), (4, 0.75)])

@@ -38,7 +38,6 @@ of the absorbed momentum flux along each element's normal, at its centroid), add
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from contextlib import nullcontext
 from dataclasses import dataclass
 
@@ -54,6 +53,8 @@ from .radiation import diffuse_recoil, isothermal_absorptance, isothermal_emissi
 # Primary sample rays traced together (several sources' when each has few): bounds the
 # per-level arrays to about 40 bytes a ray times (1 + diffuse_rays).
 BATCH_RAYS = 1_000_000
+# Lit elements a part of the first reflections' work on the pool (about 1 ms).
+ELEMENTS = 2048
 
 
 @dataclass
@@ -181,30 +182,34 @@ def _add_isothermal_emission(acc: np.ndarray, absorbed: np.ndarray, tracer: Trac
 
 class _Scene:
     """The arrays the kernels read, gathered once per call; the level loop of a batch of sources;
-    the ray and emission buffers, kept from batch to batch (their pages stay mapped)."""
+    the ray buffers, kept from batch to batch (their pages stay mapped)."""
 
     def __init__(self, tracer, normals, areas, material, settings, samples, bins, pool):
         f64 = lambda x: np.ascontiguousarray(x, np.float64)
         self.tracer, self.settings, self.samples, self.bins = tracer, settings, samples, bins
-        self.each = pool.map if pool else map  # over parts of the work, on every thread
+        self.each = pool.map if pool else map  # Embree's calls, on every thread
         self.normals, self.areas = f64(normals), f64(areas)
         self.specular, self.diffuse, self.absorbed = f64(material.specular), f64(material.diffuse), f64(material.absorbed)
         self.recoil = f64(diffuse_recoil(material))
         self.isothermal = f64(isothermal_absorptance(material))
         self.triangle_normals = f64(tracer.normals)
         self.blocker_of = np.ascontiguousarray(tracer.blocker_of, np.int64)
+        self.blocker_of_hit = tracer.blocker_of_hit
         self.front, self.rear = np.ascontiguousarray(tracer.front, np.int64), np.ascontiguousarray(tracer.rear, np.int64)
         k = len(tracer.normals)
         # (triangle, vector, component): a hit triangle's frame in one cache line.
         self.frames = np.ascontiguousarray(tracer.frames(np.arange(k), np.ones(k)).transpose(2, 0, 1))
         self.origin = f64(tracer.origin)
         self.rays = [_rays(0), _rays(0)]  # this level's, the next level's
-        self.emitted = _emissions(0)
 
     def trace(self, kernels, batch, directions, pressure, acc, budget, rays) -> None:
         """Trace the sources of `batch` ((source, front elements, sample origins, directions, free rays or
         None: not cast yet) each) to the end."""
+        from ..closest_hits import hits
+        from .draws import generator_state  # numba, as `kernels`
+
         vis, st = self.tracer.visibility, self.settings
+        scene = vis.hit_scene()
         index = np.array([b[0] for b in batch])
         join = lambda k: np.concatenate([b[k] for b in batch]) if len(batch) > 1 else batch[0][k]
         elements, origins = join(1), join(2)
@@ -212,50 +217,44 @@ class _Scene:
         free = join(4) if kept else ~vis.occluded(origins, join(3))
         element_source = np.repeat(np.arange(len(batch)), [len(b[1]) for b in batch])
         rays[index, 0] = 0 if kept else [len(b[2]) for b in batch]
-        sub_acc, sub_budget = acc[index], budget[index]
-        counts = np.zeros(len(batch), np.int64)
+        sub_budget = budget[index]
         k = st.diffuse_rays
-        out, emitted = self._room(len(origins) * (1 + k)), self._emitted(len(origins))
-        ns, nd = kernels.first_reflections(elements, element_source, free, origins, directions[index], pressure[index],
-                                           self.samples, k, st.min_power, st.bounces == 1, self.normals, self.areas,
-                                           self.specular, self.diffuse, self.absorbed, self.blocker_of,
-                                           self.triangle_normals, sub_budget, *out, *emitted, counts)
-        rngs = [np.random.default_rng(direction_seed(st.radiation_seed, directions[i])) for i in index]
+        states = np.array([generator_state(direction_seed(st.radiation_seed, directions[i])) for i in index])
+        lit = (elements, element_source, free, directions[index], pressure[index], self.samples, k, st.min_power,
+               st.bounces == 1, self.normals, self.areas, self.specular, self.diffuse)
+        places = np.empty(len(elements) + 1, np.int64)
+        kernels.first_places(*lit, places)
+        n = int(places[-1])
+        out = self._room(n)
+
+        def first(a: int) -> np.ndarray:
+            part = np.zeros_like(sub_budget)
+            kernels.first_reflections(a, min(a + ELEMENTS, len(elements)), places, *lit[:3], origins, *lit[3:],
+                                      self.absorbed, self.blocker_of, self.triangle_normals, self.frames, states, part,
+                                      *out)
+            return part
+
+        # In parts of a fixed size, whatever the threads, and their power added in order: the same sums.
+        for part in self.each(first, range(0, len(elements), ELEMENTS)):
+            sub_budget += part
+        traced = np.zeros(len(batch), np.int64)
         for level in range(2, st.bounces + 1):
-            n = self._diffuse_rays(kernels, ns, nd, k, counts, rngs)
             self.rays.reverse()  # what was written is now this level's
             origin, direction, weight, primary, source = (a[:n] for a in self.rays[0])
-            rays[index, 1] += np.bincount(source, minlength=len(batch))
-            k = 1  # after the first reflection, one ray per diffuse reflection
-            out, emitted = self._room(2 * n), self._emitted(n)
+            out = self._room(2 * n)  # after the first reflection, one ray per diffuse reflection
             # Embree runs ahead on the pool's threads while this one settles the chunks it has done, in order.
             starts = range(0, n, CHUNK)
-            run = lambda a: vis.closest(origin[a : a + CHUNK], direction[a : a + CHUNK])
+            run = lambda a: hits(*scene, origin[a : a + CHUNK], direction[a : a + CHUNK], distances=True)
             done = self.each(run, starts)
-            ns, nd = 0, 0
-            counts[:] = 0
+            n = 0
             for a, (hit, distance) in zip(starts, done):
-                ns, nd = kernels.settle(a, hit, distance, origin, direction, weight, primary, source, level == st.bounces,
-                                        st.min_power, vis.offset, self.origin, self.triangle_normals, self.front,
-                                        self.rear, self.specular, self.diffuse, self.absorbed, self.isothermal,
-                                        self.recoil, self.bins,
-                                        sub_acc, sub_budget, *out, *emitted, counts, ns, nd)
-        acc[index], budget[index] = sub_acc, sub_budget
-
-    def _diffuse_rays(self, kernels, ns, nd, k, counts, rngs) -> int:
-        """Write the `k` rays of each diffuse emission after the `ns` specular rays of the next level;
-        returns the rays in all."""
-        x, y, z = _lambertian(rngs, counts, k, self._parts(k * nd), self.each)
-        place = kernels.diffuse_places(k, counts, self.emitted[-1][:nd])
-        write = lambda part: kernels.diffuse_copies(part.start, part.stop, ns, k, counts, place, *self.emitted, x, y, z,
-                                                    self.frames, *self.rays[1])
-        list(self.each(write, self._parts(nd)))
-        return ns + k * nd
-
-    def _parts(self, n: int) -> list[slice]:
-        """`n` items in one part per thread (of at least `CHUNK`)."""
-        step = max(CHUNK, -(-n // (self.tracer.visibility.threads or 1)))
-        return [slice(a, min(a + step, n)) for a in range(0, n, step)]
+                n = kernels.settle(a, hit, distance, origin, direction, weight, primary, source, level == st.bounces,
+                                   st.min_power, vis.offset, self.origin, self.blocker_of_hit, self.triangle_normals,
+                                   self.front, self.rear,
+                                   self.specular, self.diffuse, self.absorbed, self.isothermal, self.recoil, self.bins,
+                                   self.frames, states, acc, index, sub_budget, traced, *out, n)
+        budget[index] = sub_budget
+        rays[index, 1] = traced
 
     def _room(self, n: int) -> tuple[np.ndarray, ...]:
         """The next level's ray buffer, grown to hold `n` rays."""
@@ -263,42 +262,8 @@ class _Scene:
             self.rays[1] = _rays(n)
         return self.rays[1]
 
-    def _emitted(self, n: int) -> tuple[np.ndarray, ...]:
-        if len(self.emitted[0]) < n:
-            self.emitted = _emissions(n)
-        return self.emitted
-
 
 def _rays(n: int) -> tuple[np.ndarray, ...]:
-    """Room for n rays: origin, direction (scene coordinates, float32), weight, primary's weight, source."""
-    return np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n), np.empty(n), np.empty(n, np.int64)
-
-
-def _emissions(n: int) -> tuple[np.ndarray, ...]:
-    """Room for n diffuse emissions: origin, hit triangle, side, weight, primary's weight, source."""
-    return (np.empty((n, 3), np.float32), np.empty(n, np.int64), np.empty(n, np.float32), np.empty(n), np.empty(n),
-            np.empty(n, np.int64))
-
-
-def _lambertian(rngs: list[np.random.Generator], counts: np.ndarray, k: int, parts: list[slice],
-                each: Callable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Components (x, y, z) in the local frame of `k` cosine-weighted directions per diffuse emission,
-    source after source (`counts` emissions each), drawn and computed as `raytrace.cosine_directions`
-    does (same rays); the trigonometry part by part through `each` (`map`, or a pool's)."""
-    u, phi = np.empty((2, k * int(counts.sum())), np.float32)
-    a = 0
-    for rng, nd in zip(rngs, counts):
-        if nd:
-            rng.random(dtype=np.float32, out=u[a : a + k * nd].reshape(k, nd))
-            rng.random(dtype=np.float32, out=phi[a : a + k * nd].reshape(k, nd))
-            a += k * nd
-    x, y, z = np.empty((3, len(u)), np.float32)
-
-    def part(p: slice) -> None:
-        radius = np.sqrt(u[p])
-        np.multiply(radius, np.cos(phi[p] * np.float32(2.0 * np.pi)), out=x[p])
-        np.multiply(radius, np.sin(phi[p] * np.float32(2.0 * np.pi)), out=y[p])
-        np.sqrt(1.0 - u[p], out=z[p])
-
-    list(each(part, parts))
-    return x, y, z
+    """Room for n rays: origin, direction (scene coordinates, float32), weight, primary's weight, source (int32: the
+    rays are written and read at memory's speed)."""
+    return np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n), np.empty(n), np.empty(n, np.int32)

@@ -90,25 +90,53 @@ def generator_state(entropy: int | list[int]) -> np.ndarray:
     state, as xoshiro's authors advise seeding it; numpy's SeedSequence did the same job in 60-140 us an attitude.
     """
     words = [entropy] if isinstance(entropy, (int, np.integer)) else entropy
-    x = 0
+    return _seeded(np.array([int(word) & _MASK64 for word in words], np.uint64))
+
+
+@njit(cache=True, nogil=True)
+def _seeded(words):
+    x = np.uint64(0)
     for word in words:
-        x = _mix64((x ^ (int(word) & _MASK64)) + _GOLDEN64)
-    out = []
-    for _ in range(4):
-        x = (x + _GOLDEN64) & _MASK64
-        out.append(_mix64(x))
-    return np.array(out, np.uint64)
+        x = _absorb(x, word)
+    out = np.empty(4, np.uint64)
+    out[0], out[1], out[2], out[3] = _fill(x)
+    return out
 
 
-_MASK64, _GOLDEN64 = (1 << 64) - 1, 0x9E3779B97F4A7C15
+@njit(cache=True, nogil=True, inline="always")
+def keyed_state(s0, s1, s2, s3, key):
+    """The state of a generator of its own for `key` (an integer), from the state (s0, s1, s2, s3): as
+    `generator_state` of the five words, so that no two keys' streams are related, nor to the state's own."""
+    x = _absorb(_absorb(_absorb(_absorb(_absorb(np.uint64(0), s0), s1), s2), s3), np.uint64(key))
+    return _fill(x)
 
 
-def _mix64(z: int) -> int:
+_MASK64 = (1 << 64) - 1
+_GOLDEN64 = np.uint64(0x9E3779B97F4A7C15)
+_MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+_U27, _U30, _U31 = np.uint64(27), np.uint64(30), np.uint64(31)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _mix64(z):
     """SplitMix64's output function: a bijection of 64-bit words whose every output bit depends on every input bit."""
-    z &= _MASK64
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
-    return z ^ (z >> 31)
+    z = (z ^ (z >> _U30)) * _MIX1
+    z = (z ^ (z >> _U27)) * _MIX2
+    return z ^ (z >> _U31)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _absorb(x, word):
+    return _mix64((x ^ word) + _GOLDEN64)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _fill(x):
+    """The four state words SplitMix64 gives from `x`."""
+    a = x + _GOLDEN64
+    b = a + _GOLDEN64
+    c = b + _GOLDEN64
+    return _mix64(a), _mix64(b), _mix64(c), _mix64(c + _GOLDEN64)
 
 
 # xoshiro256's jump polynomial (Blackman & Vigna): the state it gives is the state 2^128 draws on.
