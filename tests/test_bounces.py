@@ -241,3 +241,27 @@ def test_tracing_from_the_kept_sample_rays_is_bit_for_bit_the_tracing_that_casts
         # The same power; only the sample rays are not cast again.
         assert [replace(b, occlusion_rays=0) for b in cast[1]] == kept[1]
         assert sum(b.occlusion_rays for b in cast[1]) == samples * np.count_nonzero(lit.cos > 0.0)
+
+
+def test_rays_depend_on_neither_the_threads_nor_the_parts_nor_the_other_sources(monkeypatch):
+    """The first reflections run in parts on every thread, each lit element drawing from a generator of its own, and
+    the later ones in order: one, two or three threads, parts of 2,048 or 64 elements, a direction traced alone or
+    with others give the same loads, bit for bit, and the same budgets (to the order of their sums' terms)."""
+    d = oblique_cases().sun
+    settings = TraceSettings(bounces=3, diffuse_rays=4)
+    runs = {}
+    for threads, part in ((1, 2048), (2, 64), (3, 64)):
+        sc = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml", [f"visibility.threads={threads}"]))
+        s = sc.surface
+        monkeypatch.setattr(bounces, "ELEMENTS", part)
+        runs[threads, part] = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, np.ones(len(d)), settings)
+    assert len(np.flatnonzero(s.normals @ d[0] > 0)) > 2 * 64  # several parts
+    (loads, budgets), others = runs[1, 2048], list(runs.values())[1:]
+    assert np.abs(loads.force).max() > 0.0
+    for other, other_budgets in others:
+        assert np.array_equal(loads.force, other.force) and np.array_equal(loads.moment, other.moment)
+        for a, b in zip(budgets, other_budgets):
+            assert a.closest_rays == b.closest_rays
+            assert a.absorbed == pytest.approx(b.absorbed, rel=1e-13) and a.escaped == pytest.approx(b.escaped, rel=1e-13)
+    alone, _ = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d[1:2], np.ones(1), settings)
+    assert np.array_equal(alone.force[0], loads.force[1]) and np.array_equal(alone.moment[0], loads.moment[1])

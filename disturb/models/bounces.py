@@ -38,6 +38,7 @@ of the absorbed momentum flux along each element's normal, at its centroid), add
 
 from __future__ import annotations
 
+import threading
 from contextlib import nullcontext
 from dataclasses import dataclass
 
@@ -55,6 +56,11 @@ from .radiation import diffuse_recoil, isothermal_absorptance, isothermal_emissi
 BATCH_RAYS = 1_000_000
 # Lit elements a part of the first reflections' work on the pool (about 1 ms).
 ELEMENTS = 2048
+# The ray buffers of the call that ended last, kept for the next: their pages stay mapped (only what a call wrote is
+# resident, 40 bytes a ray, 130 MB for a direction on the 86k-element box-wing), where touching fresh ones cost 0.3-2 s
+# a GB on a shared VM, 10-15 % of such a direction.
+_KEPT: list[list[tuple[np.ndarray, ...]]] = []
+_KEPT_LOCK = threading.Lock()
 
 
 @dataclass
@@ -143,7 +149,10 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
     rays = np.zeros((len(directions), 2), np.int64)  # occlusion, closest hit
     # One BLAS limit around all (the Embree calls on the pool's threads each set it too).
     with single_threaded_blas(), ThreadPoolExecutor(vis.threads) if vis.threads > 1 else nullcontext() as pool:
-        scene = _Scene(tracer, normals, areas, material, settings, samples, np.ascontiguousarray(bins, np.int64), pool)
+        with _KEPT_LOCK:
+            kept = _KEPT.pop() if _KEPT else [_rays(0), _rays(0)]
+        scene = _Scene(tracer, normals, areas, material, settings, samples, np.ascontiguousarray(bins, np.int64), pool,
+                       kept)
         batch: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = []
         size = 0
         for i in np.flatnonzero(pressure > 0.0):
@@ -162,6 +171,8 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
                 batch, size = [], 0
         if batch:
             scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
+    with _KEPT_LOCK:
+        _KEPT[:] = [scene.rays]
     _add_isothermal_emission(acc, budget[:, kernels.ISOTHERMAL], tracer, normals, areas, material, bins, count)
     return acc, [Budget(*b[:3], cut=b[3], isothermal=b[4], occlusion_rays=int(o), closest_rays=int(h))
                  for b, (o, h) in zip(budget.tolist(), rays)]
@@ -182,9 +193,9 @@ def _add_isothermal_emission(acc: np.ndarray, absorbed: np.ndarray, tracer: Trac
 
 class _Scene:
     """The arrays the kernels read, gathered once per call; the level loop of a batch of sources;
-    the ray buffers, kept from batch to batch (their pages stay mapped)."""
+    the ray buffers `rays`, kept from batch to batch and call to call (their pages stay mapped)."""
 
-    def __init__(self, tracer, normals, areas, material, settings, samples, bins, pool):
+    def __init__(self, tracer, normals, areas, material, settings, samples, bins, pool, rays):
         f64 = lambda x: np.ascontiguousarray(x, np.float64)
         self.tracer, self.settings, self.samples, self.bins = tracer, settings, samples, bins
         self.each = pool.map if pool else map  # Embree's calls, on every thread
@@ -200,7 +211,7 @@ class _Scene:
         # (triangle, vector, component): a hit triangle's frame in one cache line.
         self.frames = np.ascontiguousarray(tracer.frames(np.arange(k), np.ones(k)).transpose(2, 0, 1))
         self.origin = f64(tracer.origin)
-        self.rays = [_rays(0), _rays(0)]  # this level's, the next level's
+        self.rays = rays  # this level's, the next level's
 
     def trace(self, kernels, batch, directions, pressure, acc, budget, rays) -> None:
         """Trace the sources of `batch` ((source, front elements, sample origins, directions, free rays or
