@@ -7,9 +7,11 @@
    box-wing refined to 86,002 elements (`visibility.max_edge = 0.04`), through
    `analysis.evaluate` for `--directions` random Sun directions: every ray it casts (the
    lit-fraction rays, which the bounces start from, and every reflected ray) per second, against raw
-   `Visibility.closest` on as many rays from the same sample points in cosine-weighted
-   directions (and through embreex's calls with their distances, as it answered before);
-   and a profile of one direction on one thread that says where the time goes.
+   Embree closest hits with their distances on as many rays from the same sample points in
+   cosine-weighted directions (bare `rtcIntersect1` calls in the compiled loop, `closest_hits.hits`,
+   and embreex's calls), each the fastest of `REPEAT` timed in turn with the others; and a
+   profile of one direction on one thread that says where the time goes. Five runs at load
+   0.7-1.3 on 2 cores: 0.23-0.31 s per direction, 49-66 % of the bare calls' rate (22-30 M/s).
 2. Albedo and Earth infrared with 3 bounces on the same box-wing, each Earth-cap element's
    light traced on (`--earth-elements` cap elements): seconds per attitude against the
    single-bounce models, and what the bounced light changes.
