@@ -145,9 +145,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                              "the Sun's only (each Earth element is a source: cost about earth_elements times the Sun's)"),
     },
     "tpmc": {
-        "molecules": Key("int", None, "test molecules per attitude; default: until standard_error is reached", 1, None),
+        "molecules": Key("int", None, "test molecules per attitude (at least 2: a standard error needs two); default: "
+                         "until standard_error is reached", 2, None),
         "standard_error": Key("float", 0.005, "target standard error of the drag, relative to the drag", 0, 1, open_lo=True),
-        "max_molecules": Key("int", 20_000_000, "most test molecules per attitude when aiming at standard_error", 1, None),
+        "max_molecules": Key("int", 20_000_000, "most test molecules per attitude when aiming at standard_error (at least 2)",
+                             2, None),
         "kernel": Key("str", "auto", "scattering kernel of the test molecules: auto (that of models.gas_surface, with "
                       "its material parameters and accommodation) or one of the models' kernels, or specular",
                       choices=TPMC_KERNELS),

@@ -172,7 +172,9 @@ def test_langmuir_without_an_oxygen_density(capsys, write_config):
 @pytest.mark.parametrize(
     "setting, words",
     [("radiation.bounces=0", "radiation.bounces = 0 is out of range [1, 100]"),
-     ("tpmc.molecules=0", "tpmc.molecules = 0 is out of range [1, inf]"),
+     ("tpmc.molecules=0", "tpmc.molecules = 0 is out of range [2, inf]"),
+     ("tpmc.molecules=1", "tpmc.molecules = 1 is out of range [2, inf]"),
+     ("tpmc.max_molecules=1", "tpmc.max_molecules = 1 is out of range [2, inf]"),
      ("tpmc.molecules=-100", "tpmc.molecules = -100 is out of range"),
      ("tpmc.standard_error=0", "tpmc.standard_error = 0 is out of range (0, 1]"),
      ("tpmc.standard_error=-0.01", "tpmc.standard_error = -0.01 is out of range"),

@@ -158,6 +158,16 @@ def test_standard_error_shrinks_as_one_over_sqrt_n_and_seeds_repeat(sphere):
     assert abs(few[0][0] - other[0][0]) < 5 * few[1]["drag"]
 
 
+def test_one_molecule_has_an_unknown_standard_error_not_zero(sphere):
+    """The spread of one molecule's impulse is not known: its standard errors are NaN (they were 0, an exact-looking
+    result); two molecules give a finite, positive one."""
+    material = sphere.material(wall_temperature=TEMPERATURE)
+    _, one = run(sphere, material, X, stream(8.0), molecules=1)
+    _, two = run(sphere, material, X, stream(8.0), molecules=2)
+    assert np.isnan(one["drag"]) and np.all(np.isnan(one["force"]))
+    assert 0.0 < two["drag"] < np.inf
+
+
 def test_standard_error_target_is_met(sphere):
     material = sphere.material(wall_temperature=TEMPERATURE)
     force, se = run(sphere, material, X, stream(8.0), standard_error=0.004)

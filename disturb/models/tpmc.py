@@ -474,7 +474,9 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
             if max(second - mean * mean, 0.0) / (molecules - 1) <= (settings.standard_error * mean) ** 2:
                 break
     mean = s1 / molecules
-    covariance = (s2 / molecules - np.outer(mean, mean)) * (mdot**2 / max(molecules - 1, 1))
+    # One molecule has no spread to estimate: its standard error is unknown, not 0.
+    covariance = ((s2 / molecules - np.outer(mean, mean)) * (mdot**2 / (molecules - 1)) if molecules > 1
+                  else np.full((6, 6), np.nan))
     out.force *= mdot / molecules
     out.moment *= mdot / molecules
     return TpmcLoads(mdot * mean[:3], mdot * mean[3:], covariance, out, molecules, segments, interactions)
