@@ -54,11 +54,12 @@ from .radiation import diffuse_recoil, isothermal_absorptance, isothermal_emissi
 # Primary sample rays traced together (several sources' when each has few): bounds the
 # per-level arrays to about 40 bytes a ray times (1 + diffuse_rays).
 BATCH_RAYS = 1_000_000
-# Lit elements a part of the first reflections' work on the pool (about 1 ms).
+# Lit elements a part of the first reflections' work on the pool (a few ms).
 ELEMENTS = 2048
-# The ray buffers of the call that ended last, kept for the next: their pages stay mapped (only what a call wrote is
-# resident, 40 bytes a ray, 130 MB for a direction on the 86k-element box-wing), where touching fresh ones cost 0.3-2 s
-# a GB on a shared VM, 10-15 % of such a direction.
+# The ray buffers of the call that ended last, kept for the next up to this size: their pages stay mapped (what a call
+# wrote stays resident, 40 bytes a ray, 130 MB for a direction on the 86k-element box-wing), where touching fresh ones
+# cost 0.3-2 s a GB on a shared VM, 10-15 % of such a direction.
+KEEP_BYTES = 1 << 30
 _KEPT: list[list[tuple[np.ndarray, ...]]] = []
 _KEPT_LOCK = threading.Lock()
 
@@ -171,8 +172,9 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
                 batch, size = [], 0
         if batch:
             scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
-    with _KEPT_LOCK:
-        _KEPT[:] = [scene.rays]
+    if sum(a.nbytes for level in scene.rays for a in level) <= KEEP_BYTES:
+        with _KEPT_LOCK:
+            _KEPT[:] = [scene.rays]
     _add_isothermal_emission(acc, budget[:, kernels.ISOTHERMAL], tracer, normals, areas, material, bins, count)
     return acc, [Budget(*b[:3], cut=b[3], isothermal=b[4], occlusion_rays=int(o), closest_rays=int(h))
                  for b, (o, h) in zip(budget.tolist(), rays)]
@@ -198,7 +200,7 @@ class _Scene:
     def __init__(self, tracer, normals, areas, material, settings, samples, bins, pool, rays):
         f64 = lambda x: np.ascontiguousarray(x, np.float64)
         self.tracer, self.settings, self.samples, self.bins = tracer, settings, samples, bins
-        self.each = pool.map if pool else map  # Embree's calls, on every thread
+        self.each = pool.map if pool else map  # parts of the work (first reflections, Embree's calls), on every thread
         self.normals, self.areas = f64(normals), f64(areas)
         self.specular, self.diffuse, self.absorbed = f64(material.specular), f64(material.diffuse), f64(material.absorbed)
         self.recoil = f64(diffuse_recoil(material))
