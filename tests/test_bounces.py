@@ -265,3 +265,29 @@ def test_rays_depend_on_neither_the_threads_nor_the_parts_nor_the_other_sources(
             assert a.absorbed == pytest.approx(b.absorbed, rel=1e-13) and a.escaped == pytest.approx(b.escaped, rel=1e-13)
     alone, _ = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d[1:2], np.ones(1), settings)
     assert np.array_equal(alone.force[0], loads.force[1]) and np.array_equal(alone.moment[0], loads.moment[1])
+
+
+def test_a_source_in_blocks_keeps_its_memory_bounded_and_its_numbers_thread_free(monkeypatch):
+    """A source's lit elements travel in blocks of at most `FIRST_RAYS` first-reflection rays, each with a generator of
+    its own: in blocks of 19 elements (20,000 rays) the loads still do not depend on the threads (bit for bit), the power
+    closes (absorbed + escaped = incident to 1e-12), the ray buffers stay within a block's size, and the loads equal
+    those traced in one block within the Monte Carlo noise (5 % of the bounced light, 64 diffuse rays)."""
+    d = oblique_cases().sun[:1]
+    settings = TraceSettings(bounces=3, diffuse_rays=64)
+    whole, runs, default = None, [], bounces.FIRST_RAYS
+    for threads, first in ((1, default), (1, 20_000), (2, 20_000)):
+        sc = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml", [f"visibility.threads={threads}"]))
+        s = sc.surface
+        monkeypatch.setattr(bounces, "FIRST_RAYS", first)
+        monkeypatch.setattr(bounces, "_KEPT", [])
+        loads, (budget,) = bounces.secondary_loads(sc.tracer, s.normals, s.areas, sc.material, d, np.ones(1), settings)
+        assert budget.absorbed + budget.escaped == pytest.approx(budget.incident, rel=1e-12)
+        kept = bounces._KEPT[0]
+        if first < default:
+            assert len(kept[0][0]) + len(kept[1][0]) <= 3 * first  # a block's first rays, the next level's twice
+            runs.append(loads)
+        else:
+            whole = loads
+    assert np.array_equal(runs[0].force, runs[1].force) and np.array_equal(runs[0].moment, runs[1].moment)
+    total = lambda x: x.force.sum(axis=(0, 1))
+    assert np.linalg.norm(total(runs[0]) - total(whole)) < 0.05 * np.linalg.norm(total(whole))

@@ -27,8 +27,9 @@ last interaction, rays cut by `min_power`); the two sum to the incident power.
 The same tracing serves every radiation source with a direction and a pressure: the Sun
 (`secondary_loads`) and each element of the Earth cap for albedo and infrared
 (`models.earth`, through `binned_loads`, which sums by group for its cache). Sources
-travel together in batches (many small ones, one large one), each with its own random
-draws seeded by its direction. The per-ray work between Embree queries runs in compiled
+travel together in batches, a source's lit elements in blocks whose size the settings set
+(`FIRST_RAYS`: the memory stays bounded), each block with its own random draws seeded by its
+source's direction and its place. The per-ray work between Embree queries runs in compiled
 kernels (`bounce_kernels`, numba), imported only when bounces are traced.
 
 The isothermal body (`radiation`) balances all the power it absorbs: what reflected light
@@ -51,13 +52,13 @@ from ..vectors import unit
 from ..visibility import CHUNK, Lit, single_threaded_blas
 from .radiation import diffuse_recoil, isothermal_absorptance, isothermal_emission
 
-# Primary sample rays traced together (several sources' when each has few): bounds the
-# per-level arrays to about 40 bytes a ray times (1 + diffuse_rays).
-BATCH_RAYS = 1_000_000
+# Rays of the first reflections traced together, at most (44 bytes each; the next level's room twice as many): a
+# source's lit elements travel in blocks of as many elements as keep within it, several sources' blocks together.
+FIRST_RAYS = 4_000_000
 # Lit elements a part of the first reflections' work on the pool (a few ms).
 ELEMENTS = 2048
 # The ray buffers of the call that ended last, kept for the next up to this size: their pages stay mapped (what a call
-# wrote stays resident, 40 bytes a ray, 130 MB for a direction on the 86k-element box-wing), where touching fresh ones
+# wrote stays resident, 44 bytes a ray, 150 MB for a direction on the 86k-element box-wing), where touching fresh ones
 # cost 0.3-2 s a GB on a shared VM, 10-15 % of such a direction.
 KEEP_BYTES = 1 << 30
 _KEPT: list[list[tuple[np.ndarray, ...]]] = []
@@ -154,7 +155,11 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
             kept = _KEPT.pop() if _KEPT else [_rays(0), _rays(0)]
         scene = _Scene(tracer, normals, areas, material, settings, samples, np.ascontiguousarray(bins, np.int64), pool,
                        kept)
-        batch: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = []
+        # Each block of a source's elements is traced on its own, with a generator of its own: the numbers depend on
+        # the settings (their size), not on the sources traced together nor on the threads.
+        rays_each = samples * (1 + settings.diffuse_rays)
+        block = max(1, FIRST_RAYS // rays_each)
+        batch: list[tuple[int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = []
         size = 0
         for i in np.flatnonzero(pressure > 0.0):
             if lit is None:
@@ -164,12 +169,14 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
                 a, b = bounds[i], bounds[i + 1]
                 free = lit.free[a * samples : b * samples]
                 front, origins, dirs = vis.rays(directions[i], samples, cols[a:b])
-            if len(front):
-                batch.append((i, front, origins, dirs, free))
-                size += len(origins)
-            if size >= BATCH_RAYS:
-                scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
-                batch, size = [], 0
+            for j, a in enumerate(range(0, len(front), block)):
+                more = min(block, len(front) - a) * rays_each
+                if batch and size + more > FIRST_RAYS:
+                    scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
+                    batch, size = [], 0
+                rows = slice(a * samples, (a + block) * samples)
+                batch.append((i, j, front[a : a + block], origins[rows], dirs[rows], None if free is None else free[rows]))
+                size += more
         if batch:
             scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
     if sum(a.nbytes for level in scene.rays for a in level) <= KEEP_BYTES:
@@ -216,8 +223,8 @@ class _Scene:
         self.rays = rays  # this level's, the next level's
 
     def trace(self, kernels, batch, directions, pressure, acc, budget, rays) -> None:
-        """Trace the sources of `batch` ((source, front elements, sample origins, directions, free rays or
-        None: not cast yet) each) to the end."""
+        """Trace the blocks of `batch` ((source, block, front elements, sample origins, directions, free rays or
+        None: not cast yet) each) to the end, adding their loads, power and ray counts to the sources' rows."""
         from ..closest_hits import hits
         from .draws import generator_state  # numba, as `kernels`
 
@@ -225,14 +232,15 @@ class _Scene:
         scene = vis.hit_scene()
         index = np.array([b[0] for b in batch])
         join = lambda k: np.concatenate([b[k] for b in batch]) if len(batch) > 1 else batch[0][k]
-        elements, origins = join(1), join(2)
-        kept = batch[0][4] is not None
-        free = join(4) if kept else ~vis.occluded(origins, join(3))
-        element_source = np.repeat(np.arange(len(batch)), [len(b[1]) for b in batch])
-        rays[index, 0] = 0 if kept else [len(b[2]) for b in batch]
-        sub_budget = budget[index]
+        elements, origins = join(2), join(3)
+        kept = batch[0][5] is not None
+        free = join(5) if kept else ~vis.occluded(origins, join(4))
+        element_source = np.repeat(np.arange(len(batch)), [len(b[2]) for b in batch])
+        if not kept:
+            np.add.at(rays[:, 0], index, [len(b[3]) for b in batch])
+        sub_budget = np.zeros((len(batch), budget.shape[1]))
         k = st.diffuse_rays
-        states = np.array([generator_state(direction_seed(st.radiation_seed, directions[i])) for i in index])
+        states = np.array([generator_state([*direction_seed(st.radiation_seed, directions[i]), j]) for i, j, *_ in batch])
         lit = (elements, element_source, free, directions[index], pressure[index], self.samples, k, st.min_power,
                st.bounces == 1, self.normals, self.areas, self.specular, self.diffuse)
         places = np.empty(len(elements) + 1, np.int64)
@@ -266,8 +274,8 @@ class _Scene:
                                    self.front, self.rear,
                                    self.specular, self.diffuse, self.absorbed, self.isothermal, self.recoil, self.bins,
                                    self.frames, states, acc, index, sub_budget, traced, *out, n)
-        budget[index] = sub_budget
-        rays[index, 1] = traced
+        np.add.at(budget, index, sub_budget)  # a source's blocks in order
+        np.add.at(rays[:, 1], index, traced)
 
     def _room(self, n: int) -> tuple[np.ndarray, ...]:
         """The next level's ray buffer, grown to hold `n` rays."""
