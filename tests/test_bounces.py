@@ -291,3 +291,23 @@ def test_a_source_in_blocks_keeps_its_memory_bounded_and_its_numbers_thread_free
     assert np.array_equal(runs[0].force, runs[1].force) and np.array_equal(runs[0].moment, runs[1].moment)
     total = lambda x: x.force.sum(axis=(0, 1))
     assert np.linalg.norm(total(runs[0]) - total(whole)) < 0.05 * np.linalg.norm(total(whole))
+
+
+def test_rays_that_multiply_level_after_level_stop_with_a_clear_error(monkeypatch):
+    """Half-specular, half-diffuse plates facing each other across a narrow slot, `min_power = 0`: each hit reflects two
+    rays and most hit again, so the rays multiply level after level; past `MAX_LEVEL_RAYS` the tracing stops with an
+    error naming the settings to change, not a memory error. With the default `min_power` the same slot runs."""
+    from disturb.errors import DisturbError
+
+    slot = np.array(quad([0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]) + quad([0, 0, 0.05], [1, 0, 0], [0, 1, 0], [0, 0, -1]))
+    sc = scene(slot, two_sided=True)
+    material = sc.material(specular=0.5, diffuse=0.5, absorbed=0.0)
+    sun = np.array([[1.0, 0.0, 0.1]]) / np.linalg.norm([1.0, 0.0, 0.1])  # into the slot, onto half the lower plate
+    monkeypatch.setattr(bounces, "MAX_LEVEL_RAYS", 20_000)
+    with pytest.raises(DisturbError, match=r"radiation.bounces = 30: the light reflected \d+ times would need up to .* raise "
+                                           r"radiation.min_power \(now 0\)"):
+        bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, sun, np.ones(1),
+                                TraceSettings(bounces=30, min_power=0.0))
+    _, (budget,) = bounces.secondary_loads(sc.tracer, sc.normals, sc.areas, material, sun, np.ones(1),
+                                           TraceSettings(bounces=30, diffuse_rays=1, min_power=0.05))
+    assert budget.absorbed + budget.escaped == pytest.approx(budget.incident, rel=1e-12)

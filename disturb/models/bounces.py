@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import DisturbError
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
 from ..raytrace import TraceSettings, Tracer, direction_seed
@@ -61,6 +62,9 @@ ELEMENTS = 2048
 # wrote stays resident, 44 bytes a ray, 150 MB for a direction on the 86k-element box-wing), where touching fresh ones
 # cost 0.3-2 s a GB on a shared VM, 10-15 % of such a direction.
 KEEP_BYTES = 1 << 30
+# Rays of one level of a block, at most (2.8 GB of buffers): where each hit reflects both a specular and a diffuse ray
+# and few leave (a deep cavity of mirrors) the rays double each level unless `min_power` cuts them.
+MAX_LEVEL_RAYS = 64_000_000
 _KEPT: list[list[tuple[np.ndarray, ...]]] = []
 _KEPT_LOCK = threading.Lock()
 
@@ -262,6 +266,10 @@ class _Scene:
         for level in range(2, st.bounces + 1):
             self.rays.reverse()  # what was written is now this level's
             origin, direction, weight, primary, source = (a[:n] for a in self.rays[0])
+            if 2 * n > MAX_LEVEL_RAYS:
+                raise DisturbError(f"radiation.bounces = {st.bounces}: the light reflected {level - 1} times would need up to "
+                                   f"{2 * n:,} rays (at most {MAX_LEVEL_RAYS:,}): raise radiation.min_power (now "
+                                   f"{st.min_power:g}), or lower radiation.bounces or radiation.diffuse_rays")
             out = self._room(2 * n)  # after the first reflection, one ray per diffuse reflection
             # Embree runs ahead on the pool's threads while this one settles the chunks it has done, in order.
             starts = range(0, n, CHUNK)
