@@ -2,8 +2,10 @@
 
 Numba (`nogil`, cached on disk) loops once over each level's rays where numpy needed a
 dozen passes (gathers by hit triangle, float64 copies, masks, concatenations, one
-bincount per load component). Rays of several sources travel together; `source[i]` says
-whose ray `i` is, so its loads go to `acc[row[source]]` and its power to `budget[source]`.
+bincount per load component). Rays of several sources travel together, each source's lit
+elements in one or more blocks (`bounces.FIRST_RAYS`) with a generator each: `source[i]` says
+whose block ray `i` is, so its loads go to `acc[row[source]]` (the source's row) and its power
+to `budget[source]`; here a "source" is such a block.
 
 - `first_reflections`: the lit sample rays (those Embree found free towards the source)
   weighed and reflected;
