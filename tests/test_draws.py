@@ -72,3 +72,12 @@ def test_generator_state_is_splitmix64_and_every_word_counts():
     for other in ([0, 1, 2, 4], [1, 0, 2, 3], [0, 1, 2, 3, 0], [2**64 + 0, 1, 2, 3 + 2**32]):
         assert np.all(draws.generator_state(other) != base)
     np.testing.assert_array_equal(draws.generator_state(7), draws.generator_state([7]))
+
+
+def test_keyed_state_is_the_generator_state_of_the_state_and_the_key():
+    """A lit element's generator (`bounce_kernels`) is `generator_state` of its source's four words and its index:
+    the compiled version gives the same words, and two keys give unrelated states."""
+    root = draws.generator_state([5, 123])
+    for key in (0, 1, 86_000):
+        assert list(draws.keyed_state(*root, key)) == draws.generator_state([*root.tolist(), key]).tolist()
+    assert np.all(np.array(draws.keyed_state(*root, 0)) != np.array(draws.keyed_state(*root, 1)))

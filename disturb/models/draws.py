@@ -1,13 +1,13 @@
-"""Random draws for the compiled loops (`molecules`): a xoshiro256+ generator, ziggurat normals and
-exponentials, and Walker's alias tables.
+"""Random draws for the compiled loops (`molecules`, `bounce_kernels`): a xoshiro256+ generator, ziggurat normals
+and exponentials, and Walker's alias tables.
 
 The generator's state is a tuple of four uint64 that each draw returns with its value
 (`x, s = normal(s)`); `load_state` and `store_state` move it from and to the (4,) uint64 array
 `generator_state` makes. Numbers are numpy's: the same ziggurat constants, the same 53-bit
 uniforms, so a draw can be checked against numpy's distributions.
 
-numba caches `molecules`' functions with these inlined, and its cache tracks `molecules.py`
-only: after a change here, touch `molecules.py` (or clear `disturb/models/__pycache__`).
+numba caches `molecules`' and `bounce_kernels`' functions with these inlined, and its cache tracks their own files
+only: after a change here, touch them (or clear `disturb/models/__pycache__`).
 """
 
 from __future__ import annotations
@@ -127,6 +127,7 @@ def _mix64(z):
 
 @njit(cache=True, nogil=True, inline="always")
 def _absorb(x, word):
+    """The mixer's state `x` after absorbing `word`."""
     return _mix64((x ^ word) + _GOLDEN64)
 
 
