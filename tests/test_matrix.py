@@ -207,46 +207,37 @@ def test_each_option_table_point_equals_run_and_both_lookups(option, capsys, tmp
             np.testing.assert_allclose(looked["standard_error"][name], scaled, rtol=1e-9, atol=0, err_msg=(method, name))
 
 
-@pytest.mark.parametrize("method", list(METHODS))
-def test_orbit_and_view_with_each_method_and_every_model(method, capsys, tmp_path):
-    """TPMC and bounces (Sun and Earth light) beside all five models through `orbit` and `view`:
-    finite per-step loads, total = sum of the models, and a recording written."""
-    models = SUBSETS[-1]
-    out = tmp_path / "o.nc"
-    rc, _, err = cli(capsys, "orbit", CONFIGS / "cubesat-3u.toml", "--duration", 60, "--step", 30, *flags(models),
-                     *METHODS[method], "--out", out, "--json")
-    assert rc == 0, err
+def orbit_and_view(capsys, tmp_path, config, extra: list):
+    """`orbit` (two steps) and `view` (two attitudes) of `config` with the flags `extra`: the orbit's table, whose
+    per-step loads are finite and whose total is the sum of the models, once a recording was written."""
     from disturb import table_files
 
+    out = tmp_path / "o.nc"
+    rc, _, err = cli(capsys, "orbit", config, "--duration", 60, "--step", 30, *extra, "--out", out, "--quiet")
+    assert rc == 0, err
     ds = table_files.read_netcdf(out)
     for kind in ("force", "torque"):
         values = ds[kind].values
         assert np.all(np.isfinite(values)), kind
         np.testing.assert_allclose(values[-1], values[:-1].sum(axis=0), rtol=1e-12, atol=1e-30)
     rrd = tmp_path / "v.rrd"
-    rc, _, err = cli(capsys, "view", CONFIGS / "cubesat-3u.toml", "--aoa", "0:20:20", *flags(models), *METHODS[method], "--rrd", rrd)
+    rc, _, err = cli(capsys, "view", config, "--aoa", "0:20:20", *extra, "--rrd", rrd, "--quiet")
     assert rc == 0, err
     assert rrd.stat().st_size > 0
+    return ds
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_orbit_and_view_with_each_method_and_every_model(method, capsys, tmp_path):
+    """TPMC and bounces (Sun and Earth light) beside all five models through `orbit` and `view`:
+    finite per-step loads, total = sum of the models, and a recording written."""
+    orbit_and_view(capsys, tmp_path, CONFIGS / "cubesat-3u.toml", [*flags(SUBSETS[-1]), *METHODS[method]])
 
 
 def test_orbit_and_view_with_molecules_and_bounces_among_tracking_parts(capsys, tmp_path):
     """TPMC and SRP bounces on the box-wing whose arrays track the Sun, through `orbit` (a new pose each step: the
     arrays' Embree scene placed anew, not rebuilt) and `view`: finite per-step loads, total = sum of the models,
     positive TPMC standard errors, and a recording written."""
-    config = CONFIGS / "box-wing-tracking.toml"
     extra = [*FAST, "--set", "models.gravity_gradient=false", *METHODS["tpmc"], *METHODS["bounces"]]
-    out = tmp_path / "o.nc"
-    rc, _, err = cli(capsys, "orbit", config, "--duration", 60, "--step", 30, *extra, "--out", out, "--quiet")
-    assert rc == 0, err
-    from disturb import table_files
-
-    ds = table_files.read_netcdf(out)
-    for kind in ("force", "torque"):
-        values = ds[kind].values
-        assert np.all(np.isfinite(values)), kind
-        np.testing.assert_allclose(values[-1], values[:-1].sum(axis=0), rtol=1e-12, atol=1e-30)
+    ds = orbit_and_view(capsys, tmp_path, CONFIGS / "box-wing-tracking.toml", extra)
     assert np.all(ds["torque_aero_se"].values > 0) and ds.attrs["aero_method"] == "tpmc"
-    rrd = tmp_path / "v.rrd"
-    rc, _, err = cli(capsys, "view", config, "--aoa", "0:20:20", *extra, "--rrd", rrd, "--quiet")
-    assert rc == 0, err
-    assert rrd.stat().st_size > 0
