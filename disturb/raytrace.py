@@ -113,25 +113,6 @@ def keyed(directions: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(directions, float), 12) + 0.0  # + 0.0: -0.0 and 0.0 alike
 
 
-def cosine_directions(frames: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    """`k` Lambertian (cosine-weighted) directions in each of r frames: (k r, 3) float32, copy by copy.
-
-    `frames` (3, 3, r) float32 holds each frame's two tangents and its normal, component-major
-    (`Tracer.frames`), precomputed per triangle rather than per ray; float32 is what Embree takes.
-    """
-    # Component by component over (k, r): numpy's inner loops then run over r, not over 3.
-    t1, t2, n = frames
-    r = frames.shape[-1]
-    u1 = rng.random((k, r), dtype=np.float32)
-    phi = rng.random((k, r), dtype=np.float32) * np.float32(2.0 * np.pi)
-    radius = np.sqrt(u1)
-    x, y, z = radius * np.cos(phi), radius * np.sin(phi), np.sqrt(1.0 - u1)
-    out = np.empty((k, r, 3), np.float32)
-    for c in range(3):
-        out[:, :, c] = x * t1[c] + y * t2[c] + z * n[c]
-    return out.reshape(-1, 3)
-
-
 class Tracer:
     """Closest-hit queries on a spacecraft's Embree scene.
 
@@ -163,6 +144,9 @@ class Tracer:
         `normals . x` of the points x on each blocker's plane (scene coordinates; 0 for a buried one).
     blocker_of_hit : (h,) int64
         The blocker triangle of each hit index `hits` returns.
+    frames : (k, 3, 3) float32
+        Each blocker's two unit tangents and its unit normal (`normals`): the frame its Lambertian
+        reflections are drawn in (`bounce_kernels`).
     """
 
     def __init__(self, visibility: Visibility, triangles: np.ndarray, normals: np.ndarray, blocker_of: np.ndarray,
@@ -183,8 +167,8 @@ class Tracer:
         self.lo, self.hi = flat.min(axis=0), flat.max(axis=0)
         # A triangle with no exposed copy (buried) has no normal and is never hit for a load: any frame does.
         t1, t2 = tangent_frames(np.where(np.any(self.normals, axis=1)[:, None], self.normals, [0.0, 0.0, 1.0]))
-        # (3 vectors, 3 components, k triangles) float32: what `cosine_directions` reads, per side.
-        self._frames = np.ascontiguousarray(np.stack([t1, t2, self.normals]).transpose(0, 2, 1), np.float32)
+        # (triangle, vector, component): a hit triangle's frame in one cache line, float32 as the rays.
+        self.frames = np.ascontiguousarray(np.stack([t1, t2, self.normals], axis=1), np.float32)
         self.blocker_of = blocker_of
         side = np.full((k, 2), -1, int)  # exposed element of each triangle: [front, back]
         side[blocker_of, back.astype(int)] = np.arange(len(blocker_of))
@@ -227,10 +211,3 @@ class Tracer:
         from .closest_hits import hits
 
         return hits(*self.visibility.hit_scene(), origins, directions)
-
-    def frames(self, blocker: np.ndarray, side: np.ndarray) -> np.ndarray:
-        """(3, 3, r) float32 frames (tangent, tangent, normal) of triangles `blocker` seen from `side` (+-1):
-        the normal points to that side (the tangents' handedness does not matter to isotropic sampling)."""
-        out = self._frames[:, :, blocker]
-        out[2] *= side.astype(np.float32)
-        return out

@@ -53,7 +53,7 @@ from disturb.attitude import flow_direction, from_angles
 from disturb.config import load_config
 from disturb.environment import from_config
 from disturb.models import bounces, draws, molecules, tpmc
-from disturb.raytrace import TraceSettings, cosine_directions
+from disturb.raytrace import TraceSettings
 from disturb.spacecraft import build_spacecraft
 from disturb.visibility import CHUNK, single_threaded_blas
 
@@ -114,6 +114,17 @@ def baseline(t: dict[str, float]) -> float:
     return min(v for k, v in t.items() if k.startswith(("compiled ", "embreex ")))
 
 
+def cosine_directions(frames: np.ndarray, side: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """`k` Lambertian (cosine-weighted) directions about each of r frames (r, 3, 3) (`Tracer.frames`) seen from `side`
+    (r,) (+-1): (k r, 3) float32, copy by copy, for the raw rays (numpy's draws: not those of the bounces)."""
+    u = rng.random((k, len(frames), 1), dtype=np.float32)
+    phi = rng.random((k, len(frames), 1), dtype=np.float32) * np.float32(2.0 * np.pi)
+    radius = np.sqrt(u)
+    normal = frames[:, 2] * side[:, None].astype(np.float32)
+    out = radius * np.cos(phi) * frames[:, 0] + radius * np.sin(phi) * frames[:, 1] + np.sqrt(1.0 - u) * normal
+    return out.reshape(-1, 3).astype(np.float32)
+
+
 def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
     """Seconds of Embree's closest hits with their distances alone on float32 rays (`closest_hits.hits`, the compiled
     loop of `rtcIntersect1` calls the bounces ask), in chunks on the pool."""
@@ -156,7 +167,7 @@ def bench_srp(n_dirs: int, threads: int) -> None:
         blocker = sc.tracer.blocker_of[element]
         side = np.sign(np.einsum("rk,rk->r", s.normals[element], sc.tracer.normals[blocker]))
         k = max(1, round((b.occlusion_rays + b.closest_rays) / len(origins)))
-        raw_rays.append((np.tile(origins, (k, 1)), cosine_directions(sc.tracer.frames(blocker, side), k, rng)))
+        raw_rays.append((np.tile(origins, (k, 1)), cosine_directions(sc.tracer.frames[blocker], side, k, rng)))
     count = sum(len(o) for o, _ in raw_rays)
     results = {}
     runs = {"single bounce": lambda: results.__setitem__("one", evaluate(sc, env, cases, ["srp"])),

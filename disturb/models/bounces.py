@@ -220,9 +220,7 @@ class _Scene:
         self.blocker_of = np.ascontiguousarray(tracer.blocker_of, np.int64)
         self.blocker_of_hit = tracer.blocker_of_hit
         self.front, self.rear = np.ascontiguousarray(tracer.front, np.int64), np.ascontiguousarray(tracer.rear, np.int64)
-        k = len(tracer.normals)
-        # (triangle, vector, component): a hit triangle's frame in one cache line.
-        self.frames = np.ascontiguousarray(tracer.frames(np.arange(k), np.ones(k)).transpose(2, 0, 1))
+        self.frames = tracer.frames
         self.origin = f64(tracer.origin)
         self.rays = rays  # this level's, the next level's
 
