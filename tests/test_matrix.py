@@ -160,6 +160,9 @@ OPTIONS = {
                                                                *(a for m in ("aluminium", "solar_cell", "cfrp")
                                                                  for a in ("--set", f'materials.{m}.reemission="isothermal"')),
                                                                "--set", "materials.cfrp.emissivity=0.3"]),
+    # Each source's elements in several blocks of their own generators (`bounces.FIRST_RAYS` set small by the test).
+    "bounces-earth-blocks": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=3", "--set", "radiation.diffuse_rays=2",
+                                                           "--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
     "bounces-sun-only": (CONFIGS / "cubesat-3u.toml", ["--set", "radiation.bounces=2", "--set", "radiation.earth_bounces=false",
                                                        "--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
     # Molecules and bounced light among parts that turn with the attitude (several Embree scenes, posed per case).
@@ -174,8 +177,12 @@ OPTIONS = {
 
 
 @pytest.mark.parametrize("option", list(OPTIONS))
-def test_each_option_table_point_equals_run_and_both_lookups(option, capsys, tmp_path):
+def test_each_option_table_point_equals_run_and_both_lookups(option, capsys, tmp_path, monkeypatch):
     config, extra = OPTIONS[option]
+    if option.endswith("-blocks"):
+        from disturb.models import bounces
+
+        monkeypatch.setattr(bounces, "FIRST_RAYS", 48)  # 4 elements a block (4 samples, 2 diffuse rays): a dozen lit a source
     extra = [*FAST, *extra]
     out = tmp_path / "t.nc"
     rc, _, err = cli(capsys, "sweep", config, "--aoa", "-30:60:30", "--aos", "-20:20:10", *extra, "--out", out, "--quiet")
@@ -241,3 +248,12 @@ def test_orbit_and_view_with_molecules_and_bounces_among_tracking_parts(capsys, 
     extra = [*FAST, "--set", "models.gravity_gradient=false", *METHODS["tpmc"], *METHODS["bounces"]]
     ds = orbit_and_view(capsys, tmp_path, CONFIGS / "box-wing-tracking.toml", extra)
     assert np.all(ds["torque_aero_se"].values > 0) and ds.attrs["aero_method"] == "tpmc"
+
+
+def test_orbit_and_view_with_bounces_in_blocks(capsys, tmp_path, monkeypatch):
+    """Bounced Sun and Earth light with each source's elements in several blocks (`bounces.FIRST_RAYS` small) beside
+    every model through `orbit` and `view`: finite per-step loads, total = sum of the models, a recording written."""
+    from disturb.models import bounces
+
+    monkeypatch.setattr(bounces, "FIRST_RAYS", 48)
+    orbit_and_view(capsys, tmp_path, CONFIGS / "cubesat-3u.toml", [*flags(SUBSETS[-1]), *METHODS["bounces"]])
