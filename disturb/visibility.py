@@ -298,25 +298,6 @@ class Visibility:
                 self._placed = Scene.instances(placed), first
         return self._placed
 
-    def closest(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Raw Embree closest-hit query: (r,) hit blocker index (-1 for a miss) and distance (inf for a miss).
-
-        Arguments as for `occluded`; directions need not be unit (distances are in units
-        of their length). The scene is `hit_scene`'s, as TPMC's: one query of the moving parts placed as instances,
-        not one per scene merged after.
-        """
-        from .closest_hits import hits
-
-        scene, first = self.hit_scene()
-        bounds = range(0, len(origins), CHUNK)
-        run = lambda a: hits(scene, first, origins[a : a + CHUNK], directions[a : a + CHUNK], distances=True)
-        parts = self._map(run, bounds)
-        if not parts:
-            return np.zeros(0, np.int64), np.zeros(0, np.float32)
-        hit = np.concatenate([p[0] for p in parts])
-        blocker = np.where(hit >= 0, self.hit_blockers[np.maximum(hit, 0)], -1)
-        return blocker, np.concatenate([p[1] for p in parts])
-
     def _samples(self, samples: int) -> tuple[np.ndarray, np.ndarray]:
         """Barycentric weights (s, 3) and float32 ray origins (n, s, 3) of `samples` rays per element."""
         if samples not in self._sample_sets:

@@ -138,8 +138,8 @@ def raw_closest(vis, origins: np.ndarray, directions: np.ndarray) -> float:
 
 
 def raw_closest_embreex(vis, origins: np.ndarray, directions: np.ndarray) -> float:
-    """Seconds of embreex's closest hits with their distances (`run(..., output=1)`, what `Visibility.closest` called
-    before 2026-12-16 evening) on float32 rays of a scene with no moving parts, in the same chunks on the same pool."""
+    """Seconds of embreex's closest hits with their distances (`run(..., output=1)`, what the bounces called before
+    2026-12-16 evening) on float32 rays of a scene with no moving parts, in the same chunks on the same pool."""
     o, d = np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(directions, np.float32)
     t = time.perf_counter()
     vis._map(lambda a: vis._scene.run(o[a : a + CHUNK], d[a : a + CHUNK], output=1), range(0, len(o), CHUNK))

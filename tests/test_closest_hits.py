@@ -37,8 +37,7 @@ def _rays(tracer, count: int, seed: int):
 
 def test_each_pose_of_a_moving_part_is_an_instance_of_one_scene():
     """The tracking array at three poses (turned, as meshed, turned back): every hit names embreex's closest blocker
-    (its own scenes, the rays carried into each part's coordinates), `Visibility.closest` too with Embree's
-    distances, and the part's triangles are built once, each pose only placing them (one BVH per mesh)."""
+    (its own scenes, the rays carried into each part's coordinates), with Embree's distances too, and the part's triangles are built once, each pose only placing them (one BVH per mesh)."""
     config = load_config(CONFIGS / "box-wing-tracking.toml")
     sc = build_spacecraft(config)
     hinges = len(sc.articulation.elements)
@@ -51,10 +50,10 @@ def test_each_pose_of_a_moving_part_is_an_instance_of_one_scene():
         blocker, distance = embreex_closest(posed.visibility, o, d)
         assert 2000 < (blocker >= 0).sum() < len(blocker)
         assert np.array_equal(np.where(hit >= 0, tracer.blocker_of_hit[np.maximum(hit, 0)], -1), blocker)
-        # `Visibility.closest` (the bounces') asks the same scene: the blockers, and Embree's distances to 1e-6 of the
-        # span (an instance's transform, in Embree, rounds otherwise than the rays carried into the part in float32).
-        got, far = posed.visibility.closest(o, d)
-        assert np.array_equal(got, blocker) and np.array_equal(np.isinf(far), blocker < 0)
+        # With Embree's distances (what the bounces ask): the same hits, and the distances to 1e-6 of the span (an
+        # instance's transform, in Embree, rounds otherwise than the rays carried into the part in float32).
+        again, far = closest_hits.hits(*posed.visibility.hit_scene(), o, d, distances=True)
+        assert np.array_equal(again, hit) and np.array_equal(np.isinf(far), blocker < 0)
         span = np.linalg.norm(tracer.hi - tracer.lo)
         found = blocker >= 0
         assert np.max(np.abs(far[found] - distance[found])) < 1e-6 * span
