@@ -10,8 +10,8 @@
    Embree closest hits with their distances on as many rays from the same sample points in
    cosine-weighted directions (bare `rtcIntersect1` calls in the compiled loop, `closest_hits.hits`,
    and embreex's calls), each the fastest of `REPEAT` timed in turn with the others; and a
-   profile of one direction on one thread that says where the time goes. Eight runs at load
-   0.7-1.3 on 2 cores: 0.23-0.33 s per direction, 49-66 % of the bare calls' rate (22-30 M/s).
+   profile of one direction on one thread that says where the time goes. Ten runs at load
+   0.7-1.3 on 2 cores: 0.23-0.33 s per direction, 49-66 % of the bare calls' rate (22-31 M/s).
 2. Albedo and Earth infrared with 3 bounces on the same box-wing, each Earth-cap element's
    light traced on (`--earth-elements` cap elements): seconds per attitude against the
    single-bounce models, and what the bounced light changes.
