@@ -257,7 +257,14 @@ def main(argv: list[str] | None = None) -> int:
         previous = signal.signal(signal.SIGINT, _interrupt)
         previous_hook, sys.unraisablehook = sys.unraisablehook, _unraisable
     try:
-        status = importlib.import_module(f"{__package__}.commands.{args.command}").command(args)
+        try:
+            status = importlib.import_module(f"{__package__}.commands.{args.command}").command(args)
+        except Exception:
+            # Library code can turn Ctrl-C's KeyboardInterrupt into an error of its own: zipfile's close, cut off
+            # inside `np.savez`, raised "Can't close the ZIP file" and the user saw its traceback.
+            if _INTERRUPTED.is_set():
+                raise KeyboardInterrupt from None
+            raise
         if _INTERRUPTED.is_set():  # its KeyboardInterrupt was swallowed on the way: still a Ctrl-C
             raise KeyboardInterrupt
         return status

@@ -463,6 +463,24 @@ def test_a_ctrl_c_swallowed_on_its_way_still_ends_the_command(capsys, monkeypatc
     assert err.strip().splitlines() == ["disturb: interrupted"], err
 
 
+def test_a_ctrl_c_turned_into_another_error_still_ends_the_command(capsys, monkeypatch):
+    """Ctrl-C landing inside library code that raises an error of its own while unwinding (zipfile's close, cut off
+    inside `np.savez` as a chunk was saved, raised ValueError and CI saw its traceback): 130 and one line."""
+    from disturb import cli as cli_module
+    from disturb.commands import info
+
+    def command(args):
+        try:
+            cli_module._interrupt(signal.SIGINT, None)
+        except KeyboardInterrupt:  # what zipfile's close does when the interrupt cuts off its writing handle
+            raise ValueError("Can't close the ZIP file while there is an open writing handle on it.")
+
+    monkeypatch.setattr(info, "command", command)
+    assert main(["info", str(CUBESAT)]) == 130
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == ["disturb: interrupted"], err
+
+
 @pytest.mark.parametrize("extra", [[], ["environment.composition={O = 0.7, N2 = 0.3}"],
                                    ["environment.composition={O = 0.2, N2 = 0.5, He = 0.3, basis = \"number\"}"],
                                    ["environment.accommodation=goodman", "models.gas_surface=dria"]])
