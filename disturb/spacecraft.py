@@ -319,10 +319,12 @@ def _mass_properties(config: Config, surface: Surface, closed: np.ndarray, warni
     ]
     if massless.any():
         names = groups_of(massless)
-        lines.append(f"massless: {', '.join(names)}")
+        # Only open sheets are ever left massless: saying so keeps a group whose closed parts carry the mass
+        # (named on the line before) from reading as massless as a whole.
+        lines.append(f"massless: the open sheets of {', '.join(names)}")
         sc_cfg = config["spacecraft"]
         if (config["models"]["gravity_gradient"] and sc_cfg["inertia"] is None) or sc_cfg["center_of_mass"] is None:
-            warnings.append(f"groups {', '.join(names)} carry no mass in the mass properties from the mesh "
+            warnings.append(f"the open sheets of {', '.join(names)} carry no mass in the mass properties from the mesh "
                             f"(give groups.NAME.mass, or spacecraft.inertia and spacecraft.center_of_mass)")
     shown = np.where(np.abs(com) < 1e-12 * surface.scale, 0.0, com) + 0.0  # no 1e-18 rounding noise
     lines.append("centre of mass [" + ", ".join(f"{x:.6g}" for x in shown) + "] m")

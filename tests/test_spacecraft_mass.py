@@ -86,7 +86,8 @@ def test_open_sheets_beside_a_solid_carry_no_mass_by_default(write_config):
     sc = build_spacecraft(load_config(write_config(f"mass = {BUS}\n", mesh="two-solids.stl")))
     np.testing.assert_allclose(sc.center_of_mass, 0.0, atol=1e-12)
     np.testing.assert_allclose(sc.inertia, box_inertia(BUS, (0.1, 0.1, 0.1)), rtol=0, atol=1e-15)
-    assert any("panel carry no mass" in w for w in sc.warnings)
+    assert any("the open sheets of panel carry no mass" in w for w in sc.warnings)
+    assert f"bus {BUS:g} kg solid" in sc.mass_model and "massless: the open sheets of panel" in sc.mass_model
 
 
 def test_configured_values_are_kept(write_config):
