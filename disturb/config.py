@@ -18,7 +18,7 @@ from typing import Any
 
 from .cli_choices import ACCOMMODATION, ATMOSPHERE_MODELS, DEFAULT_DATE, GAS_SURFACE_MODELS, MESH_UNITS, TPMC_KERNELS
 from .errors import DisturbError
-from .materials import REEMISSION, Material
+from .materials import LIBRARY, REEMISSION, Material
 from .models.accommodation import Accommodation
 
 
@@ -408,10 +408,14 @@ def _check_fractions(material: dict[str, Any], name: str, where) -> None:
 
 
 def material_of(config: Config, name: str) -> Material:
-    """The `Material` named `name` in the configuration ("default" falls back to built-in values)."""
+    """The `Material` named `name` in the configuration, else the built-in one of that name (`materials.LIBRARY`;
+    "default" the tool's default values)."""
     if name in config["materials"]:
         return Material(**config["materials"][name])
     if name == "default":
         return Material()
+    if name in LIBRARY:  # as `disturb init` lists them: "ready to give to a group by name"
+        return LIBRARY[name]
     known = ", ".join(sorted(config["materials"])) or "none defined"
-    raise DisturbError(f"{config.where('groups')}: material {name!r} is not defined (materials: {known})")
+    raise DisturbError(f"{config.where('groups')}: material {name!r} is neither defined (materials: {known}) nor built in "
+                       f"({', '.join(LIBRARY)})")

@@ -125,7 +125,8 @@ def test_group_not_in_mesh(capsys, write_config):
 
 def test_undefined_material(capsys, write_config):
     path = write_config('[groups.sphere]\nmaterial = "gold"\n', mesh="sphere.obj")
-    assert "material 'gold' is not defined" in _error(capsys, ["info", str(path)])
+    msg = _error(capsys, ["info", str(path)])
+    assert "material 'gold' is neither defined (materials: none defined) nor built in (aluminium, mli" in msg
 
 
 @pytest.mark.parametrize(

@@ -136,3 +136,19 @@ def test_sheet_groups_are_open_and_seen_from_behind(tmp_path):
     lidless.export(tmp_path / "cup.stl")
     surface = load_surface(tmp_path / "cup.stl")
     assert not surface.closed_mask.any() and sheet_groups(surface) == surface.group_names
+
+
+def test_a_built_in_material_named_in_a_group_needs_no_table(write_config):
+    """A group (and its back faces) may name a built-in material (`disturb init` lists them "ready to give to a group
+    by name") without copying it into [materials]: its values are the library's; a table of that name overrides it."""
+    from disturb.materials import LIBRARY
+
+    text = '[groups.back]\nmaterial = "mli"\ntwo_sided = true\nback_material = "black-paint"\n[visibility]\nmax_edge = 0\n'
+    path = write_config(text, mesh="plates.obj")
+    sc = build_spacecraft(load_config(path))
+    back = sc.surface.group_mask("back")
+    for mask, name in ((back & ~sc.back, "mli"), (back & sc.back, "black-paint")):
+        for key in ("specular", "diffuse", "absorbed", "emissivity"):
+            assert np.all(getattr(sc.material, key)[mask] == getattr(LIBRARY[name], key)), (name, key)
+    own = build_spacecraft(load_config(write_config(text + "[materials.mli]\nspecular = 0.0\ndiffuse = 0.5\n", mesh="plates.obj")))
+    assert np.all(own.material.diffuse[back & ~own.back] == 0.5)
