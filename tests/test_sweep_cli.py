@@ -112,6 +112,10 @@ def test_lookup_takes_single_value_axes_as_given_and_prints_a_total(config, out_
     rc, out, err = cli(capsys, "lookup", table, "--at", "euler1=45")
     line = next(l for l in out.splitlines() if l.startswith("total force"))
     assert close([float(x) for x in line.split()[2:5]], run["force"], 1e-6) and line.endswith(" N")
+    # One column of values, however long a label ("gravity_gradient torque_norm" ran into its numbers).
+    rows = out.splitlines()[1:]
+    starts = {len(l) - len(l[l.index("  "):].lstrip()) for l in rows}
+    assert len(starts) == 1 and all(l[:min(starts)].rstrip() == l[:l.index("  ")] for l in rows), out
 
 
 def test_sweep_writes_basilisk_xml_and_fixed_sun(config, out_dir, capsys):

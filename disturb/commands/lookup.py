@@ -35,18 +35,18 @@ def command(args: argparse.Namespace) -> int:
         return 0
     number = lambda x, spec: f"{'-':>13}" if x is None else f"{x:{spec}}"  # None: undefined (aero normalised in a vacuum)
     fmt = lambda v: "  ".join(number(x, "+.6e") for x in v)
-    print("at  " + "  ".join(f"{k} {v:g}" for k, v in out["at"].items()) + f"  ({args.method})")
+    rows = []  # (label, value): the labels in one column, as wide as the longest ("gravity_gradient torque_norm")
     for model, loads in out["by_model"].items():
-        for key, value in loads.items():
-            print(f"{model + ' ' + key:<22}{fmt(value)}  {out['units'][model + ' ' + key]}")
-    for key, value in out["total"].items():
-        print(f"{'total ' + key:<22}{fmt(value)}  {out['units']['total ' + key]}")
+        rows += [(f"{model} {key}", f"{fmt(value)}  {out['units'][model + ' ' + key]}") for key, value in loads.items()]
+    rows += [(f"total {key}", f"{fmt(value)}  {out['units']['total ' + key]}") for key, value in out["total"].items()]
     if out["coefficients"]:
-        print("coefficients          " + "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in out["coefficients"].items()))
+        rows.append(("coefficients", "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in out["coefficients"].items())))
     se = out.get("standard_error", {})
-    for key, units in (("force_aero", "N"), ("torque_aero", "N m")):
-        if key in se:
-            print(f"{key.replace('_aero', '') + ' aero SE':<22}{fmt(se[key])}  {units}  (TPMC, interpolated)")
-    for key, value in out["projected_area"].items():
-        print(f"{'projected area ' + key:<22}{value:.6g} m^2")
+    rows += [(f"{key.replace('_aero', '')} aero SE", f"{fmt(se[key])}  {units}  (TPMC, interpolated)")
+             for key, units in (("force_aero", "N"), ("torque_aero", "N m")) if key in se]
+    rows += [(f"projected area {key}", f"{value:.6g} m^2") for key, value in out["projected_area"].items()]
+    width = max(22, *(len(label) + 2 for label, _ in rows))
+    print("at  " + "  ".join(f"{k} {v:g}" for k, v in out["at"].items()) + f"  ({args.method})")
+    for label, text in rows:
+        print(f"{label:<{width}}{text}")
     return 0
