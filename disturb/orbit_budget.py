@@ -477,7 +477,9 @@ def plot(ds: xr.Dataset, path: str | Path):
     axes = fig.subplots(4, 1, sharex=True)
     for m in ds["model"].values:
         mag = np.linalg.norm(ds["torque"].sel(model=m).values, axis=1)
-        axes[0].plot(minutes, mag, label=str(m), lw=2.0 if m == "total" else 1.2)
+        # A torque that is 0 (SRP in the Earth's shadow, albedo over the night side) is left out, not drawn
+        # down to the log axis's bottom: that vertical line stood at the last sample before the shadow.
+        axes[0].plot(minutes, np.where(mag > 0.0, mag, np.nan), label=str(m), lw=2.0 if m == "total" else 1.2)
     peak = float(np.linalg.norm(ds["torque"].values, axis=-1).max())
     if peak > 0:
         # Round-off (a gravity-gradient torque of 1e-24 N m where it vanishes by symmetry)

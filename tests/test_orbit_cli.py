@@ -192,6 +192,21 @@ def test_orbit_plot_log_panel_clips_round_off(lvlh, tmp_path):
     assert bottom == pytest.approx(orbit_budget.LOG_FLOOR * peak, rel=1e-12) and top == pytest.approx(2 * peak, rel=1e-12)
 
 
+def test_orbit_plot_leaves_out_a_torque_that_is_zero(lvlh, tmp_path):
+    """A torque that is 0 at some steps (SRP in the Earth's shadow) is left out of the log panel there (no line down
+    to the bottom at the last nonzero sample), and drawn as it is everywhere else."""
+    from disturb import orbit_budget
+
+    shadowed = lvlh.copy(deep=True)
+    dark = np.arange(shadowed.sizes["time"]) % 3 == 0
+    shadowed["torque"].loc[{"model": "gravity_gradient", "time": shadowed["time"][dark]}] = 0.0
+    gg = np.linalg.norm(shadowed["torque"].sel(model="gravity_gradient").values, axis=-1)
+    assert np.all(gg[~dark] > 0)
+    axes = orbit_budget.plot(shadowed, tmp_path / "p.png").axes[0]
+    y = np.asarray(next(l for l in axes.lines if l.get_label() == "gravity_gradient").get_ydata(), float)
+    assert np.all(np.isnan(y[dark])) and np.array_equal(y[~dark], gg[~dark])
+
+
 def test_sun_pointing_puts_the_axis_on_the_sun(setup, tmp_path):
     config, _, _ = setup
     nc = tmp_path / "sun.nc"
