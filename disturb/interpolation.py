@@ -5,6 +5,15 @@ Angle axes that close over 360 degrees wrap around; the other axes are queried i
 their range. Along an altitude axis, where the free stream falls about exponentially, the
 aerodynamic loads are interpolated per dynamic pressure, times the dynamic pressure
 interpolated (like the density) as its logarithm.
+
+A TPMC table's standard errors (variables whose `statistic` is "standard_error") are those of
+the interpolated value, which is a weighted sum `sum_i w_i y_i` of the grid values: points of
+different attitudes drew independent molecules (each attitude's generator is seeded by its
+flow direction), points that differ along configuration axes only ("environment.altitude_km")
+the same ones, so their errors are taken as fully correlated:
+`SE^2 = sum_a w_a^2 (sum_e w_e sigma_ae)^2` over the attitude points a and configuration points e.
+Interpolating the standard errors like the loads gave sqrt(2) too much midway between two
+attitudes, and with a cubic spline's negative weights far too little, even below 0.
 """
 
 from __future__ import annotations
@@ -41,7 +50,8 @@ class Interpolator:
     aoa = -170, and the interpolation near +-180 uses the points on both sides); other
     axes must be queried inside their range. All variables are interpolated by one
     interpolator over their stacked values, so a call costs about the same for one
-    variable or all of them: build it once for the many lookups of a simulation.
+    variable or all of them: build it once for the many lookups of a simulation. A TPMC table's
+    standard errors (`*_se`) come out as those of the interpolated values (module notes).
 
     Examples
     --------
@@ -79,10 +89,12 @@ class Interpolator:
         scaled = ALTITUDE in axes and q is not None and np.issubdtype(q.dtype, np.floating) and bool(np.all(q.values > 0))
         self._log, self._per_q, self._unit = set(), set(), set()
         blocks, width = [], 0
+        se_blocks = []
         for var_name, var in table.data_vars.items():
             if not set(axes) & set(var.dims) or not np.issubdtype(var.dtype, np.floating):
                 self.kept[var_name] = var
                 continue
+            standard_error = var.attrs.get("statistic") == "standard_error"
             if scaled and var_name in LOG_VARIABLES and bool(np.all(var.values > 0)):
                 var = np.log(var)
                 self._log.add(var_name)
@@ -96,10 +108,14 @@ class Interpolator:
             rest = tuple(d for d in var.dims if d not in axes)
             values = var.transpose(*axes, *rest).values
             shape = values.shape[len(axes):]
+            if standard_error:
+                se_blocks.append((var_name, rest, shape, values.reshape(values.shape[: len(axes)] + (-1,))))
+                continue
             blocks.append(values.reshape(values.shape[: len(axes)] + (-1,)))
             self.layout.append((var_name, rest, shape, slice(width, width + blocks[-1].shape[-1])))
             width += blocks[-1].shape[-1]
         values = np.concatenate(blocks, axis=-1) if blocks else np.zeros(tuple(len(x) for x in self.grids.values()) + (0,))
+        self._errors = _StandardErrors(self, se_blocks) if se_blocks else None
         grid_x, self._use = [], []
         for k, name in enumerate(axes):
             x, period = self.grids[name], self.periods[name]
@@ -127,6 +143,8 @@ class Interpolator:
         flat = self._rgi(points[:, self._use]) if self._rgi else np.broadcast_to(self._values, (len(points),) + self._values.shape)
         lead = queries[0].shape
         out = {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
+        if self._errors is not None:
+            out |= self._errors(points, lead)
         for name in self._log:
             out[name] = np.exp(out[name])
         for name in self._per_q:  # the dynamic pressure varies along the altitude axis: it is interpolated too
@@ -152,6 +170,62 @@ class Interpolator:
                 raise DisturbError(f"{name} = {q.ravel().tolist()}: the table has the single value {x[0]:g}")
             points.append(x[0] + np.mod(q - x[0], period) if period else np.clip(q, x[0], x[-1]))
         return queries, np.stack([p.ravel() for p in points], axis=-1)
+
+
+class _StandardErrors:
+    """The standard errors of an `Interpolator`'s interpolated values (module notes), from per-axis weights.
+
+    Both methods are tensor products of one-dimensional interpolations, so a point's weight on a grid point is the
+    product of its weights along each axis; those come from interpolating the identity along the axis (on a periodic
+    axis its wrapped copy, so that a point and its copies count as one).
+    """
+
+    # Points handled at once: the contractions hold (points, grid points) arrays.
+    POINTS = 256
+
+    def __init__(self, interpolator: "Interpolator", blocks: list) -> None:
+        self.layout, width = [], 0
+        for name, rest, shape, values in blocks:
+            self.layout.append((name, rest, shape, slice(width, width + values.shape[-1])))
+            width += values.shape[-1]
+        sigma = np.concatenate([values for *_, values in blocks], axis=-1)
+        axes = []  # (column of the query points, errors correlated along it, weights along it)
+        for k, name in enumerate(interpolator.axes):
+            x, period = interpolator.grids[name], interpolator.periods[name]
+            if len(x) == 1:
+                sigma = sigma[0]  # the axes before it were taken already: it is the first left
+                continue
+            xs, identity = _wrap(x, np.eye(len(x)), period, 0) if period else (x, np.eye(len(x)))
+            solver = {"solver": spsolve} if interpolator.method == "cubic" else {}
+            weights = RegularGridInterpolator((xs,), identity, method=interpolator.method, bounds_error=False,
+                                              fill_value=None, **solver)
+            axes.append((k, "." in name, weights))  # a configuration axis: the same molecules all along it
+            sigma = np.moveaxis(sigma, 0, -1)  # this axis to the back, so that the next one is in front
+        sigma = np.moveaxis(sigma, 0, -1) if axes else sigma  # (axes..., columns) again
+        # Correlated (configuration) axes first: their weights apply to the errors, the others' squares to the variances.
+        order = sorted(range(len(axes)), key=lambda d: not axes[d][1])
+        self.sigma = np.transpose(sigma, order + [len(axes)])
+        self.axes = [axes[d] for d in order]
+
+    def __call__(self, points: np.ndarray, lead: tuple) -> dict[str, np.ndarray]:
+        if not self.axes:
+            out = np.broadcast_to(self.sigma, (len(points),) + self.sigma.shape)
+        else:
+            out = np.empty((len(points), self.sigma.shape[-1]))
+            for start in range(0, len(points), self.POINTS):
+                out[start:start + self.POINTS] = self._part(points[start:start + self.POINTS])
+        return {name: out[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
+
+    def _part(self, points: np.ndarray) -> np.ndarray:
+        acc, squared = self.sigma, False
+        for d, (k, correlated, weights) in enumerate(self.axes):
+            w = weights(points[:, k])
+            if not correlated:
+                if not squared:
+                    acc, squared = np.square(acc), True
+                w = w * w
+            acc = np.tensordot(w, acc, axes=(1, 0)) if d == 0 else np.einsum("mi,mi...->m...", w, acc)
+        return np.sqrt(acc) if squared else np.abs(acc)
 
 
 def interpolate(table: xr.Dataset, aoa=None, aos=None, method: str = "linear", **at) -> xr.Dataset:
@@ -184,7 +258,7 @@ def interpolate(table: xr.Dataset, aoa=None, aos=None, method: str = "linear", *
     queries = np.broadcast_arrays(*[np.asarray(at[name], dtype=float) for name in interpolator.axes])
     point = ("point",) * queries[0].ndim
     out = dict(interpolator.kept)
-    for name, rest, _, _ in interpolator.layout:
+    for name, rest, _, _ in interpolator.layout + (interpolator._errors.layout if interpolator._errors else []):
         out[name] = xr.Variable(point + rest, values[name], table[name].attrs)
     coords = {k: v for k, v in table.coords.items() if not set(v.dims) & set(at)}
     for name, q in zip(interpolator.axes, queries):

@@ -335,6 +335,41 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
         at(aoa=10.0)
 
 
+def _noisy_table(rng, draws: int) -> xr.Dataset:
+    """A table over a closed aoa turn, aos and altitude: `y` (..., draw) is `draws` noisy copies of a smooth field whose
+    errors are independent between attitudes and the same along the altitude axis (as TPMC's: each attitude's
+    molecules are seeded by its flow direction), `y_se` their standard error, which varies a hundredfold."""
+    aoa, aos, alt = np.arange(-180.0, 180.0, 30.0), np.array([-20.0, 0.0, 20.0, 40.0]), np.array([200.0, 300.0, 400.0, 500.0])
+    sigma = 1.0 + 99.0 * rng.random((len(aoa), len(aos)))[:, :, None] * np.array([1.3, 1.0, 0.7, 0.4])  # (aoa, aos, alt)
+    unit = rng.normal(size=(len(aoa), len(aos), 1, draws))  # one draw an attitude, all along the altitude
+    mean = np.cos(np.radians(aoa))[:, None, None] + 0.01 * aos[:, None] + 0.001 * alt
+    dims = ("aoa", "aos", "environment.altitude_km")
+    return xr.Dataset({"y": ((*dims, "draw"), (mean + np.zeros_like(sigma))[..., None] + sigma[..., None] * unit),
+                       "y_se": (dims, sigma, {"statistic": "standard_error"})},
+                      coords={"aoa": ("aoa", aoa, {"units": "degree"}), "aos": ("aos", aos, {"units": "degree"}),
+                              "environment.altitude_km": ("environment.altitude_km", alt)})
+
+
+@pytest.mark.parametrize("method", ["linear", "cubic"])
+def test_interpolated_standard_errors_are_those_of_the_interpolated_value(method):
+    """The standard error `Interpolator` gives between grid points is the spread of the interpolated value over many
+    noisy tables (20,000 draws: within 3 %), for both methods, across the aoa wrap and between altitudes; at grid
+    points it is the table's. Interpolating the errors like the values was sqrt(2) too much midway between two
+    attitudes of equal error, and a cubic spline's negative weights took far-away large errors too little."""
+    draws = 20_000
+    table = _noisy_table(np.random.default_rng(3), draws)
+    at = interpolation.Interpolator(table, ["aoa", "aos", "environment.altitude_km"], method)
+    rng = np.random.default_rng(4)
+    a, b, h = rng.uniform(-180, 180, 40), rng.uniform(-20, 40, 40), rng.uniform(200, 500, 40)
+    a[:2], b[:2], h[:2] = [165.0, -165.0], [10.0, 30.0], [350.0, 450.0]  # across the wrap
+    got = at(aoa=a, aos=b, **{"environment.altitude_km": h})
+    spread = got["y"].std(axis=-1)
+    np.testing.assert_allclose(got["y_se"], spread, rtol=0.03)
+    grid = at(aoa=[-150.0, 90.0], aos=[0.0, 40.0], **{"environment.altitude_km": [400.0, 500.0]})["y_se"]
+    np.testing.assert_allclose(grid, [table.y_se.sel(aoa=-150, aos=0, **{"environment.altitude_km": 400}),
+                                      table.y_se.sel(aoa=90, aos=40, **{"environment.altitude_km": 500})], rtol=1e-12)
+
+
 # --- writers and readers ------------------------------------------------------------
 
 
