@@ -196,8 +196,7 @@ def build_spacecraft(config: Config) -> Spacecraft:
             back_parts.append((np.flatnonzero(backs), names.index(back)))
         unsure = [part for part in wrapping if coarse.group[part[0]] == g]
         if unsure and two_sided is not False:
-            where = "; ".join(f"{len(p):,} elements around [{', '.join(f'{x:.3g}' for x in coarse.centroids[p].mean(axis=0))}] m"
-                              for p in unsure)
+            where = places(unsure, coarse.centroids)
             warnings.append(f"group {group!r} has open parts that wrap a volume whose inner faces no direction sees "
                             f"(parts welded together?): {where}; they are {'two' if two_sided else 'one'}-sided: give them "
                             f"groups of their own to choose (groups.NAME.two_sided)")
@@ -329,6 +328,20 @@ def _mass_properties(config: Config, surface: Surface, closed: np.ndarray, warni
     shown = np.where(np.abs(com) < 1e-12 * surface.scale, 0.0, com) + 0.0  # no 1e-18 rounding noise
     lines.append("centre of mass [" + ", ".join(f"{x:.6g}" for x in shown) + "] m")
     return com, inertia, "mesh: " + "; ".join(lines)
+
+
+# Parts a warning names at most (LRO's bus had 24 of them): the largest, then how many more.
+PLACES = 5
+
+
+def places(parts: list[np.ndarray], centroids: np.ndarray) -> str:
+    """Where some parts (lists of element indices) are, for a warning: the `PLACES` largest by their elements' mean
+    centroid, then the count of the rest."""
+    parts = sorted(parts, key=len, reverse=True)
+    out = "; ".join(f"{len(p):,} element{'s' if len(p) != 1 else ''} around "
+                    f"[{', '.join(f'{x:.3g}' for x in centroids[p].mean(axis=0))}] m" for p in parts[:PLACES])
+    rest = parts[PLACES:]
+    return out + (f"; and {len(rest)} more parts of {sum(map(len, rest)):,} elements" if rest else "")
 
 
 def _table_name(config: Config, surface: Surface, group: str) -> str | None:

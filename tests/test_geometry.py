@@ -152,3 +152,18 @@ def test_a_built_in_material_named_in_a_group_needs_no_table(write_config):
             assert np.all(getattr(sc.material, key)[mask] == getattr(LIBRARY[name], key)), (name, key)
     own = build_spacecraft(load_config(write_config(text + "[materials.mli]\nspecular = 0.0\ndiffuse = 0.5\n", mesh="plates.obj")))
     assert np.all(own.material.diffuse[back & ~own.back] == 0.5)
+
+
+def test_a_warning_names_the_largest_places_and_counts_the_rest():
+    """Open parts that wrap a volume are named where they are, the largest first, at most `PLACES` of them (LRO's
+    bus had 24, a line of 1,800 characters), then how many more and their elements."""
+    from disturb.spacecraft import PLACES, places
+
+    centroids = np.arange(30.0).repeat(3).reshape(30, 3)
+    parts = [np.arange(0, 4), np.array([4]), np.arange(5, 8), np.arange(8, 10), np.array([10]), np.array([11]),
+             np.arange(12, 18), np.array([18])]
+    text = places(parts, centroids)
+    assert PLACES == 5 and text.count(" around ") == 5
+    assert text.startswith("6 elements around [14.5, 14.5, 14.5] m; 4 elements around [1.5, 1.5, 1.5] m; 3 elements")
+    assert text.endswith("; and 3 more parts of 3 elements")
+    assert places(parts[:2], centroids) == "4 elements around [1.5, 1.5, 1.5] m; 1 element around [4, 4, 4] m"
