@@ -43,17 +43,24 @@ def plot_coefficients(
     curves: Mapping[str, np.ndarray],
     path: str | Path,
     *,
+    errors: Mapping[str, np.ndarray] | None = None,
     xlabel: str = "angle (deg)",
     title: str | None = None,
     size: tuple[int, int] = (800, 500),
     dpi: int = 100,
 ) -> Path:
-    """Coefficient-versus-angle curves of a 1-D sweep as a PNG of `size` pixels.
+    """Coefficient-versus-angle curves of a 1-D sweep as a PNG of `size` pixels (`coefficient_figure`)."""
+    return _save_png(coefficient_figure(x, curves, errors=errors, xlabel=xlabel, title=title, size=size, dpi=dpi), path)
 
-    Moment coefficients (names starting "Cm") get their own lower axes when force
-    coefficients (CD, CL, CR, ...) are plotted too: their scales differ.
-    """
+
+def coefficient_figure(x: np.ndarray, curves: Mapping[str, np.ndarray], *, errors: Mapping[str, np.ndarray] | None = None,
+                       xlabel: str = "angle (deg)", title: str | None = None, size: tuple[int, int] = (800, 500),
+                       dpi: int = 100):
+    """The figure of `plot_coefficients`: moment coefficients (names starting "Cm") get their own lower axes when
+    force coefficients (CD, CL, CR, ...) are plotted too, their scales differ; the curves that `errors` gives a
+    standard error (name: one per x, TPMC's) carry +-1 standard-error bars."""
     x = np.asarray(x, float)
+    errors = errors or {}
     if not curves:
         raise DisturbError("no coefficients to plot: enable models.aero or models.srp")
     moments = {k: v for k, v in curves.items() if k.startswith("Cm")}
@@ -63,14 +70,17 @@ def plot_coefficients(
     axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
     for ax, group, ylabel in zip(axes, groups, ["coefficient" if forces else "moment coefficient", "moment coefficient"]):
         for name, y in group.items():
-            ax.plot(x, np.asarray(y, float), marker="o" if len(x) < 40 else None, ms=3, label=name)
+            y = np.asarray(y, float)
+            (line,) = ax.plot(x, y, marker="o" if len(x) < 40 else None, ms=3, label=name + (" ± SE" if name in errors else ""))
+            if name in errors:
+                ax.errorbar(x, y, yerr=np.asarray(errors[name], float), fmt="none", ecolor=line.get_color(), capsize=2, lw=0.8)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small", ncols=min(len(group), 4))
     axes[-1].set_xlabel(xlabel)
     if title:
         axes[0].set_title(title)
-    return _save_png(fig, path)
+    return fig
 
 
 def plot_heatmap(
@@ -228,7 +238,9 @@ def plot_sweep(result: Result, sweep, path: str | Path, *, size: tuple[int, int]
     if len(varying) == 1:
         (k,) = varying
         curves = {name: v.reshape(sweep.shape)[keep] for name, v in result.coefficients.items()}
-        return plot_coefficients(axis(k), curves, path, xlabel=labels[sweep.dims[k]], title=title, size=size or (800, 500))
+        errors = {name: result.standard_error[name].reshape(sweep.shape)[keep] for name in curves if name in result.standard_error}
+        return plot_coefficients(axis(k), curves, path, errors=errors, xlabel=labels[sweep.dims[k]], title=title,
+                                 size=size or (800, 500))
     dims = [sweep.dims[k] for k in varying]
     coords = {d: xr.Variable(d, axis(k), attrs={"label": labels[d]}) for d, k in zip(dims, varying)}
     arrays = [xr.DataArray(result.coefficients[name].reshape(sweep.shape)[keep], dims=dims, coords=coords, name=name)

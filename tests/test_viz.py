@@ -182,6 +182,31 @@ def test_sweep_plots_say_what_was_held_fixed_and_name_euler_axes(cubesat, tmp_pa
     assert seen["title"] == "held fixed: aos = 20 deg" and seen["xlabel"] == "aoa [deg]"
 
 
+def test_tpmc_coefficient_curves_carry_their_standard_errors(cubesat, tmp_path, monkeypatch):
+    """A TPMC sweep's coefficient plot gets each coefficient's standard error (CR, SRP's, none), drawn as +-1 SE bars
+    on its curve."""
+    from disturb.raytrace import TraceSettings
+
+    sc, env = cubesat
+    aoa = np.array([0.0, 30.0, 60.0])
+    grid = attitude.angle_grid(aoa, np.array([20.0]))
+    dcm = attitude.from_angles(aoa, 20.0)
+    flow = attitude.flow_direction(dcm)
+    result = evaluate(sc, env, Cases(flow, flow, attitude.nadir_direction(dcm)), ["aero", "srp"],
+                      tracing=TraceSettings(aero_method="tpmc", molecules=2000))
+    seen = {}
+    monkeypatch.setattr(plots, "plot_coefficients", lambda x, curves, path, **kw: seen.update(kw, curves=curves))
+    plots.plot_sweep(result, grid, tmp_path / "c.png")
+    assert set(seen["errors"]) == {"CD", "CL", "Cmx", "Cmy", "Cmz"} and "CR" in seen["curves"]
+    np.testing.assert_array_equal(seen["errors"]["CD"], result.standard_error["CD"])
+    fig = plots.coefficient_figure(aoa, seen["curves"], errors=seen["errors"])
+    forces, moments = fig.axes[0].containers, fig.axes[1].containers
+    assert len(forces) == 2 and len(moments) == 3  # CD, CL; Cmx, Cmy, Cmz: not CR
+    assert [line.get_label() for line in fig.axes[0].lines if not line.get_label().startswith("_")] == ["CD ± SE", "CL ± SE", "CR"]
+    heights = [np.ptp(segment[:, 1]) for segment in forces[0].lines[2][0].get_segments()]  # CD's bars
+    np.testing.assert_allclose(heights, 2 * result.standard_error["CD"], rtol=1e-12)
+
+
 def test_flow_and_sun_arrows_are_apart_when_they_coincide():
     com, length = np.zeros(3), 1.0
     d = np.array([1.0, 0.0, 0.0])
