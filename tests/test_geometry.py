@@ -138,7 +138,7 @@ def test_sheet_groups_are_open_and_seen_from_behind(tmp_path):
     assert not surface.closed_mask.any() and sheet_groups(surface) == surface.group_names
 
 
-def test_a_built_in_material_named_in_a_group_needs_no_table(write_config):
+def test_a_built_in_material_named_in_a_group_needs_no_table(write_config, capsys):
     """A group (and its back faces) may name a built-in material (`disturb init` lists them "ready to give to a group
     by name") without copying it into [materials]: its values are the library's; a table of that name overrides it."""
     from disturb.materials import LIBRARY
@@ -150,8 +150,15 @@ def test_a_built_in_material_named_in_a_group_needs_no_table(write_config):
     for mask, name in ((back & ~sc.back, "mli"), (back & sc.back, "black-paint")):
         for key in ("specular", "diffuse", "absorbed", "emissivity"):
             assert np.all(getattr(sc.material, key)[mask] == getattr(LIBRARY[name], key)), (name, key)
-    own = build_spacecraft(load_config(write_config(text + "[materials.mli]\nspecular = 0.0\ndiffuse = 0.5\n", mesh="plates.obj")))
+    from disturb.cli import main
+
+    assert main(["info", str(path)]) == 0
+    assert "front mli (built-in), back black-paint (built-in)" in capsys.readouterr().out
+    own_path = write_config(text + "[materials.mli]\nspecular = 0.0\ndiffuse = 0.5\n", mesh="plates.obj", name="own.toml")
+    own = build_spacecraft(load_config(own_path))
     assert np.all(own.material.diffuse[back & ~own.back] == 0.5)
+    assert main(["info", str(own_path)]) == 0
+    assert "front mli, back black-paint (built-in)" in capsys.readouterr().out
 
 
 def test_a_warning_names_the_largest_places_and_counts_the_rest():

@@ -39,7 +39,7 @@ def command(args: argparse.Namespace) -> int:
         members = (s.group == g) & ~sc.back
         if not members.any():
             continue
-        front, back = sc.group_material.get(name, ("default", None))
+        front, back = (_source(config, m) for m in sc.group_material.get(name, ("default", None)))
         faces = f"front {front}, back {back}" if back else front
         print(f"  {name:<20} {int(members.sum()):>8,} elements {s.areas[members].sum():>10.4g} m^2   {faces}")
     if sc.articulation:
@@ -50,3 +50,10 @@ def command(args: argparse.Namespace) -> int:
     for w in sc.warnings:
         print(f"warning: {w}", file=sys.stderr)
     return 0
+
+
+def _source(config, material: str | None) -> str | None:
+    """A material's name, marked "(built-in)" where no [materials] table defines it (`config.material_of`)."""
+    from ..materials import LIBRARY
+
+    return f"{material} (built-in)" if material in LIBRARY and material not in config["materials"] else material
