@@ -13,7 +13,8 @@ flow direction), points that differ along configuration axes only ("environment.
 the same ones, so their errors are taken as fully correlated:
 `SE^2 = sum_a w_a^2 (sum_e w_e sigma_ae)^2` over the attitude points a and configuration points e.
 Interpolating the standard errors like the loads gave sqrt(2) too much midway between two
-attitudes, and with a cubic spline's negative weights far too little, even below 0.
+attitudes of equal error, and with a cubic spline's negative weights down to 0.43 of it (the
+test's tables).
 """
 
 from __future__ import annotations
