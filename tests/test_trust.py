@@ -193,6 +193,26 @@ def test_lookup_along_an_altitude_axis_with_tpmc_and_every_model(tmp_path, capsy
                 assert se_looked == pytest.approx(se_run, rel=0.2), method
 
 
+@pytest.mark.parametrize("suffix", [".nc", ".csv"])
+def test_lookup_between_tpmc_attitudes_gives_the_interpolated_values_standard_error(tmp_path, capsys, suffix):
+    """A TPMC table written to a file and read back: `lookup` a quarter of the way between two attitudes (independent
+    molecules) gives the standard error of the interpolated value, sqrt(w0^2 se0^2 + w1^2 se1^2) of the grid points'
+    errors, not the errors interpolated like the loads (NetCDF and CSV alike: the variables keep their statistic)."""
+    out = tmp_path / f"t{suffix}"
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:40:40", "--aos", "0", "--out", out, "--quiet", *FAST,
+                     "--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000")
+    assert rc == 0, err
+    se = {}
+    for aoa in (0, 10, 40):
+        rc, text, err = cli(capsys, "lookup", out, "--aoa", aoa, "--aos", 0, "--json")
+        assert rc == 0, err
+        se[aoa] = json.loads(text)["standard_error"]
+    for key in ("drag_aero", "CD", "force_aero", "torque_aero"):
+        want = np.hypot(0.75 * np.array(se[0][key]), 0.25 * np.array(se[40][key]))
+        np.testing.assert_allclose(se[10][key], want, rtol=1e-12, err_msg=key)
+        assert np.all(np.array(se[10][key]) < 0.75 * np.array(se[0][key]) + 0.25 * np.array(se[40][key])), key
+
+
 @pytest.mark.parametrize("extra", [[], ["radiation.bounces=2", "radiation.diffuse_rays=2", "models.aero_method=tpmc",
                                          "tpmc.molecules=4000"]], ids=["panel", "tpmc-bounces"])
 def test_orbit_step_equals_evaluate_with_that_steps_environment_and_attitude(tmp_path, capsys, extra):
