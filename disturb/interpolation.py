@@ -166,11 +166,21 @@ class Interpolator:
         for name, q in zip(self.axes, queries):
             x, period = self.grids[name], self.periods[name]
             if period is None and len(x) > 1 and not np.all((q >= x[0] - 1e-9) & (q <= x[-1] + 1e-9)):
-                raise DisturbError(f"{name} = {q.ravel().tolist()} is outside the table's range [{x[0]:g}, {x[-1]:g}]")
+                outside = q.ravel()[(q.ravel() < x[0] - 1e-9) | (q.ravel() > x[-1] + 1e-9)]
+                raise DisturbError(f"{name} = {_values(q, outside)} is outside the table's range [{x[0]:g}, {x[-1]:g}]")
             if len(x) == 1 and not np.allclose(q, x[0]):
-                raise DisturbError(f"{name} = {q.ravel().tolist()}: the table has the single value {x[0]:g}")
+                raise DisturbError(f"{name} = {_values(q, q.ravel()[~np.isclose(q.ravel(), x[0])])}: the table has the "
+                                   f"single value {x[0]:g}")
             points.append(x[0] + np.mod(q - x[0], period) if period else np.clip(q, x[0], x[-1]))
         return queries, np.stack([p.ravel() for p in points], axis=-1)
+
+
+def _values(query: np.ndarray, wrong: np.ndarray) -> str:
+    """The `wrong` values of a query for an error message: all of a few, else how many and the extremes (an array
+    of a thousand printed in full made an error of 20 kB)."""
+    if query.size <= 5:
+        return str(query.ravel().tolist())
+    return f"{wrong.min():g}..{wrong.max():g} ({len(wrong)} of the {query.size} values)"
 
 
 class _StandardErrors:

@@ -277,6 +277,10 @@ def test_wrap_around_at_180(cube):
     assert float(left) == pytest.approx(float(right), abs=1e-14)
     with pytest.raises(DisturbError, match="outside the table's range"):
         interpolation.interpolate(cube_table, 10.0, 45.0)
+    # Many points: the message names the wrong ones' extremes and count, not the thousand values.
+    aos = np.concatenate([np.linspace(0.0, 30.0, 600), np.linspace(31.0, 45.0, 400)])
+    with pytest.raises(DisturbError, match=r"^aos = 31..45 \(400 of the 1000 values\) is outside the table's range \[0, 30\]$"):
+        interpolation.interpolate(cube_table, np.zeros(1000), aos)
 
 
 def test_sphere_interpolates_to_a_constant(write_config):
