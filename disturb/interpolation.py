@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 import xarray as xr
-from scipy.interpolate import RegularGridInterpolator
+from scipy.interpolate import RegularGridInterpolator, make_interp_spline
 from scipy.sparse.linalg import spsolve
 
 from .errors import DisturbError
@@ -207,9 +207,9 @@ class _StandardErrors:
                 sigma = sigma[0]  # the axes before it were taken already: it is the first left
                 continue
             xs, identity = _wrap(x, np.eye(len(x)), period, 0) if period else (x, np.eye(len(x)))
-            solver = {"solver": spsolve} if interpolator.method == "cubic" else {}
-            weights = RegularGridInterpolator((xs,), identity, method=interpolator.method, bounds_error=False,
-                                              fill_value=None, **solver)
+            # The spline RegularGridInterpolator fits along one axis (not-a-knot for cubic), solved once here: its
+            # own calls solve again each time, 0.1 ms an axis.
+            weights = make_interp_spline(xs, identity, k=1 if interpolator.method == "linear" else 3)
             axes.append((k, "." in name, weights))  # a configuration axis: the same molecules all along it
             sigma = np.moveaxis(sigma, 0, -1)  # this axis to the back, so that the next one is in front
         sigma = np.moveaxis(sigma, 0, -1) if axes else sigma  # (axes..., columns) again
