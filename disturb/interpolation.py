@@ -11,7 +11,8 @@ the interpolated value, which is a weighted sum `sum_i w_i y_i` of the grid valu
 different attitudes drew independent molecules (each attitude's generator is seeded by its
 flow direction), points that differ along configuration axes only ("environment.altitude_km")
 the same ones, so their errors are taken as fully correlated:
-`SE^2 = sum_a w_a^2 (sum_e w_e sigma_ae)^2` over the attitude points a and configuration points e.
+`SE^2 = sum_a w_a^2 (sum_e w_e sigma_ae)^2` over the attitude points a and configuration points e;
+attitude points of one body-frame flow (every aoa at aos = +-90) add up before the squares.
 Interpolating the standard errors like the loads gave sqrt(2) too much midway between two
 attitudes of equal error, and with a cubic spline's negative weights down to 0.43 of it (the
 test's tables).
@@ -116,7 +117,7 @@ class Interpolator:
             self.layout.append((var_name, rest, shape, slice(width, width + blocks[-1].shape[-1])))
             width += blocks[-1].shape[-1]
         values = np.concatenate(blocks, axis=-1) if blocks else np.zeros(tuple(len(x) for x in self.grids.values()) + (0,))
-        self._errors = _StandardErrors(self, se_blocks) if se_blocks else None
+        self._errors = _StandardErrors(self, se_blocks, table) if se_blocks else None
         grid_x, self._use = [], []
         for k, name in enumerate(axes):
             x, period = self.grids[name], self.periods[name]
@@ -194,7 +195,7 @@ class _StandardErrors:
     # Points handled at once: the contractions hold (points, grid points) arrays.
     POINTS = 256
 
-    def __init__(self, interpolator: "Interpolator", blocks: list) -> None:
+    def __init__(self, interpolator: "Interpolator", blocks: list, table: xr.Dataset) -> None:
         self.layout, width = [], 0
         for name, rest, shape, values in blocks:
             self.layout.append((name, rest, shape, slice(width, width + values.shape[-1])))
@@ -217,6 +218,9 @@ class _StandardErrors:
         order = sorted(range(len(axes)), key=lambda d: not axes[d][1])
         self.sigma = np.transpose(sigma, order + [len(axes)])
         self.axes = [axes[d] for d in order]
+        self.correlated = sum(correlated for _, correlated, _ in self.axes)
+        attitude = [interpolator.axes[k] for k, correlated, _ in self.axes if not correlated]
+        self.shared = _shared_flows(table, interpolator, attitude, self.sigma.shape[self.correlated:-1])
 
     def __call__(self, points: np.ndarray, lead: tuple) -> dict[str, np.ndarray]:
         if not self.axes:
@@ -228,15 +232,54 @@ class _StandardErrors:
         return {name: out[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
 
     def _part(self, points: np.ndarray) -> np.ndarray:
-        acc, squared = self.sigma, False
-        for d, (k, correlated, weights) in enumerate(self.axes):
-            w = weights(points[:, k])
-            if not correlated:
-                if not squared:
-                    acc, squared = np.square(acc), True
-                w = w * w
-            acc = np.tensordot(w, acc, axes=(1, 0)) if d == 0 else np.einsum("mi,mi...->m...", w, acc)
-        return np.sqrt(acc) if squared else np.abs(acc)
+        """The configuration axes' weights on the errors, then the attitude axes' squared weights on their squares;
+        the attitude points that share a flow (`shared`) add their weighted errors up before the squares instead."""
+        n = self.correlated
+        acc = _contract(self.sigma, [a[2](points[:, a[0]]) for a in self.axes[:n]], True)
+        if n == len(self.axes):
+            return np.abs(acc)
+        weights = [a[2](points[:, a[0]]) for a in self.axes[n:]]
+        variance = _contract(np.square(acc), [np.square(w) for w in weights], n == 0)
+        if self.shared is not None:
+            index, starts = self.shared
+            w = np.prod([wd[:, i] for wd, i in zip(weights, index)], axis=0)  # (points, shared attitude points)
+            terms = w[:, :, None] * acc[(slice(None),) * (n > 0) + tuple(index)]
+            sums = np.add.reduceat(terms, starts, axis=1)  # (points, flows, columns)
+            variance = variance + np.square(sums).sum(axis=1) - np.square(terms).sum(axis=1)
+        return np.sqrt(np.maximum(variance, 0.0))  # rounding: the correction may overshoot by an ulp
+
+
+def _contract(acc: np.ndarray, weights: list[np.ndarray], first: bool) -> np.ndarray:
+    """`acc` contracted along its leading grid axes (after a points axis unless `first`) with `weights`
+    ((points, grid points) each, in the axes' order)."""
+    for d, w in enumerate(weights):
+        acc = np.tensordot(w, acc, axes=(1, 0)) if first and d == 0 else np.einsum("mi,mi...->m...", w, acc)
+    return acc
+
+
+def _shared_flows(table: xr.Dataset, interpolator: "Interpolator", names: list[str], shape: tuple) \
+        -> tuple[tuple[np.ndarray, ...], np.ndarray] | None:
+    """The attitude grid points (over the axes `names`, of `shape`) whose body-frame flow another one has too (to the
+    12 decimals that seed their molecules, `raytrace.keyed`): their indices along each axis, those of one flow
+    together, and where each flow's begin; None if every point has its own or the table does not say (no `flow_B`
+    over those axes alone)."""
+    from .raytrace import keyed
+
+    flow = table.data_vars.get("flow_B")
+    if flow is None or not names:
+        return None
+    flow = flow.isel({d: 0 for d in flow.dims if d in interpolator.grids and len(interpolator.grids[d]) == 1})
+    if set(flow.dims) - set(names) - {"axis"}:
+        return None
+    flow = flow.expand_dims({d: table.sizes[d] for d in names if d not in flow.dims}).transpose(*names, "axis")
+    _, group, count = np.unique(keyed(flow.values.reshape(-1, 3)), axis=0, return_inverse=True, return_counts=True)
+    group = group.ravel()
+    points = np.flatnonzero(count[group] > 1)
+    if not len(points):
+        return None
+    points = points[np.argsort(group[points], kind="stable")]
+    starts = np.flatnonzero(np.r_[True, np.diff(group[points]) != 0])
+    return np.unravel_index(points, shape), starts
 
 
 def interpolate(table: xr.Dataset, aoa=None, aos=None, method: str = "linear", **at) -> xr.Dataset:

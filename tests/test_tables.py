@@ -374,6 +374,33 @@ def test_interpolated_standard_errors_are_those_of_the_interpolated_value(method
                                       table.y_se.sel(aoa=90, aos=40, **{"environment.altitude_km": 500})], rtol=1e-12)
 
 
+@pytest.mark.parametrize("method", ["linear", "cubic"])
+def test_attitudes_that_share_a_flow_share_their_errors(method):
+    """At aos = +-90 every aoa has the same body-frame flow, so the same molecules (and -180, 180 are one attitude):
+    their errors are one. Near those rows the interpolated value's spread over 20,000 noisy tables (one draw per
+    flow) is still the standard error `Interpolator` gives, within 3 %; counting them independent gave 0.71 of it."""
+    from disturb.raytrace import keyed
+
+    rng = np.random.default_rng(7)
+    aoa, aos, draws = np.arange(-180.0, 181.0, 30.0), np.array([-90.0, -45.0, 0.0, 45.0, 90.0]), 20_000
+    dcm = attitude.from_angles(*[g.ravel() for g in np.meshgrid(aoa, aos, indexing="ij")])
+    flow = attitude.flow_direction(dcm).reshape(len(aoa), len(aos), 3)
+    _, group = np.unique(keyed(flow.reshape(-1, 3)), axis=0, return_inverse=True)
+    sigma = (1.0 + 9.0 * rng.random(group.max() + 1))[group.ravel()].reshape(len(aoa), len(aos))
+    unit = rng.normal(size=(group.max() + 1, draws))[group.ravel()].reshape(len(aoa), len(aos), draws)
+    mean = np.cos(np.radians(aoa))[:, None] * np.cos(np.radians(aos))
+    coords = {"aoa": ("aoa", aoa, {"units": "degree"}), "aos": ("aos", aos, {"units": "degree"})}
+    table = xr.Dataset({"y": (("aoa", "aos", "draw"), mean[..., None] + sigma[..., None] * unit),
+                        "y_se": (("aoa", "aos"), sigma, {"statistic": "standard_error"}),
+                        "flow_B": (("aoa", "aos", "axis"), flow)}, coords=coords)
+    at = interpolation.Interpolator(table, ["aoa", "aos"], method)
+    a = np.array([15.0, 100.0, -170.0, 175.0, 40.0, -65.0])
+    b = np.array([90.0, 85.0, -88.0, 60.0, 10.0, -89.0])
+    got = at(aoa=a, aos=b)
+    np.testing.assert_allclose(got["y_se"], got["y"].std(axis=-1), rtol=0.03)
+    assert got["y_se"][0] == pytest.approx(sigma[0, -1], rel=1e-12)  # on the aos = 90 row: one flow, one error
+
+
 # --- writers and readers ------------------------------------------------------------
 
 
