@@ -10,6 +10,7 @@ The element colours (`color=`) are those of `disturb.element_colors`.
 
 from __future__ import annotations
 
+import datetime
 import os
 import shutil
 import sys
@@ -106,7 +107,12 @@ def record(
     steps |= {f"hinge_{name}_deg": angles for name, angles in result.hinge_angles.items()}
 
     series = {k: np.asarray(v, float) for k, v in (series or {}).items()}
-    rec = rr.RecordingStream(name)
+    # Chunks cut by size only: the default also cuts every 0.2 s of logging, so the file's chunks, its size and its
+    # compression depended on how fast the machine logged (a 20-step recording came out smaller than a 10-step one).
+    defaults = rr.ChunkBatcherConfig.DEFAULT()
+    batcher = rr.ChunkBatcherConfig(flush_tick=datetime.timedelta(days=1), flush_num_bytes=defaults.flush_num_bytes,
+                                    flush_num_rows=defaults.flush_num_rows)
+    rec = rr.RecordingStream(name, batcher_config=batcher)
     rec.set_log_time_enabled(False)  # wall-clock time of logging is noise here
     blueprint = _blueprint(result, bool(series))
 

@@ -273,12 +273,17 @@ def test_recording_holds_mesh_colours_arrows_and_series(cubesat, tmp_path):
 
 def test_recording_grows_by_the_colour_payload_only(cubesat, tmp_path):
     """The mesh is logged once: each extra step adds its colours (LZ4-compressed in the file,
-    so at most their raw bytes) plus under 2 kB of arrows, scalars and text."""
+    so at most their raw bytes) plus under 2 kB of arrows, scalars and text. The file's chunks do not depend on how
+    fast the machine logs: the same recording again is within 1 % of the size (Rerun's default batcher also cut a
+    chunk every 0.2 s, and under load a 20-step file came out smaller than a 10-step one)."""
     sc, env = cubesat
     sizes = {}
     for m in (10, 20):
         aoa = np.linspace(0.0, 90.0, m)
         sizes[m] = viz.record(sc, sweep(sc, env, aoa), tmp_path / f"s{m}.rrd", steps={"aoa": aoa}).stat().st_size
+    aoa = np.linspace(0.0, 90.0, 10)
+    again = viz.record(sc, sweep(sc, env, aoa), tmp_path / "again.rrd", steps={"aoa": aoa}).stat().st_size
+    assert abs(again - sizes[10]) <= 0.01 * sizes[10]
     per_step = (sizes[20] - sizes[10]) / 10
     colour_bytes = 3 * len(sc) * 4  # one RGBA per vertex
     mesh_bytes = 3 * len(sc) * 3 * 4 * 2  # float32 positions and normals
