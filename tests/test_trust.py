@@ -442,8 +442,9 @@ def test_stale_temporary_files_of_a_killed_writer_are_removed(tmp_path, capsys):
 
 @pytest.mark.parametrize("dask", [False, True], ids=["local", "dask-local"])
 def test_repeated_ctrl_c_prints_only_interrupted(tmp_path, dask):
-    """Three SIGINTs 50 ms apart: one line, exit 130, no traceback from threads or Dask workers."""
-    argv = [*SWEEP, "--out", str(tmp_path / "i.nc"), *(["--dask", "local"] if dask else [])]
+    """Three SIGINTs 50 ms apart: one line, exit 130, no traceback from threads or Dask workers. The sweep is ten
+    thousand attitudes (the last --aoa counts), so that it is still running when they come on a fast machine."""
+    argv = [*SWEEP, "--aoa", "-180:180:0.25", "--out", str(tmp_path / "i.nc"), *(["--dask", "local"] if dask else [])]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # Once the sweep runs (its chunk folder is there; with Dask, once the workers have started too).
     folder = sweeps.partial_folder(tmp_path / "i.nc")
