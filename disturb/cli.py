@@ -67,6 +67,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"disturb {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.commands = sub.choices  # each command's parser, for `main` to report flags it does not know
 
     built = []
 
@@ -249,7 +250,9 @@ def main(argv: list[str] | None = None) -> int:
     tokens = attach_negative_values(sys.argv[1:] if argv is None else argv)
     parser = build_parser(tokens[0] if tokens and not tokens[0].startswith("-") else None)
     try:
-        args = parser.parse_args(tokens)
+        args, unknown = parser.parse_known_args(tokens)
+        if unknown:  # named by the command's parser, whose --help lists what it takes (the top one's does not)
+            parser.commands[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
     except SystemExit as exc:  # --help, --version and argparse's errors
         return int(exc.code or 0)
     if threading.current_thread() is threading.main_thread():

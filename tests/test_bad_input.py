@@ -288,3 +288,14 @@ def test_bad_input_campaign(argv, message, capsys, tmp_path, monkeypatch):
     assert message in errors[0], errors[0]
     assert "Traceback" not in captured.err
     assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("argv", [["atmosphere", "--altitude-km", "400", "--set", "environment.f107=150"],
+                                  ["lookup", "t.nc", "--aoa", "0", "--bogus"]])
+def test_a_flag_the_command_does_not_take_points_to_its_own_help(capsys, argv):
+    """`disturb atmosphere --set ...` (atmosphere takes --f107, not --set): the one line names the command and its
+    --help, which lists what it takes; it pointed to `disturb --help`, which does not."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"disturb {argv[0]}: error: unrecognized arguments: ")
+    assert err[0].endswith(f"(see `disturb {argv[0]} --help`)")
