@@ -129,7 +129,8 @@ def _groups(sc: Spacecraft, mesh_path: Path, material: str) -> list[str]:
         front = (s.group == g) & ~sc.back
         if not front.any():
             continue
-        two_sided = bool(((s.group == g) & sc.back).any())
+        backs, open_elements = sc.two_sided_elements(g)
+        two_sided = backs > 0
         if _unnamed(group, mesh_path) and not two_sided:
             unnamed.append(group)
             continue
@@ -140,11 +141,19 @@ def _groups(sc: Spacecraft, mesh_path: Path, material: str) -> list[str]:
         about = f"{kind}, {s.areas[front].sum():.4g} m^2" + (f", file material {file_material!r}" if file_material else "")
         values = {"material": material, "two_sided": two_sided}
         notes = {"material": "a name from [materials.*] below"}
+        hints, hint_notes = {"back_material": material}, {}
         if open_sheet:
-            notes["two_sided"] = "an open sheet: both faces exposed (a solar panel, say); false for its front face only"
+            notes["two_sided"] = ("an open sheet: both faces exposed (a solar panel, say); false for its front face only"
+                                  if two_sided else "open parts that wrap a volume (inner faces hidden from outside): "
+                                  "front faces only; true exposes their backs too")
+        if 0 < backs < open_elements:  # some open parts are sheets, some wrap a volume: true or false would change it
+            del values["two_sided"]
+            hints["two_sided"] = True
+            hint_notes["two_sided"] = (f"here the default exposes the single sheets only ({backs:,} of the "
+                                       f"{open_elements:,} open elements); true: every open part, false: none")
         keys = {k: v for k, v in GROUP.items() if k not in SELECTION_KEYS}
         lines += [f"# {group}: {about}"]
-        lines += _table(header, keys, values, notes, {"back_material": material}, {})
+        lines += _table(header, keys, values, notes, hints, hint_notes)
     if unnamed:
         lines += [f"# The mesh group {', '.join(map(repr, unnamed))} has no name of its own (a binary STL, say):",
                   "# it takes [materials.default]. Name groups in the mesh (OBJ `o NAME`) to give them materials.", ""]

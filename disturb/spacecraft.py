@@ -139,6 +139,12 @@ class Spacecraft:
         """Reference length for moment coefficients, m (default: the mesh diagonal)."""
         return self.reference_length or self.surface.scale
 
+    def two_sided_elements(self, group: int) -> tuple[int, int]:
+        """Of group `group`'s front faces: how many have their back face exposed too, and how many are open (by
+        default only the single sheets among the open parts are two-sided: `geometry.sheet_parts`)."""
+        members = self.surface.group == group
+        return int((members & self.back).sum()), int((members & ~self.back & ~self.closed).sum())
+
 
 def build_spacecraft(config: Config) -> Spacecraft:
     """Build the `Spacecraft` a validated configuration describes."""

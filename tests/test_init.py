@@ -50,6 +50,30 @@ def test_starter_config_reproduces_the_bare_mesh_run_exactly(capsys, tmp_path, m
     assert started == bare
 
 
+def test_a_group_of_a_sheet_and_a_part_that_wraps_a_volume_keeps_its_default(capsys, tmp_path):
+    """One group holding a flat plate (a single sheet: two-sided by default) and a box with a triangle missing (open,
+    but its inner faces are hidden: one-sided by default), as LRO's solar array was. `two_sided = true` would expose
+    the box's inside too, so the starter file leaves the key commented out, says why, and reproduces the bare run."""
+    box = trimesh.creation.box(extents=(0.4, 0.4, 0.4))
+    box = trimesh.Trimesh(box.vertices, box.faces[1:], process=False)
+    plate = trimesh.Trimesh([[1.5, -0.3, -0.3], [1.5, 0.3, -0.3], [1.5, 0.3, 0.3], [1.5, -0.3, 0.3]],
+                            [[0, 1, 2], [0, 2, 3]], process=False)
+    lines = ["o wing"]
+    for m, base in ((box, 0), (plate, len(box.vertices))):
+        lines += [f"v {x} {y} {z}" for x, y, z in m.vertices] + [f"f {a + 1 + base} {b + 1 + base} {c + 1 + base}" for a, b, c in m.faces]
+    mesh, path = tmp_path / "mixed.obj", tmp_path / "mixed.toml"
+    mesh.write_text("\n".join(lines) + "\n")
+    init(capsys, [str(mesh), "-o", str(path)])
+    assert "two_sided" not in tomllib.loads(path.read_text())["groups"]["wing"]
+    assert re.search(r"^# two_sided = true .*the default exposes the single sheets only \(512 of the 1,216 open elements\)",
+                     path.read_text(), re.M)
+    attitude = ["--aoa", "10", "--aos", "-5", "--json"]
+    bare, started = run_json(capsys, ["run", str(mesh), *attitude]), run_json(capsys, ["run", str(path), *attitude])
+    assert started == bare
+    exposed = run_json(capsys, ["run", str(path), "--set", "groups.wing.two_sided=true", *attitude])
+    assert exposed["force"] != bare["force"]  # the setting the file leaves out would change the loads
+
+
 def test_every_schema_key_is_listed_with_its_default(capsys, tmp_path):
     path = tmp_path / "sat.toml"
     init(capsys, [str(MESHES / "cubesat-3u.obj"), "-o", str(path)])

@@ -104,13 +104,17 @@ def _print_defaults(args: argparse.Namespace, config: Config, sc: Spacecraft, gu
     speed = env["speed"] or float(circular_speed(EARTH_EQUATORIAL_RADIUS + env["altitude_km"] * 1000.0))
     speed_note = "circular orbit" if env["speed"] is None else "environment.speed"
     sun = "along the flow: +x body at aoa = aos = 0  [--sun X,Y,Z]" if env["sun"] is None else f"{env['sun']} (environment.sun)"
-    sheets = [name for name, (_, back) in sc.group_material.items() if back is not None]
+    sheets = []
+    for g, name in enumerate(sc.surface.group_names):
+        backs, open_elements = sc.two_sided_elements(g)
+        if backs:
+            sheets.append(name if backs == open_elements else f"{name} (its single sheets: {backs:,} of {open_elements:,} open elements)")
     rows = [
         ("units", f"{units}  [--units]"),
         ("centre of mass", f"[{c[0]:.6g}, {c[1]:.6g}, {c[2]:.6g}] m, {com}  [--com X,Y,Z]"),
         ("mass", f"{sc.mass:g} kg ({sc.mass_model})"),
         ("material", f"{args.material or 'default'} on every group: {material}  [--material {'|'.join(LIBRARY)}]"),
-        *([("two-sided", f"{', '.join(sheets)}: open sheets, both faces exposed  [--set groups.NAME.two_sided=false]")] if sheets else []),
+        *([("two-sided", f"{', '.join(sheets)}: open sheets, both faces exposed  [--set groups.NAME.two_sided=true|false]")] if sheets else []),
         ("environment", f"{env['altitude_km']:g} km, {env['atmosphere']} atmosphere, {speed:.6g} m/s ({speed_note})  [--altitude-km H]"),
         *([("Sun", sun)] if hasattr(args, "sun") else []),  # commands with --sun take it from the attitude
         ("models", f"{', '.join(enabled_models(config)) or 'none'} (gas-surface {config['models']['gas_surface']})"),
