@@ -61,3 +61,22 @@ def test_round_off_prints_as_zero_units_everywhere_and_no_mach_in_vacuum(capsys)
     assert tiny.any(), torque  # the case has round-off to hide
     assert np.all(printed[tiny] == 0.0)
     np.testing.assert_allclose(printed[~tiny], torque[~tiny], rtol=1e-4)
+
+
+def test_an_eclipse_is_reported_beside_the_srp_it_removes(capsys):
+    """With the conical eclipse model and the Sun behind the Earth (along nadir, +z body at aoa 0) the SRP is 0, and
+    the JSON's solar pressure and visible share of the disc say so, as does a "sunlight" line; with the Sun away from
+    the Earth (zenith) the whole disc is visible and the solar pressure is S / c. Without an eclipse model, no line."""
+    base = [str(CONFIGS / "box-wing.toml"), "--aoa", "0", "--set", "environment.eclipse=conical"]
+    for sun, visible in (("0,0,1", 0.0), ("0,0,-1", 1.0)):
+        assert main(["run", *base, "--sun", sun, "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        env = out["environment"]
+        assert env["visible_sun"] == visible and env["eclipse"] == "conical"
+        assert env["solar_pressure"] == (0.0 if visible == 0 else 1361.0 / 299_792_458.0)
+        assert (np.abs(out["by_model"]["srp"]["force"]).max() > 0) == (visible == 1)
+        assert main(["run", *base, "--sun", sun]) == 0
+        line = next(l for l in capsys.readouterr().out.splitlines() if l.startswith("sunlight"))
+        assert ("in the Earth's shadow" in line) == (visible == 0) and f"{visible:g} of the solar disc visible" in line
+    assert main(["run", str(CONFIGS / "box-wing.toml"), "--aoa", "0"]) == 0
+    assert not any(l.startswith("sunlight") for l in capsys.readouterr().out.splitlines())

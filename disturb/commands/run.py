@@ -42,8 +42,12 @@ def command(args: argparse.Namespace) -> int:
         "speed": env.stream.speed,
         "speed_ratio": env.stream.speed_ratio,
         "dynamic_pressure": env.stream.dynamic_pressure,
-        "solar_pressure": env.eclipsed_solar_pressure,
     }
+    # The share of the solar disc the eclipse model leaves (1 without one), as the SRP took it: SRP 0 with an
+    # unobstructed solar pressure beside it left the user to guess why.
+    visible = float(np.ravel(env.visible_sun(cases.nadir, cases.sun))[0])
+    out["environment"] |= {"solar_pressure": env.eclipsed_solar_pressure * visible, "visible_sun": visible,
+                           "eclipse": env.eclipse}
     if "aero" in models:
         out["gas_surface"] = gas_surface_report(config, env, sc.materials)
     if sc.articulation:
@@ -75,7 +79,7 @@ RUN_UNITS = {
     "flow.length": "m", "flow.mean_free_path": "m", "flow.knudsen": "1", "flow.mach": "1", "flow.speed_ratio": "1",
     "environment.altitude_km": "km", "environment.density": "kg m-3", "environment.temperature": "K",
     "environment.molar_mass": "g mol-1", "environment.speed": "m s-1", "environment.speed_ratio": "1",
-    "environment.dynamic_pressure": "Pa", "environment.solar_pressure": "Pa",
+    "environment.dynamic_pressure": "Pa", "environment.solar_pressure": "Pa", "environment.visible_sun": "1",
 }
 # Components below this fraction of the largest force (torque) component print as 0: round-off.
 ROUND_OFF = 1e-12
@@ -110,6 +114,11 @@ def _table(out: dict) -> str:
     f = out["flow"]
     gas = "" if f["regime"] == "vacuum" else f"  Mach {f['mach']:.4g}  s {f['speed_ratio']:.4g}"  # no gas: no Mach number
     lines.append(f"{'flow':<{w}}{f['regime']}  Kn {number(f['knudsen'], '.4g')}{gas}  (length {f['length']:.4g} m)")
+    e = out["environment"]
+    if e["eclipse"] != "none":
+        where = "in the Earth's shadow" if e["visible_sun"] == 0 else "sunlit" if e["visible_sun"] == 1 else "penumbra"
+        lines.append(f"{'sunlight':<{w}}{where}: {e['visible_sun']:.3g} of the solar disc visible (eclipse {e['eclipse']}), "
+                     f"solar pressure {e['solar_pressure']:.4g} Pa")
     if "gas_surface" in out:
         lines.append(f"{'gas-surface':<{w}}{gas_summary(out['gas_surface'])}")
     if "hinges" in out:
