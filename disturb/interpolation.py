@@ -218,6 +218,10 @@ class _StandardErrors:
         order = sorted(range(len(axes)), key=lambda d: not axes[d][1])
         self.sigma = np.transpose(sigma, order + [len(axes)])
         self.axes = [axes[d] for d in order]
+        # NaN errors (the coefficients' where no gas flows) are left out of the sums and mark what they touch.
+        missing = np.isnan(self.sigma)
+        self.unknown = missing.astype(float) if missing.any() and self.axes else None
+        self.sigma = np.where(missing, 0.0, self.sigma) if self.unknown is not None else self.sigma
         self.correlated = sum(correlated for _, correlated, _ in self.axes)
         attitude = [interpolator.axes[k] for k, correlated, _ in self.axes if not correlated]
         self.shared = _shared_flows(table, interpolator, attitude, self.sigma.shape[self.correlated:-1])
@@ -233,20 +237,25 @@ class _StandardErrors:
 
     def _part(self, points: np.ndarray) -> np.ndarray:
         """The configuration axes' weights on the errors, then the attitude axes' squared weights on their squares;
-        the attitude points that share a flow (`shared`) add their weighted errors up before the squares instead."""
+        the attitude points that share a flow (`shared`) add their weighted errors up before the squares instead.
+        Unknown where a grid point of unknown error (NaN: no gas there) has a weight."""
         n = self.correlated
-        acc = _contract(self.sigma, [a[2](points[:, a[0]]) for a in self.axes[:n]], True)
+        weights = [a[2](points[:, a[0]]) for a in self.axes]
+        acc = _contract(self.sigma, weights[:n], True)
         if n == len(self.axes):
-            return np.abs(acc)
-        weights = [a[2](points[:, a[0]]) for a in self.axes[n:]]
-        variance = _contract(np.square(acc), [np.square(w) for w in weights], n == 0)
-        if self.shared is not None:
-            index, starts = self.shared
-            w = np.prod([wd[:, i] for wd, i in zip(weights, index)], axis=0)  # (points, shared attitude points)
-            terms = w[:, :, None] * acc[(slice(None),) * (n > 0) + tuple(index)]
-            sums = np.add.reduceat(terms, starts, axis=1)  # (points, flows, columns)
-            variance = variance + np.square(sums).sum(axis=1) - np.square(terms).sum(axis=1)
-        return np.sqrt(np.maximum(variance, 0.0))  # rounding: the correction may overshoot by an ulp
+            out = np.abs(acc)
+        else:
+            variance = _contract(np.square(acc), [np.square(w) for w in weights[n:]], n == 0)
+            if self.shared is not None:
+                index, starts = self.shared
+                w = np.prod([wd[:, i] for wd, i in zip(weights[n:], index)], axis=0)  # (points, shared attitude points)
+                terms = w[:, :, None] * acc[(slice(None),) * (n > 0) + tuple(index)]
+                sums = np.add.reduceat(terms, starts, axis=1)  # (points, flows, columns)
+                variance = variance + np.square(sums).sum(axis=1) - np.square(terms).sum(axis=1)
+            out = np.sqrt(np.maximum(variance, 0.0))  # rounding: the correction may overshoot by an ulp
+        if self.unknown is not None:  # a linear interpolation away from them stays known, as the loads do
+            out[_contract(self.unknown, [np.abs(w) for w in weights], True) > 0] = np.nan
+        return out
 
 
 def _contract(acc: np.ndarray, weights: list[np.ndarray], first: bool) -> np.ndarray:
