@@ -128,6 +128,14 @@ class Interpolator:
                 x, values = _wrap(x, values, period, len(grid_x))
             grid_x.append(x)
             self._use.append(k)
+        # Undefined values (NaN: the aero coefficients where no gas flows) would make a linear interpolation at the
+        # grid point beside them NaN too (its cell's far corner, of weight 0, times NaN): they are interpolated as 0
+        # and an interpolated indicator marks where they have a weight. A cubic spline spreads them everywhere.
+        missing = np.isnan(values) if method == "linear" and grid_x else None
+        self._unknown = None
+        if missing is not None and missing.any():
+            values = np.where(missing, 0.0, values)
+            self._unknown = RegularGridInterpolator(grid_x, missing.astype(float), bounds_error=False, fill_value=None)
         self._values = values
         # Cubic splines solve for their coefficients; scipy's default solver is iterative with
         # an absolute tolerance, which returned 0 for variables of 1e-8 (SRP torques). A
@@ -143,6 +151,8 @@ class Interpolator:
         """
         queries, points = self._points(at)
         flat = self._rgi(points[:, self._use]) if self._rgi else np.broadcast_to(self._values, (len(points),) + self._values.shape)
+        if self._unknown is not None:
+            flat = np.where(self._unknown(points[:, self._use]) > 0.0, np.nan, flat)
         lead = queries[0].shape
         out = {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
         if self._errors is not None:

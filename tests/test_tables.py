@@ -401,21 +401,24 @@ def test_attitudes_that_share_a_flow_share_their_errors(method):
     assert got["y_se"][0] == pytest.approx(sigma[0, -1], rel=1e-12)  # on the aos = 90 row: one flow, one error
 
 
-def test_an_unknown_standard_error_stays_where_it_is():
-    """A coefficient's standard error is NaN where no gas flows (the top points of an altitude axis): a linear
-    lookup between two points below is the closed form sqrt(sum w^2 se^2) of those (a NaN anywhere made every lookup
-    NaN: 0 x NaN), one that touches a NaN point is NaN."""
+def test_unknown_values_and_errors_stay_where_they_are():
+    """A coefficient and its standard error are NaN where no gas flows (the top points of an altitude axis). A
+    linear lookup between two points below is the closed form of those: the value their weighted mean (at the last
+    gas-filled grid point it was NaN, its cell's far corner of weight 0 times NaN), the error sqrt(sum w^2 se^2) (a
+    NaN anywhere made every lookup NaN); one that touches a NaN point is NaN."""
     aoa, alt = np.array([0.0, 10.0, 20.0]), np.array([1500.0, 1800.0, 2100.0, 2400.0])
     se = np.array([[1.0, 2.0, np.nan, np.nan], [3.0, 4.0, np.nan, np.nan], [5.0, 6.0, np.nan, np.nan]])
     dims = ("aoa", "environment.altitude_km")
-    table = xr.Dataset({"y": (dims, np.ones_like(se)), "y_se": (dims, se, {"statistic": "standard_error"})},
+    table = xr.Dataset({"y": (dims, 10.0 * se), "y_se": (dims, se, {"statistic": "standard_error"})},
                        coords={"aoa": ("aoa", aoa, {"units": "degree"}), dims[1]: (dims[1], alt)})
     at = interpolation.Interpolator(table, list(dims), "linear")
-    got = at(aoa=[5.0, 15.0, 5.0], **{dims[1]: [1600.0, 1800.0, 1900.0]})["y_se"]
+    got = at(aoa=[5.0, 15.0, 5.0, 10.0], **{dims[1]: [1600.0, 1800.0, 1900.0, 1800.0]})
     # Along the altitude (the same molecules) the errors add, across aoa (independent) in squares.
     near = lambda a, b: (2 * a + b) / 3  # a third of the way from 1500 to 1800 km
-    np.testing.assert_allclose(got[:2], [np.hypot(near(1, 2), near(3, 4)) / 2, np.hypot(4, 6) / 2], rtol=1e-12)
-    assert np.isnan(got[2])
+    np.testing.assert_allclose(got["y_se"][[0, 1, 3]], [np.hypot(near(1, 2), near(3, 4)) / 2, np.hypot(4, 6) / 2, 4.0],
+                               rtol=1e-12)
+    np.testing.assert_allclose(got["y"][[0, 1, 3]], [5 * (near(1, 2) + near(3, 4)), 50.0, 40.0], rtol=1e-12)
+    assert np.isnan(got["y_se"][2]) and np.isnan(got["y"][2])
 
 
 # --- writers and readers ------------------------------------------------------------
