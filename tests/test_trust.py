@@ -156,6 +156,35 @@ def test_lookup_along_an_altitude_axis_follows_the_exponential_atmosphere(tmp_pa
                                rtol=1e-9)
 
 
+def test_lookup_up_to_the_vacuum_equals_run_at_every_gas_filled_grid_point(tmp_path, capsys):
+    """An altitude axis that ends above the atmosphere's top (2,000 km: no gas, the aero coefficients and their
+    standard errors undefined) with TPMC beside every model: a linear `lookup` at each grid point gives `run`'s
+    coefficients and TPMC standard errors there, to 1e-9, the last gas-filled point included (its cell's far corner,
+    of weight 0, made it null), and null where there is no gas; between two gas-filled points, defined."""
+    flags = [*FAST, "--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=2000", "--set", "models.albedo=true",
+             "--set", "models.earth_ir=true", "--set", "models.gravity_gradient=true"]
+    out = tmp_path / "top.nc"
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:30:30", "--aos", "0", "--axis",
+                     "environment.altitude_km=1500,1800,2100", "--out", out, "--quiet", *flags)
+    assert rc == 0, err
+    for h, gas in ((1500, True), (1800, True), (2100, False), (1650, True)):
+        rc, text, err = cli(capsys, "lookup", out, "--aoa", 30, "--aos", 0, "--at", f"environment.altitude_km={h}", "--json")
+        assert rc == 0, err
+        looked = json.loads(text)
+        assert (looked["coefficients"]["CD"] is not None) == gas and (looked["standard_error"]["CD"] is not None) == gas
+        if h == 1650:
+            continue
+        rc, text, err = cli(capsys, "run", CUBESAT, "--aoa", 30, "--aos", 0, "--set", f"environment.altitude_km={h}",
+                            *flags, "--json")
+        run = json.loads(text)
+        for name in ("CD", "CL", "Cmy", "CR"):
+            want, got = run["coefficients"][name], looked["coefficients"][name]
+            assert (want is None and got is None) or got == pytest.approx(want, rel=1e-9), (h, name)
+        for name in ("CD", "drag_aero"):
+            want, got = run["standard_error"][name], looked["standard_error"][name]
+            assert (want is None and got is None) or got == pytest.approx(want, rel=1e-9), (h, name)
+
+
 def test_lookup_along_an_altitude_axis_with_tpmc_and_every_model(tmp_path, capsys):
     """TPMC aerodynamics beside SRP, albedo, Earth IR and the gravity gradient over an altitude axis: at a grid point
     `lookup` (linear and cubic) gives every model's loads and TPMC's standard errors of `run` there, to 1e-9; between
