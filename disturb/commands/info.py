@@ -8,6 +8,7 @@ import sys
 import numpy as np
 
 from ..mass import principal_axes
+from ..materials import LIBRARY
 from .loading import load_spacecraft
 
 
@@ -54,6 +55,4 @@ def command(args: argparse.Namespace) -> int:
 
 def _source(config, material: str | None) -> str | None:
     """A material's name, marked "(built-in)" where no [materials] table defines it (`config.material_of`)."""
-    from ..materials import LIBRARY
-
     return f"{material} (built-in)" if material in LIBRARY and material not in config["materials"] else material
