@@ -173,13 +173,14 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
                 a, b = bounds[i], bounds[i + 1]
                 free = lit.free[a * samples : b * samples]
                 front, origins, dirs = vis.rays(directions[i], samples, cols[a:b])
-            for j, a in enumerate(range(0, len(front), block)):
-                more = min(block, len(front) - a) * rays_each
+            for j, first in enumerate(range(0, len(front), block)):
+                more = min(block, len(front) - first) * rays_each
                 if batch and size + more > FIRST_RAYS:
                     scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
                     batch, size = [], 0
-                rows = slice(a * samples, (a + block) * samples)
-                batch.append((i, j, front[a : a + block], origins[rows], dirs[rows], None if free is None else free[rows]))
+                rows = slice(first * samples, (first + block) * samples)
+                batch.append((i, j, front[first : first + block], origins[rows], dirs[rows],
+                              None if free is None else free[rows]))
                 size += more
         if batch:
             scene.trace(kernels, batch, directions, pressure, acc, budget, rays)
