@@ -31,10 +31,13 @@ def axis_values(text: str) -> tuple[str, list[float]]:
 
 def command(args: argparse.Namespace) -> int:
     """Write the lookup table of an attitude sweep (and configuration axes) to --out."""
+    axes = dict(axis_values(a) for a in args.axis or [])
+    # The configuration is checked at an axis' first value, so that a key the axis gives at every point (an explicit
+    # free stream's density) need not be set as well.
+    args.set = [*(args.set or []), *(f"{key}={values[0]!r}" for key, values in axes.items())]
     config, sc = load_configuration(args)
     sweep, shown = attitude.sweep_from_flags(**{f: getattr(args, f) for f in attitude.SWEEP_FLAGS})
     sun = parse_direction(args.sun, "--sun") if args.sun else None
-    axes = dict(axis_values(a) for a in args.axis or [])
     fixed_sun = sun is not None or config["environment"]["sun"] is not None
     tables.check_output(args.out, enabled_models(config), fixed_sun, axes)
     if args.chunk is not None and args.chunk < 1:
