@@ -61,7 +61,7 @@ class Interpolator:
     >>> at(aoa=12.5, aos=3.0)["force_aero"]          # (3,) N, body frame
     """
 
-    def __init__(self, table: xr.Dataset, axes, method: str = "linear") -> None:
+    def __init__(self, table: xr.Dataset, axes, method: str = "linear", *, _whole: bool = False) -> None:
         axes = list(axes)
         if method not in ("linear", "cubic"):
             raise DisturbError(f"interpolation method {method!r}: expected linear or cubic")
@@ -74,9 +74,32 @@ class Interpolator:
             if name not in table.dims or name == "axis":
                 names = [d for d in table.dims if d != "axis"]
                 raise DisturbError(f"the table has no axis {name!r} (axes: {', '.join(names)})")
+        # A sweep keeps its axes in the order given ("--axis environment.altitude_km=2100,1800,1500").
+        unsorted = [name for name in axes if np.any(np.diff(np.asarray(table[name].values, dtype=float)) <= 0)]
+        if unsorted:
+            table = table.sortby(unsorted)
+            for name in unsorted:
+                if np.any(np.diff(np.asarray(table[name].values, dtype=float)) == 0):
+                    raise DisturbError(f"the table's axis {name} repeats a value: it cannot be interpolated along")
         self.axes, self.method = axes, method
         self.grids = {name: np.asarray(table[name].values, dtype=float) for name in axes}
         self.periods = {name: _period(x) if table[name].attrs.get("units") in ANGLE_UNITS else None for name, x in self.grids.items()}
+        # An altitude axis that rises above the atmosphere's top: no gas at its last points, where the dynamic pressure
+        # is 0 and the coefficients are undefined. The gas-filled points make a table of their own, interpolated per
+        # dynamic pressure (one zero had turned that off for the whole table: a linear drag 50 % off between its
+        # points, a cubic one 4 times, of the wrong sign above); the cells above the last of them interpolate the
+        # loads as they are, linearly, down to 0 at the first point without gas, and leave the coefficients undefined.
+        self._split = None
+        top = None if _whole else _gas_filled(table, axes)
+        if top is not None:
+            if method == "cubic" and 1 < top < 4:
+                raise DisturbError(f"cubic interpolation needs at least 4 points along {ALTITUDE} with gas (the table has "
+                                   f"{top} below the atmosphere's top); use linear")
+            gas = Interpolator(table.isel({ALTITUDE: slice(0, top)}), axes, method)
+            above = Interpolator(table.isel({ALTITUDE: slice(top - 1, None)}), axes, "linear", _whole=True)
+            self._split = (self.grids[ALTITUDE][top - 1], gas, above)
+            self.kept, self.layout, self._errors = gas.kept, gas.layout, gas._errors
+            return
         for name, x in self.grids.items():
             if method == "cubic" and 1 < len(x) < 4 and self.periods[name] is None:
                 raise DisturbError(f"cubic interpolation needs at least 4 points along {name} (the table has {len(x)})")
@@ -150,6 +173,8 @@ class Interpolator:
         point's force.
         """
         queries, points = self._points(at)
+        if self._split is not None:
+            return self._parts(queries[0].shape, points)
         flat = self._rgi(points[:, self._use]) if self._rgi else np.broadcast_to(self._values, (len(points),) + self._values.shape)
         if self._unknown is not None:
             flat = np.where(self._unknown(points[:, self._use]) > 0.0, np.nan, flat)
@@ -166,6 +191,18 @@ class Interpolator:
             norm = np.linalg.norm(out[name], axis=-1, keepdims=True)
             out[name] = np.divide(out[name], norm, out=out[name].copy(), where=norm > 0)
         return out
+
+    def _parts(self, lead: tuple, points: np.ndarray) -> dict[str, np.ndarray]:
+        """The values at `points` (`_points`) of a table split at the atmosphere's top (`__init__`)."""
+        last, gas, above = self._split
+        low = points[:, self.axes.index(ALTITUDE)] <= last
+        out = {}
+        for part, rows in ((gas, low), (above, ~low)):
+            if rows.any():
+                values = part(**{name: points[rows, k] for k, name in enumerate(self.axes)})
+                for name, value in values.items():
+                    out.setdefault(name, np.empty((len(points),) + value.shape[1:], value.dtype))[rows] = value
+        return {name: value.reshape(lead + value.shape[1:]) for name, value in out.items()}
 
     def _points(self, at: dict) -> tuple[list[np.ndarray], np.ndarray]:
         if set(at) != set(self.axes):
@@ -184,6 +221,20 @@ class Interpolator:
                                    f"single value {x[0]:g}")
             points.append(x[0] + np.mod(q - x[0], period) if period else np.clip(q, x[0], x[-1]))
         return queries, np.stack([p.ravel() for p in points], axis=-1)
+
+
+def _gas_filled(table: xr.Dataset, axes: list[str]) -> int | None:
+    """The number of points with gas along an altitude axis of `axes` (ascending) when they come first and the others
+    have none (dynamic pressure 0 at every other coordinate); None if every point has gas, or none, or not so."""
+    q = table.data_vars.get("dynamic_pressure")
+    if ALTITUDE not in axes or q is None or ALTITUDE not in q.dims or not np.issubdtype(q.dtype, np.floating):
+        return None
+    others = [d for d in q.dims if d != ALTITUDE]
+    gas, vacuum = (q > 0).all(others).values, (q == 0).all(others).values
+    top = int(np.argmin(gas)) if not gas.all() else len(gas)
+    if not 0 < top < len(gas) or not vacuum[top:].all():
+        return None
+    return top
 
 
 def _values(query: np.ndarray, wrong: np.ndarray) -> str:

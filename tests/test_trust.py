@@ -143,10 +143,10 @@ def test_lookup_along_an_altitude_axis_follows_the_exponential_atmosphere(tmp_pa
     rc, text, err = cli(capsys, "run", CUBESAT, "--aoa", 0, "--aos", 0, "--set", "environment.altitude_km=325", *FAST, "--json")
     assert abs(naive / json.loads(text)["by_model"]["aero"]["force"][0] - 1.0) > 0.05
     # Along an explicit density the loads are proportional to it: plain linear interpolation, exact.
+    # The density is given by the axis alone (the configuration was checked without it: "missing density").
     out, stream = tmp_path / "rho.nc", ["--set", "environment.temperature=1000.0", "--set", "environment.molar_mass=16.0"]
-    base = ["--set", "environment.density=1e-12"]
     rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0", "--aos", "0", "--axis", "environment.density=1e-12,3e-12",
-                     "--out", out, "--quiet", *FAST, *stream, *base)
+                     "--out", out, "--quiet", *FAST, *stream)
     assert rc == 0, err
     rc, text, err = cli(capsys, "lookup", out, "--aoa", 0, "--aos", 0, "--at", "environment.density=2e-12", "--json")
     assert rc == 0, err
@@ -183,6 +183,49 @@ def test_lookup_up_to_the_vacuum_equals_run_at_every_gas_filled_grid_point(tmp_p
         for name in ("CD", "drag_aero"):
             want, got = run["standard_error"][name], looked["standard_error"][name]
             assert (want is None and got is None) or got == pytest.approx(want, rel=1e-9), (h, name)
+
+
+def test_lookup_below_the_atmospheres_top_interpolates_per_dynamic_pressure(tmp_path, capsys):
+    """An altitude axis whose last point has no gas (2,100 km): between the gas-filled points the loads are still
+    interpolated per dynamic pressure (the zero turned that off for the whole table: the linear drag at 1,650 km was
+    54 % off, the cubic one 4 times, and the cubic coefficients null everywhere). Linear within 10 % of `run`, cubic
+    within 1 %, the cubic CD within 1e-3; in the cell towards the vacuum the drag falls linearly to 0 (of its sign,
+    below the last gas-filled point's) and the coefficients are null. The same axis given in descending order gives
+    the same lookups; cubic with 3 gas-filled points is a one-line error."""
+    heights = [900, 1200, 1500, 1800, 2100]
+    tables = {}
+    for order, values in (("up", heights), ("down", heights[::-1])):
+        tables[order] = tmp_path / f"{order}.nc"
+        rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "30", "--aos", "0", "--axis",
+                         f"environment.altitude_km={','.join(map(str, values))}", "--out", tables[order], "--quiet", *FAST)
+        assert rc == 0, err
+
+    def looked(h, method, order="up"):
+        rc, text, err = cli(capsys, "lookup", tables[order], "--aoa", 30, "--aos", 0, "--at", f"environment.altitude_km={h}",
+                            "--method", method, "--json")
+        assert rc == 0, err
+        return json.loads(text)
+
+    rc, text, _ = cli(capsys, "run", CUBESAT, "--aoa", 30, "--aos", 0, "--set", "environment.altitude_km=1650", *FAST, "--json")
+    run = json.loads(text)
+    drag = lambda d: -d["by_model"]["aero"]["force"][0]  # the flow along +x
+    for method, tolerance in (("linear", 0.1), ("cubic", 0.01)):
+        assert drag(looked(1650, method)) == pytest.approx(drag(run), rel=tolerance), method
+    assert looked(1650, "cubic")["coefficients"]["CD"] == pytest.approx(run["coefficients"]["CD"], rel=1e-3)
+    last = drag(looked(1800, "linear"))
+    for method in ("linear", "cubic"):
+        top = looked(2000, method)
+        assert drag(top) == pytest.approx(last / 3, rel=1e-9) and top["coefficients"]["CD"] is None, method
+    for h in (1000, 1650, 1800, 2000):
+        for method in ("linear", "cubic"):
+            np.testing.assert_allclose(looked(h, method, "down")["by_model"]["aero"]["force"],
+                                       looked(h, method)["by_model"]["aero"]["force"], rtol=1e-12, atol=0)
+    short = tmp_path / "short.nc"
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "30", "--aos", "0", "--axis", "environment.altitude_km=1200,1500,1800,2100",
+                     "--out", short, "--quiet", *FAST)
+    assert rc == 0, err
+    rc, _, err = cli(capsys, "lookup", short, "--aoa", 30, "--aos", 0, "--at", "environment.altitude_km=1650", "--method", "cubic")
+    assert rc == 2 and err.count("\n") == 1 and "4 points along environment.altitude_km with gas" in err
 
 
 def test_lookup_along_an_altitude_axis_with_tpmc_and_every_model(tmp_path, capsys):
