@@ -451,26 +451,24 @@ def test_hits_and_plane_distances_are_embrees_closest_hits(angles):
     assert np.array_equal(rows[:, :3], tracer.normals[blocker[exposed]])
 
 
-@pytest.mark.parametrize("room", [0.0, 1e-3])
-def test_records_grown_many_times_give_the_same_physics(sphere, monkeypatch, room):
-    """The interaction records grown on every path (`molecules.trace` doubles them when full): from no room, or a few
-    rows a batch, the sphere still gives (3.201) within 3 SE, and the specular dihedral retro-reflects (every
-    molecule twice)."""
-    monkeypatch.setattr(tpmc, "RECORDS", room)
-    material = sphere.material(sigma_n=1.0, sigma_t=1.0, wall_temperature=TEMPERATURE)
-    st = stream(2.0)
-    force, se = run(sphere, material, X, st, molecules=60_000)
-    qa = st.dynamic_pressure * np.pi
-    assert abs(-force[0] / qa - sphere_cd(2.0)) < 3 * se["drag"] / qa
+@pytest.mark.parametrize("most", [1, 2, 200])
+def test_records_have_room_for_every_interaction(monkeypatch, most):
+    """A batch's interaction records have room for `MAX_INTERACTIONS` a molecule and are never grown (`molecules.trace`
+    writes without bounds checks): the specular dihedral lit along its bisector, where every molecule meets both
+    walls, with at most 1, 2 or 200 interactions a molecule. With 2 or more nearly every molecule makes 2 (a few near
+    the edges miss the second wall; at 2 the records are nearly full) and the force is the retro-reflection's; with 1
+    each stops after its first. Either way the per-element loads (the records) and the molecules' own sums are two
+    accumulations of the same deposits."""
+    monkeypatch.setattr(tpmc, "MAX_INTERACTIONS", most)
     sc = dihedral(side=1.0, height=0.5)
     hyper = stream(2000.0, temperature=1e-4)
     out = tpmc.evaluate(sc.tracer, sc.material(sigma_n=0.0, sigma_t=0.0), X, hyper,
                         TraceSettings(aero_method="tpmc", molecules=20_000, kernel="specular"), np.zeros(3)).runs[0]
-    assert -out.force[0] == pytest.approx(2.0 * hyper.density * hyper.speed**2 * np.sqrt(2.0) * 0.5, rel=3e-3)
-    # Each molecule meets both walls, once each, then leaves: a backward ray, then one ray after each interaction.
-    assert out.segments == out.interactions + out.molecules
-    # The per-element loads (each interaction recorded with its element; two per molecule here, so the records
-    # grow) and the totals (the molecules' own sums) are two accumulations of the same deposits.
+    assert 0.999 * min(most, 2) * out.molecules < out.interactions <= min(most, 2) * out.molecules
+    if most >= 2:
+        assert -out.force[0] == pytest.approx(2.0 * hyper.density * hyper.speed**2 * np.sqrt(2.0) * 0.5, rel=3e-3)
+    if most > 2:  # each molecule then leaves: a backward ray, then one ray after each interaction
+        assert out.segments == out.interactions + out.molecules
     assert np.allclose(out.elements.force.sum(axis=0), out.force, rtol=0, atol=1e-12 * np.abs(out.force).max())
     assert np.allclose(out.elements.moment.sum(axis=0), out.moment, rtol=0, atol=1e-12 * np.abs(out.moment).max())
 

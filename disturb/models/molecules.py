@@ -278,9 +278,9 @@ def _face(species_table, tables, start, members, s):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _enter(j, g, k, drift, species_table, sides, tables, s):
+def _enter(j, g, k, ux, uy, uz, species_table, sides, tables, s):
     """A molecule of species j on its way to face k (of group g): a point uniform on the face, the velocity of the
-    molecules crossing it (`_face`'s and `trace`'s arguments). Returns the point (3), the velocity (3), the face's
+    molecules crossing it (`_face`'s and `trace`'s arguments, the drift (ux, uy, uz)). Returns the point (3), the velocity (3), the face's
     outward normal (3) and the generator state after."""
     a, below = tables[j, g, 2], tables[j, g, 3]
     nx, ny, nz = sides[k, NORMAL], sides[k, NORMAL + 1], sides[k, NORMAL + 2]
@@ -294,8 +294,8 @@ def _enter(j, g, k, drift, species_table, sides, tables, s):
     c = species_table[j, 0]
     speed, s = _inflow(a, below, s)
     tx, ty, tz, s = _tangential(c, nx, ny, nz, s)
-    un = drift[0] * nx + drift[1] * ny + drift[2] * nz + c * speed
-    return px, py, pz, drift[0] + tx - un * nx, drift[1] + ty - un * ny, drift[2] + tz - un * nz, nx, ny, nz, s
+    un = ux * nx + uy * ny + uz * nz + c * speed
+    return px, py, pz, ux + tx - un * nx, uy + ty - un * ny, uz + tz - un * nz, nx, ny, nz, s
 
 
 @njit(cache=True, nogil=True)
@@ -306,7 +306,8 @@ def seed(offset, drift, species_table, sides, tables, start, members, state, pos
     s = load_state(state)
     for i in range(len(pos)):
         j, g, k, s = _face(species_table, tables, start, members, s)
-        px, py, pz, vx, vy, vz, nx, ny, nz, s = _enter(j, g, k, drift, species_table, sides, tables, s)
+        px, py, pz, vx, vy, vz, nx, ny, nz, s = _enter(j, g, k, drift[0], drift[1], drift[2], species_table, sides,
+                                                       tables, s)
         pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2] = px, py, pz, vx, vy, vz
         o32[i, 0], o32[i, 1], o32[i, 2] = px + offset * nx, py + offset * ny, pz + offset * nz
         d32[i, 0], d32[i, 1], d32[i, 2] = -vx, -vy, -vz
@@ -381,7 +382,8 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
     the line is blocked and the molecule ends with nothing, else it meets its face. At each interaction the
     velocity leaves by the kernel (`element_table` (n, 2 + J): the kernel's two parameters and `sqrt(2 R T_w / M_j)`
     per species), the momentum `v_in - v_out` and its moment about the body origin (`origin` + scene point) go to
-    the molecule's sums and, with the element, to a row of `records` (element, the 6 loads; grown as needed), and
+    the molecule's sums and, with the element, to a row of `records` (element, the 6 loads; room for `max_hits` rows a
+    molecule), and
     the molecule goes on from the point along its new velocity: Embree's closest hit (`scene`, `first`: a
     `Visibility.hit_scene`) names the triangle, its row of `hit_table` (`Tracer.hit_table`) its unit normal, plane
     and elements; from the front it meets the front element, else the rear one. A molecule ends on a miss, on a
@@ -399,6 +401,10 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
     """
     words, ids = ray_buffer()
     s = load_state(state)
+    # The drift as scalars and `records` never grown: an array used in the loop that numba cannot prove the same all
+    # along (a reassigned one, one passed to an inlined function there) took a reference count per molecule or
+    # interaction, atomic, on an array the threads share: 11 % of a molecule's time on one thread (perf).
+    ux, uy, uz = drift[0], drift[1], drift[2]
     used = ended = segments = 0
     # Each molecule's face is drawn before the molecule before it is traced: its random reads (cache misses on a
     # large mesh) then overlap that molecule's work.
@@ -407,7 +413,7 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
         j, g, k = jn, gn, kn
         if m + 1 < count:
             jn, gn, kn, s = _face(species_table, tables, start, members, s)
-        px, py, pz, vx, vy, vz, nx, ny, nz, s = _enter(j, g, k, drift, species_table, sides, tables, s)
+        px, py, pz, vx, vy, vz, nx, ny, nz, s = _enter(j, g, k, ux, uy, uz, species_table, sides, tables, s)
         h = _hit(scene, words, ids, first, px + offset * nx, py + offset * ny, pz + offset * nz, -vx, -vy, -vz, rays,
                  replay, segments)
         segments += 1
@@ -417,10 +423,6 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
         f0 = f1 = f2 = f3 = f4 = f5 = 0.0
         hits = 0
         while True:
-            if used == len(records):
-                grown = np.empty((2 * len(records) + 16, 7))
-                grown[:used] = records[:used]
-                records = grown
             ox, oy, oz, s = _scatter(kernel, vx, vy, vz, nx, ny, nz, element_table[e, 2 + j], element_table[e, 0],
                                      element_table[e, 1], s)
             fx, fy, fz = vx - ox, vy - oy, vz - oz

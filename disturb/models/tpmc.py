@@ -123,12 +123,11 @@ KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
 # Molecules per batch, each with its own generator. On the CubeSat 8,192 molecules
 # give 0.26-0.48 % of the drag (aoa 0-90 degrees), so the standard error is checked every 8,192.
 BATCH = 4096
-# Rows of interaction records a batch starts with, per molecule (1-1.3 interactions a molecule on the CubeSat):
-# `molecules.trace` doubles them when they run out.
-RECORDS = 1.5
 # Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
 ROUND = 2
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
+# A batch's interaction records have room for as many a molecule: untouched, the rows cost no memory (1-1.3 are used
+# a molecule on the CubeSat).
 MAX_INTERACTIONS = 200
 # Attitudes per thread from which `evaluate` runs whole attitudes on each thread rather than each attitude's
 # batches on all (fewer, and the last attitudes would leave threads idle).
@@ -490,20 +489,23 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
     from . import molecules as compiled
 
     scene, first = tracer.visibility.hit_scene()
-    sums = _sums(count)
+    sums, records = _rows("sums", count, 6), _rows("records", MAX_INTERACTIONS * count, 7)
     records, interactions, ended, segments = compiled.trace(
         scene.handle, first, tracer.hit_table, tracer.origin, tracer.offset, gas.kernel, gas.elements, MAX_INTERACTIONS,
         count, state, inflow.drift, inflow.species, tracer.sides[0], inflow.tables, inflow.groups.start,
-        inflow.groups.members, np.empty((int(RECORDS * count), 7)), sums)
+        inflow.groups.members, records, sums)
     first_moment, second = compiled.moments(sums[:ended])
-    return records[:interactions], first_moment, second, count, segments, interactions
+    return records[:interactions].copy(), first_moment, second, count, segments, interactions
 
 
-def _sums(count: int) -> np.ndarray:
-    """This thread's rows for `count` molecules' sums, kept from batch to batch (new ones cost 6 % of a batch)."""
-    have = getattr(_local, "sums", None)
+def _rows(name: str, count: int, width: int) -> np.ndarray:
+    """This thread's `count` rows of `width` for the molecules' sums or the interaction records, kept from batch to
+    batch: new sums cost 6 % of a batch, and new room for the records (`MAX_INTERACTIONS` rows a molecule, to be
+    never grown) a 2 MB page zeroed (transparent huge pages) for the few rows used."""
+    have = getattr(_local, name, None)
     if have is None or len(have) < count:
-        have = _local.sums = np.empty((count, 6))
+        have = np.empty((count, width))
+        setattr(_local, name, have)
     return have[:count]
 
 
