@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from disturb.cli import main
 
@@ -61,6 +62,40 @@ def test_round_off_prints_as_zero_units_everywhere_and_no_mach_in_vacuum(capsys)
     assert tiny.any(), torque  # the case has round-off to hide
     assert np.all(printed[tiny] == 0.0)
     np.testing.assert_allclose(printed[~tiny], torque[~tiny], rtol=1e-4)
+
+
+def test_round_off_coefficients_and_lookup_rows_print_as_zero(capsys, tmp_path):
+    """At aoa 30 the CubeSat is symmetric about its xz plane: Cmx and Cmz are round-off (1e-18) beside Cmy, and print
+    as 0 in `run`'s text, and so do `lookup`'s round-off components (forces, torques, normalised loads and the
+    coefficients of a table at that attitude), the JSON keeping them; the other numbers print as they are."""
+    args = [str(CONFIGS / "cubesat-3u.toml"), "--aoa", "30", "--set", "visibility.samples=4", "--set", "visibility.max_edge=0"]
+    assert main(["run", *args, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    moments = {k: v for k, v in out["coefficients"].items() if k.startswith("Cm")}
+    tiny = {k for k, v in moments.items() if v != 0 and abs(v) < 1e-12 * max(map(abs, moments.values()))}
+    assert tiny, moments  # the case has round-off to hide
+    assert main(["run", *args]) == 0
+    row = next(l for l in capsys.readouterr().out.splitlines() if l.startswith("coefficients")).split()
+    printed = {row[i]: float(row[i + 1]) for i in range(1, len(row) - 1, 2) if row[i] in out["coefficients"]}
+    assert all(printed[k] == 0.0 for k in tiny) and printed["Cmy"] == pytest.approx(moments["Cmy"], rel=1e-4)
+    table = tmp_path / "t.nc"
+    assert main(["sweep", *args[:1], "--aoa", "30", "--aos", "0", "--out", str(table), "--quiet", *args[3:]]) == 0
+    capsys.readouterr()
+    assert main(["lookup", str(table), "--aoa", "30", "--aos", "0", "--json"]) == 0
+    looked = json.loads(capsys.readouterr().out)
+    assert main(["lookup", str(table), "--aoa", "30", "--aos", "0"]) == 0
+    lines = {l[:22].strip(): l[22:].split() for l in capsys.readouterr().out.splitlines()[1:]}
+    hidden = 0
+    for key in ("force", "torque", "force_norm", "torque_norm"):
+        scale = max(abs(x) for m in looked["by_model"].values() for x in m[key])
+        for model, loads in looked["by_model"].items():
+            printed = np.array([float(x) for x in lines[f"{model} {key}"][:3]])
+            small = np.abs(loads[key]) < 1e-12 * scale
+            hidden += int(np.count_nonzero(np.array(loads[key])[small]))
+            assert np.all(printed[small] == 0.0) and np.allclose(printed[~small], np.array(loads[key])[~small], rtol=1e-6)
+    assert hidden > 0
+    coefficients = lines["coefficients"]
+    assert all(float(coefficients[coefficients.index(k) + 1]) == 0.0 for k in tiny)
 
 
 def test_an_eclipse_is_reported_beside_the_srp_it_removes(capsys):

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import interpolation, tables
 from ..errors import DisturbError
+from .printing import coefficients_without_round_off, without_round_off
 from .sweep import axis_values
 
 
@@ -34,15 +35,21 @@ def command(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=2))
         return 0
     number = lambda x, spec: f"{'-':>13}" if x is None else f"{x:{spec}}"  # None: undefined (aero normalised in a vacuum)
-    fmt = lambda v: "  ".join(number(x, "+.6e") for x in v)
+    # Round-off against the largest component of its kind (force, torque, force_norm, torque_norm) over the models.
+    loads = [*out["by_model"].values(), out["total"]]
+    scale = {key: max([abs(x) for m in loads for x in m.get(key, []) if x is not None], default=0.0)
+             for key in ("force", "torque", "force_norm", "torque_norm")}
+    fmt = lambda v, key: "  ".join(number(None if x is None else float(without_round_off(x, scale[key])), "+.6e")
+                                   for x in v)
     rows = []  # (label, value): the labels in one column, as wide as the longest ("gravity_gradient torque_norm")
-    for model, loads in out["by_model"].items():
-        rows += [(f"{model} {key}", f"{fmt(value)}  {out['units'][model + ' ' + key]}") for key, value in loads.items()]
-    rows += [(f"total {key}", f"{fmt(value)}  {out['units']['total ' + key]}") for key, value in out["total"].items()]
+    for model, values in out["by_model"].items():
+        rows += [(f"{model} {key}", f"{fmt(value, key)}  {out['units'][model + ' ' + key]}") for key, value in values.items()]
+    rows += [(f"total {key}", f"{fmt(value, key)}  {out['units']['total ' + key]}") for key, value in out["total"].items()]
     if out["coefficients"]:
-        rows.append(("coefficients", "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in out["coefficients"].items())))
+        coefficients = coefficients_without_round_off(out["coefficients"])
+        rows.append(("coefficients", "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in coefficients.items())))
     se = out.get("standard_error", {})
-    rows += [(f"{key.replace('_aero', '')} aero SE", f"{fmt(se[key])}  {units}  (TPMC, interpolated)")
+    rows += [(f"{key.replace('_aero', '')} aero SE", f"{'  '.join(number(x, '+.6e') for x in se[key])}  {units}  (TPMC, interpolated)")
              for key, units in (("force_aero", "N"), ("torque_aero", "N m")) if key in se]
     rows += [(f"projected area {key}", f"{value:.6g} m^2") for key, value in out["projected_area"].items()]
     width = max(22, *(len(label) + 2 for label, _ in rows))

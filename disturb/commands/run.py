@@ -14,6 +14,7 @@ from ..models.mixture import summary as gas_summary
 from ..raytrace import TraceSettings
 from ..vectors import parse_direction
 from .loading import load_spacecraft
+from .printing import coefficients_without_round_off, without_round_off
 
 
 def command(args: argparse.Namespace) -> int:
@@ -81,15 +82,12 @@ RUN_UNITS = {
     "environment.molar_mass": "g mol-1", "environment.speed": "m s-1", "environment.speed_ratio": "1",
     "environment.dynamic_pressure": "Pa", "environment.solar_pressure": "Pa", "environment.visible_sun": "1",
 }
-# Components below this fraction of the largest force (torque) component print as 0: round-off.
-ROUND_OFF = 1e-12
-
 
 def _table(out: dict) -> str:
     panels = out["by_panel"].values()
     scale = {kind: max([np.abs(v[kind]).max(initial=0.0) for v in [out, *out["by_model"].values(), *panels] if kind in v])
              for kind in ("force", "torque")}
-    fmt = lambda v, kind: "  ".join(f"{x:+.4e}" for x in np.where(np.abs(v) < ROUND_OFF * scale[kind], 0.0, v) + 0.0)
+    fmt = lambda v, kind: "  ".join(f"{x:+.4e}" for x in without_round_off(v, scale[kind]))
     rows = []
     for name, loads in out["by_model"].items():
         if name != "gravity_gradient":  # a body torque: no force
@@ -102,7 +100,7 @@ def _table(out: dict) -> str:
     lines += [f"{label:<{w}}{fmt(v, kind)}  {unit[kind]}" for label, v, kind in rows]
     number = lambda v, spec: "-" if v is None else f"{v:{spec}}"  # None: undefined (no gas: q = 0, Kn infinite)
     if out["coefficients"]:
-        coeffs = "  ".join(f"{k} {number(v, '.5g')}" for k, v in out["coefficients"].items())
+        coeffs = "  ".join(f"{k} {number(v, '.5g')}" for k, v in coefficients_without_round_off(out["coefficients"]).items())
         area = "undefined: edge-on, set spacecraft.reference_area" if out["reference_area"] is None else \
             f"{out['reference_area']:.5g} m^2, {out['reference_area_source']}"
         lines.append(f"{'coefficients':<{w}}{coeffs}  (reference area {area})")
