@@ -396,7 +396,8 @@ def lookup(table: xr.Dataset, method: str = "linear", **at) -> dict:
     """Interpolated loads at one attitude as a JSON-ready dict.
 
     Keys: "at" (the coordinates), "by_model" ({model: {"force", "torque", "force_norm",
-    "torque_norm"}}), "coefficients", "projected_area", "reference_area", "units"
+    "torque_norm"}}), "coefficients", "projected_area", "reference_area" (the table's one, for every attitude),
+    "reference_area_source", "units"
     ({"<model> <key>": units}); of TPMC tables also "standard_error" ({"force_aero", "torque_aero",
     "drag_aero", "lift_aero", "CD", ...}, as `disturb run --json` gives them) and "molecules".
     """
@@ -422,6 +423,7 @@ def lookup(table: xr.Dataset, method: str = "linear", **at) -> dict:
             out["projected_area"][name[15:]] = value
         elif name == "reference_area":
             out["reference_area"] = value
+            out["reference_area_source"] = var.attrs.get("source", "")
         elif var.attrs.get("long_name", "").startswith("coefficient"):
             out["coefficients"][name] = value
     return out

@@ -64,6 +64,12 @@ def test_sweep_grid_points_equal_disturb_run(config, out_dir, capsys):
         rc, out, err = cli(capsys, "lookup", table, "--aoa", aoa, "--aos", aos, "--json")
         assert rc == 0, err
         assert_same_loads(json.loads(out), run_json(capsys, config, "--aoa", aoa, "--aos", aos))
+    # The coefficients' reference area is the table's one, and both outputs say which it is.
+    looked = json.loads(out)
+    assert looked["reference_area_source"] == "largest projected area along the flow over the table's attitudes"
+    rc, out, err = cli(capsys, "lookup", table, "--aoa", 0, "--aos", 0)
+    row = next(line for line in out.splitlines() if line.startswith("coefficients"))
+    assert row.endswith(f"(reference area {looked['reference_area']:.6g} m^2, {looked['reference_area_source']})")
 
 
 def test_lookup_mid_point_is_the_linear_mean(config, out_dir, capsys):

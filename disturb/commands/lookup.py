@@ -47,7 +47,10 @@ def command(args: argparse.Namespace) -> int:
     rows += [(f"total {key}", f"{fmt(value, key)}  {out['units']['total ' + key]}") for key, value in out["total"].items()]
     if out["coefficients"]:
         coefficients = coefficients_without_round_off(out["coefficients"])
-        rows.append(("coefficients", "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in coefficients.items())))
+        area = out.get("reference_area")  # the table's one for every attitude (`run` takes each attitude's own)
+        area = "" if area is None else f"  (reference area {area:.6g} m^2, {out['reference_area_source']})"
+        rows.append(("coefficients", "  ".join(f"{k} {'-' if v is None else f'{v:.6g}'}" for k, v in coefficients.items())
+                     + area))
     se = out.get("standard_error", {})
     rows += [(f"{key.replace('_aero', '')} aero SE", f"{'  '.join(number(x, '+.6e') for x in se[key])}  {units}  (TPMC, interpolated)")
              for key, units in (("force_aero", "N"), ("torque_aero", "N m")) if key in se]
