@@ -147,6 +147,8 @@ def test_sweep_writes_basilisk_xml_and_fixed_sun(config, out_dir, capsys):
     (["--euler", "ZYQ:0,0,0"], "Euler sequence 'ZYQ'"),
     (["--aoa", "0", "--axis", "environment.altitude_km=low"], "--axis 'environment.altitude_km=low'"),
     (["--aoa", "0", "--chunk", "0"], "--chunk 0"),
+    (["--aoa", "0", "--axis", "environment.altitude_km=400,400,500"], "the value 400 is given more than once"),
+    (["--aoa", "0", "--axis", "environment.altitude_km=400", "--axis", "environment.altitude_km=500"], "given twice"),
 ])
 def test_bad_sweeps_are_one_line_errors(config, out_dir, capsys, argv, message):
     rc, out, err = cli(capsys, "sweep", config, *argv, "--out", out_dir / "t.nc", "--quiet")

@@ -31,7 +31,15 @@ def axis_values(text: str) -> tuple[str, list[float]]:
 
 def command(args: argparse.Namespace) -> int:
     """Write the lookup table of an attitude sweep (and configuration axes) to --out."""
-    axes = dict(axis_values(a) for a in args.axis or [])
+    axes = {}
+    for key, values in (axis_values(a) for a in args.axis or []):
+        if key in axes:
+            raise DisturbError(f"--axis {key}: given twice; give all its values in one --axis")
+        repeated = sorted({v for v in values if values.count(v) > 1})
+        if repeated:
+            raise DisturbError(f"--axis {key}: the value {repeated[0]:g} is given more than once (a table's axis holds "
+                               "distinct values)")
+        axes[key] = values
     # The configuration is checked at an axis' first value, so that a key the axis gives at every point (an explicit
     # free stream's density) need not be set as well.
     args.set = [*(args.set or []), *(f"{key}={values[0]!r}" for key, values in axes.items())]
