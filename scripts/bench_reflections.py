@@ -27,11 +27,10 @@
    sweep's chunk: whole attitudes on each thread) against raw Embree on its rays; and one
    attitude's batches on one thread, timed whole and with their hits replayed (the molecules'
    own work, Embree not called), with the seeding timed apart on as many molecules.
-   Measured at load 0.8-0.9 on 2 shared cores (three runs): 0.004-0.008 s per attitude (8,192
-   molecules), 4.2-6.9 M segments/s in `tpmc.evaluate`, 21-30 % of raw Embree on the same rays
-   (15-28 M/s), 11-14 % for the whole attitude, 24-28 % for the four attitudes in one call (27 % in the third run); on
-   one thread 28-33 %: 366-605 ns a molecule, the molecules' own work 210-384 of it, Embree
-   inside the loop 157-221 (bare calls on the same rays 120-168), the seeding 100-182.
+   Measured at load 0.7-0.9 on 2 shared cores (2026-12-17, an undisturbed run): 0.004-0.006 s per attitude (8,192
+   molecules), 6.7-7.6 M segments/s in `tpmc.evaluate`, 28-32 % of raw Embree on the same rays
+   (20-26 M/s), 14 % for the whole attitude, 33 % for the four attitudes in one call; on
+   one thread 39 %: 320 ns a molecule, the seeding 87 of it.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
