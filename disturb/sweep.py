@@ -218,16 +218,11 @@ def build_table(
         for a bare mesh's header): it is not built again.
     """
     axes = {k: list(v) for k, v in (axes or {}).items()}
-    for key, values in axes.items():
-        if not values:
-            raise DisturbError(f"environment axis {key}: no values")
-        if key in sweep.dims or key == "axis":
-            raise DisturbError(f"environment axis {key}: clashes with a sweep axis")
-        if key.startswith("models."):
-            raise DisturbError(f"environment axis {key}: the models cannot vary within one table")
+    check_axes(axes, sweep.dims)
+    for key in axes:
         hinge_config.check_axis(config, key)
     jobs = [
-        from_dict(apply_overrides(config.data, [f"{k}={_toml(v)}" for k, v in zip(axes, combo)]), config.path)
+        from_dict(apply_overrides(config.data, [f"{k}={axis_setting(v)}" for k, v in zip(axes, combo)]), config.path)
         for combo in itertools.product(*axes.values())
     ]
     models = enabled_models(config)
@@ -398,9 +393,25 @@ def dask_client(address: str | None):
         yield client
 
 
-def _toml(value) -> str:
+def check_axes(axes: dict[str, list], dims: tuple[str, ...]) -> None:
+    """Raise DisturbError for configuration axes no table can have: without values, named as a sweep axis, or over
+    a model switch (which would change the table's variables)."""
+    for key, values in axes.items():
+        if not values:
+            raise DisturbError(f"environment axis {key}: no values")
+        if key in dims or key == "axis":
+            raise DisturbError(f"environment axis {key}: clashes with a sweep axis")
+        if key.startswith("models."):
+            raise DisturbError(f"environment axis {key}: the models cannot vary within one table")
+
+
+def axis_setting(value) -> str:
+    """An axis value as a `--set` value: a whole number as an integer, so that it suits a whole-number key
+    (`radiation.bounces=1,2,3`: 1.0 was refused) as well as a number one."""
     if isinstance(value, str):
         return value
+    if isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
+        return str(int(value))
     return json.dumps(value)
 
 

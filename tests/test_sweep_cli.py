@@ -148,6 +148,7 @@ def test_sweep_writes_basilisk_xml_and_fixed_sun(config, out_dir, capsys):
     (["--aoa", "0", "--axis", "environment.altitude_km=low"], "--axis 'environment.altitude_km=low'"),
     (["--aoa", "0", "--chunk", "0"], "--chunk 0"),
     (["--aoa", "0", "--axis", "environment.altitude_km=400,400,500"], "the value 400 is given more than once"),
+    (["--aoa", "0", "--axis", "models.srp=0,1"], "the models cannot vary within one table"),
     (["--aoa", "0", "--axis", "environment.altitude_km=400", "--axis", "environment.altitude_km=500"], "given twice"),
 ])
 def test_bad_sweeps_are_one_line_errors(config, out_dir, capsys, argv, message):
@@ -155,6 +156,23 @@ def test_bad_sweeps_are_one_line_errors(config, out_dir, capsys, argv, message):
     assert rc == 2 and out == ""
     assert err.startswith("disturb: error: ") and err.count("\n") == 1 and message in err, err
     assert list(out_dir.iterdir()) == []
+
+
+def test_an_axis_over_a_whole_number_key_equals_run_at_its_points(config, out_dir, capsys):
+    """`--axis radiation.bounces=1,2,3` (a whole-number key; the axis' values were passed as 1.0 and refused): the
+    table's point at 2 bounces is `run`'s with 2, and differs from 1 bounce's."""
+    table = out_dir / "b.nc"
+    flags = ["--set", "visibility.samples=4"]
+    rc, _, err = cli(capsys, "sweep", config, "--aoa", "0", "--aos", "0", "--axis", "radiation.bounces=1,2,3", "--out", table,
+                     "--quiet", *flags)
+    assert rc == 0, err
+    srp = {}
+    for bounces in (1, 2):
+        rc, out, err = cli(capsys, "lookup", table, "--aoa", 0, "--aos", 0, "--at", f"radiation.bounces={bounces}", "--json")
+        assert rc == 0, err
+        srp[bounces] = json.loads(out)["by_model"]["srp"]["force"]
+    run = run_json(capsys, config, "--aoa", 0, "--aos", 0, "--set", "radiation.bounces=2", *flags)
+    assert srp[2] == run["by_model"]["srp"]["force"] and srp[1] != srp[2]
 
 
 def test_bad_outputs_and_quaternions_are_one_line_errors(config, write_config, out_dir, tmp_path, capsys):

@@ -40,11 +40,12 @@ def command(args: argparse.Namespace) -> int:
             raise DisturbError(f"--axis {key}: the value {repeated[0]:g} is given more than once (a table's axis holds "
                                "distinct values)")
         axes[key] = values
+    sweep, shown = attitude.sweep_from_flags(**{f: getattr(args, f) for f in attitude.SWEEP_FLAGS})
+    sweeps.check_axes(axes, sweep.dims)
     # The configuration is checked at an axis' first value, so that a key the axis gives at every point (an explicit
     # free stream's density) need not be set as well.
-    args.set = [*(args.set or []), *(f"{key}={values[0]!r}" for key, values in axes.items())]
+    args.set = [*(args.set or []), *(f"{key}={sweeps.axis_setting(values[0])}" for key, values in axes.items())]
     config, sc = load_configuration(args)
-    sweep, shown = attitude.sweep_from_flags(**{f: getattr(args, f) for f in attitude.SWEEP_FLAGS})
     sun = parse_direction(args.sun, "--sun") if args.sun else None
     fixed_sun = sun is not None or config["environment"]["sun"] is not None
     tables.check_output(args.out, enabled_models(config), fixed_sun, axes)
