@@ -491,10 +491,18 @@ def plot(ds: xr.Dataset, path: str | Path):
     panels = (("torque", "total torque, body (N m)"), ("momentum_inertial", "H_I, ECI (N m s)"), ("momentum_body", "H_B = ∫T_B dt (N m s)"))
     for ax, (name, label) in zip(axes[1:], panels):
         values = ds[name].sel(model="total").values
+        # TPMC: the aerodynamic torque's standard error, the total's only noise (the momentum's an upper bound), as a band.
+        se = ds[f"{name}_aero_se"].values if f"{name}_aero_se" in ds else None
         for k, c in enumerate(AXES):
-            ax.plot(minutes, values[:, k], label=c)
+            line, = ax.plot(minutes, values[:, k], label=c)
+            if se is not None:
+                ax.fill_between(minutes, values[:, k] - se[:, k], values[:, k] + se[:, k], color=line.get_color(), alpha=0.25,
+                                lw=0)
         ax.set_ylabel(label)
-        ax.legend(fontsize="small", ncol=3)
+        if se is not None:
+            band = "± 1 SE (TPMC)" if name == "torque" else "± SE, upper bound (TPMC)"
+            ax.fill_between([], [], [], color="0.5", alpha=0.25, lw=0, label=band)  # the bands' legend entry
+        ax.legend(fontsize="small", ncol=4)
     dark = ds["sunlit_fraction"].values < 1.0
     for ax in axes:
         ax.grid(alpha=0.3)

@@ -207,6 +207,31 @@ def test_orbit_plot_leaves_out_a_torque_that_is_zero(lvlh, tmp_path):
     assert np.all(np.isnan(y[dark])) and np.array_equal(y[~dark], gg[~dark])
 
 
+def test_orbit_plot_bands_the_tpmc_standard_errors(lvlh, tmp_path):
+    """With TPMC's standard errors (`*_aero_se`) each component of the total torque and of both momenta is drawn
+    with a band of ±1 SE about it, and the legends say so; without them there is no band."""
+    from matplotlib.collections import PolyCollection
+
+    from disturb import orbit_budget
+
+    names = ("torque", "momentum_inertial", "momentum_body")
+    fig = orbit_budget.plot(lvlh, tmp_path / "plain.png")
+    assert not [c for ax in fig.axes[1:4] for c in ax.collections if c.get_alpha() == 0.25]
+    noisy = lvlh.copy(deep=True)
+    for k, name in enumerate(names):
+        noisy[f"{name}_aero_se"] = (("time", "axis"), (0.1 + 0.05 * k) * np.abs(noisy[name].sel(model="total").values) + 1e-9)
+    fig = orbit_budget.plot(noisy, tmp_path / "p.png")
+    for ax, name in zip(fig.axes[1:4], names):
+        values, se = noisy[name].sel(model="total").values, noisy[f"{name}_aero_se"].values
+        bands = [c for c in ax.collections if isinstance(c, PolyCollection) and c.get_alpha() == 0.25][:3]
+        band = "± 1 SE (TPMC)" if name == "torque" else "± SE, upper bound (TPMC)"
+        assert len(bands) == 3 and band in [t.get_text() for t in ax.get_legend().get_texts()]
+        for k, band in enumerate(bands):
+            y = band.get_paths()[0].vertices[:, 1]
+            for edge in (values[:, k] + se[:, k], values[:, k] - se[:, k]):
+                assert np.all(np.min(np.abs(y[None, :] - edge[:, None]), axis=1) <= 1e-12 * np.abs(edge).max()), (name, k)
+
+
 def test_sun_pointing_puts_the_axis_on_the_sun(setup, tmp_path):
     config, _, _ = setup
     nc = tmp_path / "sun.nc"
