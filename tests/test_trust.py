@@ -193,15 +193,15 @@ def test_lookup_below_the_atmospheres_top_interpolates_per_dynamic_pressure(tmp_
     below the last gas-filled point's) and the coefficients are null. The same axis given in descending order gives
     the same lookups; cubic with 3 gas-filled points is a one-line error."""
     heights = [900, 1200, 1500, 1800, 2100]
-    tables = {}
+    files = {}
     for order, values in (("up", heights), ("down", heights[::-1])):
-        tables[order] = tmp_path / f"{order}.nc"
+        files[order] = tmp_path / f"{order}.nc"
         rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "30", "--aos", "0", "--axis",
-                         f"environment.altitude_km={','.join(map(str, values))}", "--out", tables[order], "--quiet", *FAST)
+                         f"environment.altitude_km={','.join(map(str, values))}", "--out", files[order], "--quiet", *FAST)
         assert rc == 0, err
 
     def looked(h, method, order="up"):
-        rc, text, err = cli(capsys, "lookup", tables[order], "--aoa", 30, "--aos", 0, "--at", f"environment.altitude_km={h}",
+        rc, text, err = cli(capsys, "lookup", files[order], "--aoa", 30, "--aos", 0, "--at", f"environment.altitude_km={h}",
                             "--method", method, "--json")
         assert rc == 0, err
         return json.loads(text)
@@ -220,6 +220,14 @@ def test_lookup_below_the_atmospheres_top_interpolates_per_dynamic_pressure(tmp_
         for method in ("linear", "cubic"):
             np.testing.assert_allclose(looked(h, method, "down")["by_model"]["aero"]["force"],
                                        looked(h, method)["by_model"]["aero"]["force"], rtol=1e-12, atol=0)
+    # Points below and above the last gas-filled one in one call: each as alone.
+    at = interpolation.Interpolator(tables.open_table(files["up"]), ["aoa", "aos", interpolation.ALTITUDE], "cubic")
+    heights = np.array([2000.0, 1000.0, 1800.0, 2100.0, 1650.0])
+    together = at(aoa=np.full(5, 30.0), aos=np.zeros(5), **{interpolation.ALTITUDE: heights})
+    for i, h in enumerate(heights):
+        alone = at(aoa=30.0, aos=0.0, **{interpolation.ALTITUDE: h})
+        for name in ("force_aero", "CD", "force_srp"):
+            np.testing.assert_array_equal(together[name][i], alone[name], err_msg=(h, name))
     short = tmp_path / "short.nc"
     rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "30", "--aos", "0", "--axis", "environment.altitude_km=1200,1500,1800,2100",
                      "--out", short, "--quiet", *FAST)
