@@ -184,8 +184,10 @@ class Interpolator:
             out |= self._errors(points, lead)
         for name in self._log:
             out[name] = np.exp(out[name])
-        for name in self._per_q:  # the dynamic pressure varies along the altitude axis: it is interpolated too
-            out[name] = out[name] * out["dynamic_pressure"].reshape(lead + (1,) * (out[name].ndim - len(lead)))
+        if self._per_q:  # the dynamic pressure varies along the altitude axis: it is interpolated too
+            rest = {name: dims for name, dims, _, _ in self.layout + (self._errors.layout if self._errors else [])}
+            for name in self._per_q:
+                out[name] = out[name] * _along(out["dynamic_pressure"], rest["dynamic_pressure"], rest[name], len(lead))
         for name in self._unit:
             # Between grid points a chord of unit vectors is shorter than 1 (cos 2.5 degrees midway on a 5-degree grid).
             norm = np.linalg.norm(out[name], axis=-1, keepdims=True)
@@ -235,6 +237,15 @@ def _gas_filled(table: xr.Dataset, axes: list[str]) -> int | None:
     if not 0 < top < len(gas) or not vacuum[top:].all():
         return None
     return top
+
+
+def _along(values: np.ndarray, dims: tuple[str, ...], target: tuple[str, ...], lead: int) -> np.ndarray:
+    """`values` (`lead` point axes, then `dims`) arranged to broadcast against an array over the points and `target`
+    (which holds `dims`, perhaps in another order): the dynamic pressure over the axes kept (a hinge angle not asked
+    for), against a load over those and more."""
+    kept = [d for d in target if d in dims]
+    values = np.transpose(values, [*range(lead), *(lead + dims.index(d) for d in kept)])
+    return values.reshape(values.shape[:lead] + tuple(values.shape[lead + kept.index(d)] if d in kept else 1 for d in target))
 
 
 def _values(query: np.ndarray, wrong: np.ndarray) -> str:
@@ -401,11 +412,11 @@ def lookup(table: xr.Dataset, method: str = "linear", **at) -> dict:
     ({"<model> <key>": units}); of TPMC tables also "standard_error" ({"force_aero", "torque_aero",
     "drag_aero", "lift_aero", "CD", ...}, as `disturb run --json` gives them) and "molecules".
     """
-    point = interpolate(table, method=method, **at)
-    left = [d for d in point.dims if d not in ("axis",)]
+    left = [d for d in table.dims if d not in at and d != "axis"]
     if left:
         flags = [f"--{d} VALUE" if d in ("aoa", "aos") else f"--at {d}=VALUE" for d in left]
         raise DisturbError(f"the table also varies along {', '.join(left)}: give {', '.join(flags)}")
+    point = interpolate(table, method=method, **at)
     out: dict = {"at": {k: float(v) for k, v in at.items()}, "by_model": {}, "coefficients": {}, "projected_area": {}, "units": {}}
     for name, var in point.data_vars.items():
         # NaN (aero normalised by a zero dynamic pressure) is null in JSON.

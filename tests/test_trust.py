@@ -113,6 +113,29 @@ def test_table_points_equal_run_with_environment_axes(tmp_path, capsys):
             np.testing.assert_allclose(point[f"force_{model}"].values, run["by_model"][model]["force"], rtol=1e-12)
 
 
+def test_an_altitude_axis_beside_another_axis_kept(tmp_path, capsys):
+    """A TPMC table over the altitude and the Sun's distance: interpolating along the altitude with the other axis
+    kept gives, at each of its values, what giving it does (the dynamic pressure, over both axes, was reshaped
+    for one: a traceback); `lookup` without it is a one-line error naming it, and `--at` a bad value names --at."""
+    out = tmp_path / "two.nc"
+    rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "0:30:30", "--aos", "0", "--axis", "environment.altitude_km=300,400",
+                     "--axis", "environment.sun_distance_au=0.98,1.02", "--out", out, "--quiet", *FAST,
+                     "--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=2000")
+    assert rc == 0, err
+    table = tables.open_table(out)
+    height = {interpolation.ALTITUDE: 350.0}
+    kept = interpolation.interpolate(table, aoa=10.0, aos=0.0, **height)
+    for k, au in enumerate(table["environment.sun_distance_au"].values):
+        one = interpolation.interpolate(table, aoa=10.0, aos=0.0, **height, **{"environment.sun_distance_au": float(au)})
+        for name in ("force_aero", "force_aero_se", "CD", "force_srp", "dynamic_pressure"):
+            np.testing.assert_allclose(kept[name].isel({"environment.sun_distance_au": k}).values, one[name].values,
+                                       rtol=1e-12, atol=0, err_msg=(name, au))
+    rc, text, err = cli(capsys, "lookup", out, "--aoa", 10, "--aos", 0, "--at", "environment.altitude_km=350")
+    assert rc == 2 and err.count("\n") == 1 and "varies along environment.sun_distance_au" in err, err
+    rc, text, err = cli(capsys, "lookup", out, "--aoa", 10, "--aos", 0, "--at", "environment.altitude_km=high")
+    assert rc == 2 and err.startswith("disturb: error: --at 'environment.altitude_km=high'"), err
+
+
 def test_lookup_along_an_altitude_axis_follows_the_exponential_atmosphere(tmp_path, capsys):
     """`lookup --at environment.altitude_km=H` (it raised a traceback: the free stream's variables have the altitude
     axis only): at a grid point `run`'s loads to 1e-9; between points of a 50 km grid the aerodynamic loads, as loads

@@ -18,7 +18,7 @@ def command(args: argparse.Namespace) -> int:
     table = tables.open_table(args.table)
     at = {k: getattr(args, k) for k in ("aoa", "aos") if getattr(args, k) is not None}
     for item in args.at or []:
-        key, values = axis_values(item)
+        key, values = axis_values(item, "--at")
         if len(values) != 1:
             raise DisturbError(f"--at {item!r}: expected one value")
         at[key] = values[0]

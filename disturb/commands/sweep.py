@@ -15,16 +15,17 @@ from ..vectors import parse_direction
 from .loading import load_configuration
 
 
-def axis_values(text: str) -> tuple[str, list[float]]:
+def axis_values(text: str, flag: str = "--axis") -> tuple[str, list[float]]:
+    """The key and the values of `flag`'s "dotted.key=V1,V2,..." or "dotted.key=START:STOP:STEP"."""
     key, sep, values = text.partition("=")
     if sep and key.strip() and ":" in values:
-        return key.strip(), attitude.parse_range(values, f"--axis {key.strip()}=", unit="the key's unit", example="0:90:15").tolist()
+        return key.strip(), attitude.parse_range(values, f"{flag} {key.strip()}=", unit="the key's unit", example="0:90:15").tolist()
     try:
         numbers = [float(v) for v in values.split(",")] if sep and key.strip() else []
     except ValueError:
         numbers = []
     if not numbers:
-        raise DisturbError(f"--axis {text!r}: expected dotted.key=V1,V2,... or START:STOP:STEP with numbers, "
+        raise DisturbError(f"{flag} {text!r}: expected dotted.key=V1,V2,... or START:STOP:STEP with numbers, "
                            "e.g. environment.altitude_km=300,400,500 or groups.array.hinge.angle=0:90:15")
     return key.strip(), numbers
 
