@@ -20,6 +20,10 @@ test's tables).
 
 from __future__ import annotations
 
+import bisect
+import itertools
+import math
+
 import numpy as np
 import xarray as xr
 from scipy.interpolate import RegularGridInterpolator, make_interp_spline
@@ -155,11 +159,12 @@ class Interpolator:
         # grid point beside them NaN too (its cell's far corner, of weight 0, times NaN): they are interpolated as 0
         # and an interpolated indicator marks where they have a weight. A cubic spline spreads them everywhere.
         missing = np.isnan(values) if method == "linear" and grid_x else None
-        self._unknown = None
+        self._unknown = self._missing = None
         if missing is not None and missing.any():
             values = np.where(missing, 0.0, values)
-            self._unknown = RegularGridInterpolator(grid_x, missing.astype(float), bounds_error=False, fill_value=None)
-        self._values = values
+            self._missing = missing.astype(float)
+            self._unknown = RegularGridInterpolator(grid_x, self._missing, bounds_error=False, fill_value=None)
+        self._values, self._grid = values, [x.tolist() for x in grid_x]
         # Cubic splines solve for their coefficients; scipy's default solver is iterative with
         # an absolute tolerance, which returned 0 for variables of 1e-8 (SRP torques). A
         # direct solve is exact whatever the magnitude.
@@ -175,9 +180,18 @@ class Interpolator:
         queries, points = self._points(at)
         if self._split is not None:
             return self._parts(queries[0].shape, points)
-        flat = self._rgi(points[:, self._use]) if self._rgi else np.broadcast_to(self._values, (len(points),) + self._values.shape)
-        if self._unknown is not None:
-            flat = np.where(self._unknown(points[:, self._use]) > 0.0, np.nan, flat)
+        inside = points[:, self._use]
+        if self._rgi is None:
+            flat = np.broadcast_to(self._values, (len(points),) + self._values.shape)
+        elif self.method == "linear" and len(points) == 1:  # a simulation's step
+            corners = self._corners(inside[0].tolist())
+            flat = _weighted(self._values, corners)[None]
+            if self._missing is not None:
+                flat = np.where(_weighted(self._missing, corners) > 0.0, np.nan, flat)
+        else:
+            flat = self._rgi(inside)
+            if self._unknown is not None:
+                flat = np.where(self._unknown(inside) > 0.0, np.nan, flat)
         lead = queries[0].shape
         out = {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
         if self._errors is not None:
@@ -193,6 +207,21 @@ class Interpolator:
             norm = np.linalg.norm(out[name], axis=-1, keepdims=True)
             out[name] = np.divide(out[name], norm, out=out[name].copy(), where=norm > 0)
         return out
+
+    def _corners(self, point: list[float]) -> list[tuple[float, tuple[int, ...]]]:
+        """The corners of the grid cell holding `point` (inside the grid) with a weight in a linear interpolation:
+        (weight, index). In Python floats: for one point RegularGridInterpolator's own work cost 0.15 ms a call."""
+        cells = []
+        for x, q in zip(self._grid, point):
+            i = min(max(bisect.bisect_right(x, q) - 1, 0), len(x) - 2)
+            t = (q - x[i]) / (x[i + 1] - x[i])
+            cells.append(((1.0 - t, i), (t, i + 1)))
+        corners = []
+        for corner in itertools.product(*cells):
+            weight = math.prod(w for w, _ in corner)
+            if weight != 0.0:
+                corners.append((weight, tuple(i for _, i in corner)))
+        return corners
 
     def _parts(self, lead: tuple, points: np.ndarray) -> dict[str, np.ndarray]:
         """The values at `points` (`_points`) of a table split at the atmosphere's top (`__init__`)."""
@@ -246,6 +275,14 @@ def _along(values: np.ndarray, dims: tuple[str, ...], target: tuple[str, ...], l
     kept = [d for d in target if d in dims]
     values = np.transpose(values, [*range(lead), *(lead + dims.index(d) for d in kept)])
     return values.reshape(values.shape[:lead] + tuple(values.shape[lead + kept.index(d)] if d in kept else 1 for d in target))
+
+
+def _weighted(values: np.ndarray, corners: list[tuple[float, tuple[int, ...]]]) -> np.ndarray:
+    """The sum of `values`' rows at the corners (`Interpolator._corners`), weighted."""
+    out = 0.0
+    for weight, index in corners:
+        out = out + weight * values[index]
+    return out
 
 
 def _values(query: np.ndarray, wrong: np.ndarray) -> str:

@@ -311,16 +311,18 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
     """`Interpolator` interpolates all variables stacked in one scipy interpolator; each
     variable equals its own RegularGridInterpolator on the table's values to 1e-12 (aoa
     from -180 to 150 closes the turn: the reference wraps by hand; the unit vectors normalised
-    again), and a call without every axis is an error naming them."""
+    again), one point at a time as well (linear: its own corner sum, not scipy's), grid points,
+    the ends of the turn and of aos included; and a call without every axis is an error naming them."""
     from scipy.interpolate import RegularGridInterpolator
     from scipy.sparse.linalg import spsolve
 
     aoa, aos = np.arange(-180.0, 180.0, 30.0), np.arange(-60.0, 61.0, 30.0)
     table = sweeps.build_table(cubesat, attitude.angle_grid(aoa, aos))
     at = interpolation.Interpolator(table, ["aoa", "aos"], method)
-    a = np.random.default_rng(5).uniform(-180, 180, 50)
-    b = np.random.default_rng(6).uniform(-60, 60, 50)
+    a = np.r_[np.random.default_rng(5).uniform(-180, 180, 50), -180.0, 180.0, 179.999, 150.0, 30.0]
+    b = np.r_[np.random.default_rng(6).uniform(-60, 60, 50), -60.0, 60.0, 0.0, 30.0, -59.999]
     got = at(aoa=a, aos=b)
+    alone = [at(aoa=x, aos=y) for x, y in zip(a, b)]
     wrapped = np.concatenate([aoa[-3:] - 360.0, aoa, aoa[:3] + 360.0])
     names = [n for n, v in table.data_vars.items() if {"aoa", "aos"} <= set(v.dims)]
     assert {"force_aero", "torque_srp", "CD", "CR", "projected_area_flow"} <= set(names) == set(got)
@@ -334,6 +336,8 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
             want = want / np.linalg.norm(want, axis=-1, keepdims=True)
         scale = np.abs(values).max()
         np.testing.assert_allclose(got[name], want, rtol=0, atol=1e-12 * scale + 1e-300, err_msg=name)
+        np.testing.assert_allclose(np.array([one[name] for one in alone]), want, rtol=0, atol=1e-12 * scale + 1e-300,
+                                   err_msg=name)
     assert at(aoa=10.0, aos=5.0)["force_aero"].shape == (3,)
     with pytest.raises(DisturbError, match="give a value for each of aoa, aos"):
         at(aoa=10.0)
