@@ -423,6 +423,9 @@ def test_unknown_values_and_errors_stay_where_they_are():
                                rtol=1e-12)
     np.testing.assert_allclose(got["y"][[0, 1, 3]], [5 * (near(1, 2) + near(3, 4)), 50.0, 40.0], rtol=1e-12)
     assert np.isnan(got["y_se"][2]) and np.isnan(got["y"][2])
+    for k, (a, h) in enumerate(zip([5.0, 15.0, 5.0, 10.0], [1600.0, 1800.0, 1900.0, 1800.0])):  # one point a call
+        alone = at(aoa=a, **{dims[1]: h})
+        np.testing.assert_allclose([alone["y"], alone["y_se"]], [got["y"][k], got["y_se"][k]], rtol=1e-12)
 
 
 # --- writers and readers ------------------------------------------------------------
