@@ -211,16 +211,19 @@ def test_lookup_up_to_the_vacuum_equals_run_at_every_gas_filled_grid_point(tmp_p
 def test_lookup_below_the_atmospheres_top_interpolates_per_dynamic_pressure(tmp_path, capsys):
     """An altitude axis whose last point has no gas (2,100 km): between the gas-filled points the loads are still
     interpolated per dynamic pressure (the zero turned that off for the whole table: the linear drag at 1,650 km was
-    54 % off, the cubic one 4 times, and the cubic coefficients null everywhere). Linear within 10 % of `run`, cubic
-    within 1 %, the cubic CD within 1e-3; in the cell towards the vacuum the drag falls linearly to 0 (of its sign,
-    below the last gas-filled point's) and the coefficients are null. The same axis given in descending order gives
-    the same lookups; cubic with 3 gas-filled points is a one-line error."""
+    54 % off, the cubic one 4 times, and the cubic coefficients null everywhere). Linear within 6 % of `run` (4.7 %
+    measured), cubic within 0.2 % (0.03 %), the cubic CD within 1e-3; in the cell towards the vacuum the drag falls
+    linearly to 0 (of its sign, below the last gas-filled point's) and the coefficients are null; at the last
+    gas-filled point and the first without gas every model's loads (SRP, albedo, Earth IR and gravity gradient beside
+    the aero) are `run`'s to 1e-9, linear and cubic. The same axis given in descending order gives the same lookups;
+    cubic with 3 gas-filled points is a one-line error."""
     heights = [900, 1200, 1500, 1800, 2100]
+    flags = [*FAST, "--set", "models.albedo=true", "--set", "models.earth_ir=true", "--set", "models.gravity_gradient=true"]
     files = {}
     for order, values in (("up", heights), ("down", heights[::-1])):
         files[order] = tmp_path / f"{order}.nc"
         rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "30", "--aos", "0", "--axis",
-                         f"environment.altitude_km={','.join(map(str, values))}", "--out", files[order], "--quiet", *FAST)
+                         f"environment.altitude_km={','.join(map(str, values))}", "--out", files[order], "--quiet", *flags)
         assert rc == 0, err
 
     def looked(h, method, order="up"):
@@ -229,10 +232,24 @@ def test_lookup_below_the_atmospheres_top_interpolates_per_dynamic_pressure(tmp_
         assert rc == 0, err
         return json.loads(text)
 
-    rc, text, _ = cli(capsys, "run", CUBESAT, "--aoa", 30, "--aos", 0, "--set", "environment.altitude_km=1650", *FAST, "--json")
-    run = json.loads(text)
+    runs = {}
+    for h in (1650, 1800, 2100):
+        rc, text, err = cli(capsys, "run", CUBESAT, "--aoa", 30, "--aos", 0, "--set", f"environment.altitude_km={h}", *flags,
+                            "--json")
+        assert rc == 0, err
+        runs[h] = json.loads(text)
+    for h in (1800, 2100):
+        assert set(runs[h]["by_model"]) == {"aero", "srp", "albedo", "earth_ir", "gravity_gradient"}
+        for method in ("linear", "cubic"):
+            grid = looked(h, method)
+            for model, loads in runs[h]["by_model"].items():
+                for key in ("force", "torque"):
+                    expected = np.array(loads[key])
+                    np.testing.assert_allclose(grid["by_model"][model][key], expected, rtol=0,
+                                               atol=1e-9 * np.abs(expected).max(), err_msg=(h, method, model, key))
+    run = runs[1650]
     drag = lambda d: -d["by_model"]["aero"]["force"][0]  # the flow along +x
-    for method, tolerance in (("linear", 0.1), ("cubic", 0.01)):
+    for method, tolerance in (("linear", 0.06), ("cubic", 0.002)):
         assert drag(looked(1650, method)) == pytest.approx(drag(run), rel=tolerance), method
     assert looked(1650, "cubic")["coefficients"]["CD"] == pytest.approx(run["coefficients"]["CD"], rel=1e-3)
     last = drag(looked(1800, "linear"))
@@ -253,7 +270,7 @@ def test_lookup_below_the_atmospheres_top_interpolates_per_dynamic_pressure(tmp_
             np.testing.assert_array_equal(together[name][i], alone[name], err_msg=(h, name))
     short = tmp_path / "short.nc"
     rc, _, err = cli(capsys, "sweep", CUBESAT, "--aoa", "30", "--aos", "0", "--axis", "environment.altitude_km=1200,1500,1800,2100",
-                     "--out", short, "--quiet", *FAST)
+                     "--out", short, "--quiet", *flags)
     assert rc == 0, err
     rc, _, err = cli(capsys, "lookup", short, "--aoa", 30, "--aos", 0, "--at", "environment.altitude_km=1650", "--method", "cubic")
     assert rc == 2 and err.count("\n") == 1 and "4 points along environment.altitude_km with gas" in err
