@@ -394,11 +394,16 @@ def dask_client(address: str | None):
 
 
 def check_axes(axes: dict[str, list], dims: tuple[str, ...]) -> None:
-    """Raise DisturbError for configuration axes no table can have: without values, named as a sweep axis, or over
-    a model switch (which would change the table's variables)."""
+    """Raise DisturbError for configuration axes no table can have: without values, with a value twice (no lookup
+    could interpolate along it), named as a sweep axis, or over a model switch (which would change the table's
+    variables)."""
     for key, values in axes.items():
         if not values:
             raise DisturbError(f"environment axis {key}: no values")
+        repeated = sorted({v for v in values if values.count(v) > 1})
+        if repeated:
+            raise DisturbError(f"environment axis {key}: the value {repeated[0]:g} is given more than once (a table's "
+                               "axis holds distinct values)")
         if key in dims or key == "axis":
             raise DisturbError(f"environment axis {key}: clashes with a sweep axis")
         if key.startswith("models."):

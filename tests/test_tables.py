@@ -488,6 +488,16 @@ def test_environment_axis_has_no_dot_in_the_netcdf_name(cube, tmp_path):
     xr.testing.assert_identical(tables.open_table(path), table)
 
 
+@pytest.mark.parametrize("axes, message", [({"environment.altitude_km": [300.0, 300.0]}, "300 is given more than once"),
+                                           ({"environment.altitude_km": []}, "no values"),
+                                           ({"aoa": [0.0, 10.0]}, "clashes with a sweep axis"),
+                                           ({"models.srp": [0.0, 1.0]}, "the models cannot vary")])
+def test_axes_no_table_can_have_are_refused_by_the_api(cube, axes, message):
+    """`build_table`'s own checks, as the command line's: a repeated value made a table no lookup could use."""
+    with pytest.raises(DisturbError, match=message):
+        sweeps.build_table(cube, attitude.angle_grid(np.array([0.0]), np.array([0.0])), axes=axes)
+
+
 def test_netcdf_passes_the_ioos_cf_checker(small_table, tmp_path):
     """compliance-checker's CF-1.10 suite finds no error (it runs offline with its own standard-name table)."""
     pytest.importorskip("compliance_checker")

@@ -34,12 +34,8 @@ def command(args: argparse.Namespace) -> int:
     """Write the lookup table of an attitude sweep (and configuration axes) to --out."""
     axes = {}
     for key, values in (axis_values(a) for a in args.axis or []):
-        if key in axes:
+        if key in axes:  # a dict keeps the last
             raise DisturbError(f"--axis {key}: given twice; give all its values in one --axis")
-        repeated = sorted({v for v in values if values.count(v) > 1})
-        if repeated:
-            raise DisturbError(f"--axis {key}: the value {repeated[0]:g} is given more than once (a table's axis holds "
-                               "distinct values)")
         axes[key] = values
     sweep, shown = attitude.sweep_from_flags(**{f: getattr(args, f) for f in attitude.SWEEP_FLAGS})
     sweeps.check_axes(axes, sweep.dims)
