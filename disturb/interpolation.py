@@ -159,11 +159,10 @@ class Interpolator:
         # grid point beside them NaN too (its cell's far corner, of weight 0, times NaN): they are interpolated as 0
         # and an interpolated indicator marks where they have a weight. A cubic spline spreads them everywhere.
         missing = np.isnan(values) if method == "linear" and grid_x else None
-        self._unknown = self._missing = None
+        self._width = None  # with undefined values: the columns, those after them their indicator
         if missing is not None and missing.any():
-            values = np.where(missing, 0.0, values)
-            self._missing = missing.astype(float)
-            self._unknown = RegularGridInterpolator(grid_x, self._missing, bounds_error=False, fill_value=None)
+            self._width = values.shape[-1]
+            values = np.concatenate([np.where(missing, 0.0, values), missing.astype(float)], axis=-1)
         self._values, self._grid = values, [x.tolist() for x in grid_x]
         # Cubic splines solve for their coefficients; scipy's default solver is iterative with
         # an absolute tolerance, which returned 0 for variables of 1e-8 (SRP torques). A
@@ -184,14 +183,11 @@ class Interpolator:
         if self._rgi is None:
             flat = np.broadcast_to(self._values, (len(points),) + self._values.shape)
         elif self.method == "linear" and len(points) == 1:  # a simulation's step
-            corners = self._corners(inside[0].tolist())
-            flat = _weighted(self._values, corners)[None]
-            if self._missing is not None:
-                flat = np.where(_weighted(self._missing, corners) > 0.0, np.nan, flat)
+            flat = _weighted(self._values, self._corners(inside[0].tolist()))[None]
         else:
             flat = self._rgi(inside)
-            if self._unknown is not None:
-                flat = np.where(self._unknown(inside) > 0.0, np.nan, flat)
+        if self._width is not None:
+            flat = np.where(flat[:, self._width:] > 0.0, np.nan, flat[:, :self._width])
         lead = queries[0].shape
         out = {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
         if self._errors is not None:
