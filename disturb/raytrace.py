@@ -179,10 +179,17 @@ class Tracer:
 
     @cached_property
     def sides(self) -> tuple[np.ndarray, np.ndarray]:
-        """The faces molecules can meet first, from outside: (S, 13) rows of the outward unit normal, a vertex and the
-        two edges from it (scene coordinates), and the exposed element that takes the load; and their areas (S,).
-        Every exposed element's own face, and the rear of each one-sided triangle of an open part (its front
-        element takes that load, as for a hit, `front`/`rear`); the rear of a closed part's face is inside it."""
+        """The faces molecules can meet first, from outside: (S, 14) rows of the outward unit normal, a vertex and the
+        two edges from it (scene coordinates), the exposed element that takes the load and the row of
+        `clearance.boxes` in front of the face; and their areas (S,). Every exposed element's own face, and the rear
+        of each one-sided triangle of an open part (its front element takes that load, as for a hit,
+        `front`/`rear`); the rear of a closed part's face is inside it."""
+        table, areas = self._faces
+        return np.ascontiguousarray(np.column_stack([table, self.clearance.plane[2 * len(self.blocker_of_hit):]])), areas
+
+    @cached_property
+    def _faces(self) -> tuple[np.ndarray, np.ndarray]:
+        """`sides` but its last column."""
         triangles, normals, back, closed = self._elements
         single = np.ones(len(self.normals), bool)
         single[self.blocker_of[back]] = False  # the triangles with a back copy have it as an element
@@ -192,16 +199,30 @@ class Tracer:
         table = np.column_stack([np.concatenate([normals, -normals[rear]]), corners[:, 0], corners[:, 1] - corners[:, 0],
                                  corners[:, 2] - corners[:, 0], elements])
         areas = 0.5 * np.linalg.norm(np.cross(table[:, 6:9], table[:, 9:12]), axis=1)
-        return np.ascontiguousarray(table), areas
+        return table, areas
 
     @cached_property
     def hit_table(self) -> np.ndarray:
         """(h, 8) per hit index of `hits`: the blocker's unit normal (3), its `planes` value, its front and rear
-        elements (`front`, `rear`), and two zeros (64-byte rows: one cache line a hit)."""
+        elements (`front`, `rear`), and the rows of `clearance.boxes` in front of its front and of its back
+        (64-byte rows: one cache line a hit)."""
         b = self.blocker_of_hit
         out = np.zeros((len(b), 8))
         out[:, :3], out[:, 3], out[:, 4], out[:, 5] = self.normals[b], self.planes[b], self.front[b], self.rear[b]
+        out[:, 6], out[:, 7] = self.clearance.plane[: len(b)], self.clearance.plane[len(b) : 2 * len(b)]
         return out
+
+    @cached_property
+    def clearance(self):
+        """The `clearance.Clearance` of what lies in front of each hit triangle's front and back and of each face of
+        `sides` (in that order in its `plane`), among every triangle Embree holds where it is."""
+        from .clearance import Clearance
+
+        b = self.blocker_of_hit
+        table, _ = self._faces
+        normals = np.concatenate([self.normals[b], -self.normals[b], table[:, :3]])
+        levels = np.concatenate([self.planes[b], -self.planes[b], np.einsum("ij,ij->i", table[:, :3], table[:, 3:6])])
+        return Clearance.of(self.visibility.hit_triangles(), normals, levels, self.offset)
 
     def hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Closest hits of float32 rays (`Visibility.hit_scene`, what TPMC's compiled loop asks): (r,) int32 hit id,

@@ -298,6 +298,16 @@ class Visibility:
                 self._placed = Scene.instances(placed), first
         return self._placed
 
+    def hit_triangles(self) -> np.ndarray:
+        """(h, 3, 3) float64: each triangle of `hit_scene`'s by hit id, where it is, scene coordinates (the float32
+        corners Embree holds, each moving part placed by its pose as `hit_scene` places it)."""
+        rigid = [self._scene_triangles[0]] if self._scene is not None else []
+        out = [t.astype(float) for t in rigid]
+        for corners, (_, origin), pose in zip(self._scene_triangles[len(rigid):], self._parts, self._poses):
+            rotation, shift = pose if pose is not None else (np.eye(3), np.zeros(3))
+            out.append((corners + origin) @ rotation.T + (shift - self.origin))
+        return np.concatenate(out)
+
     def _samples(self, samples: int) -> tuple[np.ndarray, np.ndarray]:
         """Barycentric weights (s, 3) and float32 ray origins (n, s, 3) of `samples` rays per element."""
         if samples not in self._sample_sets:

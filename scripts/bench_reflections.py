@@ -241,12 +241,12 @@ ROOM = 12
 
 
 def recorded(run):
-    """(`run()`, and the origins and directions (float32) of every ray TPMC's molecules traced in it, batch after
-    batch (`molecules.trace` notes them))."""
+    """(`run()`, and the origins and directions (float32) of every ray of TPMC's molecules in it, batch after batch
+    (`molecules.trace` notes them), and whether Embree was asked for each)."""
     rays, trace = [], molecules.trace
 
     def noting(*args):
-        room = np.empty((ROOM * args[8], 6), np.float32)
+        room = np.empty((ROOM * args[9], 7), np.float32)
         out = trace(*args, room)
         assert out[3] <= len(room), "more rays than room to note them"
         rays.append(room[: out[3]])
@@ -259,7 +259,7 @@ def recorded(run):
     finally:
         molecules.trace = trace
     rays = np.concatenate(rays)
-    return out, np.ascontiguousarray(rays[:, :3]), np.ascontiguousarray(rays[:, 3:])
+    return out, np.ascontiguousarray(rays[:, :3]), np.ascontiguousarray(rays[:, 3:6]), rays[:, 6] > 0
 
 
 def bench_tpmc(attitudes: list[float], threads: int) -> None:
@@ -272,7 +272,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
           f"target 0.5 % SE, {threads} threads; rates in M segments (rays) per second, fastest of {REPEAT_TPMC}")
     evaluate(sc, env, Cases(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]])), ["aero"], model,
              tracing=TraceSettings(aero_method="tpmc", molecules=50_000))  # warm-up
-    print("  aoa  s/attitude  molecules  segments  hits  TPMC rate (attitude / tpmc)  raw Embree (compiled / embreex)  "
+    print("  aoa  s/attitude  molecules  segments  asked  hits  TPMC rate (attitude / tpmc)  raw Embree (compiled / embreex)  "
           "ratio   CD panel  CD tpmc +- SE     d(CD)/SE  Cmy panel  Cmy tpmc +- SE")
     pool = ThreadPoolExecutor(threads)
     for aoa in attitudes:
@@ -282,9 +282,11 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         whole = lambda: evaluate(sc, env, cases, ["aero"], model, tracing=settings)
         tpmc_only = lambda: tpmc.evaluate(tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
         traced = whole()
-        # Every ray this attitude's molecules traced (the backward rays, then re-emissions).
-        run, o, d = recorded(tpmc_only)
-        hits = np.mean(tracer.hits(o, d) >= 0)
+        # Every ray of this attitude's molecules (the backward rays, then re-emissions), Embree asked or not.
+        run, o, d, asked = recorded(tpmc_only)
+        hit = tracer.hits(o, d)
+        assert np.all(hit[~asked] < 0), "Embree meets something on a ray the clearance boxes let go"
+        hits = np.mean(hit >= 0)
         with single_threaded_blas():
             t = fastest({"whole": whole, "tpmc": tpmc_only, **bare_calls(pool, threads, tracer, o, d)}, REPEAT_TPMC)
         seconds, tpmc_seconds = t["whole"], t["tpmc"]
@@ -293,16 +295,19 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         rate, rate_tpmc = run.segments / seconds, run.segments / tpmc_seconds
         se = traced.standard_error
         cd_p, cd_t, cd_se = panel.coefficients["CD"][0], traced.coefficients["CD"][0], se["CD"][0]
-        print(f"  {aoa:3.0f}  {seconds:10.3f}  {run.molecules:9,d}  {run.segments:8,d}  {hits:4.0%}  {rate / 1e6:12.2f} / "
+        print(f"  {aoa:3.0f}  {seconds:10.3f}  {run.molecules:9,d}  {run.segments:8,d}  {run.traced / run.segments:5.0%}  "
+              f"{hits:4.0%}  {rate / 1e6:12.2f} / "
               f"{rate_tpmc / 1e6:4.2f}  {compiled / 1e6:21.2f} / {embreex / 1e6:5.2f}  "
               f"{rate / raw:4.0%}/{rate_tpmc / raw:4.0%}  {cd_p:8.4f}  {cd_t:7.4f} +- {cd_se:.4f}  {(cd_t - cd_p) / cd_se:8.1f}  "
               f"{panel.coefficients['Cmy'][0]:9.5f}  {traced.coefficients['Cmy'][0]:8.5f} +- {se['Cmy'][0]:.5f}")
-    print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree (the faster binding) on TPMC's own rays")
+    print("  ratio: TPMC rate (whole attitude / tpmc.evaluate alone) over raw Embree (the faster binding) on every ray of\n"
+          "  TPMC's molecules; asked: the share of them TPMC asked Embree for (the others miss the box in front of the face\n"
+          "  they leave, `Tracer.clearance`); hits: the share Embree finds a hit for")
 
     # Every attitude in one call (as a sweep's chunk makes it): whole attitudes on each thread (`ATTITUDES_PER_THREAD`).
     flows = np.concatenate([flow_direction_of(a) for a in attitudes])
     together = lambda: tpmc.evaluate(tracer, sc.material, flows, st, settings, sc.center_of_mass, model).runs
-    runs, o, d = recorded(together)
+    runs, o, d, _ = recorded(together)
     with single_threaded_blas():
         t = fastest({"tpmc": together, **bare_calls(pool, threads, tracer, o, d)}, REPEAT_TPMC)
     bare = baseline(t)
@@ -320,7 +325,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     inflow = gas.inflow(tracer, -st.speed * flow[0], st.density)
     n = tpmc.ROUND * tpmc.BATCH
     batch = lambda b: tpmc._batch(tracer, gas, inflow, tpmc.BATCH, draws.generator_state(b))
-    parts, o, d = recorded(lambda: [batch(b) for b in range(tpmc.ROUND)])
+    parts, o, d, asked = recorded(lambda: [batch(b) for b in range(tpmc.ROUND)])
     hit = tracer.hits(o, d).astype(np.int64)
     trace = molecules.trace
 
@@ -329,7 +334,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
 
         def replaying(*args):
             out = trace(*args, None, left[0])
-            left[0] = left[0][out[3]:]
+            left[0] = left[0][out[3]:]  # every segment has its row, asked or not
             return out
 
         molecules.trace = replaying
@@ -343,7 +348,8 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
                      "embree": lambda: tracer.hits(o, d)}, REPEAT_TPMC)
     assert all(np.array_equal(a[0], b[0]) for a, b in zip(parts, replayed())), "the replayed hits changed the molecules"
     ns = lambda seconds: seconds / n * 1e9
-    print(f"  one thread, aoa {attitudes[0]:.0f}, {n:,} molecules ({len(o) / n:.2f} segments a molecule): TPMC "
+    print(f"  one thread, aoa {attitudes[0]:.0f}, {n:,} molecules ({len(o) / n:.2f} segments a molecule, Embree asked "
+          f"for {asked.mean():.0%}): TPMC "
           f"{len(o) / t['batches'] / 1e6:.2f} M segments/s, raw Embree {len(o) / t['embree'] / 1e6:.2f} M/s on the same "
           f"rays: {t['embree'] / t['batches']:.0%}; {ns(t['batches']):.0f} ns a molecule, of which the molecules' own "
           f"work (hits replayed) {ns(t['replayed']):.0f} and Embree in the loop {ns(t['batches'] - t['replayed']):.0f} "

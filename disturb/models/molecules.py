@@ -34,6 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..clearance import misses
 from ..closest_compiled import closest, ray_buffer
 from ..progress import note_first_compile
 from .draws import alias_table, exponential, load_state, normal, store_state, uniform
@@ -160,8 +161,9 @@ def scatter_many(kernel, v, n, beta, params, state):
     return out
 
 
-# Columns of a face's row (`raytrace.Tracer.sides`): outward unit normal, a vertex, the two edges from it, the element.
-NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13
+# Columns of a face's row (`raytrace.Tracer.sides`): outward unit normal, a vertex, the two edges from it, the element,
+# the box in front of it.
+NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, CLEAR, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13, 14
 
 
 @njit(cache=True, nogil=True)
@@ -359,22 +361,28 @@ def moments(sums):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _hit(scene, words, ids, first, ox, oy, oz, dx, dy, dz, rays, replay, segment):
-    """The closest hit of a ray (`closest_compiled.closest`), noted in `rays` (while it has room); or, with `replay`,
-    its `segment`-th hit (`trace`). numba compiles `trace` apart for `rays` and `replay` None: its molecules then do
-    neither (noting, even not done, made a molecule 40 % slower)."""
+def _hit(scene, words, ids, first, boxes, plane, ox, oy, oz, dx, dy, dz, rays, replay, segment):
+    """The closest hit of a ray leaving a face (`closest_compiled.closest`), and 1 if Embree was asked: a miss (-1, 0)
+    without asking where the ray misses the face's box `plane` of `boxes` (`clearance`). Noted in `rays` (origin,
+    direction, 1 if asked) while it has room; with `replay`, the `segment`-th hit is taken for Embree's (`trace`).
+    numba compiles `trace` apart for `rays` and `replay` None: its molecules then do neither (noting, even not done,
+    made a molecule 40 % slower)."""
+    clear = misses(boxes, plane, ox, oy, oz, dx, dy, dz)
     if rays is not None:
         if segment < len(rays):
             rays[segment, 0], rays[segment, 1], rays[segment, 2] = ox, oy, oz
             rays[segment, 3], rays[segment, 4], rays[segment, 5] = dx, dy, dz
+            rays[segment, 6] = 0.0 if clear else 1.0
+    if clear:
+        return np.int64(-1), 0
     if replay is not None:
-        return np.int64(replay[segment])
-    return closest(scene, words, ids, first, ox, oy, oz, dx, dy, dz)
+        return np.int64(replay[segment]), 1
+    return closest(scene, words, ids, first, ox, oy, oz, dx, dy, dz), 1
 
 
 @njit(cache=True, nogil=True)
-def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hits, count, state, drift, species_table,
-          sides, tables, start, members, records, sums, rays=None, replay=None):
+def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table, max_hits, count, state, drift,
+          species_table, sides, tables, start, members, records, sums, rays=None, replay=None):
     """Trace `count` molecules, one after the other, from where each first meets the spacecraft until it leaves.
 
     A molecule is drawn (`_face`, `_enter`: a face by its inward flux, a point on it, the velocity of the molecules
@@ -385,8 +393,10 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
     the molecule's sums and, with the element, to a row of `records` (element, the 6 loads; room for `max_hits` rows a
     molecule), and
     the molecule goes on from the point along its new velocity: Embree's closest hit (`scene`, `first`: a
-    `Visibility.hit_scene`) names the triangle, its row of `hit_table` (`Tracer.hit_table`) its unit normal, plane
-    and elements; from the front it meets the front element, else the rear one. A molecule ends on a miss, on a
+    `Visibility.hit_scene`) names the triangle, its row of `hit_table` (`Tracer.hit_table`) its unit normal, plane,
+    elements and boxes; from the front it meets the front element, else the rear one. A ray that misses the box of
+    `boxes` (`Tracer.clearance`) in front of the face it leaves meets nothing, and Embree is not asked for it (the
+    backward ray included: then nothing blocks the line). A molecule ends on a miss, on a
     buried face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits`
     interactions; its sums go into the next row of `sums` (count, 6) (not those of a blocked one, which are zero;
     `moments` adds them up).
@@ -395,9 +405,9 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
     most probable thermal speed and the cumulative chance of the species by mass flow, `sides` (S, SIDE_COLUMNS)
     the faces, `tables` (J, G, 4) over their groups of one normal (`side_tables`), `start` (G + 1,) and `members`
     (S, 3) the groups' faces (`tpmc.FaceGroups`). For measurements (`scripts/bench_reflections.py`): every ray
-    traced is noted in `rays` (k, 6) float32 (origin, direction) while it has room, and with `replay` (the hit ids
-    of those rays, in order) the molecules take those hits and Embree is not called. Returns (`records`, its rows
-    filled, rows of `sums` filled, rays traced).
+    is noted in `rays` (k, 7) float32 (origin, direction, 1 if Embree was asked) while it has room, and with `replay`
+    (the hit ids of those rays, in order) the molecules take those hits and Embree is not called. Returns
+    (`records`, its rows filled, rows of `sums` filled, the molecules' rays (segments), those Embree was asked).
     """
     words, ids = ray_buffer()
     s = load_state(state)
@@ -405,7 +415,7 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
     # along (a reassigned one, one passed to an inlined function there) took a reference count per molecule or
     # interaction, atomic, on an array the threads share: 11 % of a molecule's time on one thread (perf).
     ux, uy, uz = drift[0], drift[1], drift[2]
-    used = ended = segments = 0
+    used = ended = segments = traced = 0
     # Each molecule's face is drawn before the molecule before it is traced: its random reads (cache misses on a
     # large mesh) then overlap that molecule's work.
     jn, gn, kn, s = _face(species_table, tables, start, members, s)
@@ -414,9 +424,11 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
         if m + 1 < count:
             jn, gn, kn, s = _face(species_table, tables, start, members, s)
         px, py, pz, vx, vy, vz, nx, ny, nz, s = _enter(j, g, k, ux, uy, uz, species_table, sides, tables, s)
-        h = _hit(scene, words, ids, first, px + offset * nx, py + offset * ny, pz + offset * nz, -vx, -vy, -vz, rays,
-                 replay, segments)
+        plane = int(sides[k, CLEAR])
+        h, asked = _hit(scene, words, ids, first, boxes, plane, px + offset * nx, py + offset * ny, pz + offset * nz,
+                        -vx, -vy, -vz, rays, replay, segments)
         segments += 1
+        traced += asked
         if h >= 0:  # blocked on its way
             continue
         e = int(sides[k, ELEMENT])
@@ -442,9 +454,10 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
                 break
             # The ray Embree traces (float32), m/s: the point moves along it, in float64.
             dx, dy, dz = np.float64(np.float32(ox)), np.float64(np.float32(oy)), np.float64(np.float32(oz))
-            h = _hit(scene, words, ids, first, px + offset * nx, py + offset * ny, pz + offset * nz, dx, dy, dz, rays,
-                     replay, segments)
+            h, asked = _hit(scene, words, ids, first, boxes, plane, px + offset * nx, py + offset * ny, pz + offset * nz,
+                            dx, dy, dz, rays, replay, segments)
             segments += 1
+            traced += asked
             if h < 0:
                 break
             # One row a hit: on a large mesh each of the triangle's arrays cost a cache miss.
@@ -453,9 +466,9 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
             # To the blocker's plane; nowhere if the float64 ray runs along it (Embree's float32 one grazed it).
             t = (hit_table[h, 3] - px * nx - py * ny - pz * nz) / dn if dn != 0.0 else 0.0
             if dn < 0.0:
-                e = int(hit_table[h, 4])
+                e, plane = int(hit_table[h, 4]), int(hit_table[h, 6])
             else:
-                e = int(hit_table[h, 5])
+                e, plane = int(hit_table[h, 5]), int(hit_table[h, 7])
                 nx, ny, nz = -nx, -ny, -nz
             px, py, pz = px + t * dx, py + t * dy, pz + t * dz
             vx, vy, vz = ox, oy, oz
@@ -464,7 +477,7 @@ def trace(scene, first, hit_table, origin, offset, kernel, element_table, max_hi
         sums[ended, 0], sums[ended, 1], sums[ended, 2], sums[ended, 3], sums[ended, 4], sums[ended, 5] = f0, f1, f2, f3, f4, f5
         ended += 1
     store_state(state, s)
-    return records, used, ended, segments
+    return records, used, ended, segments, traced
 
 
 @njit(cache=True, nogil=True)

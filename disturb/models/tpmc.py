@@ -168,9 +168,12 @@ class TpmcLoads:
     molecules : int
         Test molecules traced.
     segments : int
-        Ray segments traced (closest-hit queries): each molecule's backward ray, and one after each interaction.
+        The molecules' rays: each molecule's backward ray, and one after each interaction.
     interactions : int
         Molecule-surface interactions.
+    traced : int
+        The rays Embree was asked for (closest-hit queries): the others missed the box of what lies in front of the
+        face they leave (`Tracer.clearance`).
     """
 
     force: np.ndarray
@@ -180,6 +183,7 @@ class TpmcLoads:
     molecules: int
     segments: int
     interactions: int
+    traced: int
 
     def standard_errors(self, flow: np.ndarray, center_of_mass: np.ndarray) -> dict[str, np.ndarray]:
         """Standard errors of the force (3,), the torque about `center_of_mass` (3,), the drag `F . u` and the lift `|F x u|`."""
@@ -450,12 +454,12 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     inflow = gas.inflow(tracer, stream.speed * u, stream.density)
     mdot = inflow.mass_flow
     if mdot == 0.0:  # a vacuum: no molecules, no load
-        return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), out, 0, 0, 0)
+        return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), out, 0, 0, 0, 0)
     target = settings.molecules or settings.max_molecules
     batch_count = -(-target // BATCH)  # batches of BATCH, the last what is left
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     root = generator_state(direction_seed(settings.seed, u))
-    molecules = segments = interactions = 0
+    molecules = segments = interactions = traced = 0
     for first in range(0, batch_count, ROUND):
         batches = range(first, min(first + ROUND, batch_count))
         # A generator a batch, jumped on from the attitude's: a seed sequence a batch cost 60 us each.
@@ -467,6 +471,7 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
             molecules += part[3]
             segments += part[4]
             interactions += part[5]
+            traced += part[6]
         if settings.molecules is None and molecules >= 2 * BATCH:
             # The drag's standard error, relative: that of the mean of the molecules' drag impulses.
             mean, second = float(s1[:3] @ u) / molecules, float(u @ s2[:3, :3] @ u) / molecules
@@ -478,7 +483,7 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
                   else np.full((6, 6), np.nan))
     out.force *= mdot / molecules
     out.moment *= mdot / molecules
-    return TpmcLoads(mdot * mean[:3], mdot * mean[3:], covariance, out, molecules, segments, interactions)
+    return TpmcLoads(mdot * mean[:3], mdot * mean[3:], covariance, out, molecules, segments, interactions, traced)
 
 
 def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
@@ -490,12 +495,13 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
 
     scene, first = tracer.visibility.hit_scene()
     sums, records = _rows("sums", count, 6), _rows("records", MAX_INTERACTIONS * count, 7)
-    records, interactions, ended, segments = compiled.trace(
-        scene.handle, first, tracer.hit_table, tracer.origin, tracer.offset, gas.kernel, gas.elements, MAX_INTERACTIONS,
+    records, interactions, ended, segments, traced = compiled.trace(
+        scene.handle, first, tracer.hit_table, tracer.clearance.boxes, tracer.origin, tracer.offset, gas.kernel,
+        gas.elements, MAX_INTERACTIONS,
         count, state, inflow.drift, inflow.species, tracer.sides[0], inflow.tables, inflow.groups.start,
         inflow.groups.members, records, sums)
     first_moment, second = compiled.moments(sums[:ended])
-    return records[:interactions].copy(), first_moment, second, count, segments, interactions
+    return records[:interactions].copy(), first_moment, second, count, segments, interactions, traced
 
 
 def _rows(name: str, count: int, width: int) -> np.ndarray:

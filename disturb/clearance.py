@@ -1,0 +1,172 @@
+"""What a ray leaving a face can meet: per plane of the spacecraft's triangles, the box of everything in front of it.
+
+A ray that leaves a face (from `offset` in front of it, away from it) stays in front of the face's plane, where only
+the triangles with a corner in front of the plane lie. Each side of a triangle gets the box of those (`Clearance`):
+a ray that misses the box misses everything, and TPMC's molecules then leave without asking Embree
+(`models.molecules.trace`); a face with nothing in front of it (on the convex hull: a box's sides, the outer faces of
+a convex part) has an empty box, and a molecule leaving it is never traced. The answer is Embree's: the box holds
+each triangle with a corner more than `offset / 2` in front, and is padded by `offset` beyond float32 rounding.
+
+The boxes cost a pass over clusters of triangles per distinct plane (the CubeSat's 2,624 triangles lie on 12, the
+refined box-wing's 69,664 on 27): the planes of the most faces first, up to `WORK` clusters and triangles looked at,
+the rest boxed by the whole scene (every ray leaving them traced).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+WORK = 4_000_000  # triangles and clusters looked at for the boxes, all planes together: 15-50 ms
+CLUSTER = 32  # triangles a cluster (`_boxes`)
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The boxes of what lies in front of planes of a scene's triangles.
+
+    Attributes
+    ----------
+    boxes : (P, 6)
+        Per distinct plane, the box (low corner, high corner; scene coordinates) of the triangles in front of it,
+        padded; empty (low above high) where there are none.
+    plane : (q,) int64
+        The row of `boxes` of each plane asked.
+    """
+
+    boxes: np.ndarray
+    plane: np.ndarray
+
+    @classmethod
+    def of(cls, triangles: np.ndarray, normals: np.ndarray, levels: np.ndarray, offset: float) -> "Clearance":
+        """Of the planes of unit normal `normals` (q, 3) and level `levels` (q,) (`n . x` on the plane; a zero
+        normal: boxed by the whole scene) among the triangles (h, 3, 3), scene coordinates, for rays that leave
+        faces `offset` in front of them."""
+        flat = triangles.reshape(-1, 3)
+        lo, hi = (flat.min(axis=0), flat.max(axis=0)) if len(flat) else (np.zeros(3), np.zeros(3))
+        scale = max(float(np.abs(flat).max()) if len(flat) else 0.0, offset)
+        # Planes that agree to 1e-7 (level in units of the scene's reach) share a box: a face's triangles; the
+        # tolerance below is half the offset, 50 times that. The four rounded numbers (each within 2^25 of 0) are
+        # packed exactly in a complex number two by two: numpy's unique of rows took 0.16 s on 210k planes.
+        q = np.rint(np.c_[normals, levels / scale] * 1e7) + 2.0**25
+        keys = (q[:, 0] * 2.0**26 + q[:, 1]) + 1j * (q[:, 2] * 2.0**26 + q[:, 3])
+        _, first, plane = np.unique(keys, return_index=True, return_inverse=True)
+        plane = plane.astype(np.int64)
+        boxes = np.tile(np.r_[lo - offset, hi + offset], (len(first), 1))
+        # The planes asked most first, as many as `WORK` allows.
+        order = np.argsort(-np.bincount(plane, minlength=len(first)), kind="stable")
+        order = order[np.any(normals[first[order]], axis=1)]
+        if len(order) and len(triangles) and WORK > 0:
+            rows = first[order]
+            out = np.empty((len(order), 6))
+            done = _boxes(np.ascontiguousarray(normals[rows]), np.ascontiguousarray(levels[rows]),
+                          np.ascontiguousarray(triangles, float), 0.5 * offset, offset, WORK, out)
+            boxes[order[:done]] = out[:done]
+        return cls(boxes, plane)
+
+
+@njit(cache=True, nogil=True)
+def _boxes(normals, levels, triangles, tolerance, pad, work, out):
+    """Into `out` (P, 6), per plane in turn (unit normal, level `n . x`), the box of the triangles (h, 3, 3) with a
+    corner more than `tolerance` in front of it, padded by `pad` (inf, then -inf where there are none), until `work`
+    triangles and clusters have been looked at; returns the planes done.
+
+    The triangles go in clusters of `CLUSTER` in the order of their centroids along a Morton curve: a cluster whose
+    box lies wholly behind a plane is passed over, one wholly in front is taken whole."""
+    count = len(triangles)
+    order = _morton_order(triangles)
+    clusters = (count + CLUSTER - 1) // CLUSTER
+    sorted_ = np.empty((count, 3, 3))
+    for i in range(count):
+        sorted_[i] = triangles[order[i]]
+    box = np.empty((clusters, 6))
+    for c in range(clusters):
+        lo = sorted_[c * CLUSTER : min((c + 1) * CLUSTER, count)].reshape(-1, 3)
+        for a in range(3):
+            box[c, a], box[c, 3 + a] = lo[:, a].min(), lo[:, a].max()
+    done = 0
+    for p in range(len(normals)):
+        if done > 0 and work <= 0:
+            break
+        n0, n1, n2, d = normals[p, 0], normals[p, 1], normals[p, 2], levels[p] + tolerance
+        lx = ly = lz = np.inf
+        hx = hy = hz = -np.inf
+        for c in range(clusters):
+            # The box's highest and lowest corners above the plane.
+            mid = n0 * (box[c, 0] + box[c, 3]) + n1 * (box[c, 1] + box[c, 4]) + n2 * (box[c, 2] + box[c, 5])
+            half = abs(n0) * (box[c, 3] - box[c, 0]) + abs(n1) * (box[c, 4] - box[c, 1]) + abs(n2) * (box[c, 5] - box[c, 2])
+            work -= 1
+            if 0.5 * (mid + half) <= d:
+                continue
+            if 0.5 * (mid - half) > d:
+                lx, ly, lz = min(lx, box[c, 0]), min(ly, box[c, 1]), min(lz, box[c, 2])
+                hx, hy, hz = max(hx, box[c, 3]), max(hy, box[c, 4]), max(hz, box[c, 5])
+                continue
+            for t in range(c * CLUSTER, min((c + 1) * CLUSTER, count)):
+                work -= 1
+                front = False
+                for k in range(3):
+                    front |= n0 * sorted_[t, k, 0] + n1 * sorted_[t, k, 1] + n2 * sorted_[t, k, 2] > d
+                if front:
+                    for k in range(3):
+                        x, y, z = sorted_[t, k, 0], sorted_[t, k, 1], sorted_[t, k, 2]
+                        lx, ly, lz, hx, hy, hz = min(lx, x), min(ly, y), min(lz, z), max(hx, x), max(hy, y), max(hz, z)
+        out[p, 0], out[p, 1], out[p, 2], out[p, 3], out[p, 4], out[p, 5] = lx - pad, ly - pad, lz - pad, hx + pad, hy + pad, hz + pad
+        done += 1
+    return done
+
+
+@njit(cache=True, nogil=True)
+def _morton_order(triangles):
+    """The order of the triangles (h, 3, 3) along a Morton curve of their centroids (10 bits an axis)."""
+    centroids = triangles.sum(axis=1) / 3.0
+    lo = np.array([centroids[:, a].min() for a in range(3)])
+    span = np.array([max(centroids[:, a].max() - lo[a], 1e-300) for a in range(3)])
+    codes = np.zeros(len(triangles), np.int64)
+    for i in range(len(triangles)):
+        code = 0
+        for a in range(3):
+            q = min(int((centroids[i, a] - lo[a]) / span[a] * 1023.0), 1023)
+            for bit in range(10):
+                code |= ((q >> bit) & 1) << (3 * bit + a)
+        codes[i] = code
+    return np.argsort(codes)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def misses(boxes, plane, ox, oy, oz, dx, dy, dz):
+    """Whether the ray from (ox, oy, oz) along (dx, dy, dz) misses box `plane` of `boxes` (`Clearance.boxes`), so that
+    it meets nothing: the slab test, on t >= 0."""
+    lo_x, lo_y, lo_z = boxes[plane, 0], boxes[plane, 1], boxes[plane, 2]
+    hi_x, hi_y, hi_z = boxes[plane, 3], boxes[plane, 4], boxes[plane, 5]
+    if lo_x > hi_x:
+        return True
+    product = dx * dy * dz
+    if product == 0.0:  # along a box face: the slab test of each axis apart
+        return _misses_along(lo_x, lo_y, lo_z, hi_x, hi_y, hi_z, ox, oy, oz, dx, dy, dz)
+    # The three inverse components from one division: a ray's test took 6 (10-15 ns).
+    r = 1.0 / product
+    ix, iy, iz = dy * dz * r, dx * dz * r, dx * dy * r
+    t1, t2 = (lo_x - ox) * ix, (hi_x - ox) * ix
+    near, far = max(0.0, min(t1, t2)), max(t1, t2)
+    t1, t2 = (lo_y - oy) * iy, (hi_y - oy) * iy
+    near, far = max(near, min(t1, t2)), min(far, max(t1, t2))
+    t1, t2 = (lo_z - oz) * iz, (hi_z - oz) * iz
+    near, far = max(near, min(t1, t2)), min(far, max(t1, t2))
+    return near > far
+
+
+@njit(cache=True, nogil=True)
+def _misses_along(lo_x, lo_y, lo_z, hi_x, hi_y, hi_z, ox, oy, oz, dx, dy, dz):
+    """`misses` for a ray with a zero component."""
+    near, far = 0.0, np.inf
+    for o, d, lo, hi in ((ox, dx, lo_x, hi_x), (oy, dy, lo_y, hi_y), (oz, dz, lo_z, hi_z)):
+        if d == 0.0:
+            if o < lo or o > hi:
+                return True
+        else:
+            t1, t2 = (lo - o) / d, (hi - o) / d
+            near, far = max(near, min(t1, t2)), min(far, max(t1, t2))
+    return near > far

@@ -1,0 +1,200 @@
+"""The boxes in front of faces (`clearance`) that let TPMC's molecules leave without asking Embree: the slab test
+against exact arithmetic, the boxes of closed forms, and the molecules' numbers the same bit for bit as when every
+ray is traced, with Embree finding nothing on any ray the boxes let go."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+import trimesh
+
+from disturb import articulation, clearance
+from disturb.analysis import Cases, evaluate
+from disturb.config import load_config
+from disturb.environment import from_config
+from disturb.models import molecules
+from disturb.raytrace import TraceSettings
+from disturb.spacecraft import build_spacecraft
+
+from .conftest import CONFIGS
+from .scenes import quad, scene
+
+
+def exact_misses(box, o, d) -> bool:
+    """Whether the ray o + t d, t >= 0, misses the box (low, high corners), in exact rational arithmetic."""
+    near, far = Fraction(0), None
+    for a in range(3):
+        lo, hi, oa, da = (Fraction(float(x)) for x in (box[a], box[3 + a], o[a], d[a]))
+        if da == 0:
+            if oa < lo or oa > hi:
+                return True
+            continue
+        t1, t2 = sorted(((lo - oa) / da, (hi - oa) / da))
+        near, far = max(near, t1), t2 if far is None else min(far, t2)
+    return far is not None and near > far
+
+
+def test_the_slab_test_is_exact_arithmetics(rng=np.random.default_rng(5)):
+    """Random boxes and rays, a third with a zero direction component (the division-free path), origins inside and
+    outside, and empty boxes: `misses` answers as exact arithmetic does on every one, and both answers occur."""
+    n = 3000
+    lo = rng.uniform(-1, 1, (n, 3))
+    boxes = np.c_[lo, lo + rng.uniform(0.01, 1, (n, 3))]
+    o, d = rng.uniform(-2, 2, (n, 3)), rng.normal(size=(n, 3))
+    inside = boxes[:, :3] + rng.random((n, 3)) * (boxes[:, 3:] - boxes[:, :3])
+    d[::2] = (inside - o)[::2]  # half aimed at a point of the box
+    boxes[::50, :3], boxes[::50, 3:] = np.inf, -np.inf
+    d[::3, rng.integers(0, 3)] = 0.0
+    d[1::7, :2] = 0.0
+    got = np.array([molecules_misses(boxes, i, *o[i], *d[i]) for i in range(n)])
+    want = np.array([b[0] > b[3] or exact_misses(b, oi, di) for b, oi, di in zip(boxes, o, d)])
+    assert np.array_equal(got, want)
+    assert 0.2 < got.mean() < 0.9
+
+
+def molecules_misses(boxes, i, *ray) -> bool:
+    return bool(_compiled_misses(boxes, i, *ray))
+
+
+from numba import njit  # noqa: E402  the inlined test compiled as `trace` compiles it
+
+
+@njit(cache=False)
+def _compiled_misses(boxes, plane, ox, oy, oz, dx, dy, dz):
+    return clearance.misses(boxes, plane, ox, oy, oz, dx, dy, dz)
+
+
+def box_of(tracer, normal, point):
+    """The box `tracer.clearance` keeps in front of the plane of unit `normal` through `point`."""
+    b = tracer.blocker_of_hit
+    levels = np.r_[tracer.planes[b], -tracer.planes[b]]
+    normals = np.r_[tracer.normals[b], -tracer.normals[b]]
+    match = np.flatnonzero(np.all(np.abs(normals - normal) < 1e-9, axis=1) & (np.abs(levels - np.dot(normal, point)) < 1e-9))
+    assert len(match)
+    return tracer.clearance.boxes[tracer.clearance.plane[match[0]]]
+
+
+def test_nothing_lies_in_front_of_a_cubes_faces_and_all_of_it_behind():
+    """A closed unit cube: in front of each face nothing (an empty box), behind it the whole cube (padded by the
+    rays' offset)."""
+    cube = scene(trimesh.creation.box(extents=[1.0, 1.0, 1.0]).triangles, closed=True)
+    tracer, pad = cube.tracer, cube.tracer.offset
+    centre = cube.tracer.visibility.hit_triangles().reshape(-1, 3).mean(axis=0)
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            point = centre + 0.5 * n
+            front, behind = box_of(tracer, n, point), box_of(tracer, -n, point)
+            assert front[0] > front[3]
+            assert np.allclose(behind, np.r_[centre - 0.5 - pad, centre + 0.5 + pad], atol=1e-6)
+
+
+def test_in_front_of_a_plate_is_the_plate_facing_it():
+    """Two parallel 1 x 1 m plates at z = 0 and z = 1, the upper shifted by 0.5 in x: in front of the lower plate's
+    upper face the upper plate's own box, padded; in front of its lower face nothing."""
+    lower = quad([0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1])
+    upper = quad([0.5, 0, 1], [1, 0, 0], [0, 1, 0], [0, 0, -1])
+    sc = scene(np.array(lower + upper), two_sided=True)
+    tracer, pad = sc.tracer, sc.tracer.offset
+    origin = tracer.origin
+    up = box_of(tracer, np.array([0.0, 0.0, 1.0]), np.zeros(3) - origin)
+    assert np.allclose(up, np.r_[np.array([0.5, 0, 1]) - origin - pad, np.array([1.5, 1, 1]) - origin + pad], atol=1e-6)
+    down = box_of(tracer, np.array([0.0, 0.0, -1.0]), np.zeros(3) - origin)
+    assert down[0] > down[3]
+
+
+def test_a_spent_budget_boxes_the_rest_by_the_whole_scene(monkeypatch):
+    """With no budget left every plane is boxed by the whole scene, padded: no ray leaves without Embree."""
+    monkeypatch.setattr(clearance, "WORK", 0)
+    sc = scene(trimesh.creation.box(extents=[1.0, 2.0, 3.0]).triangles, closed=True)
+    boxes = sc.tracer.clearance.boxes
+    corners = sc.tracer.visibility.hit_triangles().reshape(-1, 3)
+    whole = np.r_[corners.min(axis=0) - sc.tracer.offset, corners.max(axis=0) + sc.tracer.offset]
+    assert np.allclose(boxes, whole[None], atol=1e-12)
+
+
+def noted_rays(run):
+    """(`run()`, every ray of its molecules as noted by `molecules.trace` (origin, direction float32) and whether
+    Embree was asked for it)."""
+    rays, trace = [], molecules.trace
+
+    def noting(*args):
+        room = np.empty((12 * args[9], 7), np.float32)
+        out = trace(*args, room)
+        rays.append(room[: out[3]])
+        return out
+
+    molecules.trace = noting
+    try:
+        out = run()
+    finally:
+        molecules.trace = trace
+    rays = np.concatenate(rays)
+    return out, rays[:, :3].copy(), rays[:, 3:6].copy(), rays[:, 6] > 0
+
+
+FLOWS = np.array([[1.0, 0.0, 0.0], [0.8, 0.6, 0.0], [0.6, 0.0, 0.8], [0.0, 1.0, 0.0], [0.3, -0.4, 0.866]])
+
+
+@pytest.mark.parametrize("name", ["cubesat-3u.toml", "box-wing-tracking.toml", "l-shape.toml"])
+def test_molecules_are_the_same_as_with_every_ray_traced_and_embree_meets_nothing_they_skip(monkeypatch, name):
+    """On the CubeSat (deployed panels), the box-wing whose arrays track the Sun (posed moving parts) and the
+    L-shape, at five attitudes: TPMC's loads, standard errors and per-element loads equal bit for bit those with
+    every ray traced (`WORK = 0`); Embree, asked for every ray the boxes let go, meets nothing on any of them; and
+    on the CubeSat most rays are let go (its ram face sees only the panel below it, its top nothing)."""
+    config = load_config(CONFIGS / name)
+    env = from_config(config)
+    flows = FLOWS / np.linalg.norm(FLOWS, axis=1)[:, None]
+    cases = Cases(flows, np.roll(flows, 1, axis=0), np.tile([0.0, 0.0, 1.0], (len(flows), 1)))
+    settings = TraceSettings(aero_method="tpmc", molecules=20_000)
+
+    def both():
+        sc = build_spacecraft(config)
+        return evaluate(sc, env, cases, ["aero"], keep_elements=True, tracing=settings)
+
+    skipping, o, d, asked = noted_rays(both)
+    assert not asked.all()
+    config_sc = build_spacecraft(config)
+    if config_sc.articulation is None:  # the rays of one scene: ask Embree for those let go
+        assert np.all(config_sc.tracer.hits(o[~asked], d[~asked]) < 0)
+    monkeypatch.setattr(clearance, "WORK", 0)
+    traced, _, _, every = noted_rays(both)
+    assert every.all() and len(every) == len(asked)
+    for key in ("aero",):
+        assert np.array_equal(skipping.by_model[key].force, traced.by_model[key].force)
+        assert np.array_equal(skipping.by_model[key].torque, traced.by_model[key].torque)
+        assert np.array_equal(skipping.elements[key].force, traced.elements[key].force)
+    for key, value in skipping.standard_error.items():
+        assert np.array_equal(value, traced.standard_error[key])
+    if name == "cubesat-3u.toml":
+        assert asked.mean() < 0.25
+
+
+def test_a_posed_part_has_the_boxes_of_where_it_is():
+    """The box-wing's Sun-tracking arrays turned: each pose's boxes hold its blockers where they are, so that Embree
+    on that pose's scene meets nothing along any ray its boxes let go (rays leaving random points of the faces)."""
+    sc = build_spacecraft(load_config(CONFIGS / "box-wing-tracking.toml"))
+    suns = np.array([[1.0, 0.0, 0.0], [0.0, 0.6, 0.8], [-0.5, 0.5, 0.7071]])
+    suns /= np.linalg.norm(suns, axis=1)[:, None]
+    angles = sc.articulation.angles(Cases(np.tile([1.0, 0.0, 0.0], (3, 1)), suns, np.tile([0.0, 0.0, 1.0], (3, 1))))
+    assert len(np.unique(np.round(angles, 6), axis=0)) == 3
+    rng = np.random.default_rng(2)
+    for pose in angles:
+        tracer = articulation.posed(sc, pose).tracer
+        table = tracer.sides[0]
+        k = rng.integers(0, len(table), 4000)
+        r1, r2 = rng.random((2, len(k)))
+        flip = r1 + r2 > 1
+        r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
+        n = table[k, :3]
+        p = table[k, 3:6] + r1[:, None] * table[k, 6:9] + r2[:, None] * table[k, 9:12] + tracer.offset * n
+        d = rng.normal(size=(len(k), 3))
+        d *= np.sign(np.einsum("ij,ij->i", d, n))[:, None]  # away from the face
+        o32, d32 = p.astype(np.float32), d.astype(np.float32)
+        let_go = np.array([molecules_misses(tracer.clearance.boxes, int(table[i, 13]), *o, *v)
+                           for i, o, v in zip(k, o32.astype(float), d32.astype(float))])
+        assert let_go.any() and not let_go.all()
+        assert np.all(tracer.hits(o32[let_go], d32[let_go]) < 0)
