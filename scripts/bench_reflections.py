@@ -325,7 +325,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     inflow = gas.inflow(tracer, -st.speed * flow[0], st.density)
     n = tpmc.ROUND * tpmc.BATCH
     batch = lambda b: tpmc._batch(tracer, gas, inflow, tpmc.BATCH, draws.generator_state(b))
-    parts, o, d, asked = recorded(lambda: [batch(b) for b in range(tpmc.ROUND)])
+    parts, o, d, asked = recorded(lambda: [batch(b)[0].copy() for b in range(tpmc.ROUND)])
     hit = tracer.hits(o, d).astype(np.int64)
     trace = molecules.trace
 
@@ -339,14 +339,14 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
 
         molecules.trace = replaying
         try:
-            return [batch(b) for b in range(tpmc.ROUND)]
+            return [batch(b)[0].copy() for b in range(tpmc.ROUND)]
         finally:
             molecules.trace = trace
 
     with single_threaded_blas():
         t = fastest({"batches": lambda: [batch(b) for b in range(tpmc.ROUND)], "replayed": replayed,
                      "embree": lambda: tracer.hits(o, d)}, REPEAT_TPMC)
-    assert all(np.array_equal(a[0], b[0]) for a, b in zip(parts, replayed())), "the replayed hits changed the molecules"
+    assert all(np.array_equal(a, b) for a, b in zip(parts, replayed())), "the replayed hits changed the molecules"
     ns = lambda seconds: seconds / n * 1e9
     print(f"  one thread, aoa {attitudes[0]:.0f}, {n:,} molecules ({len(o) / n:.2f} segments a molecule, Embree asked "
           f"for {asked.mean():.0%}): TPMC "

@@ -464,8 +464,22 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
         batches = range(first, min(first + ROUND, batch_count))
         # A generator a batch, jumped on from the attitude's: a seed sequence a batch cost 60 us each.
         states = streams(root, len(batches))
-        for part in each(lambda b: _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH), states[b - first]), batches):
-            compiled.fold(out.force, out.moment, part[0])
+        folded = [threading.Event() for _ in batches]
+
+        def run(b, first=first, states=states, folded=folded):
+            # Each batch adds its records to the elements on its own thread, in the batches' order (so that the sums
+            # do not depend on the threads), from its thread's rows: no copy, and no wait on the caller's thread.
+            k = b - first
+            try:
+                part = _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH), states[k])
+                if k:
+                    folded[k - 1].wait()
+                compiled.fold(out.force, out.moment, part[0])
+            finally:
+                folded[k].set()  # even on an error, so that no later batch waits for ever
+            return part
+
+        for part in each(run, batches):
             s1 += part[1]
             s2 += part[2]
             molecules += part[3]
@@ -489,8 +503,8 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
 def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
     """Trace `count` molecules of `inflow` (`molecules.trace`). Returns each interaction's element and (dv, r x dv)
     (k, 7: a batch's hits as rows, not an (n, 6) array per batch, whose zeroing and adding cost 1.6 ms a batch on 86k
-    elements), the first and second moments of the molecules' (dv, r x dv), and the counts of molecules, segments
-    and interactions."""
+    elements; rows of this thread's, which its next batch overwrites), the first and second moments of the
+    molecules' (dv, r x dv), and the counts of molecules, segments, interactions and rays traced."""
     from . import molecules as compiled
 
     scene, first = tracer.visibility.hit_scene()
@@ -501,7 +515,7 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
         count, state, inflow.drift, inflow.species, tracer.sides[0], inflow.tables, inflow.groups.start,
         inflow.groups.members, records, sums)
     first_moment, second = compiled.moments(sums[:ended])
-    return records[:interactions].copy(), first_moment, second, count, segments, interactions, traced
+    return records[:interactions], first_moment, second, count, segments, interactions, traced
 
 
 def _rows(name: str, count: int, width: int) -> np.ndarray:
