@@ -27,10 +27,12 @@
    sweep's chunk: whole attitudes on each thread) against raw Embree on its rays; and one
    attitude's batches on one thread, timed whole and with their hits replayed (the molecules'
    own work, Embree not called), with the seeding timed apart on as many molecules.
-   Measured at load 0.7-0.9 on 2 shared cores (2026-12-17, an undisturbed run): 0.004-0.006 s per attitude (8,192
-   molecules), 6.7-7.6 M segments/s in `tpmc.evaluate`, 28-32 % of raw Embree on the same rays
-   (20-26 M/s), 14 % for the whole attitude, 33 % for the four attitudes in one call; on
-   one thread 39 %: 320 ns a molecule, the seeding 87 of it.
+   The raw rays are every ray of the molecules, those TPMC let go without Embree (they miss the box in front of
+   the face they leave, `Tracer.clearance`) included, and Embree is checked to meet nothing on those.
+   Measured at load 0.9-1.0 on 2 shared cores (2026-12-17 morning): 0.004-0.005 s per attitude (8,192
+   molecules), 8.2-9.4 M segments/s in `tpmc.evaluate`, 31-39 % of raw Embree on the same rays
+   (21-29 M/s), 15-16 % for the whole attitude, 38 % for the four attitudes in one call; on
+   one thread 49 %: 238 ns a molecule, the seeding 88 of it, Embree asked for 7 % of the rays.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
