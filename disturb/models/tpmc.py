@@ -123,7 +123,8 @@ KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
 # Molecules per batch, each with its own generator. On the CubeSat 8,192 molecules
 # give 0.26-0.48 % of the drag (aoa 0-90 degrees), so the standard error is checked every 8,192.
 BATCH = 4096
-# Batches per round when aiming at a standard error: the stopping point does not depend on the threads.
+# Batches per round when aiming at a standard error: the stopping point does not depend on the threads. At most two:
+# `_spread` hands a round's batches after the first to the other threads, one each (`_attitude` relies on it).
 ROUND = 2
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
 # A batch's interaction records have room for as many a molecule: untouched, the rows cost no memory (1-1.3 are used
@@ -464,19 +465,18 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
         batches = range(first, min(first + ROUND, batch_count))
         # A generator a batch, jumped on from the attitude's: a seed sequence a batch cost 60 us each.
         states = streams(root, len(batches))
-        folded = [threading.Event() for _ in batches]
+        parts, folded, folding = [None] * len(batches), [0], threading.Lock()
 
-        def run(b, first=first, states=states, folded=folded):
-            # Each batch adds its records to the elements on its own thread, in the batches' order (so that the sums
-            # do not depend on the threads), from its thread's rows: no copy, and no wait on the caller's thread.
-            k = b - first
-            try:
-                part = _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH), states[k])
-                if k:
-                    folded[k - 1].wait()
-                compiled.fold(out.force, out.moment, part[0])
-            finally:
-                folded[k].set()  # even on an error, so that no later batch waits for ever
+        def run(b, first=first, states=states, parts=parts, folded=folded, folding=folding):
+            # The records are added to the elements in the batches' order (the sums then do not depend on the
+            # threads), from the threads' rows (no copy), each as soon as it and those before it are done, by the
+            # thread that finishes it or the one before: no thread waits for another. A thread's rows wait for that
+            # until its next batch: a round has a batch a thread (`ROUND` <= threads, or one thread in turn).
+            part = parts[b - first] = _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH), states[b - first])
+            with folding:
+                while folded[0] < len(parts) and parts[folded[0]] is not None:
+                    compiled.fold(out.force, out.moment, parts[folded[0]][0])
+                    folded[0] += 1
             return part
 
         for part in each(run, batches):
