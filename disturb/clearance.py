@@ -3,8 +3,9 @@
 A ray that leaves a face (from `offset` in front of it, away from it) stays in front of the face's plane, where only
 the triangles with a corner in front of the plane lie. Each side of a triangle gets the box of those (`Clearance`):
 a ray that misses the box misses everything, and TPMC's molecules then leave without asking Embree
-(`models.molecules.trace`); a face with nothing in front of it (on the convex hull: a box's sides, the outer faces of
-a convex part) has an empty box, and a molecule leaving it is never traced. The answer is Embree's: the box holds
+(`models.molecules.trace`), as bounced light does (`closest_hits.hits` with boxes, `models.bounces`); a face with
+nothing in front of it (on the convex hull: a box's sides, the outer faces of a convex part) has an empty box, and
+nothing leaving it is traced. The answer is Embree's: the box holds
 each triangle with a corner more than `offset / 2` in front, and is padded by `offset` beyond float32 rounding.
 
 The boxes cost a pass over clusters of triangles per distinct plane (the CubeSat's 2,624 triangles lie on 12, the

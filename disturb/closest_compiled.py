@@ -2,8 +2,8 @@
 
 Importing this loads Embree for the JIT (`closest_hits.library`): numba resolves `rtcIntersect1`
 by name when it compiles or loads a cached loop that calls it. numba's cache of a module that
-inlines `closest` (`models.molecules`) tracks that module's file only: after a change here,
-touch it.
+inlines `closest` (`models.molecules`) tracks that module's file only: after a change here (or in
+`clearance`), touch it.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from .clearance import misses
 from .closest_hits import _GEOM, _INST, _PRIM, INVALID, RAY_HIT, library
 
 library()
@@ -61,10 +62,19 @@ def closest(scene, words, ids, first, ox, oy, oz, dx, dy, dz):
 
 
 @njit(cache=True, nogil=True)
-def run(scene, first, origins, directions, out, far):
-    """`closest` of each ray (r, 3) into `out` (r,), and where `far` has rows Embree's distance (inf for a miss)."""
+def run(scene, first, origins, directions, out, far, boxes, planes):
+    """`closest` of each ray (r, 3) into `out` (r,), and where `far` has rows Embree's distance (inf for a miss);
+    where `planes` has rows, a ray that misses its box `planes[i]` of `boxes` (`Tracer.clearance`: it leaves that
+    face, away from it) is a miss without asking Embree."""
     words, ids = ray_buffer()
     for i in range(len(origins)):
+        if len(planes) and misses(boxes, planes[i], np.float64(origins[i, 0]), np.float64(origins[i, 1]),
+                                  np.float64(origins[i, 2]), np.float64(directions[i, 0]),
+                                  np.float64(directions[i, 1]), np.float64(directions[i, 2])):
+            out[i] = -1
+            if len(far):
+                far[i] = np.inf
+            continue
         out[i] = closest(scene, words, ids, first, origins[i, 0], origins[i, 1], origins[i, 2], directions[i, 0],
                          directions[i, 1], directions[i, 2])
         if len(far):

@@ -156,14 +156,17 @@ class Scene:
 
 
 def hits(scene: Scene, first: np.ndarray | None, origins: np.ndarray, directions: np.ndarray,
-         distances: bool = False):
+         distances: bool = False, boxes: np.ndarray | None = None, planes: np.ndarray | None = None):
     """Closest hits of float32 rays: (r,) int32 hit ids (`first` (I,) int64: each instance's first id; None, a
     scene of one mesh), -1 a miss; with `distances`, also Embree's (r,) float32 distance along each ray (in lengths of
-    its direction; inf for a miss)."""
+    its direction; inf for a miss). With `boxes` (`clearance.Clearance.boxes`) and `planes` (r,) int (the box of
+    the face each ray leaves, away from it), a ray that misses its box is a miss without asking Embree."""
     from . import closest_compiled
 
     out = np.empty(len(origins), np.int32)
     far = np.empty(len(origins) if distances else 0, np.float32)
+    if planes is None:
+        boxes, planes = np.empty((0, 6)), np.empty(0, np.int32)
     closest_compiled.run(scene.handle, first, np.ascontiguousarray(origins, np.float32),
-                         np.ascontiguousarray(directions, np.float32), out, far)
+                         np.ascontiguousarray(directions, np.float32), out, far, boxes, planes)
     return (out, far) if distances else out

@@ -11,7 +11,8 @@
    cosine-weighted directions (bare `rtcIntersect1` calls in the compiled loop, `closest_hits.hits`,
    and embreex's calls), each the fastest of `REPEAT` timed in turn with the others; and a
    profile of one direction on one thread that says where the time goes. Ten runs at load
-   0.7-1.3 on 2 cores: 0.23-0.33 s per direction, 49-66 % of the bare calls' rate (22-31 M/s).
+   0.7-1.3 on 2 cores: 0.23-0.33 s per direction, 49-66 % of the bare calls' rate (22-31 M/s); since the reflected
+   rays that miss the box in front of their face are let go (`Tracer.clearance`), 0.205 s and 72 % (26.9 M/s).
 2. Albedo and Earth infrared with 3 bounces on the same box-wing, each Earth-cap element's
    light traced on (`--earth-elements` cap elements): seconds per attitude against the
    single-bounce models, and what the bounced light changes.

@@ -58,11 +58,14 @@ def test_ray_law_on_the_primary_rays_is_the_single_bounce_model(cubesat):
     acc, budget = np.zeros((1, len(s), 6)), np.zeros((1, 5))
     f64 = lambda x: np.ascontiguousarray(x, np.float64)
     nothing = lambda dtype, *shape: np.zeros((0, *shape), dtype)
-    out = (nothing(np.float32, 3), nothing(np.float32, 3), nothing(float), nothing(float), nothing(np.int64))
+    out = (nothing(np.float32, 3), nothing(np.float32, 3), nothing(float), nothing(float), nothing(np.int64),
+           nothing(np.int32))
+    planes = np.zeros(len(tracer.normals), np.int32)  # no ray is written (`last`): any box
     kernels.settle(0, np.ascontiguousarray(tracer.blocker_of[element], np.int32), np.ones(r, np.float32), start,
                    np.ascontiguousarray(np.broadcast_to(-d, (r, 3)), np.float32), w0, w0, np.zeros(r, np.int32), True, 0.0,
                    vis.offset, f64(vis.origin), np.arange(len(tracer.normals)), f64(tracer.normals), np.ascontiguousarray(tracer.front, np.int64),
-                   np.ascontiguousarray(tracer.rear, np.int64), f64(sc.material.specular), f64(sc.material.diffuse),
+                   np.ascontiguousarray(tracer.rear, np.int64), planes, planes, f64(sc.material.specular),
+                   f64(sc.material.diffuse),
                    f64(sc.material.absorbed), f64(isothermal_absorptance(sc.material)), f64(diffuse_recoil(sc.material)),
                    np.arange(len(s)), nothing(np.float32, 3, 3), np.zeros((1, 4), np.uint64), acc, np.zeros(1, np.int64),
                    budget, np.zeros(1, np.int64), *out, 0)

@@ -198,3 +198,25 @@ def test_a_posed_part_has_the_boxes_of_where_it_is():
                            for i, o, v in zip(k, o32.astype(float), d32.astype(float))])
         assert let_go.any() and not let_go.all()
         assert np.all(tracer.hits(o32[let_go], d32[let_go]) < 0)
+
+
+@pytest.mark.parametrize("name", ["cubesat-3u.toml", "box-wing-tracking.toml"])
+def test_bounced_light_is_the_same_as_with_every_ray_traced(monkeypatch, name):
+    """SRP, albedo and Earth IR with 3 bounces (2 diffuse rays a reflection) on the CubeSat and on the box-wing whose
+    arrays track the Sun (each pose its own boxes), at five attitudes: the loads and the per-element loads equal bit
+    for bit those with every reflected ray traced (`WORK = 0`)."""
+    config = load_config(CONFIGS / name, ["environment.earth_elements=12"])
+    env = from_config(config)
+    flows = FLOWS / np.linalg.norm(FLOWS, axis=1)[:, None]
+    cases = Cases(flows, np.roll(flows, 2, axis=0), -np.roll(flows, 1, axis=0))
+    settings = TraceSettings(bounces=3, diffuse_rays=2, earth_bounces=True)
+    run = lambda: evaluate(build_spacecraft(config), env, cases, ["srp", "albedo", "earth_ir"], keep_elements=True,
+                           tracing=settings)
+    skipping = run()
+    monkeypatch.setattr(clearance, "WORK", 0)
+    traced = run()
+    for key in ("srp", "albedo", "earth_ir"):
+        assert np.array_equal(skipping.by_model[key].force, traced.by_model[key].force)
+        assert np.array_equal(skipping.by_model[key].torque, traced.by_model[key].torque)
+        assert np.array_equal(skipping.elements[key].force, traced.elements[key].force)
+    assert skipping.by_model["srp"].force.any()

@@ -57,11 +57,11 @@ def _lambertian(g):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _diffuse_ray(g, frames, b, side, q0, q1, q2, w, w0, s, out_origin, out_direction, out_weight, out_primary,
-                 out_source, n):
+def _diffuse_ray(g, frames, b, side, q0, q1, q2, w, w0, s, plane, out_origin, out_direction, out_weight, out_primary,
+                 out_source, out_plane, n):
     """Write ray `n`: from (q0, q1, q2) along a Lambertian direction about triangle `b`'s normal on `side` (+-1)
-    (`frames` (triangles, 3, 3) float32: tangent, tangent, normal), of weight `w`, primary's weight `w0`, source `s`;
-    returns the generator state `g` after."""
+    (`frames` (triangles, 3, 3) float32: tangent, tangent, normal), of weight `w`, primary's weight `w0`, source `s`,
+    leaving the face of `plane` (its box in `Tracer.clearance`); returns the generator state `g` after."""
     x, y, z, g = _lambertian(g)
     z *= side
     for m in range(3):
@@ -70,6 +70,7 @@ def _diffuse_ray(g, frames, b, side, q0, q1, q2, w, w0, s, out_origin, out_direc
     out_weight[n] = w
     out_primary[n] = w0
     out_source[n] = s
+    out_plane[n] = plane
     return g
 
 
@@ -106,7 +107,8 @@ def first_places(elements, element_source, free, directions, scale, samples, k, 
 @njit(cache=True, nogil=True)
 def first_reflections(lo, hi, places, elements, element_source, free, origins, directions, scale, samples, k,
                       min_power, last, normals, areas, specular, diffuse, absorbed, blocker_of, triangle_normals,
-                      frames, states, budget, out_origin, out_direction, out_weight, out_primary, out_source):
+                      frames, element_plane, states, budget, out_origin, out_direction, out_weight, out_primary,
+                      out_source, out_plane):
     """Weigh the free sample rays of elements `lo:hi` and write their reflections' rays from `places` on; adds
     their power to `budget`. Disjoint ranges write disjoint rays: threads may share the work.
 
@@ -115,7 +117,7 @@ def first_reflections(lo, hi, places, elements, element_source, free, origins, d
     `free`. A ray carries `scale[s] cos(eta) dA / samples`; its specular part leaves along the
     mirror direction, its diffuse part as `k` Lambertian rays of `1/k` of it each, drawn from a generator of the
     element's own (`draws.keyed_state` of the source's `states[s]` and the element): the rays do not depend on how
-    the elements are shared. With `last` everything reflected escapes.
+    the elements are shared; each leaves the face of `element_plane[e]`. With `last` everything reflected escapes.
     """
     for j in range(lo, hi):
         e, s, w0, ws, wd, floor = _weights(j, elements, element_source, directions, scale, samples, k, min_power,
@@ -128,6 +130,7 @@ def first_reflections(lo, hi, places, elements, element_source, free, origins, d
         b = blocker_of[e]
         side = 1.0 if n0 * triangle_normals[b, 0] + n1 * triangle_normals[b, 1] + n2 * triangle_normals[b, 2] > 0.0 else -1.0
         g = keyed_state(states[s, 0], states[s, 1], states[s, 2], states[s, 3], e)
+        plane = element_plane[e]
         n = places[j]
         lit = 0
         for i in range(j * samples, (j + 1) * samples):
@@ -143,11 +146,12 @@ def first_reflections(lo, hi, places, elements, element_source, free, origins, d
                 out_weight[n] = ws
                 out_primary[n] = w0
                 out_source[n] = s
+                out_plane[n] = plane
                 n += 1
             if wd > floor:
                 for _ in range(k):
-                    g = _diffuse_ray(g, frames, b, side, q0, q1, q2, wd, w0, s, out_origin, out_direction, out_weight,
-                                     out_primary, out_source, n)
+                    g = _diffuse_ray(g, frames, b, side, q0, q1, q2, wd, w0, s, plane, out_origin, out_direction,
+                                     out_weight, out_primary, out_source, out_plane, n)
                     n += 1
         # Per element, not per ray: fewer terms in the budget's sums.
         budget[s, INCIDENT] += lit * w0
@@ -162,8 +166,9 @@ def first_reflections(lo, hi, places, elements, element_source, free, origins, d
 
 @njit(cache=True, nogil=True)
 def settle(lo, hit, distance, origins, directions, weight, primary, source, last, min_power, offset, origin,
-           blocker_of_hit, triangle_normals, front, rear, specular, diffuse, absorbed, isothermal, recoil, bins, frames,
-           states, acc, row, budget, traced, out_origin, out_direction, out_weight, out_primary, out_source, n):
+           blocker_of_hit, triangle_normals, front, rear, front_plane, rear_plane, specular, diffuse, absorbed,
+           isothermal, recoil, bins, frames, states, acc, row, budget, traced, out_origin, out_direction, out_weight,
+           out_primary, out_source, out_plane, n):
     """Deposit rays `lo, lo + 1, ...` on the elements their closest hits `hit` (-1: a miss; else the blocker
     `blocker_of_hit[hit]`, `closest_hits.hits`' ids) belong to,
     writing the rays they reflect after the `n` already written; returns the rays written. Called chunk
@@ -175,8 +180,9 @@ def settle(lo, hit, distance, origins, directions, weight, primary, source, last
     origin go to `acc[row[source], bins[element]]`; `alpha w` is absorbed (`isothermal w` by the isothermal body:
     the element's absorptance if it is isothermal, else 0). Unless `last`, the
     specular part `e w` and the diffuse part `delta w` leave from the hit point lifted by
-    `offset` along the facing normal, if above `min_power` of the ray's primary; the rest
-    escapes (`budget`). `traced[source]` counts the rays.
+    `offset` along the facing normal, if above `min_power` of the ray's primary, leaving the face of
+    `front_plane[hit]` or `rear_plane[hit]` (boxes of `Tracer.clearance`); the rest escapes (`budget`).
+    `traced[source]` counts the rays.
     """
     part = np.zeros_like(budget)  # this chunk's sums, then added: fewer terms in each sum
     for h in range(len(hit)):
@@ -191,9 +197,9 @@ def settle(lo, hit, distance, origins, directions, weight, primary, source, last
         v0, v1, v2 = np.float64(directions[i, 0]), np.float64(directions[i, 1]), np.float64(directions[i, 2])
         n0, n1, n2 = triangle_normals[b, 0], triangle_normals[b, 1], triangle_normals[b, 2]
         if v0 * n0 + v1 * n1 + v2 * n2 < 0.0:
-            e, side = front[b], 1.0
+            e, side, plane = front[b], 1.0, front_plane[hit[h]]
         else:
-            e, side = rear[b], -1.0
+            e, side, plane = rear[b], -1.0, rear_plane[hit[h]]
             n0, n1, n2 = -n0, -n1, -n2
         if e < 0:
             part[s, ESCAPED] += w
@@ -232,13 +238,15 @@ def settle(lo, hit, distance, origins, directions, weight, primary, source, last
             out_weight[n] = ws
             out_primary[n] = primary[i]
             out_source[n] = s
+            out_plane[n] = plane
             n += 1
         else:
             part[s, ESCAPED] += ws
             part[s, CUT] += ws
         if wd > floor:
             state = _diffuse_ray((states[s, 0], states[s, 1], states[s, 2], states[s, 3]), frames, b, side, q0, q1, q2,
-                                 wd, primary[i], s, out_origin, out_direction, out_weight, out_primary, out_source, n)
+                                 wd, primary[i], s, plane, out_origin, out_direction, out_weight, out_primary,
+                                 out_source, out_plane, n)
             states[s, 0], states[s, 1], states[s, 2], states[s, 3] = state
             n += 1
         else:

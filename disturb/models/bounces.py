@@ -223,6 +223,11 @@ class _Scene:
         self.front, self.rear = np.ascontiguousarray(tracer.front, np.int64), np.ascontiguousarray(tracer.rear, np.int64)
         self.frames = tracer.frames
         self.origin = f64(tracer.origin)
+        # The box in front of each face a ray leaves (`Tracer.clearance`): each element's, each hit triangle's sides.
+        h, clear = len(tracer.blocker_of_hit), tracer.clearance
+        self.boxes = clear.boxes
+        self.element_plane = np.ascontiguousarray(clear.plane[2 * h : 2 * h + len(tracer.blocker_of)], np.int32)
+        self.front_plane, self.rear_plane = (np.ascontiguousarray(p, np.int32) for p in (clear.plane[:h], clear.plane[h : 2 * h]))
         self.rays = rays  # this level's, the next level's
 
     def trace(self, kernels, batch, directions, pressure, acc, budget, rays) -> None:
@@ -254,8 +259,8 @@ class _Scene:
         def first(a: int) -> np.ndarray:
             part = np.zeros_like(sub_budget)
             kernels.first_reflections(a, min(a + ELEMENTS, len(elements)), places, *lit[:3], origins, *lit[3:],
-                                      self.absorbed, self.blocker_of, self.triangle_normals, self.frames, states, part,
-                                      *out)
+                                      self.absorbed, self.blocker_of, self.triangle_normals, self.frames,
+                                      self.element_plane, states, part, *out)
             return part
 
         # In parts of a fixed size, whatever the threads, and their power added in order: the same sums.
@@ -264,7 +269,7 @@ class _Scene:
         traced = np.zeros(len(batch), np.int64)
         for level in range(2, st.bounces + 1):
             self.rays.reverse()  # what was written is now this level's
-            origin, direction, weight, primary, source = (a[:n] for a in self.rays[0])
+            origin, direction, weight, primary, source, plane = (a[:n] for a in self.rays[0])
             if 2 * n > MAX_LEVEL_RAYS:
                 raise DisturbError(f"radiation.bounces = {st.bounces}: the light reflected {level - 1} times would need up to "
                                    f"{2 * n:,} rays (at most {MAX_LEVEL_RAYS:,}): raise radiation.min_power (now "
@@ -272,13 +277,14 @@ class _Scene:
             out = self._room(2 * n)  # after the first reflection, one ray per diffuse reflection
             # Embree runs ahead on the pool's threads while this one settles the chunks it has done, in order.
             starts = range(0, n, CHUNK)
-            run = lambda a: hits(*scene, origin[a : a + CHUNK], direction[a : a + CHUNK], distances=True)
+            run = lambda a: hits(*scene, origin[a : a + CHUNK], direction[a : a + CHUNK], distances=True, boxes=self.boxes,
+                                 planes=plane[a : a + CHUNK])
             done = self.each(run, starts)
             n = 0
             for a, (hit, distance) in zip(starts, done):
                 n = kernels.settle(a, hit, distance, origin, direction, weight, primary, source, level == st.bounces,
                                    st.min_power, vis.offset, self.origin, self.blocker_of_hit, self.triangle_normals,
-                                   self.front, self.rear,
+                                   self.front, self.rear, self.front_plane, self.rear_plane,
                                    self.specular, self.diffuse, self.absorbed, self.isothermal, self.recoil, self.bins,
                                    self.frames, states, acc, index, sub_budget, traced, *out, n)
         np.add.at(budget, index, sub_budget)  # a source's blocks in order
@@ -292,6 +298,7 @@ class _Scene:
 
 
 def _rays(n: int) -> tuple[np.ndarray, ...]:
-    """Room for n rays: origin, direction (scene coordinates, float32), weight, primary's weight, source (int32: the
-    rays are written and read at memory's speed)."""
-    return np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n), np.empty(n), np.empty(n, np.int32)
+    """Room for n rays: origin, direction (scene coordinates, float32), weight, primary's weight, source and the box
+    of the face each leaves (`Tracer.clearance`) (int32: the rays are written and read at memory's speed)."""
+    return (np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n), np.empty(n), np.empty(n, np.int32),
+            np.empty(n, np.int32))
