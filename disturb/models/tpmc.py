@@ -469,9 +469,10 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
 
         def run(b, first=first, states=states, parts=parts, folded=folded, folding=folding):
             # The records are added to the elements in the batches' order (the sums then do not depend on the
-            # threads), from the threads' rows (no copy), each as soon as it and those before it are done, by the
-            # thread that finishes it or the one before: no thread waits for another. A thread's rows wait for that
-            # until its next batch: a round has a batch a thread (`ROUND` <= threads, or one thread in turn).
+            # threads), straight from the threads' rows, each batch's as soon as it and every batch before it are
+            # done, by the thread that finished the last of those: no thread waits for another. No thread starts its
+            # next batch, which overwrites its rows, before they are added: a round has one batch a thread (`ROUND`),
+            # or runs its batches in turn on one.
             part = parts[b - first] = _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH), states[b - first])
             with folding:
                 while folded[0] < len(parts) and parts[folded[0]] is not None:
