@@ -10,7 +10,8 @@ each triangle with a corner more than `offset / 2` in front, and is padded by `o
 
 The boxes cost a pass over clusters of triangles per distinct plane (the CubeSat's 2,624 triangles lie on 12, the
 refined box-wing's 69,664 on 27): the planes of the most faces first, up to `WORK` clusters and triangles looked at,
-the rest boxed by the whole scene (every ray leaving them traced).
+the rest boxed by the whole scene (every ray leaving them traced). Once per mesh and per pose of its moving parts:
+2-3 ms on the CubeSat and the Sun-tracking box-wing, 55-75 ms on the latter refined to 86k elements and on LRO.
 """
 
 from __future__ import annotations
@@ -45,9 +46,9 @@ class Clearance:
         """Of the planes of unit normal `normals` (q, 3) and level `levels` (q,) (`n . x` on the plane; a zero
         normal: boxed by the whole scene) among the triangles (h, 3, 3), scene coordinates, for rays that leave
         faces `offset` in front of them."""
-        flat = triangles.reshape(-1, 3)
-        lo, hi = (flat.min(axis=0), flat.max(axis=0)) if len(flat) else (np.zeros(3), np.zeros(3))
-        scale = max(float(np.abs(flat).max()) if len(flat) else 0.0, offset)
+        triangles = np.ascontiguousarray(triangles, float)
+        lo, hi = _bounds(triangles)
+        scale = max(float(np.abs(np.r_[lo, hi]).max()), offset)
         # Planes that agree to 1e-7 (level in units of the scene's reach) share a box: a face's triangles; the
         # tolerance below is half the offset, 50 times that. The four rounded numbers (each within 2^25 of 0) are
         # packed exactly in a complex number two by two: numpy's unique of rows took 0.16 s on 210k planes.
@@ -62,8 +63,8 @@ class Clearance:
         if len(order) and len(triangles) and WORK > 0:
             rows = first[order]
             out = np.empty((len(order), 6))
-            done = _boxes(np.ascontiguousarray(normals[rows]), np.ascontiguousarray(levels[rows]),
-                          np.ascontiguousarray(triangles, float), 0.5 * offset, offset, WORK, out)
+            done = _boxes(np.ascontiguousarray(normals[rows]), np.ascontiguousarray(levels[rows]), triangles,
+                          0.5 * offset, offset, WORK, out)
             boxes[order[:done]] = out[:done]
         return cls(boxes, plane)
 
@@ -120,20 +121,40 @@ def _boxes(normals, levels, triangles, tolerance, pad, work, out):
 
 
 @njit(cache=True, nogil=True)
+def _bounds(triangles):
+    """The low and high corners (3,) of the triangles (h, 3, 3), zeros for none: numpy's reductions along the rows of
+    (3h, 3) took 18 ms on 70k triangles."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for t in range(len(triangles)):
+        for k in range(3):
+            for a in range(3):
+                lo[a], hi[a] = min(lo[a], triangles[t, k, a]), max(hi[a], triangles[t, k, a])
+    if len(triangles) == 0:
+        lo[:], hi[:] = 0.0, 0.0
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
 def _morton_order(triangles):
     """The order of the triangles (h, 3, 3) along a Morton curve of their centroids (10 bits an axis)."""
-    centroids = triangles.sum(axis=1) / 3.0
-    lo = np.array([centroids[:, a].min() for a in range(3)])
-    span = np.array([max(centroids[:, a].max() - lo[a], 1e-300) for a in range(3)])
-    codes = np.zeros(len(triangles), np.int64)
+    lo, hi = _bounds(triangles)
+    codes = np.empty(len(triangles), np.int64)
     for i in range(len(triangles)):
         code = 0
         for a in range(3):
-            q = min(int((centroids[i, a] - lo[a]) / span[a] * 1023.0), 1023)
-            for bit in range(10):
-                code |= ((q >> bit) & 1) << (3 * bit + a)
+            c = (triangles[i, 0, a] + triangles[i, 1, a] + triangles[i, 2, a]) / 3.0
+            code |= _spread(min(int((c - lo[a]) / max(hi[a] - lo[a], 1e-300) * 1023.0), 1023)) << a
         codes[i] = code
     return np.argsort(codes)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _spread(q):
+    """The 10 bits of `q` two zero bits apart (bit k to bit 3k): a Morton code's interleaving by masks."""
+    q = (q | (q << 16)) & 0x030000FF
+    q = (q | (q << 8)) & 0x0300F00F
+    q = (q | (q << 4)) & 0x030C30C3
+    return (q | (q << 2)) & 0x09249249
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -113,6 +113,9 @@ def keyed(directions: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(directions, float), 12) + 0.0  # + 0.0: -0.0 and 0.0 alike
 
 
+ELEMENT_COLUMN = 12  # of a row of `Tracer.sides`: the exposed element that takes the load
+
+
 class Tracer:
     """Closest-hit queries on a spacecraft's Embree scene.
 
@@ -215,14 +218,19 @@ class Tracer:
     @cached_property
     def clearance(self):
         """The `clearance.Clearance` of what lies in front of each hit triangle's front and back and of each face of
-        `sides` (in that order in its `plane`), among every triangle Embree holds where it is."""
+        `sides` (in that order in its `plane`), among every triangle Embree holds where it is. A face of `sides` is an
+        element's, or a one-sided triangle's rear: the plane of its triangle's front or back."""
         from .clearance import Clearance
 
         b = self.blocker_of_hit
-        table, _ = self._faces
-        normals = np.concatenate([self.normals[b], -self.normals[b], table[:, :3]])
-        levels = np.concatenate([self.planes[b], -self.planes[b], np.einsum("ij,ij->i", table[:, :3], table[:, 3:6])])
-        return Clearance.of(self.visibility.hit_triangles(), normals, levels, self.offset)
+        cleared = Clearance.of(self.visibility.hit_triangles(), np.concatenate([self.normals[b], -self.normals[b]]),
+                               np.concatenate([self.planes[b], -self.planes[b]]), self.offset)
+        hit_of = np.empty(len(self.normals), np.int64)
+        hit_of[b] = np.arange(len(b))
+        back = self._elements[2]
+        rear = self._faces[0][len(back):, ELEMENT_COLUMN].astype(np.int64)  # the one-sided triangles' rear faces
+        side = np.r_[hit_of[self.blocker_of] + len(b) * back, hit_of[self.blocker_of[rear]] + len(b)]
+        return Clearance(cleared.boxes, np.r_[cleared.plane, cleared.plane[side]])
 
     def hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Closest hits of float32 rays (`Visibility.hit_scene`, what TPMC's compiled loop asks): (r,) int32 hit id,
