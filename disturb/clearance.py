@@ -10,8 +10,9 @@ each triangle with a corner more than `offset / 2` in front, and is padded by `o
 
 The boxes cost a pass over clusters of triangles per distinct plane (the CubeSat's 2,624 triangles lie on 12, the
 refined box-wing's 69,664 on 27): the planes of the most faces first, up to `WORK` clusters and triangles looked at,
-the rest boxed by the whole scene (every ray leaving them traced). Once per mesh and per pose of its moving parts:
-2-3 ms on the CubeSat and the Sun-tracking box-wing, 55-75 ms on the latter refined to 86k elements and on LRO.
+the rest boxed by the whole scene (every ray leaving them traced). Once per mesh, and per pose of its moving parts
+where the pose's uses pay for them (`raytrace.Tracer.clearance_for`): 2-3 ms on the CubeSat and the Sun-tracking
+box-wing, 55-75 ms on the latter refined to 86k elements and on LRO.
 """
 
 from __future__ import annotations

@@ -64,11 +64,11 @@ def closest(scene, words, ids, first, ox, oy, oz, dx, dy, dz):
 @njit(cache=True, nogil=True)
 def run(scene, first, origins, directions, out, far, boxes, planes):
     """`closest` of each ray (r, 3) into `out` (r,), and where `far` has rows Embree's distance (inf for a miss);
-    where `planes` has rows, a ray that misses its box `planes[i]` of `boxes` (`Tracer.clearance`: it leaves that
-    face, away from it) is a miss without asking Embree."""
+    where `boxes` has rows, a ray that misses its box `planes[i]` of them (`Tracer.clearance`: it leaves that face,
+    away from it) is a miss without asking Embree."""
     words, ids = ray_buffer()
     for i in range(len(origins)):
-        if len(planes) and misses(boxes, planes[i], np.float64(origins[i, 0]), np.float64(origins[i, 1]),
+        if len(boxes) and misses(boxes, planes[i], np.float64(origins[i, 0]), np.float64(origins[i, 1]),
                                   np.float64(origins[i, 2]), np.float64(directions[i, 0]),
                                   np.float64(directions[i, 1]), np.float64(directions[i, 2])):
             out[i] = -1

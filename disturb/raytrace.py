@@ -114,6 +114,10 @@ def keyed(directions: np.ndarray) -> np.ndarray:
 
 
 ELEMENT_COLUMN = 12  # of a row of `Tracer.sides`: the exposed element that takes the load
+# Triangles whose boxes (`Tracer.clearance`) one attitude or direction pays for: building them costs 0.7-1 us a
+# triangle (more with thousands of planes), and they save TPMC 0.3-1.4 ms an attitude of 8,192 molecules and the
+# bounces a quarter of a direction. A pose of moving parts builds them only for a first call of enough uses.
+PAYBACK = 1000
 
 
 class Tracer:
@@ -179,6 +183,7 @@ class Tracer:
         self.front = np.where(side[:, 0] >= 0, side[:, 0], side[:, 1])
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
         self.blocker_of_hit = np.ascontiguousarray(visibility.hit_blockers, np.int64)
+        self._cleared: bool | None = None  # whether the rays are tested against `clearance` (`clearance_for`)
 
     @cached_property
     def sides(self) -> tuple[np.ndarray, np.ndarray]:
@@ -188,7 +193,7 @@ class Tracer:
         of each one-sided triangle of an open part (its front element takes that load, as for a hit,
         `front`/`rear`); the rear of a closed part's face is inside it."""
         table, areas = self._faces
-        return np.ascontiguousarray(np.column_stack([table, self.clearance.plane[2 * len(self.blocker_of_hit):]])), areas
+        return np.ascontiguousarray(np.column_stack([table, self._planes()[2 * len(self.blocker_of_hit):]])), areas
 
     @cached_property
     def _faces(self) -> tuple[np.ndarray, np.ndarray]:
@@ -212,8 +217,29 @@ class Tracer:
         b = self.blocker_of_hit
         out = np.zeros((len(b), 8))
         out[:, :3], out[:, 3], out[:, 4], out[:, 5] = self.normals[b], self.planes[b], self.front[b], self.rear[b]
-        out[:, 6], out[:, 7] = self.clearance.plane[: len(b)], self.clearance.plane[len(b) : 2 * len(b)]
+        planes = self._planes()
+        out[:, 6], out[:, 7] = planes[: len(b)], planes[len(b) : 2 * len(b)]
         return out
+
+    def clearance_for(self, uses: int):
+        """The boxes the rays of TPMC and of the bounces are tested against: `clearance`, or none (every ray traced)
+        where building them would cost more than they save. Decided at the first call, with the `uses` (attitudes,
+        Sun directions) it has: a mesh without moving parts always has them (built once); a pose of moving parts
+        (each its own tracer, each orbit step its own pose) when `uses * PAYBACK` reaches its triangles. The numbers
+        are the same either way."""
+        if self._cleared is None:
+            self._cleared = not self.visibility.moving_parts or uses * PAYBACK >= len(self.blocker_of_hit)
+        if self._cleared:
+            return self.clearance
+        from .clearance import Clearance
+
+        return Clearance(np.empty((0, 6)), np.zeros(2 * len(self.blocker_of_hit) + len(self._faces[0]), np.int64))
+
+    def _planes(self) -> np.ndarray:
+        """The rows of `clearance.plane`, or zeros where the rays are not tested (`clearance_for`: no box is read)."""
+        if self._cleared is None:
+            self._cleared = True
+        return self.clearance_for(0).plane
 
     @cached_property
     def clearance(self):

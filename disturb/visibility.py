@@ -298,6 +298,11 @@ class Visibility:
                 self._placed = Scene.instances(placed), first
         return self._placed
 
+    @property
+    def moving_parts(self) -> int:
+        """How many moving parts the scenes hold (each in its own scene, placed by its pose)."""
+        return len(self._parts)
+
     def hit_triangles(self) -> np.ndarray:
         """(h, 3, 3) float64: each triangle of `hit_scene`'s by hit id, where it is, scene coordinates (the float32
         corners Embree holds, each moving part placed by its pose as `hit_scene` places it)."""

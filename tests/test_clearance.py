@@ -220,3 +220,25 @@ def test_bounced_light_is_the_same_as_with_every_ray_traced(monkeypatch, name):
         assert np.array_equal(skipping.by_model[key].torque, traced.by_model[key].torque)
         assert np.array_equal(skipping.elements[key].force, traced.elements[key].force)
     assert skipping.by_model["srp"].force.any()
+
+
+def test_a_pose_builds_its_boxes_only_for_enough_attitudes():
+    """A pose of moving parts is its own tracer (an orbit step each): it builds boxes only when its first call has
+    `PAYBACK` attitudes per triangle's thousand (the box-wing's 2,056 triangles: 3 attitudes), else traces every ray;
+    a mesh without moving parts builds them for one attitude."""
+    from disturb import raytrace
+    from disturb.models import tpmc
+
+    config = load_config(CONFIGS / "box-wing-tracking.toml")
+    sc, env = build_spacecraft(config), from_config(config)
+    settings = TraceSettings(aero_method="tpmc", molecules=4096)
+    flows = FLOWS[:3] / np.linalg.norm(FLOWS[:3], axis=1)[:, None]
+    assert 2 * raytrace.PAYBACK < len(sc.tracer.blocker_of_hit) <= 3 * raytrace.PAYBACK
+    for angle, count, built in ((10.0, 2, False), (20.0, 3, True)):
+        tracer = articulation.posed(sc, [angle]).tracer
+        run = tpmc.evaluate(tracer, sc.material, flows[:count], env.stream, settings, sc.center_of_mass)
+        assert ("clearance" in tracer.__dict__) == built
+        assert (min(r.traced / r.segments for r in run.runs) < 1.0) == built
+    rigid = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml"))
+    (run,) = tpmc.evaluate(rigid.tracer, rigid.material, flows[:1], env.stream, settings, rigid.center_of_mass).runs
+    assert "clearance" in rigid.tracer.__dict__ and run.traced < run.segments

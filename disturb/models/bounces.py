@@ -157,6 +157,7 @@ def binned_loads(tracer: Tracer, normals: np.ndarray, areas: np.ndarray, materia
     with single_threaded_blas(), ThreadPoolExecutor(vis.threads) if vis.threads > 1 else nullcontext() as pool:
         with _KEPT_LOCK:
             kept = _KEPT.pop() if _KEPT else [_rays(0), _rays(0)]
+        tracer.clearance_for(len(directions))
         scene = _Scene(tracer, normals, areas, material, settings, samples, np.ascontiguousarray(bins, np.int64), pool,
                        kept)
         # Each block of a source's elements is traced on its own, with a generator of its own: the numbers depend on
@@ -224,7 +225,7 @@ class _Scene:
         self.frames = tracer.frames
         self.origin = f64(tracer.origin)
         # The box in front of each face a ray leaves (`Tracer.clearance`): each element's, each hit triangle's sides.
-        h, clear = len(tracer.blocker_of_hit), tracer.clearance
+        h, clear = len(tracer.blocker_of_hit), tracer.clearance_for(1)  # decided by `secondary_loads`
         self.boxes = clear.boxes
         self.element_plane = np.ascontiguousarray(clear.plane[2 * h : 2 * h + len(tracer.blocker_of)], np.int32)
         self.front_plane, self.rear_plane = (np.ascontiguousarray(p, np.int32) for p in (clear.plane[:h], clear.plane[h : 2 * h]))

@@ -367,7 +367,7 @@ def _hit(scene, words, ids, first, boxes, plane, ox, oy, oz, dx, dy, dz, rays, r
     direction, 1 if asked) while it has room; with `replay`, the `segment`-th hit is taken for Embree's (`trace`).
     numba compiles `trace` apart for `rays` and `replay` None: its molecules then do neither (noting, even not done,
     made a molecule 40 % slower)."""
-    clear = misses(boxes, plane, ox, oy, oz, dx, dy, dz)
+    clear = len(boxes) > 0 and misses(boxes, plane, ox, oy, oz, dx, dy, dz)
     if rays is not None:
         if segment < len(rays):
             rays[segment, 0], rays[segment, 1], rays[segment, 2] = ox, oy, oz

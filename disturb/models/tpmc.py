@@ -363,6 +363,7 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     the velocity relative to the gas, as in `aero`), with the kernel `settings.kernel` selects given the
     gas-surface model `gas_surface`."""
     u = keyed(-unit(flows, "flow direction"))  # on a face along the flow the sign of the drift picks `_inflow`'s draws
+    tracer.clearance_for(len(u))  # before anything reads the faces' table, which holds the boxes' rows
     gas = _Gas.of(material, stream, kernel_name(settings.kernel, gas_surface))
     threads = tracer.visibility.threads
     # Each attitude's per-element loads are added up in its rows of these: no copies per attitude.
@@ -511,7 +512,7 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
     scene, first = tracer.visibility.hit_scene()
     sums, records = _rows("sums", count, 6), _rows("records", MAX_INTERACTIONS * count, 7)
     records, interactions, ended, segments, traced = compiled.trace(
-        scene.handle, first, tracer.hit_table, tracer.clearance.boxes, tracer.origin, tracer.offset, gas.kernel,
+        scene.handle, first, tracer.hit_table, tracer.clearance_for(1).boxes, tracer.origin, tracer.offset, gas.kernel,
         gas.elements, MAX_INTERACTIONS,
         count, state, inflow.drift, inflow.species, tracer.sides[0], inflow.tables, inflow.groups.start,
         inflow.groups.members, records, sums)
