@@ -16,6 +16,7 @@ configuration's `[radiation]`, `[tpmc]` and `models.aero_method` keys.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -118,6 +119,7 @@ ELEMENT_COLUMN = 12  # of a row of `Tracer.sides`: the exposed element that take
 # triangle (more with thousands of planes), and they save TPMC 0.3-1.4 ms an attitude of 8,192 molecules and the
 # bounces a quarter of a direction. A pose of moving parts builds them only for a first call of enough uses.
 PAYBACK = 1000
+_DECIDING = threading.Lock()
 
 
 class Tracer:
@@ -227,8 +229,9 @@ class Tracer:
         Sun directions) it has: a mesh without moving parts always has them (built once); a pose of moving parts
         (each its own tracer, each orbit step its own pose) when `uses * PAYBACK` reaches its triangles. The numbers
         are the same either way."""
-        if self._cleared is None:
-            self._cleared = not self.visibility.moving_parts or uses * PAYBACK >= len(self.blocker_of_hit)
+        with _DECIDING:  # once for all the threads that use this tracer, so that every table agrees with it
+            if self._cleared is None:
+                self._cleared = not self.visibility.moving_parts or uses * PAYBACK >= len(self.blocker_of_hit)
         if self._cleared:
             return self.clearance
         from .clearance import Clearance
@@ -237,8 +240,9 @@ class Tracer:
 
     def _planes(self) -> np.ndarray:
         """The rows of `clearance.plane`, or zeros where the rays are not tested (`clearance_for`: no box is read)."""
-        if self._cleared is None:
-            self._cleared = True
+        with _DECIDING:
+            if self._cleared is None:
+                self._cleared = True
         return self.clearance_for(0).plane
 
     @cached_property

@@ -223,9 +223,9 @@ def test_bounced_light_is_the_same_as_with_every_ray_traced(monkeypatch, name):
 
 
 def test_a_pose_builds_its_boxes_only_for_enough_attitudes():
-    """A pose of moving parts is its own tracer (an orbit step each): it builds boxes only when its first call has
-    `PAYBACK` attitudes per triangle's thousand (the box-wing's 2,056 triangles: 3 attitudes), else traces every ray;
-    a mesh without moving parts builds them for one attitude."""
+    """A pose of moving parts is its own tracer (an orbit step each): it builds boxes only when its first call has an
+    attitude per `PAYBACK` triangles (the box-wing's 2,056 triangles: 3 attitudes), else traces every ray, and keeps
+    that decision; a mesh without moving parts builds them for one attitude."""
     from disturb import raytrace
     from disturb.models import tpmc
 
@@ -239,6 +239,9 @@ def test_a_pose_builds_its_boxes_only_for_enough_attitudes():
         run = tpmc.evaluate(tracer, sc.material, flows[:count], env.stream, settings, sc.center_of_mass)
         assert ("clearance" in tracer.__dict__) == built
         assert (min(r.traced / r.segments for r in run.runs) < 1.0) == built
+        # The first call decides for the tracer's life (its tables agree with it): a later, larger call keeps it.
+        tpmc.evaluate(tracer, sc.material, flows, env.stream, settings, sc.center_of_mass)
+        assert ("clearance" in tracer.__dict__) == built
     rigid = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml"))
     (run,) = tpmc.evaluate(rigid.tracer, rigid.material, flows[:1], env.stream, settings, rigid.center_of_mass).runs
     assert "clearance" in rigid.tracer.__dict__ and run.traced < run.segments
