@@ -64,22 +64,22 @@ class Clearance:
         if len(order) and len(triangles) and WORK > 0:
             rows = first[order]
             out = np.empty((len(order), 6))
-            done = _boxes(np.ascontiguousarray(normals[rows]), np.ascontiguousarray(levels[rows]), triangles,
+            done = _boxes(np.ascontiguousarray(normals[rows]), np.ascontiguousarray(levels[rows]), triangles, lo, hi,
                           0.5 * offset, offset, WORK, out)
             boxes[order[:done]] = out[:done]
         return cls(boxes, plane)
 
 
 @njit(cache=True, nogil=True)
-def _boxes(normals, levels, triangles, tolerance, pad, work, out):
-    """Into `out` (P, 6), per plane in turn (unit normal, level `n . x`), the box of the triangles (h, 3, 3) with a
-    corner more than `tolerance` in front of it, padded by `pad` (inf, then -inf where there are none), until `work`
-    triangles and clusters have been looked at; returns the planes done.
+def _boxes(normals, levels, triangles, lo, hi, tolerance, pad, work, out):
+    """Into `out` (P, 6), per plane in turn (unit normal, level `n . x`), the box of the triangles (h, 3, 3) (within
+    the corners `lo`, `hi` (3,): `_bounds`) with a corner more than `tolerance` in front of it, padded by `pad` (inf,
+    then -inf where there are none), until `work` triangles and clusters have been looked at; returns the planes done.
 
     The triangles go in clusters of `CLUSTER` in the order of their centroids along a Morton curve: a cluster whose
     box lies wholly behind a plane is passed over, one wholly in front is taken whole."""
     count = len(triangles)
-    order = _morton_order(triangles)
+    order = _morton_order(triangles, lo, hi)
     clusters = (count + CLUSTER - 1) // CLUSTER
     sorted_ = np.empty((count, 3, 3))
     for i in range(count):
@@ -136,9 +136,9 @@ def _bounds(triangles):
 
 
 @njit(cache=True, nogil=True)
-def _morton_order(triangles):
-    """The order of the triangles (h, 3, 3) along a Morton curve of their centroids (10 bits an axis)."""
-    lo, hi = _bounds(triangles)
+def _morton_order(triangles, lo, hi):
+    """The order of the triangles (h, 3, 3), within the corners `lo`, `hi` (3,), along a Morton curve of their
+    centroids (10 bits an axis)."""
     codes = np.empty(len(triangles), np.int64)
     for i in range(len(triangles)):
         code = 0

@@ -114,7 +114,9 @@ def keyed(directions: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(directions, float), 12) + 0.0  # + 0.0: -0.0 and 0.0 alike
 
 
-ELEMENT_COLUMN = 12  # of a row of `Tracer.sides`: the exposed element that takes the load
+# Columns of a row of `Tracer.sides`: outward unit normal, a vertex, the two edges from it, the element, the box in
+# front of the face (`Tracer.clearance`). `models.molecules` compiles them in: after a change, touch it.
+NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, CLEAR, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13, 14
 # Triangles whose boxes (`Tracer.clearance`) one attitude or direction pays for: building them costs 0.7-1 us a
 # triangle (more with thousands of planes), and they save TPMC 0.3-1.4 ms an attitude of 8,192 molecules and the
 # bounces a quarter of a direction. A pose of moving parts builds them only for a first call of enough uses.
@@ -232,18 +234,19 @@ class Tracer:
         with _DECIDING:  # once for all the threads that use this tracer, so that every table agrees with it
             if self._cleared is None:
                 self._cleared = not self.visibility.moving_parts or uses * PAYBACK >= len(self.blocker_of_hit)
-        if self._cleared:
-            return self.clearance
+        return self.clearance if self._cleared else self._no_boxes
+
+    @cached_property
+    def _no_boxes(self):
+        """A `clearance.Clearance` of no boxes, every plane row 0 (never read: no ray is tested)."""
         from .clearance import Clearance
 
         return Clearance(np.empty((0, 6)), np.zeros(2 * len(self.blocker_of_hit) + len(self._faces[0]), np.int64))
 
     def _planes(self) -> np.ndarray:
-        """The rows of `clearance.plane`, or zeros where the rays are not tested (`clearance_for`: no box is read)."""
-        with _DECIDING:
-            if self._cleared is None:
-                self._cleared = True
-        return self.clearance_for(0).plane
+        """The rows of the boxes `clearance_for` chose; a table asked before any call builds them (a use per triangle
+        pays for them)."""
+        return self.clearance_for(len(self.blocker_of_hit)).plane
 
     @cached_property
     def clearance(self):
@@ -258,7 +261,7 @@ class Tracer:
         hit_of = np.empty(len(self.normals), np.int64)
         hit_of[b] = np.arange(len(b))
         back = self._elements[2]
-        rear = self._faces[0][len(back):, ELEMENT_COLUMN].astype(np.int64)  # the one-sided triangles' rear faces
+        rear = self._faces[0][len(back):, ELEMENT].astype(np.int64)  # the one-sided triangles' rear faces
         side = np.r_[hit_of[self.blocker_of] + len(b) * back, hit_of[self.blocker_of[rear]] + len(b)]
         return Clearance(cleared.boxes, np.r_[cleared.plane, cleared.plane[side]])
 

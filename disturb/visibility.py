@@ -290,10 +290,8 @@ class Visibility:
                 self._placed = self._hit_scenes[0], None
             else:
                 placed = [(self._hit_scenes[0], np.eye(3), np.zeros(3))] if self._scene is not None else []
-                for (_, origin), pose in zip(self._parts, self._poses):
-                    rotation, shift = pose if pose is not None else (np.eye(3), np.zeros(3))
-                    # x = R (y + part origin) + t - scene origin, y the part's own coordinates
-                    placed.append((self._hit_scenes[len(placed)], rotation, rotation @ origin + shift - self.origin))
+                for rotation, shift in self._placements():
+                    placed.append((self._hit_scenes[len(placed)], rotation, shift))
                 first = np.cumsum([0] + [len(t) for t in self._scene_triangles[:-1]]).astype(np.int64)
                 self._placed = Scene.instances(placed), first
         return self._placed
@@ -308,10 +306,18 @@ class Visibility:
         corners Embree holds, each moving part placed by its pose as `hit_scene` places it)."""
         rigid = [self._scene_triangles[0]] if self._scene is not None else []
         out = [t.astype(float) for t in rigid]
-        for corners, (_, origin), pose in zip(self._scene_triangles[len(rigid):], self._parts, self._poses):
-            rotation, shift = pose if pose is not None else (np.eye(3), np.zeros(3))
-            out.append((corners + origin) @ rotation.T + (shift - self.origin))
+        for corners, (rotation, shift) in zip(self._scene_triangles[len(rigid):], self._placements()):
+            out.append(corners @ rotation.T + shift)
         return np.concatenate(out)
+
+    def _placements(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per moving part, (R (3, 3), s (3,)) that carry its scene's own coordinates y to the scene's, `R y + s`: with
+        the pose x -> R x + t and the part's origin o, `s = R o + t - scene origin`."""
+        out = []
+        for (_, origin), pose in zip(self._parts, self._poses):
+            rotation, shift = pose if pose is not None else (np.eye(3), np.zeros(3))
+            out.append((rotation, rotation @ origin + shift - self.origin))
+        return out
 
     def _samples(self, samples: int) -> tuple[np.ndarray, np.ndarray]:
         """Barycentric weights (s, 3) and float32 ray origins (n, s, 3) of `samples` rays per element."""

@@ -9,13 +9,14 @@ from fractions import Fraction
 import numpy as np
 import pytest
 import trimesh
+from numba import njit
 
 from disturb import articulation, clearance
 from disturb.analysis import Cases, evaluate
 from disturb.config import load_config
 from disturb.environment import from_config
 from disturb.models import molecules
-from disturb.raytrace import TraceSettings
+from disturb.raytrace import CLEAR, TraceSettings
 from disturb.spacecraft import build_spacecraft
 
 from .conftest import CONFIGS
@@ -48,21 +49,15 @@ def test_the_slab_test_is_exact_arithmetics(rng=np.random.default_rng(5)):
     boxes[::50, :3], boxes[::50, 3:] = np.inf, -np.inf
     d[::3, rng.integers(0, 3)] = 0.0
     d[1::7, :2] = 0.0
-    got = np.array([molecules_misses(boxes, i, *o[i], *d[i]) for i in range(n)])
+    got = np.array([compiled_misses(boxes, i, *o[i], *d[i]) for i in range(n)])
     want = np.array([b[0] > b[3] or exact_misses(b, oi, di) for b, oi, di in zip(boxes, o, d)])
     assert np.array_equal(got, want)
     assert 0.2 < got.mean() < 0.9
 
 
-def molecules_misses(boxes, i, *ray) -> bool:
-    return bool(_compiled_misses(boxes, i, *ray))
-
-
-from numba import njit  # noqa: E402  the inlined test compiled as `trace` compiles it
-
-
-@njit(cache=False)
-def _compiled_misses(boxes, plane, ox, oy, oz, dx, dy, dz):
+@njit
+def compiled_misses(boxes, plane, ox, oy, oz, dx, dy, dz):
+    """`clearance.misses`, inlined in a compiled caller as `molecules.trace` and `closest_compiled.run` inline it."""
     return clearance.misses(boxes, plane, ox, oy, oz, dx, dy, dz)
 
 
@@ -194,7 +189,7 @@ def test_a_posed_part_has_the_boxes_of_where_it_is():
         d = rng.normal(size=(len(k), 3))
         d *= np.sign(np.einsum("ij,ij->i", d, n))[:, None]  # away from the face
         o32, d32 = p.astype(np.float32), d.astype(np.float32)
-        let_go = np.array([molecules_misses(tracer.clearance.boxes, int(table[i, 13]), *o, *v)
+        let_go = np.array([compiled_misses(tracer.clearance.boxes, int(table[i, CLEAR]), *o, *v)
                            for i, o, v in zip(k, o32.astype(float), d32.astype(float))])
         assert let_go.any() and not let_go.all()
         assert np.all(tracer.hits(o32[let_go], d32[let_go]) < 0)

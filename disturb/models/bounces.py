@@ -48,7 +48,7 @@ import numpy as np
 from ..errors import DisturbError
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
-from ..raytrace import TraceSettings, Tracer, direction_seed
+from ..raytrace import CLEAR, TraceSettings, Tracer, direction_seed
 from ..vectors import unit
 from ..visibility import CHUNK, Lit, single_threaded_blas
 from .radiation import diffuse_recoil, isothermal_absorptance, isothermal_emission
@@ -224,11 +224,11 @@ class _Scene:
         self.front, self.rear = np.ascontiguousarray(tracer.front, np.int64), np.ascontiguousarray(tracer.rear, np.int64)
         self.frames = tracer.frames
         self.origin = f64(tracer.origin)
-        # The box in front of each face a ray leaves (`Tracer.clearance`): each element's, each hit triangle's sides.
-        h, clear = len(tracer.blocker_of_hit), tracer.clearance_for(1)  # decided by `secondary_loads`
-        self.boxes = clear.boxes
-        self.element_plane = np.ascontiguousarray(clear.plane[2 * h : 2 * h + len(tracer.blocker_of)], np.int32)
-        self.front_plane, self.rear_plane = (np.ascontiguousarray(p, np.int32) for p in (clear.plane[:h], clear.plane[h : 2 * h]))
+        # The box in front of each face a ray leaves (`Tracer.clearance_for`, decided by `binned_loads`): each element's
+        # (its row of `sides`), each hit triangle's front and back (its row of `hit_table`).
+        self.boxes = tracer.clearance_for(1).boxes
+        self.element_plane = tracer.sides[0][: len(tracer.blocker_of), CLEAR].astype(np.int32)
+        self.front_plane, self.rear_plane = (tracer.hit_table[:, k].astype(np.int32) for k in (6, 7))
         self.rays = rays  # this level's, the next level's
 
     def trace(self, kernels, batch, directions, pressure, acc, budget, rays) -> None:

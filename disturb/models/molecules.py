@@ -37,6 +37,7 @@ from numba import njit
 from ..clearance import misses
 from ..closest_compiled import closest, ray_buffer
 from ..progress import note_first_compile
+from ..raytrace import CLEAR, EDGE1, EDGE2, ELEMENT, NORMAL, VERTEX
 from .draws import alias_table, exponential, load_state, normal, store_state, uniform
 from .gas_surface import DRIA as _DRIA, SQRT_PI, Sentman as _Sentman
 from .tpmc import KERNEL_ID as _ID
@@ -161,9 +162,6 @@ def scatter_many(kernel, v, n, beta, params, state):
     return out
 
 
-# Columns of a face's row (`raytrace.Tracer.sides`): outward unit normal, a vertex, the two edges from it, the element,
-# the box in front of it.
-NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, CLEAR, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13, 14
 
 
 @njit(cache=True, nogil=True)
@@ -402,7 +400,7 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
     `moments` adds them up).
 
     `state` (4,) the generator (advanced), `drift` (3,) the stream velocity, `species_table` (J, 2) per species the
-    most probable thermal speed and the cumulative chance of the species by mass flow, `sides` (S, SIDE_COLUMNS)
+    most probable thermal speed and the cumulative chance of the species by mass flow, `sides` (S, `raytrace.SIDE_COLUMNS`)
     the faces, `tables` (J, G, 4) over their groups of one normal (`side_tables`), `start` (G + 1,) and `members`
     (S, 3) the groups' faces (`tpmc.FaceGroups`). For measurements (`scripts/bench_reflections.py`): every ray
     is noted in `rays` (k, 7) float32 (origin, direction, 1 if Embree was asked) while it has room, and with `replay`
