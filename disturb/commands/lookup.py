@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import interpolation, tables
 from ..errors import DisturbError
-from .printing import coefficients_without_round_off, without_round_off
+from .printing import coefficients_without_round_off, largest, without_round_off
 from .sweep import axis_values
 
 
@@ -36,9 +36,7 @@ def command(args: argparse.Namespace) -> int:
         return 0
     number = lambda x, spec: f"{'-':>13}" if x is None else f"{x:{spec}}"  # None: undefined (aero normalised in a vacuum)
     # Round-off against the largest component of its kind (force, torque, force_norm, torque_norm) over the models.
-    loads = [*out["by_model"].values(), out["total"]]
-    scale = {key: max([abs(x) for m in loads for x in m.get(key, []) if x is not None], default=0.0)
-             for key in ("force", "torque", "force_norm", "torque_norm")}
+    scale = largest([*out["by_model"].values(), out["total"]], ("force", "torque", "force_norm", "torque_norm"))
     fmt = lambda v, key: "  ".join(number(None if x is None else float(without_round_off(x, scale[key])), "+.6e")
                                    for x in v)
     rows = []  # (label, value): the labels in one column, as wide as the longest ("gravity_gradient torque_norm")

@@ -9,6 +9,13 @@ import numpy as np
 ROUND_OFF = 1e-12
 
 
+def largest(loads, kinds) -> dict[str, float]:
+    """Per kind (a key of the dicts `loads`: "force", "torque", ...), the largest size of its components over them
+    (None components, undefined, left out): the scale `without_round_off` takes."""
+    return {kind: max((abs(x) for load in loads for x in np.ravel(load.get(kind, [])) if x is not None), default=0.0)
+            for kind in kinds}
+
+
 def without_round_off(values, scale: float) -> np.ndarray:
     """`values` with those below `ROUND_OFF * scale` in size as 0 (and -0 as 0)."""
     values = np.asarray(values, dtype=float)

@@ -14,7 +14,7 @@ from ..models.mixture import summary as gas_summary
 from ..raytrace import TraceSettings
 from ..vectors import parse_direction
 from .loading import load_spacecraft
-from .printing import coefficients_without_round_off, without_round_off
+from .printing import coefficients_without_round_off, largest, without_round_off
 
 
 def command(args: argparse.Namespace) -> int:
@@ -85,8 +85,7 @@ RUN_UNITS = {
 
 def _table(out: dict) -> str:
     panels = out["by_panel"].values()
-    scale = {kind: max([np.abs(v[kind]).max(initial=0.0) for v in [out, *out["by_model"].values(), *panels] if kind in v])
-             for kind in ("force", "torque")}
+    scale = largest([out, *out["by_model"].values(), *panels], ("force", "torque"))
     fmt = lambda v, kind: "  ".join(f"{x:+.4e}" for x in without_round_off(v, scale[kind]))
     rows = []
     for name, loads in out["by_model"].items():
