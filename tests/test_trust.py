@@ -313,6 +313,38 @@ def test_lookup_along_an_altitude_axis_with_tpmc_and_every_model(tmp_path, capsy
                 assert se_looked == pytest.approx(se_run, rel=0.2), method
 
 
+def test_tracking_arrays_table_point_equals_run_with_tpmc_and_bounced_light(tmp_path, capsys):
+    """The Sun-tracking box-wing with TPMC and 3-bounce SRP: a sweep's five attitudes share one pose (the Sun fixed in
+    the body frame), which builds the boxes in front of its faces (`Tracer.clearance_for`), where `run`'s one attitude
+    on that pose traces every ray; the table point, `lookup` there (linear and cubic) and `run` agree to 1e-9, the
+    TPMC standard errors too."""
+    # Meshed as configured (2,056 triangles: a pose's boxes pay for 3 attitudes), not `FAST`'s coarse 40.
+    flags = ["--set", "visibility.samples=4", "--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000",
+             "--set", "radiation.bounces=3", "--set", "radiation.diffuse_rays=2", "--sun", "0.3,-0.8,0.5"]
+    tracking = CONFIGS / "box-wing-tracking.toml"
+    out = tmp_path / "tracking.nc"
+    rc, _, err = cli(capsys, "sweep", tracking, "--aoa", "0:60:15", "--aos", "0", "--out", out, "--quiet", *flags)
+    assert rc == 0, err
+    table = tables.open_table(out)
+    rc, text, err = cli(capsys, "run", tracking, "--aoa", 30, "--aos", 0, *flags, "--json")
+    assert rc == 0, err
+    run = json.loads(text)
+    point = table.sel({"aoa": 30.0, "aos": 0.0})
+    for model in ("aero", "srp"):
+        expected = np.array(run["by_model"][model]["force"])
+        np.testing.assert_allclose(point[f"force_{model}"].values, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    for method in ("linear", "cubic"):
+        rc, text, err = cli(capsys, "lookup", out, "--aoa", 30, "--aos", 0, "--method", method, "--json")
+        assert rc == 0, err
+        looked = json.loads(text)
+        for model in ("aero", "srp"):
+            for key in ("force", "torque"):
+                expected = np.array(run["by_model"][model][key])
+                np.testing.assert_allclose(looked["by_model"][model][key], expected, rtol=0,
+                                           atol=1e-9 * np.abs(expected).max(), err_msg=(method, model, key))
+        np.testing.assert_allclose(looked["standard_error"]["drag_aero"], run["standard_error"]["drag_aero"], rtol=1e-9)
+
+
 @pytest.mark.parametrize("suffix", [".nc", ".csv"])
 def test_lookup_between_tpmc_attitudes_gives_the_interpolated_values_standard_error(tmp_path, capsys, suffix):
     """A TPMC table written to a file and read back: `lookup` a quarter of the way between two attitudes (independent
