@@ -12,7 +12,7 @@ Embree for each of its rays (`closest_compiled`):
   and the hit point) the velocity is drawn from the scattering kernel, and the momentum
   `m (v_in - v_out)` and its moment are added to the molecule's sums and recorded with the
   element (`fold` adds a batch's records to the per-element loads, batch after batch);
-- a molecule that ends leaves its sums in a row of the batch's (the standard errors are
+- a molecule that ends leaves its sums in a column of the batch's (the standard errors are
   made of their moments).
 
 A molecule's state lives in registers from its entry to its end. Before, the molecules waited
@@ -65,14 +65,14 @@ def _frame(nx, ny, nz):
 
 @njit(cache=True, nogil=True, inline="always")
 def _tangential(c, nx, ny, nz, s):
-    """The thermal velocity along a face of unit normal n of a Maxwellian of most probable speed `c` (an isotropic
-    Gaussian of variance c^2/2 per component, projected on the face: the 2-D Maxwellian), and the generator state."""
-    gx, s = normal(s)
-    gy, s = normal(s)
-    gz, s = normal(s)
-    gx, gy, gz = c * SQRT_HALF * gx, c * SQRT_HALF * gy, c * SQRT_HALF * gz
-    gn = gx * nx + gy * ny + gz * nz
-    return gx - gn * nx, gy - gn * ny, gz - gn * nz, s
+    """The thermal velocity along a face of unit normal n of a Maxwellian of most probable speed `c` (the 2-D
+    Maxwellian: a Gaussian of variance c^2/2 along each of two tangents), and the generator state. Two normals in a
+    tangent frame: three projected on the face cost 4-6 ns more a draw (a molecule draws two)."""
+    ax, ay, az, bx, by, bz = _frame(nx, ny, nz)
+    g, s = normal(s)
+    h, s = normal(s)
+    g, h = c * SQRT_HALF * g, c * SQRT_HALF * h
+    return g * ax + h * bx, g * ay + h * by, g * az + h * bz, s
 
 
 @njit(cache=True, nogil=True)
@@ -315,43 +315,48 @@ def seed(offset, drift, species_table, sides, tables, start, members, state, pos
     store_state(state, s)
 
 
-@njit(cache=True, nogil=True, fastmath={"contract"})
-def moments(sums):
-    """The first (6,) and second (6, 6) moments (sums over rows) of the molecules' sums (r, 6). One pass with the 27
-    sums as scalars, each step a fused multiply-add: 6 ns a molecule, against 13 with a product and a sum each, 16
-    for BLAS's product, 20 for loops over arrays, and about 50 added to arrays in the loop as each molecule ended."""
+@njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+def moments(sums, count):
+    """The first (6,) and second (6, 6) moments (sums over molecules) of the first `count` molecules' sums, the
+    columns of `sums` (6, k). Four passes over the columns, each with at most nine sums that stay in registers and that
+    the compiler may reorder into vector lanes: 9 us for 4,096 molecules, against 40 for one pass with all 27 sums
+    (they spill) and 16 for a pass a sum."""
+    x0, x1, x2, x3, x4, x5 = sums[0], sums[1], sums[2], sums[3], sums[4], sums[5]
     f0 = f1 = f2 = f3 = f4 = f5 = 0.0
-    s00 = s01 = s02 = s03 = s04 = s05 = s11 = s12 = s13 = s14 = s15 = 0.0
-    s22 = s23 = s24 = s25 = s33 = s34 = s35 = s44 = s45 = s55 = 0.0
-    for i in range(len(sums)):
-        x0, x1, x2, x3, x4, x5 = sums[i, 0], sums[i, 1], sums[i, 2], sums[i, 3], sums[i, 4], sums[i, 5]
-        f0 += x0
-        f1 += x1
-        f2 += x2
-        f3 += x3
-        f4 += x4
-        f5 += x5
-        s00 += x0 * x0
-        s01 += x0 * x1
-        s02 += x0 * x2
-        s03 += x0 * x3
-        s04 += x0 * x4
-        s05 += x0 * x5
-        s11 += x1 * x1
-        s12 += x1 * x2
-        s13 += x1 * x3
-        s14 += x1 * x4
-        s15 += x1 * x5
-        s22 += x2 * x2
-        s23 += x2 * x3
-        s24 += x2 * x4
-        s25 += x2 * x5
-        s33 += x3 * x3
-        s34 += x3 * x4
-        s35 += x3 * x5
-        s44 += x4 * x4
-        s45 += x4 * x5
-        s55 += x5 * x5
+    for i in range(count):
+        f0 += x0[i]
+        f1 += x1[i]
+        f2 += x2[i]
+        f3 += x3[i]
+        f4 += x4[i]
+        f5 += x5[i]
+    s00 = s01 = s02 = s03 = s04 = s05 = 0.0
+    for i in range(count):
+        s00 += x0[i] * x0[i]
+        s01 += x0[i] * x1[i]
+        s02 += x0[i] * x2[i]
+        s03 += x0[i] * x3[i]
+        s04 += x0[i] * x4[i]
+        s05 += x0[i] * x5[i]
+    s11 = s12 = s13 = s14 = s15 = s22 = s23 = s24 = s25 = 0.0
+    for i in range(count):
+        s11 += x1[i] * x1[i]
+        s12 += x1[i] * x2[i]
+        s13 += x1[i] * x3[i]
+        s14 += x1[i] * x4[i]
+        s15 += x1[i] * x5[i]
+        s22 += x2[i] * x2[i]
+        s23 += x2[i] * x3[i]
+        s24 += x2[i] * x4[i]
+        s25 += x2[i] * x5[i]
+    s33 = s34 = s35 = s44 = s45 = s55 = 0.0
+    for i in range(count):
+        s33 += x3[i] * x3[i]
+        s34 += x3[i] * x4[i]
+        s35 += x3[i] * x5[i]
+        s44 += x4[i] * x4[i]
+        s45 += x4[i] * x5[i]
+        s55 += x5[i] * x5[i]
     first = np.array([f0, f1, f2, f3, f4, f5])
     second = np.array([[s00, s01, s02, s03, s04, s05], [s01, s11, s12, s13, s14, s15], [s02, s12, s22, s23, s24, s25],
                        [s03, s13, s23, s33, s34, s35], [s04, s14, s24, s34, s44, s45], [s05, s15, s25, s35, s45, s55]])
@@ -396,8 +401,8 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
     `boxes` (`Tracer.clearance`) in front of the face it leaves meets nothing, and Embree is not asked for it (the
     backward ray included: then nothing blocks the line). A molecule ends on a miss, on a
     buried face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits`
-    interactions; its sums go into the next row of `sums` (count, 6) (not those of a blocked one, which are zero;
-    `moments` adds them up).
+    interactions; its sums go into the next column of `sums` (6, count or more) (not those of a blocked one, which are
+    zero; `moments` adds them up).
 
     `state` (4,) the generator (advanced), `drift` (3,) the stream velocity, `species_table` (J, 2) per species the
     most probable thermal speed and the cumulative chance of the species by mass flow, `sides` (S, `raytrace.SIDE_COLUMNS`)
@@ -472,7 +477,7 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
             vx, vy, vz = ox, oy, oz
             if e < 0:
                 break
-        sums[ended, 0], sums[ended, 1], sums[ended, 2], sums[ended, 3], sums[ended, 4], sums[ended, 5] = f0, f1, f2, f3, f4, f5
+        sums[0, ended], sums[1, ended], sums[2, ended], sums[3, ended], sums[4, ended], sums[5, ended] = f0, f1, f2, f3, f4, f5
         ended += 1
     store_state(state, s)
     return records, used, ended, segments, traced

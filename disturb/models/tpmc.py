@@ -510,19 +510,19 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
     from . import molecules as compiled
 
     scene, first = tracer.visibility.hit_scene()
-    sums, records = _rows("sums", count, 6), _rows("records", MAX_INTERACTIONS * count, 7)
+    sums, records = _rows("sums", 6, BATCH), _rows("records", MAX_INTERACTIONS * count, 7)
     records, interactions, ended, segments, traced = compiled.trace(
         scene.handle, first, tracer.hit_table, tracer.clearance_for(1).boxes, tracer.origin, tracer.offset, gas.kernel,
         gas.elements, MAX_INTERACTIONS,
         count, state, inflow.drift, inflow.species, tracer.sides[0], inflow.tables, inflow.groups.start,
         inflow.groups.members, records, sums)
-    first_moment, second = compiled.moments(sums[:ended])
+    first_moment, second = compiled.moments(sums, ended)
     return records[:interactions], first_moment, second, count, segments, interactions, traced
 
 
 def _rows(name: str, count: int, width: int) -> np.ndarray:
-    """This thread's `count` rows of `width` for the molecules' sums or the interaction records, kept from batch to
-    batch: new sums cost 6 % of a batch, and new room for the records (`MAX_INTERACTIONS` rows a molecule, to be
+    """This thread's `count` rows of `width` for the molecules' sums (6 rows, a column a molecule) or the interaction
+    records (a row each), kept from batch to batch: new sums cost 6 % of a batch, and new room for the records (`MAX_INTERACTIONS` rows a molecule, to be
     never grown) a 2 MB page zeroed (transparent huge pages) for the few rows used."""
     have = getattr(_local, name, None)
     if have is None or len(have) < count:
