@@ -466,22 +466,14 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
         batches = range(first, min(first + ROUND, batch_count))
         # A generator a batch, jumped on from the attitude's: a seed sequence a batch cost 60 us each.
         states = streams(root, len(batches))
-        parts, folded, folding = [None] * len(batches), [0], threading.Lock()
-
-        def run(b, first=first, states=states, parts=parts, folded=folded, folding=folding):
-            # The records are added to the elements in the batches' order (the sums then do not depend on the
-            # threads), straight from the threads' rows, each batch's as soon as it and every batch before it are
-            # done, by the thread that finished the last of those: no thread waits for another. No thread starts its
-            # next batch, which overwrites its rows, before they are added: a round has one batch a thread (`ROUND`),
-            # or runs its batches in turn on one.
-            part = parts[b - first] = _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH), states[b - first])
-            with folding:
-                while folded[0] < len(parts) and parts[folded[0]] is not None:
-                    compiled.fold(out.force, out.moment, parts[folded[0]][0])
-                    folded[0] += 1
-            return part
-
+        run = lambda b, first=first, states=states: _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH),
+                                                           states[b - first])
+        # The records are added to the elements in the batches' order (the sums then do not depend on the threads),
+        # straight from the threads' rows, by this thread, whose cache holds the elements' loads (the other thread
+        # took three times as long to add its batch's). No thread starts its next batch, which overwrites its rows,
+        # before they are added: a round has one batch a thread (`ROUND`), or runs its batches in turn on one.
         for part in each(run, batches):
+            compiled.fold(out.force, out.moment, part[0])
             s1 += part[1]
             s2 += part[2]
             molecules += part[3]
