@@ -363,6 +363,59 @@ def moments(sums, count):
     return first, second
 
 
+@njit(cache=True, nogil=True)
+def closing(first, second, count, mass_flow, force, moment):
+    """An attitude's loads from the first (6,) and second (6, 6) moments of its `count` molecules' sums (`moments`,
+    added over its batches), each molecule standing for `mass_flow / count`: the force and its moment about the body
+    origin (6,), and the covariance of that estimate (6, 6), the molecules' own spread times `mass_flow^2 / (count -
+    1)` (NaN for one molecule: no spread to estimate); the per-element sums `force` and `moment` (n, 3) are scaled
+    in place to N and N m. Compiled: a dozen numpy calls on these small arrays cost 20-40 us an attitude."""
+    w = mass_flow / count
+    loads = first / count * mass_flow
+    covariance = np.full((6, 6), np.nan)
+    if count > 1:
+        scale = mass_flow * mass_flow / (count - 1.0)
+        for a in range(6):
+            for b in range(6):
+                covariance[a, b] = (second[a, b] / count - first[a] / count * (first[b] / count)) * scale
+    for e in range(len(force)):
+        for a in range(3):
+            force[e, a] *= w
+            moment[e, a] *= w
+    return loads, covariance
+
+
+@njit(cache=True, nogil=True)
+def standard_errors(covariance, force, flow, center):
+    """The standard errors (8,) of the force (3), the torque about `center` (3), the drag `F . u` and the lift
+    `|F x u|` of an estimate of (force, moment about the body origin) of `covariance` (6, 6), `force` (3,) and flow
+    direction `flow` u (3,). Each a linear function of (F, M), a row v: its variance is v C v^T (the torque
+    M - r x F; the lift by linearisation, its gradient u x w with w = (F x u) / |F x u|)."""
+    ux, uy, uz = flow[0], flow[1], flow[2]
+    rx, ry, rz = center[0], center[1], center[2]
+    fx, fy, fz = force[0], force[1], force[2]
+    wx, wy, wz = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux
+    norm = np.sqrt(wx * wx + wy * wy + wz * wz)
+    if norm > 0.0:
+        wx, wy, wz = wx / norm, wy / norm, wz / norm
+    else:
+        wx = wy = wz = 0.0
+    rows = np.zeros((8, 6))
+    for k in range(3):
+        rows[k, k] = rows[3 + k, 3 + k] = 1.0
+    rows[3, 1], rows[3, 2], rows[4, 0], rows[4, 2], rows[5, 0], rows[5, 1] = rz, -ry, -rz, rx, ry, -rx
+    rows[6, 0], rows[6, 1], rows[6, 2] = ux, uy, uz
+    rows[7, 0], rows[7, 1], rows[7, 2] = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
+    out = np.empty(8)
+    for k in range(8):
+        v = 0.0
+        for a in range(6):
+            for b in range(6):
+                v += rows[k, a] * covariance[a, b] * rows[k, b]
+        out[k] = np.sqrt(v) if not v < 0.0 else 0.0  # rounding below 0 is 0; NaN stays
+    return out
+
+
 @njit(cache=True, nogil=True, inline="always")
 def _hit(scene, words, ids, first, boxes, plane, ox, oy, oz, dx, dy, dz, rays, replay, segment):
     """The closest hit of a ray leaving a face (`closest_compiled.closest`), and 1 if Embree was asked: a miss (-1, 0)

@@ -186,24 +186,6 @@ class TpmcLoads:
     interactions: int
     traced: int
 
-    def standard_errors(self, flow: np.ndarray, center_of_mass: np.ndarray) -> dict[str, np.ndarray]:
-        """Standard errors of the force (3,), the torque about `center_of_mass` (3,), the drag `F . u` and the lift `|F x u|`."""
-        ux, uy, uz = np.asarray(flow, float).tolist()
-        rx, ry, rz = np.asarray(center_of_mass, float).tolist()
-        fx, fy, fz = self.force.tolist()
-        # Each a linear function of (F, M), a row here: the variance of v . (F, M) is v C v^T. The torque
-        # M - r_cg x F; the lift by linearisation, its gradient u x w with w = (F x u) / |F x u|.
-        wx, wy, wz = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux
-        norm = (wx * wx + wy * wy + wz * wz) ** 0.5
-        wx, wy, wz = (wx / norm, wy / norm, wz / norm) if norm > 0 else (0.0, 0.0, 0.0)
-        rows = np.array([
-            [1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0],
-            [0, rz, -ry, 1, 0, 0], [-rz, 0, rx, 0, 1, 0], [ry, -rx, 0, 0, 0, 1],
-            [ux, uy, uz, 0, 0, 0], [uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx, 0, 0, 0]], float)
-        # Small arrays in few numpy calls: their fixed cost, not the arithmetic, is what a call takes.
-        se = np.sqrt(np.maximum(((rows @ self.covariance) * rows).sum(axis=1), 0.0))
-        return {"force": se[:3], "torque": se[3:6], "drag": float(se[6]), "lift": float(se[7])}
-
 
 @dataclass
 class Entries:
@@ -381,9 +363,12 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
         for run in work:
             runs.append(run)
             advance(1)
-    se = [r.standard_errors(flow, center_of_mass) for r, flow in zip(runs, u)]
-    errors = {f"{k}_aero": np.array([e[k] for e in se]) for k in ("force", "torque", "drag", "lift")}
-    errors["molecules"] = np.array([r.molecules for r in runs])
+    from . import molecules as compiled
+
+    center = np.ascontiguousarray(center_of_mass, float)
+    se = np.array([compiled.standard_errors(r.covariance, r.force, flow, center) for r, flow in zip(runs, u)])
+    errors = {"force_aero": se[:, :3], "torque_aero": se[:, 3:6], "drag_aero": se[:, 6], "lift_aero": se[:, 7],
+              "molecules": np.array([r.molecules for r in runs])}
     return Evaluation(elements, errors, runs)
 
 
@@ -485,13 +470,8 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
             mean, second = float(s1[:3] @ u) / molecules, float(u @ s2[:3, :3] @ u) / molecules
             if max(second - mean * mean, 0.0) / (molecules - 1) <= (settings.standard_error * mean) ** 2:
                 break
-    mean = s1 / molecules
-    # One molecule has no spread to estimate: its standard error is unknown, not 0.
-    covariance = ((s2 / molecules - np.outer(mean, mean)) * (mdot**2 / (molecules - 1)) if molecules > 1
-                  else np.full((6, 6), np.nan))
-    out.force *= mdot / molecules
-    out.moment *= mdot / molecules
-    return TpmcLoads(mdot * mean[:3], mdot * mean[3:], covariance, out, molecules, segments, interactions, traced)
+    loads, covariance = compiled.closing(s1, s2, molecules, mdot, out.force, out.moment)
+    return TpmcLoads(loads[:3], loads[3:], covariance, out, molecules, segments, interactions, traced)
 
 
 def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
@@ -502,7 +482,7 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
     from . import molecules as compiled
 
     scene, first = tracer.visibility.hit_scene()
-    sums, records = _rows("sums", 6, BATCH), _rows("records", MAX_INTERACTIONS * count, 7)
+    sums, records = _rows("sums", 6, count), _rows("records", MAX_INTERACTIONS * count, 7)
     records, interactions, ended, segments, traced = compiled.trace(
         scene.handle, first, tracer.hit_table, tracer.clearance_for(1).boxes, tracer.origin, tracer.offset, gas.kernel,
         gas.elements, MAX_INTERACTIONS,
@@ -513,11 +493,12 @@ def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndar
 
 
 def _rows(name: str, count: int, width: int) -> np.ndarray:
-    """This thread's `count` rows of `width` for the molecules' sums (6 rows, a column a molecule) or the interaction
-    records (a row each), kept from batch to batch: new sums cost 6 % of a batch, and new room for the records (`MAX_INTERACTIONS` rows a molecule, to be
-    never grown) a 2 MB page zeroed (transparent huge pages) for the few rows used."""
+    """This thread's `count` rows of at least `width` for the molecules' sums (6 rows, a column a molecule) or the
+    interaction records (a row each), kept from batch to batch: new sums cost 6 % of a batch, and new room for the
+    records (`MAX_INTERACTIONS` rows a molecule, to be never grown) a 2 MB page zeroed (transparent huge pages) for
+    the few rows used."""
     have = getattr(_local, name, None)
-    if have is None or len(have) < count:
+    if have is None or have.shape[0] < count or have.shape[1] < width:
         have = np.empty((count, width))
         setattr(_local, name, have)
     return have[:count]
