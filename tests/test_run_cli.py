@@ -65,10 +65,13 @@ def test_round_off_prints_as_zero_units_everywhere_and_no_mach_in_vacuum(capsys)
 
 
 def test_round_off_coefficients_and_lookup_rows_print_as_zero(capsys, tmp_path):
-    """At aoa 30 the CubeSat is symmetric about its xz plane: Cmx and Cmz are round-off (1e-18) beside Cmy, and print
-    as 0 in `run`'s text, and so do `lookup`'s round-off components (forces, torques, normalised loads and the
-    coefficients of a table at that attitude), the JSON keeping them; the other numbers print as they are."""
-    args = [str(CONFIGS / "cubesat-3u.toml"), "--aoa", "30", "--set", "visibility.samples=4", "--set", "visibility.max_edge=0"]
+    """At aoa 30 the CubeSat is symmetric about its xz plane: with its centre of mass 1e-14 m off that plane, Cmx and
+    Cmz are 1e-13 of Cmy (round-off's size, on any machine: the symmetric sums alone come out 0 on some CPUs and
+    1e-18 on others), and print as 0 in `run`'s text, and so do `lookup`'s round-off components (forces, torques,
+    normalised loads and the coefficients of a table at that attitude), the JSON keeping them; the other numbers
+    print as they are."""
+    args = [str(CONFIGS / "cubesat-3u.toml"), "--aoa", "30", "--set", "visibility.samples=4", "--set", "visibility.max_edge=0",
+            "--set", "spacecraft.center_of_mass=[0.0, 1e-14, -0.02]"]
     assert main(["run", *args, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     moments = {k: v for k, v in out["coefficients"].items() if k.startswith("Cm")}
