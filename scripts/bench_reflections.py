@@ -30,10 +30,11 @@
    own work, Embree not called), with the seeding timed apart on as many molecules.
    The raw rays are every ray of the molecules, those TPMC let go without Embree (they miss the box in front of
    the face they leave, `Tracer.clearance`) included, and Embree is checked to meet nothing on those.
-   Measured at load 0.9-1.0 on 2 shared cores (2026-12-17 morning): 0.004-0.005 s per attitude (8,192
-   molecules), 8.2-9.4 M segments/s in `tpmc.evaluate`, 31-39 % of raw Embree on the same rays
-   (21-29 M/s), 15-16 % for the whole attitude, 38 % for the four attitudes in one call; on
-   one thread 49 %: 238 ns a molecule, the seeding 88 of it, Embree asked for 7 % of the rays.
+   Measured on 2 shared cores of an AMD EPYC VM (2026-12-17 late morning, the machine's good spells): 0.002 s per
+   attitude (8,192 molecules), 16.7-18.4 M segments/s in `tpmc.evaluate`, 37-45 % of raw Embree on the same rays
+   (37-49 M/s), 17-19 % for the whole attitude, 39-40 % for the four attitudes in one call; on one thread 45-47 %:
+   154-155 ns a molecule, the seeding 68 of it, Embree asked for 7 % of the rays. In its bad spells (minutes long,
+   everything 1.6-1.8 times slower, the second core most) 29-35 %.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
