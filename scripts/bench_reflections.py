@@ -32,7 +32,7 @@
    the face they leave, `Tracer.clearance`) included, and Embree is checked to meet nothing on those.
    Measured on 2 shared cores of an AMD EPYC VM (2026-12-17 late morning, the machine's good spells): 0.002 s per
    attitude (8,192 molecules), 16.7-18.4 M segments/s in `tpmc.evaluate`, 37-45 % of raw Embree on the same rays
-   (37-49 M/s), 17-19 % for the whole attitude, 39-40 % for the four attitudes in one call; on one thread 45-47 %:
+   (37-49 M/s), 13-19 % for the whole attitude, 39-40 % for the four attitudes in one call; on one thread 45-47 %:
    154-155 ns a molecule, the seeding 68 of it, Embree asked for 7 % of the rays. In its bad spells (minutes long,
    everything 1.6-1.8 times slower, the second core most) 29-35 %.
 
