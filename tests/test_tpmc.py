@@ -175,6 +175,46 @@ def test_standard_error_target_is_met(sphere):
     assert se["molecules"] < 10 * tpmc.BATCH * tpmc.ROUND
 
 
+def test_standard_errors_are_the_linearised_spreads_of_torque_drag_and_lift():
+    """`molecules.standard_errors` of a random covariance of (F, M about the origin): the torque about r,
+    `M - r x F`, has the spread of that linear map (its matrix written out here), the drag that of `F . u`, and the
+    lift `|F x u|` that of its gradient by central differences (to 1e-7); the force's are the diagonal's roots."""
+    from disturb.models import molecules
+
+    rng = np.random.default_rng(11)
+    a = rng.normal(size=(6, 6))
+    covariance, force, r = a @ a.T, rng.normal(size=3), rng.normal(size=3)
+    u = rng.normal(size=3)
+    u /= np.linalg.norm(u)
+    se = molecules.standard_errors(covariance, force, u, r)
+    cross = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])  # cross @ F = r x F
+    rows = np.vstack([np.c_[np.eye(3), np.zeros((3, 3))], np.c_[-cross, np.eye(3)], np.r_[u, np.zeros(3)]])
+    np.testing.assert_allclose(se[:7], np.sqrt(np.diag(rows @ covariance @ rows.T)), rtol=1e-12)
+    lift = lambda f: np.linalg.norm(np.cross(f, u))
+    h = 1e-6
+    gradient = np.array([(lift(force + h * e) - lift(force - h * e)) / (2 * h) for e in np.eye(3)])
+    assert se[7] == pytest.approx(np.sqrt(gradient @ covariance[:3, :3] @ gradient), rel=1e-7)
+
+
+def test_an_attitudes_closing_is_the_mean_and_covariance_of_its_molecules():
+    """`molecules.closing` of the moments of 1,000 random molecules' sums: the loads are `mdot` times their mean, the
+    covariance `mdot^2` times their sample covariance over the count (numpy's, to 1e-12), the per-element sums
+    scaled by `mdot / N`; one molecule has an unknown (NaN) covariance."""
+    from disturb.models import molecules
+
+    rng = np.random.default_rng(12)
+    sums = rng.normal(size=(6, 1000)) + np.arange(6)[:, None]
+    first, second = molecules.moments(sums, 1000)
+    force, moment = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
+    scaled = force * (2.5 / 1000), moment * (2.5 / 1000)
+    loads, covariance = molecules.closing(first, second, 1000, 2.5, force, moment)
+    np.testing.assert_allclose(loads, 2.5 * sums.mean(axis=1), rtol=1e-12)
+    np.testing.assert_allclose(covariance, 2.5**2 * np.cov(sums) / 1000, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(force, scaled[0], rtol=1e-15)
+    np.testing.assert_allclose(moment, scaled[1], rtol=1e-15)
+    assert np.all(np.isnan(molecules.closing(first, second, 1, 2.5, force, moment)[1]))
+
+
 def test_cll_sampling_moments():
     """Lord's sampling: mean outgoing normal energy alpha_n + (1 - alpha_n) u_n^2, mean tangential velocity sqrt(1 - alpha_t) u_t (units of beta)."""
     r = 400_000
