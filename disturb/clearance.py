@@ -86,9 +86,9 @@ def _boxes(normals, levels, triangles, lo, hi, tolerance, pad, work, out):
         sorted_[i] = triangles[order[i]]
     box = np.empty((clusters, 6))
     for c in range(clusters):
-        lo = sorted_[c * CLUSTER : min((c + 1) * CLUSTER, count)].reshape(-1, 3)
+        corners = sorted_[c * CLUSTER : min((c + 1) * CLUSTER, count)].reshape(-1, 3)
         for a in range(3):
-            box[c, a], box[c, 3 + a] = lo[:, a].min(), lo[:, a].max()
+            box[c, a], box[c, 3 + a] = corners[:, a].min(), corners[:, a].max()
     done = 0
     for p in range(len(normals)):
         if done > 0 and work <= 0:

@@ -117,6 +117,9 @@ def keyed(directions: np.ndarray) -> np.ndarray:
 # Columns of a row of `Tracer.sides`: outward unit normal, a vertex, the two edges from it, the element, the box in
 # front of the face (`Tracer.clearance`). `models.molecules` compiles them in: after a change, touch it.
 NORMAL, VERTEX, EDGE1, EDGE2, ELEMENT, CLEAR, SIDE_COLUMNS = 0, 3, 6, 9, 12, 13, 14
+# Columns of a row of `Tracer.hit_table`: the blocker's unit normal, its plane's level, its front and rear elements,
+# the boxes in front of its front and of its back. Compiled in as `sides`' columns are.
+HIT_NORMAL, HIT_LEVEL, HIT_FRONT, HIT_REAR, HIT_FRONT_BOX, HIT_REAR_BOX = 0, 3, 4, 5, 6, 7
 # Triangles whose boxes (`Tracer.clearance`) one attitude or direction pays for: building them costs 0.7-1 us a
 # triangle (more with thousands of planes), and they save TPMC 0.3-1.4 ms an attitude of 8,192 molecules and the
 # bounces a quarter of a direction. A pose of moving parts builds them only for a first call of enough uses.
@@ -220,9 +223,10 @@ class Tracer:
         (64-byte rows: one cache line a hit)."""
         b = self.blocker_of_hit
         out = np.zeros((len(b), 8))
-        out[:, :3], out[:, 3], out[:, 4], out[:, 5] = self.normals[b], self.planes[b], self.front[b], self.rear[b]
+        out[:, HIT_NORMAL : HIT_NORMAL + 3], out[:, HIT_LEVEL] = self.normals[b], self.planes[b]
+        out[:, HIT_FRONT], out[:, HIT_REAR] = self.front[b], self.rear[b]
         planes = self._planes()
-        out[:, 6], out[:, 7] = planes[: len(b)], planes[len(b) : 2 * len(b)]
+        out[:, HIT_FRONT_BOX], out[:, HIT_REAR_BOX] = planes[: len(b)], planes[len(b) : 2 * len(b)]
         return out
 
     def clearance_for(self, uses: int):

@@ -48,7 +48,7 @@ import numpy as np
 from ..errors import DisturbError
 from ..loads import ElementLoads
 from ..materials import MaterialArrays
-from ..raytrace import CLEAR, TraceSettings, Tracer, direction_seed
+from ..raytrace import CLEAR, HIT_FRONT_BOX, HIT_REAR_BOX, TraceSettings, Tracer, direction_seed
 from ..vectors import unit
 from ..visibility import CHUNK, Lit, single_threaded_blas
 from .radiation import diffuse_recoil, isothermal_absorptance, isothermal_emission
@@ -228,7 +228,8 @@ class _Scene:
         # (its row of `sides`), each hit triangle's front and back (its row of `hit_table`).
         self.boxes = tracer.clearance_for(1).boxes
         self.element_plane = tracer.sides[0][: len(tracer.blocker_of), CLEAR].astype(np.int32)
-        self.front_plane, self.rear_plane = (tracer.hit_table[:, k].astype(np.int32) for k in (6, 7))
+        self.front_plane, self.rear_plane = (tracer.hit_table[:, k].astype(np.int32)
+                                             for k in (HIT_FRONT_BOX, HIT_REAR_BOX))
         self.rays = rays  # this level's, the next level's
 
     def trace(self, kernels, batch, directions, pressure, acc, budget, rays) -> None:

@@ -37,7 +37,8 @@ from numba import njit
 from ..clearance import misses
 from ..closest_compiled import closest, ray_buffer
 from ..progress import note_first_compile
-from ..raytrace import CLEAR, EDGE1, EDGE2, ELEMENT, NORMAL, VERTEX
+from ..raytrace import (CLEAR, EDGE1, EDGE2, ELEMENT, HIT_FRONT, HIT_FRONT_BOX, HIT_LEVEL, HIT_NORMAL, HIT_REAR,
+                        HIT_REAR_BOX, NORMAL, VERTEX)
 from .draws import alias_table, exponential, load_state, normal, store_state, uniform
 from .gas_surface import DRIA as _DRIA, SQRT_PI, Sentman as _Sentman
 from .tpmc import KERNEL_ID as _ID
@@ -519,14 +520,14 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
             if h < 0:
                 break
             # One row a hit: on a large mesh each of the triangle's arrays cost a cache miss.
-            nx, ny, nz = hit_table[h, 0], hit_table[h, 1], hit_table[h, 2]
+            nx, ny, nz = hit_table[h, HIT_NORMAL], hit_table[h, HIT_NORMAL + 1], hit_table[h, HIT_NORMAL + 2]
             dn = dx * nx + dy * ny + dz * nz
             # To the blocker's plane; nowhere if the float64 ray runs along it (Embree's float32 one grazed it).
-            t = (hit_table[h, 3] - px * nx - py * ny - pz * nz) / dn if dn != 0.0 else 0.0
+            t = (hit_table[h, HIT_LEVEL] - px * nx - py * ny - pz * nz) / dn if dn != 0.0 else 0.0
             if dn < 0.0:
-                e, plane = int(hit_table[h, 4]), int(hit_table[h, 6])
+                e, plane = int(hit_table[h, HIT_FRONT]), int(hit_table[h, HIT_FRONT_BOX])
             else:
-                e, plane = int(hit_table[h, 5]), int(hit_table[h, 7])
+                e, plane = int(hit_table[h, HIT_REAR]), int(hit_table[h, HIT_REAR_BOX])
                 nx, ny, nz = -nx, -ny, -nz
             px, py, pz = px + t * dx, py + t * dy, pz + t * dz
             vx, vy, vz = ox, oy, oz
