@@ -301,13 +301,14 @@ def test_a_faces_inflow_is_the_plate_flux_also_deep_in_the_lee(a):
     digits on lee faces (a < -6, where `1 + erf a` rounds to 0)."""
     from disturb.models import molecules
 
-    out = np.empty((1, 1, 4))
-    flow = molecules.side_tables(np.array([[0.0, 0.0, 1.0]]), np.array([2.0]), np.array([0.0, 0.0, -3.0 * a]), np.array([3.0]), out)
+    out, species = np.empty((1, 1, 4)), np.empty((1, 2))
+    flow = molecules.side_tables(np.array([[0.0, 0.0, 1.0]]), np.array([2.0]), np.array([0.0, 0.0, -3.0 * a]),
+                                 np.array([3.0]), np.array([1.0]), out, species)  # unit density: the volume flow
     assert out[0, 0, 2] == pytest.approx(a, rel=1e-15)
-    np.testing.assert_allclose(flow[0], 2.0 * 3.0 * maxwellian_moments(a)[0], rtol=1e-10, atol=0.0)
+    np.testing.assert_allclose(flow, 2.0 * 3.0 * maxwellian_moments(a)[0], rtol=1e-10, atol=0.0)
     # The same flux as the panel method's (Schaaf-Chambre's shear at s = 1, sigma_t = 1 is 2 Gamma), compiled apart.
     panel = gas_surface.schaaf_chambre(np.array([a]), 1.0, 1.0, 1.0, 1.0)[1][0] / 2.0
-    np.testing.assert_allclose(flow[0], 2.0 * 3.0 * panel, rtol=1e-13, atol=0.0)
+    np.testing.assert_allclose(flow, 2.0 * 3.0 * panel, rtol=1e-13, atol=0.0)
 
 
 @pytest.mark.parametrize("geometry", ["cubesat", "sphere"])

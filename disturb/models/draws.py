@@ -93,6 +93,22 @@ def generator_state(entropy: int | list[int]) -> np.ndarray:
     return _seeded(np.array([int(word) & _MASK64 for word in words], np.uint64))
 
 
+def direction_state(seed: int, direction: np.ndarray) -> np.ndarray:
+    """`generator_state(raytrace.direction_seed(seed, direction))` of a keyed direction (3,) (`raytrace.keyed`: keying
+    it again changes nothing), in one compiled call: the words' list and its conversions cost 20-30 us an attitude."""
+    return _direction_seeded(np.uint64(int(seed) & _MASK64), np.ascontiguousarray(direction, float))
+
+
+@njit(cache=True, nogil=True)
+def _direction_seeded(seed, direction):
+    x = _absorb(np.uint64(0), seed)
+    for word in direction.view(np.uint32):  # `direction_seed`'s words: the float64 bytes as uint32, in order
+        x = _absorb(x, np.uint64(word))
+    out = np.empty(4, np.uint64)
+    out[0], out[1], out[2], out[3] = _fill(x)
+    return out
+
+
 @njit(cache=True, nogil=True)
 def _seeded(words):
     x = np.uint64(0)

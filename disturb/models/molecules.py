@@ -166,30 +166,54 @@ def scatter_many(kernel, v, n, beta, params, state):
 
 
 @njit(cache=True, nogil=True)
-def side_tables(normals, areas, drift, cm, out):
+def stream_directions(flows, out):
+    """Fill `out` (m, 3) with the keyed unit drifts of the flow directions `flows` (m, 3): `raytrace.keyed(-unit)`, to
+    the bit (the same products, sums and rounding), in one call where numpy's seven cost 40 us an attitude. False if
+    a row is zero, infinite or NaN (`tpmc.evaluate` then names it)."""
+    for i in range(len(flows)):
+        x, y, z = flows[i, 0], flows[i, 1], flows[i, 2]
+        norm = np.sqrt(x * x + y * y + z * z)
+        if not (norm > 0.0 and norm < np.inf):
+            return False
+        for k in range(3):
+            out[i, k] = np.round(-flows[i, k] / norm, 12) + 0.0  # + 0.0: -0.0 and 0.0 alike
+    return True
+
+
+@njit(cache=True, nogil=True)
+def side_tables(normals, areas, drift, cm, density, out, species):
     """Per species j and face k of unit outward normal `normals[k]` ((K, 3) or wider, the normal first) and area
     `areas[k]` (K,): the drift towards the face in thermal speeds `a = -U . n / c_j` (`drift` U (3,), `cm` c_j (J,))
     and the face's inward volume flow `A c_j Gamma(a)`, `Gamma(a) = exp(-a^2)/(2 sqrt(pi)) + a (1 + erf a)/2`
     (Schaaf & Chambre's plate flux per unit density: `gas_surface._plate_flux`, here compiled, where numpy's calls
     would cost 0.3 ms an attitude). Fills `out` (J, K, 4) with the faces' alias table (the chance
     to keep the face, the face drawn otherwise), `a` and the chance `_inflow` takes a speed below `a`, side by side so
-    that a draw reads one cache line; returns each species' volume flow onto all faces (J,), m^3/s. `tpmc` passes the
-    groups of faces of one normal (`tpmc.FaceGroups`): their flux per area is one."""
+    that a draw reads one cache line, and `species` (J, 2) with c_j and the cumulative chance of species 0 to j by
+    mass flow (`density` (J,) each species' kg/m^3; 1 for every species in a vacuum); returns the mass flow onto all
+    faces, kg/s. `tpmc` passes the groups of faces of one normal (`tpmc.FaceGroups`): their flux per area is one."""
     count = len(areas)
     flux, a = np.empty(count), np.empty(count)
     prob, alias = np.empty(count), np.empty(count, np.int64)
-    total = np.zeros(len(cm))
+    mass = np.zeros(len(cm))
     for j in range(len(cm)):
+        total = 0.0
         for k in range(count):
             x = -(drift[0] * normals[k, 0] + drift[1] * normals[k, 1] + drift[2] * normals[k, 2]) / cm[j]
             a[k] = x
             flux[k] = areas[k] * cm[j] * (np.exp(-x * x) / (2.0 * SQRT_PI) + 0.5 * x * math.erfc(-x))  # erfc(-x) = 1 + erf x
-            total[j] += flux[k]
-        if total[j] > 0.0:  # else no flow (every face's underflows): `tpmc` draws nothing from the table
+            total += flux[k]
+        if total > 0.0:  # else no flow (every face's underflows): `tpmc` draws nothing from the table
             alias_table(flux, prob, alias)
         for k in range(count):
             out[j, k, 0], out[j, k, 1], out[j, k, 2], out[j, k, 3] = prob[k], alias[k], a[k], _below(a[k])
-    return total
+        mass[j] = density[j] * total
+    whole = below = 0.0
+    for j in range(len(cm)):  # in order: the sum rounds as `tpmc` summed before
+        whole += mass[j]
+    for j in range(len(cm)):
+        below += mass[j]
+        species[j, 0], species[j, 1] = cm[j], below / whole if whole > 0.0 else 1.0
+    return whole
 
 
 @njit(cache=True, nogil=True)
@@ -466,7 +490,8 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
     (S, 3) the groups' faces (`tpmc.FaceGroups`). For measurements (`scripts/bench_reflections.py`): every ray
     is noted in `rays` (k, 7) float32 (origin, direction, 1 if Embree was asked) while it has room, and with `replay`
     (the hit ids of those rays, in order) the molecules take those hits and Embree is not called. Returns
-    (`records`, its rows filled, rows of `sums` filled, the molecules' rays (segments), those Embree was asked).
+    (`records`, its rows filled, rows of `sums` filled, the molecules' rays (segments), those Embree was asked, and the
+    first (6,) and second (6, 6) moments of the filled sums (`moments`), here: a call from Python cost 10-20 us).
     """
     words, ids = ray_buffer()
     s = load_state(state)
@@ -536,15 +561,35 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
         sums[0, ended], sums[1, ended], sums[2, ended], sums[3, ended], sums[4, ended], sums[5, ended] = f0, f1, f2, f3, f4, f5
         ended += 1
     store_state(state, s)
-    return records, used, ended, segments, traced
+    first_moment, second_moment = moments(sums, ended)
+    return records, used, ended, segments, traced, first_moment, second_moment
 
 
 @njit(cache=True, nogil=True)
-def fold(force, moment, records):
-    """Add the loads of `records` (k, 7: element, then the 6 loads; `trace`) to the per-element `force` and `moment`
-    (n, 3), in order."""
+def fold(force, moment, records, first, second, total_first, total_second):
+    """Add a batch (`trace`'s) to its attitude's sums: the loads of its `records` (k, 7: element, then the 6 loads) to
+    the per-element `force` and `moment` (n, 3), in order, and its moments `first` (6,), `second` (6, 6) to
+    `total_first`, `total_second`."""
     for k in range(len(records)):
         e = int(records[k, 0])
         for a in range(3):
             force[e, a] += records[k, 1 + a]
             moment[e, a] += records[k, 4 + a]
+    for a in range(6):
+        total_first[a] += first[a]
+        for b in range(6):
+            total_second[a, b] += second[a, b]
+
+
+@njit(cache=True, nogil=True)
+def drag_converged(first, second, count, flow, target):
+    """Whether the relative standard error of the drag `F . u` of `count` molecules' moments `first` (6,), `second`
+    (6, 6) (`trace`'s, added up), the flow direction `flow` u (3,), is at most `target`: that of the mean of the
+    molecules' drag impulses, `(var / (count - 1)) <= (target mean)^2`."""
+    mean = (first[0] * flow[0] + first[1] * flow[1] + first[2] * flow[2]) / count
+    spread = 0.0
+    for a in range(3):
+        for b in range(3):
+            spread += flow[a] * second[a, b] * flow[b]
+    spread = max(spread / count - mean * mean, 0.0)
+    return spread / (count - 1) <= (target * mean) ** 2

@@ -100,7 +100,7 @@ from ..loads import ElementLoads
 from ..lru_cache import LruCache
 from ..materials import MaterialArrays
 from ..progress import bar
-from ..raytrace import TraceSettings, Tracer, direction_seed, keyed
+from ..raytrace import TraceSettings, Tracer, keyed
 from ..vectors import unit
 from .aero import FreeStream
 from .gas_surface import MODELS
@@ -296,15 +296,10 @@ class Inflow:
         from . import molecules as compiled
 
         drift = np.ascontiguousarray(drift, float)
-        tables = np.empty((len(cm), len(groups.areas), 4))
-        mass = (density * compiled.side_tables(groups.normals, groups.areas, drift, np.ascontiguousarray(cm, float),
-                                               tables)).tolist()
-        total, below = sum(mass), 0.0
-        species = []
-        for c, m in zip(np.asarray(cm, float).tolist(), mass):  # a few species: Python's floats, not numpy's calls
-            below += m
-            species.append((c, below / total if total > 0 else 1.0))
-        return cls(drift, np.array(species), tables, total, groups)
+        tables, species = np.empty((len(cm), len(groups.areas), 4)), np.empty((len(cm), 2))
+        total = compiled.side_tables(groups.normals, groups.areas, drift, np.ascontiguousarray(cm, float),
+                                     np.ascontiguousarray(density, float), tables, species)
+        return cls(drift, species, tables, total, groups)
 
     def sample(self, count: int, tracer: Tracer, state: np.ndarray) -> Entries:
         """`count` molecules (module notes) meeting the faces of `tracer` (those this inflow was made for), drawn with
@@ -344,7 +339,13 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     """TPMC loads and standard errors of each attitude (flow directions `flows`, (m, 3), unit, body frame:
     the velocity relative to the gas, as in `aero`), with the kernel `settings.kernel` selects given the
     gas-surface model `gas_surface`."""
-    u = keyed(-unit(flows, "flow direction"))  # on a face along the flow the sign of the drift picks `_inflow`'s draws
+    from . import molecules as compiled
+
+    # Keyed (`raytrace.keyed`): on a face along the flow the sign of the drift picks `_inflow`'s draws.
+    flows = np.asarray(flows, float)
+    u = np.empty((len(flows), 3)) if flows.ndim == 2 and flows.shape[1] == 3 else None
+    if u is None or not compiled.stream_directions(np.ascontiguousarray(flows), u):
+        u = keyed(-unit(flows, "flow direction"))  # names the row that is not a direction
     tracer.clearance_for(len(u))  # before anything reads the faces' table, which holds the boxes' rows
     gas = _Gas.of(material, stream, kernel_name(settings.kernel, gas_surface))
     threads = tracer.visibility.threads
@@ -363,8 +364,6 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
         for run in work:
             runs.append(run)
             advance(1)
-    from . import molecules as compiled
-
     center = np.ascontiguousarray(center_of_mass, float)
     se = np.array([compiled.standard_errors(r.covariance, r.force, flow, center) for r, flow in zip(runs, u)])
     errors = {"force_aero": se[:, :3], "torque_aero": se[:, 3:6], "drag_aero": se[:, 6], "lift_aero": se[:, 7],
@@ -436,7 +435,7 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     """One attitude's run, its batches through `each` (`map`, or a pool's: the numbers are the same), its per-element
     loads added to `out` ((n, 3) each, zero)."""
     from . import molecules as compiled
-    from .draws import generator_state, streams
+    from .draws import direction_state, streams
 
     inflow = gas.inflow(tracer, stream.speed * u, stream.density)
     mdot = inflow.mass_flow
@@ -445,7 +444,7 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
     target = settings.molecules or settings.max_molecules
     batch_count = -(-target // BATCH)  # batches of BATCH, the last what is left
     s1, s2 = np.zeros(6), np.zeros((6, 6))
-    root = generator_state(direction_seed(settings.seed, u))
+    root = direction_state(settings.seed, u)
     molecules = segments = interactions = traced = 0
     for first in range(0, batch_count, ROUND):
         batches = range(first, min(first + ROUND, batch_count))
@@ -457,19 +456,15 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
         # straight from the threads' rows, by this thread, whose cache holds the elements' loads (the other thread
         # took three times as long to add its batch's). No thread starts its next batch, which overwrites its rows,
         # before they are added: a round has one batch a thread (`ROUND`), or runs its batches in turn on one.
-        for part in each(run, batches):
-            compiled.fold(out.force, out.moment, part[0])
-            s1 += part[1]
-            s2 += part[2]
-            molecules += part[3]
-            segments += part[4]
-            interactions += part[5]
-            traced += part[6]
-        if settings.molecules is None and molecules >= 2 * BATCH:
-            # The drag's standard error, relative: that of the mean of the molecules' drag impulses.
-            mean, second = float(s1[:3] @ u) / molecules, float(u @ s2[:3, :3] @ u) / molecules
-            if max(second - mean * mean, 0.0) / (molecules - 1) <= (settings.standard_error * mean) ** 2:
-                break
+        for records, count, rays, asked, first_moment, second_moment in each(run, batches):
+            compiled.fold(out.force, out.moment, records, first_moment, second_moment, s1, s2)
+            molecules += count
+            segments += rays
+            interactions += len(records)
+            traced += asked
+        if settings.molecules is None and molecules >= 2 * BATCH and compiled.drag_converged(
+                s1, s2, molecules, u, settings.standard_error):
+            break
     loads, covariance = compiled.closing(s1, s2, molecules, mdot, out.force, out.moment)
     return TpmcLoads(loads[:3], loads[3:], covariance, out, molecules, segments, interactions, traced)
 
@@ -477,19 +472,18 @@ def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, sett
 def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
     """Trace `count` molecules of `inflow` (`molecules.trace`). Returns each interaction's element and (dv, r x dv)
     (k, 7: a batch's hits as rows, not an (n, 6) array per batch, whose zeroing and adding cost 1.6 ms a batch on 86k
-    elements; rows of this thread's, which its next batch overwrites), the first and second moments of the
-    molecules' (dv, r x dv), and the counts of molecules, segments, interactions and rays traced."""
+    elements; rows of this thread's, which its next batch overwrites), the counts of molecules, segments and rays
+    traced, and the first and second moments of the molecules' (dv, r x dv)."""
     from . import molecules as compiled
 
     scene, first = tracer.visibility.hit_scene()
     sums, records = _rows("sums", 6, count), _rows("records", MAX_INTERACTIONS * count, 7)
-    records, interactions, ended, segments, traced = compiled.trace(
+    records, interactions, _, segments, traced, first_moment, second = compiled.trace(
         scene.handle, first, tracer.hit_table, tracer.clearance_for(1).boxes, tracer.origin, tracer.offset, gas.kernel,
         gas.elements, MAX_INTERACTIONS,
         count, state, inflow.drift, inflow.species, tracer.sides[0], inflow.tables, inflow.groups.start,
         inflow.groups.members, records, sums)
-    first_moment, second = compiled.moments(sums, ended)
-    return records[:interactions], first_moment, second, count, segments, interactions, traced
+    return records[:interactions], count, segments, traced, first_moment, second
 
 
 def _rows(name: str, count: int, width: int) -> np.ndarray:
@@ -518,9 +512,10 @@ def _spread(threads: int):
     def each(f, items):
         items = list(items)
         if items:
-            later = pool.map(f, items[1:])  # submitted now, run while this thread runs the first
+            later = [pool.submit(f, item) for item in items[1:]]  # run while this thread runs the first
             yield f(items[0])  # and its caller adds it up while the others run
-            yield from later
+            for result in later:
+                yield result.result()
 
     return each
 
