@@ -295,7 +295,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         """Store a model's loads: its surface loads plus, if given, per-element loads (m, n, 3) traced beyond them."""
         by_model[name] = sc.total(loads)
         if extra is not None:
-            by_model[name] = by_model[name] + total(extra, s.group, s.group_names, sc.center_of_mass)
+            by_model[name] = by_model[name] + total(extra, sc.group_sums, sc.center_of_mass)
         if keep:
             kept = loads.elements(s.normals, s.centroids)
             elements[name] = kept if extra is None else kept + extra
@@ -322,7 +322,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
                 from .models import tpmc  # test molecules (numba) only when asked for
 
                 traced = tpmc.evaluate(sc.tracer, sc.material, flow_dir[rows], stream, tracing, sc.center_of_mass, gas_surface)
-                parts.append((rows, total(traced.elements, s.group, s.group_names, sc.center_of_mass), traced.elements))
+                parts.append((rows, total(traced.elements, sc.group_sums, sc.center_of_mass), traced.elements))
                 for name, v in traced.standard_error.items():
                     standard_error.setdefault(name, np.zeros((len(cases),) + v.shape[1:], v.dtype))[rows] = v
                 continue

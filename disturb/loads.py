@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .vectors import cross
+
 
 @dataclass
 class ElementLoads:
@@ -71,19 +73,18 @@ class Loads:
         }
 
 
-def total(loads: ElementLoads, group: np.ndarray, groups: list[str], center_of_mass: np.ndarray) -> Loads:
-    """Sum element loads into totals about `center_of_mass` (body frame, m).
+def total(loads: ElementLoads, sums: "GroupSums", center_of_mass: np.ndarray) -> Loads:
+    """Sum element loads into totals about `center_of_mass` (body frame, m), per group of `sums` (the surface's
+    `GroupSums`: its one-hot matrix, made once).
 
     The torque about the centre of mass is `sum(moment) - r_cg x sum(force)`, the same as
     summing `(r_e - r_cg) x dF` (3.167, 4.32) over elements.
     """
-    one_hot = np.zeros((len(group), len(groups)))
-    one_hot[np.arange(len(group)), group] = 1.0
     # (g, n) @ (..., n, 3): BLAS, about 4x faster than the equivalent einsum.
-    panel_force = np.matmul(one_hot.T, loads.force)
-    panel_moment = np.matmul(one_hot.T, loads.moment)
-    panel_torque = panel_moment - np.cross(center_of_mass, panel_force)
-    return Loads(panel_force.sum(axis=-2), panel_torque.sum(axis=-2), panel_force, panel_torque, list(groups))
+    panel_force = np.matmul(sums.one_hot.T, loads.force)
+    panel_moment = np.matmul(sums.one_hot.T, loads.moment)
+    panel_torque = panel_moment - cross(np.asarray(center_of_mass, float), panel_force)
+    return Loads(panel_force.sum(axis=-2), panel_torque.sum(axis=-2), panel_force, panel_torque, list(sums.groups))
 
 
 @dataclass
@@ -177,11 +178,11 @@ def total_surface(loads: SurfaceLoads, sums: GroupSums, center_of_mass: np.ndarr
     b_sum = loads.b @ sums.one_hot
     panel_force = (loads.a @ sums.normal).reshape(m, g, 3) + b_sum[:, :, None] * loads.v[:, None, :]
     panel_moment = (loads.a @ sums.moment_arm).reshape(m, g, 3)
-    panel_moment += np.cross((loads.b @ sums.centroid).reshape(m, g, 3), loads.v[:, None, :])
+    panel_moment += cross((loads.b @ sums.centroid).reshape(m, g, 3), loads.v[:, None, :])
     rows, cols = loads.index
     if len(rows):
         np.add.at(panel_moment, (rows, sums.group[cols]), np.cross(loads.lever, loads._lever_force(sums.normals)))
-    panel_torque = panel_moment - np.cross(center_of_mass, panel_force)
+    panel_torque = panel_moment - cross(np.asarray(center_of_mass, float), panel_force)
     return Loads(panel_force.sum(axis=-2), panel_torque.sum(axis=-2), panel_force, panel_torque, sums.groups)
 
 

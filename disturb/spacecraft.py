@@ -126,7 +126,7 @@ class Spacecraft:
 
     @cached_property
     def group_sums(self) -> GroupSums:
-        """Constants for summing surface loads per group (`loads.total_surface`)."""
+        """Constants for summing surface or element loads per group (`loads.total_surface`, `loads.total`)."""
         s = self.surface
         return GroupSums.of(s.normals, s.centroids, s.group, s.group_names)
 

@@ -8,6 +8,14 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import DisturbError
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`np.cross(a, b)` of (..., 3) arrays, broadcast, to the bit: on the few vectors of an attitude's totals
+    numpy's axis handling costs 30-60 us a call, these six products 5-15."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def three_vectors(x: ArrayLike, name: str) -> NDArray[np.float64]:
     """Float array whose last axis has length 3, or a one-line error naming ``name``."""
     a = np.asarray(x, dtype=float)

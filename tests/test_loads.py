@@ -33,7 +33,7 @@ def test_surface_totals_equal_element_sums_with_partial_shadows():
     result.elements.update(evaluate(sc, env, earth_cases, ["albedo", "earth_ir"], keep_elements=True).elements)
     for model in ("aero", "srp", "albedo", "earth_ir"):
         fast = result.by_model[model]
-        slow = total(result.elements[model], s.group, s.group_names, sc.center_of_mass)
+        slow = total(result.elements[model], sc.group_sums, sc.center_of_mass)
         f_scale = np.abs(slow.panel_force).max()
         t_scale = f_scale * s.scale
         np.testing.assert_allclose(fast.panel_force, slow.panel_force, rtol=0, atol=1e-12 * f_scale)

@@ -246,7 +246,7 @@ def loads(
     need = np.any([p > 0.0 for p in pressure.values()], axis=0)  # (m, e)
     if keep_elements:  # the per-element loads give the totals too: one cast of each direction
         kept = _element_loads(sc, src, pressure, need, tracing)
-        return {k: (total(kept[k], s.group, s.group_names, sc.center_of_mass), kept[k]) for k in names}
+        return {k: (total(kept[k], sc.group_sums, sc.center_of_mass), kept[k]) for k in names}
     panel = np.zeros((len(names), 2, m, g, 3))  # force, torque
     block = max(1, UNIT_VALUES // (need.shape[1] * g * 6))  # cases per (m, e, 2, g, 3) block
     for a in range(0, m, block):
