@@ -25,6 +25,7 @@ from .models import aero, radiation
 from .models.gas_surface import gas_surface_model
 from .raytrace import TraceSettings, keyed
 from .spacecraft import Spacecraft
+from .vectors import cross
 from .visibility import CHUNK, single_threaded_blas
 
 MODELS = ("aero", "srp", "albedo", "earth_ir", "gravity_gradient")
@@ -171,7 +172,7 @@ def coefficient_values(by_model: dict, flow: np.ndarray, sun: np.ndarray, q, p_s
             f, t, u = by_model["aero"].force, by_model["aero"].torque, -np.asarray(flow)
             scale = np.asarray(q * area, dtype=float)
             out["CD"] = np.einsum("...k,...k->...", f, u) / scale
-            out["CL"] = np.linalg.norm(np.cross(f, u), axis=-1) / scale
+            out["CL"] = np.linalg.norm(cross(f, u), axis=-1) / scale
             for k, axis in enumerate("xyz"):
                 out[f"Cm{axis}"] = t[..., k] / (scale * length)
         if "srp" in by_model:
@@ -222,7 +223,11 @@ def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface,
     parts = []
     for a in range(0, len(cases), batch):
         rows = slice(a, a + batch)
-        parts.append(_evaluate(sc, envs.take(np.arange(len(cases))[rows]), cases[rows], models, gas_surface, keep_elements, tracing))
+        # One batch of every case (an attitude, a small sweep) keeps the environments as they are: taking them again
+        # rebuilt their arrays, 30-60 us.
+        sub = envs if batch >= len(cases) else envs.take(np.arange(len(cases))[rows])
+        parts.append(_evaluate(sc, sub, cases if batch >= len(cases) else cases[rows], models, gas_surface, keep_elements,
+                               tracing))
         if progress:
             progress(len(cases[rows]))
     by_model = {m: _concat([p[0][m] for p in parts]) for m in models}

@@ -83,7 +83,7 @@ class Surface:
         flat = self.triangles.reshape(-1, 3)
         return np.array([flat.min(axis=0), flat.max(axis=0)])
 
-    @property
+    @cached_property
     def scale(self) -> float:
         """Length of the bounding-box diagonal, m."""
         return float(np.linalg.norm(self.bounds[1] - self.bounds[0]))

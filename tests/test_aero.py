@@ -96,7 +96,8 @@ def aero_loads(triangles, direction, fs, mat, model=gs.SchaafChambre(), blockers
     lit = Visibility(triangles, surface.normals, blockers, samples=1, threads=1).lit(direction)
     el = aero.surface_loads(surface.areas, surface.centroids, mat, lit, np.atleast_2d(direction), fs, model).elements(
         surface.normals, surface.centroids)
-    return surface, el, loads.total(el, surface.group, ["body"], np.zeros(3))
+    sums = loads.GroupSums.of(surface.normals, surface.centroids, surface.group, ["body"])
+    return surface, el, loads.total(el, sums, np.zeros(3))
 
 
 def icosphere(subdivisions, radius=1.0):

@@ -81,3 +81,17 @@ def test_keyed_state_is_the_generator_state_of_the_state_and_the_key():
     for key in (0, 1, 86_000):
         assert list(draws.keyed_state(*root, key)) == draws.generator_state([*root.tolist(), key]).tolist()
     assert np.all(np.array(draws.keyed_state(*root, 0)) != np.array(draws.keyed_state(*root, 1)))
+
+
+def test_direction_state_is_the_generator_state_of_the_seed_and_the_keyed_direction():
+    """`direction_state` (an attitude's molecules' generator, compiled) against `generator_state` of
+    `raytrace.direction_seed`'s words, for negative and 64-bit seeds; keying the direction again changes nothing."""
+    from disturb.raytrace import direction_seed, keyed
+
+    rng = np.random.default_rng(9)
+    for seed in (0, 7, -1, 2**63 + 5, -(2**62)):
+        u = keyed(rng.normal(size=3) / 1.7)
+        expected = draws.generator_state(direction_seed(seed, u))
+        np.testing.assert_array_equal(draws.direction_state(seed, u), expected)
+        np.testing.assert_array_equal(draws.direction_state(seed, keyed(u)), expected)
+    assert np.all(draws.direction_state(1, u) != draws.direction_state(2, u))

@@ -535,3 +535,26 @@ def test_attitudes_run_on_their_own_threads_equal_each_alone(cubesat):
     single = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml", ["visibility.threads=1"]))
     (one,) = tpmc.evaluate(single.tracer, single.material, flows[-1:], env.stream, settings, single.center_of_mass).runs
     assert np.array_equal(one.force, together.runs[-1].force) and np.array_equal(one.elements.moment, together.runs[-1].elements.moment)
+
+
+def test_the_molecules_flow_directions_are_the_keyed_units_to_the_bit(sphere):
+    """`molecules.stream_directions` (compiled, what `evaluate` runs on and seeds by) against
+    `raytrace.keyed(-vectors.unit(...))`: the same bits on random, tiny, huge and axis directions, the zeros' signs
+    included; a zero, infinite or NaN row is refused there and named by `evaluate`."""
+    from disturb.models import molecules
+    from disturb.errors import DisturbError
+    from disturb.raytrace import keyed
+    from disturb.vectors import unit
+
+    rng = np.random.default_rng(4)
+    flows = np.r_[rng.normal(size=(5000, 3)), rng.normal(size=(50, 3)) * 1e-150, rng.normal(size=(50, 3)) * 1e150,
+                  np.eye(3), -np.eye(3), [[0.6, 0.0, -0.8]]]
+    out = np.empty_like(flows)
+    assert molecules.stream_directions(flows, out)
+    expected = keyed(-unit(flows, "flow"))
+    assert np.array_equal(out, expected) and np.array_equal(np.signbit(out), np.signbit(expected))
+    st = stream(4.0)
+    for bad in ([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0], [np.inf, 0.0, 0.0]):
+        assert not molecules.stream_directions(np.array([bad]), np.empty((1, 3)))
+        with pytest.raises(DisturbError, match=r"^flow direction must be finite, non-zero 3-vectors$"):
+            run(sphere, sphere.material, np.array([[1.0, 0.0, 0.0], bad]), st, molecules=100)
