@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import inspect
 import pstats
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -56,7 +57,8 @@ from disturb.attitude import flow_direction, from_angles
 from disturb.config import load_config
 from disturb.environment import from_config
 from disturb.models import bounces, draws, molecules, tpmc
-from disturb.raytrace import TraceSettings
+from disturb.loads import ElementLoads
+from disturb.raytrace import TraceSettings, keyed
 from disturb.spacecraft import build_spacecraft
 from disturb.visibility import CHUNK, single_threaded_blas
 
@@ -245,25 +247,52 @@ ROOM = 12
 
 
 def recorded(run):
-    """(`run()`, and the origins and directions (float32) of every ray of TPMC's molecules in it, batch after batch
-    (`molecules.trace` notes them), and whether Embree was asked for each)."""
-    rays, trace = [], molecules.trace
+    """(`run()`, and the origins and directions (float32) of every ray of TPMC's molecules in it, round after round and
+    stream after stream (`molecules.trace` notes them, in room for each stream's rays that a round's threads share),
+    whether Embree was asked for each, and the rays of each stream)."""
+    rays, real = [], molecules.run_round
+    names = list(inspect.signature(real.py_func).parameters)
+    rooms = {}
 
     def noting(*args):
-        room = np.empty((ROOM * args[9], 7), np.float32)
-        out = trace(*args, room)
-        assert out[3] <= len(room), "more rays than room to note them"
-        rays.append(room[: out[3]])
+        given = dict(zip(names, args))
+        sizes, meta = given["sizes"], given["meta"]
+        room = rooms.setdefault((given["root"].tobytes(), given["key"]),
+                                np.empty((len(sizes), ROOM * int(sizes.max()), 7), np.float32))
+        out = real(*args, room)
+        if given["lead"]:
+            assert out == len(sizes) and np.all(meta[: len(sizes), 3] <= room.shape[1]), "more rays than room"
+            rays.extend(room[i, : meta[i, 3]] for i in range(len(sizes)))
         return out
 
-    molecules.trace = noting
+    molecules.run_round = noting
     try:
         with single_threaded_blas():
             out = run()
     finally:
-        molecules.trace = trace
-    rays = np.concatenate(rays)
-    return out, np.ascontiguousarray(rays[:, :3]), np.ascontiguousarray(rays[:, 3:6]), rays[:, 6] > 0
+        molecules.run_round = real
+    every = np.concatenate(rays)
+    return out, np.ascontiguousarray(every[:, :3]), np.ascontiguousarray(every[:, 3:6]), every[:, 6] > 0, rays
+
+
+def replaying(run, hits: np.ndarray):
+    """`run()` (one round on one thread) with its molecules taking the hits `hits` (`replay_rows`), Embree not called."""
+    real = molecules.run_round
+    molecules.run_round = lambda *args: real(*args, None, hits)
+    try:
+        return run()
+    finally:
+        molecules.run_round = real
+
+
+def replay_rows(hits: np.ndarray, streams: list[np.ndarray]) -> np.ndarray:
+    """`hits` (the rays of `streams`, in order) as rows a stream, for `replaying`."""
+    out = np.full((len(streams), max(len(r) for r in streams)), -1, np.int64)
+    at = 0
+    for i, r in enumerate(streams):
+        out[i, : len(r)] = hits[at : at + len(r)]
+        at += len(r)
+    return out
 
 
 def bench_tpmc(attitudes: list[float], threads: int) -> None:
@@ -287,7 +316,7 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
         tpmc_only = lambda: tpmc.evaluate(tracer, sc.material, flow, st, settings, sc.center_of_mass, model).runs[0]
         traced = whole()
         # Every ray of this attitude's molecules (the backward rays, then re-emissions), Embree asked or not.
-        run, o, d, asked = recorded(tpmc_only)
+        run, o, d, asked, _ = recorded(tpmc_only)
         hit = tracer.hits(o, d)
         assert np.all(hit[~asked] < 0), "Embree meets something on a ray the clearance boxes let go"
         hits = np.mean(hit >= 0)
@@ -311,54 +340,42 @@ def bench_tpmc(attitudes: list[float], threads: int) -> None:
     # Every attitude in one call (as a sweep's chunk makes it): whole attitudes on each thread (`ATTITUDES_PER_THREAD`).
     flows = np.concatenate([flow_direction_of(a) for a in attitudes])
     together = lambda: tpmc.evaluate(tracer, sc.material, flows, st, settings, sc.center_of_mass, model).runs
-    runs, o, d, _ = recorded(together)
+    runs, o, d, _, _ = recorded(together)
     with single_threaded_blas():
         t = fastest({"tpmc": together, **bare_calls(pool, threads, tracer, o, d)}, REPEAT_TPMC)
     bare = baseline(t)
     segments = sum(r.segments for r in runs)
-    mode = "whole attitudes on each thread" if len(flows) >= tpmc.ATTITUDES_PER_THREAD * threads else "batches on every thread"
+    mode = "whole attitudes on each thread" if len(flows) >= tpmc.ATTITUDES_PER_THREAD * threads else "streams on every thread"
     print(f"  the {len(flows)} attitudes in one call ({mode}): {t['tpmc'] / len(flows):.3f} s per attitude, "
           f"{segments / t['tpmc'] / 1e6:.2f} M segments/s, raw Embree {len(o) / bare / 1e6:.2f} M/s on the same rays: "
           f"{bare / t['tpmc'] * segments / len(o):.0%}")
 
-    # One thread: the batches of one attitude, each timed whole and with the hits replayed (the molecules' own work,
+    # One thread: a round of one attitude, timed whole and with its hits replayed (the molecules' own work,
     # Embree not called), against the compiled bare calls on their rays. Two threads share this machine's caches (and,
     # in a VM, perhaps one physical core): a ratio a shared machine disturbs less than the two-thread one.
     flow = flow_direction_of(attitudes[0])
     gas = tpmc._Gas.of(sc.material, st, tpmc.kernel_name(settings.kernel, model))
     inflow = gas.inflow(tracer, -st.speed * flow[0], st.density)
-    n = tpmc.ROUND * tpmc.BATCH
-    batch = lambda b: tpmc._batch(tracer, gas, inflow, tpmc.BATCH, draws.generator_state(b))
-    parts, o, d, asked = recorded(lambda: [batch(b)[0].copy() for b in range(tpmc.ROUND)])
-    hit = tracer.hits(o, d).astype(np.int64)
-    trace = molecules.trace
+    n, root = tpmc.ROUND, draws.direction_state(settings.seed, keyed(-flow[0]))
 
-    def replayed():
-        left = [hit]
+    def one_round():
+        out = ElementLoads(np.zeros((len(gas.elements), 3)), np.zeros((len(gas.elements), 3)))
+        tpmc._round(tracer, gas, inflow, root, 0, n, out, np.zeros(6), np.zeros((6, 6)), threads=1)
+        return out.force
 
-        def replaying(*args):
-            out = trace(*args, None, left[0])
-            left[0] = left[0][out[3]:]  # every segment has its row, asked or not
-            return out
-
-        molecules.trace = replaying
-        try:
-            return [batch(b)[0].copy() for b in range(tpmc.ROUND)]
-        finally:
-            molecules.trace = trace
-
+    force, o, d, asked, streams = recorded(one_round)
+    hits = replay_rows(tracer.hits(o, d).astype(np.int64), streams)
+    replayed = lambda: replaying(one_round, hits)
     with single_threaded_blas():
-        t = fastest({"batches": lambda: [batch(b) for b in range(tpmc.ROUND)], "replayed": replayed,
-                     "embree": lambda: tracer.hits(o, d)}, REPEAT_TPMC)
-    assert all(np.array_equal(a, b) for a, b in zip(parts, replayed())), "the replayed hits changed the molecules"
+        t = fastest({"round": one_round, "replayed": replayed, "embree": lambda: tracer.hits(o, d)}, REPEAT_TPMC)
+    assert np.array_equal(force, replayed()), "the replayed hits changed the molecules"
     ns = lambda seconds: seconds / n * 1e9
-    print(f"  one thread, aoa {attitudes[0]:.0f}, {n:,} molecules ({len(o) / n:.2f} segments a molecule, Embree asked "
-          f"for {asked.mean():.0%}): TPMC "
-          f"{len(o) / t['batches'] / 1e6:.2f} M segments/s, raw Embree {len(o) / t['embree'] / 1e6:.2f} M/s on the same "
-          f"rays: {t['embree'] / t['batches']:.0%}; {ns(t['batches']):.0f} ns a molecule, of which the molecules' own "
-          f"work (hits replayed) {ns(t['replayed']):.0f} and Embree in the loop {ns(t['batches'] - t['replayed']):.0f} "
+    print(f"  one thread, aoa {attitudes[0]:.0f}, a round of {n:,} molecules ({len(o) / n:.2f} segments a molecule, "
+          f"Embree asked for {asked.mean():.0%}): TPMC "
+          f"{len(o) / t['round'] / 1e6:.2f} M segments/s, raw Embree {len(o) / t['embree'] / 1e6:.2f} M/s on the same "
+          f"rays: {t['embree'] / t['round']:.0%}; {ns(t['round']):.0f} ns a molecule, of which the molecules' own "
+          f"work (hits replayed) {ns(t['replayed']):.0f} and Embree in the loop {ns(t['round'] - t['replayed']):.0f} "
           f"(bare: {ns(t['embree']):.0f})")
-
     # The molecules' own work split: seeding alone (`molecules.seed`, as many molecules) against the rest.
     state, sides = draws.generator_state(7), tracer.sides[0]
     buffers = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty((n, 3), np.float32),

@@ -4,6 +4,7 @@ ray is traced, with Embree finding nothing on any ray the boxes let go."""
 
 from __future__ import annotations
 
+import inspect
 from fractions import Fraction
 
 import numpy as np
@@ -113,20 +114,28 @@ def test_a_spent_budget_boxes_the_rest_by_the_whole_scene(monkeypatch):
 
 def noted_rays(run):
     """(`run()`, every ray of its molecules as noted by `molecules.trace` (origin, direction float32) and whether
-    Embree was asked for it)."""
-    rays, trace = [], molecules.trace
+    Embree was asked for it): `molecules.run_round` called with room for each stream's rays, shared by the threads
+    of a round, read stream by stream once its lead thread has added them up."""
+    rays, real = [], molecules.run_round
+    names = list(inspect.signature(real.py_func).parameters)
+    rooms = {}
 
     def noting(*args):
-        room = np.empty((12 * args[9], 7), np.float32)
-        out = trace(*args, room)
-        rays.append(room[: out[3]])
+        given = dict(zip(names, args))
+        sizes, meta = given["sizes"], given["meta"]
+        room = rooms.setdefault((given["root"].tobytes(), given["key"]),
+                                np.empty((len(sizes), 12 * int(sizes.max()), 7), np.float32))
+        out = real(*args, room)
+        if given["lead"]:
+            assert out == len(sizes) and np.all(meta[: len(sizes), 3] <= room.shape[1])
+            rays.extend(room[i, : meta[i, 3]] for i in range(len(sizes)))
         return out
 
-    molecules.trace = noting
+    molecules.run_round = noting
     try:
         out = run()
     finally:
-        molecules.trace = trace
+        molecules.run_round = real
     rays = np.concatenate(rays)
     return out, rays[:, :3].copy(), rays[:, 3:6].copy(), rays[:, 6] > 0
 

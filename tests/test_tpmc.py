@@ -172,7 +172,7 @@ def test_standard_error_target_is_met(sphere):
     material = sphere.material(wall_temperature=TEMPERATURE)
     force, se = run(sphere, material, X, stream(8.0), standard_error=0.004)
     assert se["drag"] <= 0.004 * abs(force[0])
-    assert se["molecules"] < 10 * tpmc.BATCH * tpmc.ROUND
+    assert se["molecules"] < 10 * tpmc.ROUND
 
 
 def test_standard_errors_are_the_linearised_spreads_of_torque_drag_and_lift():
@@ -199,12 +199,14 @@ def test_standard_errors_are_the_linearised_spreads_of_torque_drag_and_lift():
 def test_an_attitudes_closing_is_the_mean_and_covariance_of_its_molecules():
     """`molecules.closing` of the moments of 1,000 random molecules' sums: the loads are `mdot` times their mean, the
     covariance `mdot^2` times their sample covariance over the count (numpy's, to 1e-12), the per-element sums
-    scaled by `mdot / N`; one molecule has an unknown (NaN) covariance."""
+    scaled by `mdot / N`; one molecule has an unknown (NaN) covariance. The moments of a stream's columns (from 300
+    on) are those of the columns alone."""
     from disturb.models import molecules
 
     rng = np.random.default_rng(12)
-    sums = rng.normal(size=(6, 1000)) + np.arange(6)[:, None]
-    first, second = molecules.moments(sums, 1000)
+    sums = rng.normal(size=(6, 1300)) + np.arange(6)[:, None]
+    first, second = molecules.moments(sums, 300, 1000)
+    sums = sums[:, 300:]
     force, moment = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
     scaled = force * (2.5 / 1000), moment * (2.5 / 1000)
     loads, covariance = molecules.closing(first, second, 1000, 2.5, force, moment)
@@ -558,3 +560,42 @@ def test_the_molecules_flow_directions_are_the_keyed_units_to_the_bit(sphere):
         assert not molecules.stream_directions(np.array([bad]), np.empty((1, 3)))
         with pytest.raises(DisturbError, match=r"^flow direction must be finite, non-zero 3-vectors$"):
             run(sphere, sphere.material, np.array([[1.0, 0.0, 0.0], bad]), st, molecules=100)
+
+
+def test_an_attitudes_numbers_do_not_depend_on_who_runs_its_streams(sphere, monkeypatch):
+    """A round's streams are taken from a shared counter by as many threads as the tracer has (`molecules.run_round`),
+    and added up in stream order: one attitude on 1, 2, 3 and 5 threads, and on 3 whose helpers start late (so that
+    this thread takes every stream), gives the same loads, covariance and per-element loads to the bit; each
+    molecule count (two rounds and a part, a stream's part) the same counts of molecules."""
+    import time as clock
+
+    material = sphere.material(wall_temperature=TEMPERATURE)
+    st = stream(4.0)
+
+    def once(threads, molecules=2 * tpmc.ROUND + 3 * tpmc.STREAM + 17):
+        monkeypatch.setattr(sphere.tracer.visibility, "threads", threads)
+        out = tpmc.evaluate(sphere.tracer, material, X, st, TraceSettings(aero_method="tpmc", molecules=molecules),
+                            np.zeros(3))
+        run = out.runs[0]
+        assert run.molecules == molecules
+        return run.force, run.moment, run.covariance, out.elements.force, out.elements.moment
+
+    alone = once(1)
+    for threads in (2, 3, 5):
+        assert all(np.array_equal(a, b) for a, b in zip(once(threads), alone)), threads
+
+    class Late:
+        """A pool whose threads start each task 20 ms late."""
+
+        def __init__(self, pool):
+            self.pool = pool
+
+        def submit(self, f, *args):
+            return self.pool.submit(lambda: (clock.sleep(0.02), f(*args))[1])
+
+    pool = tpmc._pool
+    monkeypatch.setattr(tpmc, "_pool", lambda n: Late(pool(n)))
+    assert all(np.array_equal(a, b) for a, b in zip(once(3), alone))
+    small = once(1, 100)
+    monkeypatch.setattr(tpmc, "_pool", pool)
+    assert all(np.array_equal(a, b) for a, b in zip(once(2, 100), small))

@@ -1,8 +1,9 @@
 """The per-molecule work of the test-particle Monte Carlo (`tpmc`), compiled with numba.
 
 Imported by `tpmc` only when molecules run, so the panel method never loads numba. `trace`
-follows a batch's molecules one after the other, each from its entry to its end, calling
-Embree for each of its rays (`closest_compiled`):
+follows a stream's molecules one after the other, each from its entry to its end, calling
+Embree for each of its rays (`closest_compiled`); `run_round` hands a round's streams to the
+threads that run it, and its lead thread adds them up in order (`fold_round`):
 
 - a new molecule is drawn where it first meets the spacecraft (`_face`, `_enter`: a side by its
   inward flux, a point on it, the velocity of the molecules crossing it; `tpmc` notes) and
@@ -11,18 +12,18 @@ Embree for each of its rays (`closest_compiled`):
 - at each interaction (that side, or the element a later ray hits, with its facing normal
   and the hit point) the velocity is drawn from the scattering kernel, and the momentum
   `m (v_in - v_out)` and its moment are added to the molecule's sums and recorded with the
-  element (`fold` adds a batch's records to the per-element loads, batch after batch);
-- a molecule that ends leaves its sums in a column of the batch's (the standard errors are
+  element (`fold` adds a stream's records to the per-element loads, stream after stream);
+- a molecule that ends leaves its sums in a column of the round's (the standard errors are
   made of their moments).
 
 A molecule's state lives in registers from its entry to its end. Before, the molecules waited
 in slots between Python calls of embreex on a slot's rays: the slots' bookkeeping and the Python
-between calls (a tenth of a batch) cost more than this loop's calls of Embree (whole
+between calls (a tenth of the time) cost more than this loop's calls of Embree (whole
 `tpmc.evaluate` calls on the CubeSat, 7-8 % more time a segment, paired runs). `seed` draws molecules alone, as `trace` does (`tpmc.Inflow.sample`).
 
-Random numbers come from one generator per batch (`draws`; `tpmc` seeds an attitude's from
-the seed and the flow direction, and jumps it on per batch), so a batch's numbers do not
-depend on which thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
+Random numbers come from one generator per stream (`draws`; `tpmc` seeds an attitude's root from
+the seed and the flow direction, and each stream's is keyed from it with the stream's number), so
+a stream's numbers do not depend on which thread runs it. The kernel ids are `tpmc.KERNEL_ID`, the positions in `tpmc.KERNEL_PARAMETERS` (numba's cache
 tracks this file only: that order is append-only, and after a change of the constants taken from `gas_surface`, or of
 `draws` or `closest_compiled`, touch this file).
 """
@@ -34,12 +35,13 @@ import math
 import numpy as np
 from numba import njit
 
+from ..atomics import fetch_add, load, store
 from ..clearance import misses
 from ..closest_compiled import closest, ray_buffer
 from ..progress import note_first_compile
 from ..raytrace import (CLEAR, EDGE1, EDGE2, ELEMENT, HIT_FRONT, HIT_FRONT_BOX, HIT_LEVEL, HIT_NORMAL, HIT_REAR,
                         HIT_REAR_BOX, NORMAL, VERTEX)
-from .draws import alias_table, exponential, load_state, normal, store_state, uniform
+from .draws import alias_table, exponential, keyed_state, load_state, normal, store_state, uniform
 from .gas_surface import DRIA as _DRIA, SQRT_PI, Sentman as _Sentman
 from .tpmc import KERNEL_ID as _ID
 
@@ -86,7 +88,7 @@ def _diffuse(c, nx, ny, nz, s):
     return tx + un * nx, ty + un * ny, tz + un * nz, s
 
 
-# Inlined in `trace`: a call cost about 15 ns of an interaction's 60-140 (the whole batch 9-11 % faster, measured
+# Inlined in `trace`: a call cost about 15 ns of an interaction's 60-140 (the molecules 9-11 % faster, measured
 # in alternating runs), most of a specular reflection's.
 @njit(cache=True, nogil=True, inline="always")
 def _scatter(kernel, vx, vy, vz, nx, ny, nz, beta, p0, p1, s):
@@ -341,14 +343,14 @@ def seed(offset, drift, species_table, sides, tables, start, members, state, pos
 
 
 @njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
-def moments(sums, count):
-    """The first (6,) and second (6, 6) moments (sums over molecules) of the first `count` molecules' sums, the
-    columns of `sums` (6, k). Four passes over the columns, each with at most nine sums that stay in registers and that
+def moments(sums, column, count):
+    """The first (6,) and second (6, 6) moments (sums over molecules) of `count` molecules' sums, the columns of
+    `sums` (6, k) from `column` on. Four passes over the columns, each with at most nine sums that stay in registers and that
     the compiler may reorder into vector lanes: 9 us for 4,096 molecules, against 40 for one pass with all 27 sums
     (they spill) and 16 for a pass a sum."""
     x0, x1, x2, x3, x4, x5 = sums[0], sums[1], sums[2], sums[3], sums[4], sums[5]
     f0 = f1 = f2 = f3 = f4 = f5 = 0.0
-    for i in range(count):
+    for i in range(column, column + count):
         f0 += x0[i]
         f1 += x1[i]
         f2 += x2[i]
@@ -356,7 +358,7 @@ def moments(sums, count):
         f4 += x4[i]
         f5 += x5[i]
     s00 = s01 = s02 = s03 = s04 = s05 = 0.0
-    for i in range(count):
+    for i in range(column, column + count):
         s00 += x0[i] * x0[i]
         s01 += x0[i] * x1[i]
         s02 += x0[i] * x2[i]
@@ -364,7 +366,7 @@ def moments(sums, count):
         s04 += x0[i] * x4[i]
         s05 += x0[i] * x5[i]
     s11 = s12 = s13 = s14 = s15 = s22 = s23 = s24 = s25 = 0.0
-    for i in range(count):
+    for i in range(column, column + count):
         s11 += x1[i] * x1[i]
         s12 += x1[i] * x2[i]
         s13 += x1[i] * x3[i]
@@ -375,7 +377,7 @@ def moments(sums, count):
         s24 += x2[i] * x4[i]
         s25 += x2[i] * x5[i]
     s33 = s34 = s35 = s44 = s45 = s55 = 0.0
-    for i in range(count):
+    for i in range(column, column + count):
         s33 += x3[i] * x3[i]
         s34 += x3[i] * x4[i]
         s35 += x3[i] * x5[i]
@@ -391,7 +393,7 @@ def moments(sums, count):
 @njit(cache=True, nogil=True)
 def closing(first, second, count, mass_flow, force, moment):
     """An attitude's loads from the first (6,) and second (6, 6) moments of its `count` molecules' sums (`moments`,
-    added over its batches), each molecule standing for `mass_flow / count`: the force and its moment about the body
+    added over its streams), each molecule standing for `mass_flow / count`: the force and its moment about the body
     origin (6,), and the covariance of that estimate (6, 6), the molecules' own spread times `mass_flow^2 / (count -
     1)` (NaN for one molecule: no spread to estimate); the per-element sums `force` and `moment` (n, 3) are scaled
     in place to N and N m. Compiled: a dozen numpy calls on these small arrays cost 20-40 us an attitude."""
@@ -442,30 +444,30 @@ def standard_errors(covariance, force, flow, center):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _hit(scene, words, ids, first, boxes, plane, ox, oy, oz, dx, dy, dz, rays, replay, segment):
+def _hit(scene, words, ids, first, boxes, plane, ox, oy, oz, dx, dy, dz, rays, replay, stream, segment):
     """The closest hit of a ray leaving a face (`closest_compiled.closest`), and 1 if Embree was asked: a miss (-1, 0)
-    without asking where the ray misses the face's box `plane` of `boxes` (`clearance`). Noted in `rays` (origin,
-    direction, 1 if asked) while it has room; with `replay`, the `segment`-th hit is taken for Embree's (`trace`).
-    numba compiles `trace` apart for `rays` and `replay` None: its molecules then do neither (noting, even not done,
-    made a molecule 40 % slower)."""
+    without asking where the ray misses the face's box `plane` of `boxes` (`clearance`). Noted in `rays[stream]`
+    (origin, direction, 1 if asked) while it has room; with `replay`, `replay[stream, segment]` is taken for Embree's
+    hit (`trace`). numba compiles `trace` apart for `rays` and `replay` None: its molecules then do neither (noting,
+    even not done, made a molecule 40 % slower)."""
     clear = len(boxes) > 0 and misses(boxes, plane, ox, oy, oz, dx, dy, dz)
     if rays is not None:
-        if segment < len(rays):
-            rays[segment, 0], rays[segment, 1], rays[segment, 2] = ox, oy, oz
-            rays[segment, 3], rays[segment, 4], rays[segment, 5] = dx, dy, dz
-            rays[segment, 6] = 0.0 if clear else 1.0
+        if segment < rays.shape[1]:
+            rays[stream, segment, 0], rays[stream, segment, 1], rays[stream, segment, 2] = ox, oy, oz
+            rays[stream, segment, 3], rays[stream, segment, 4], rays[stream, segment, 5] = dx, dy, dz
+            rays[stream, segment, 6] = 0.0 if clear else 1.0
     if clear:
         return np.int64(-1), 0
     if replay is not None:
-        return np.int64(replay[segment]), 1
+        return np.int64(replay[stream, segment]), 1
     return closest(scene, words, ids, first, ox, oy, oz, dx, dy, dz), 1
 
 
 # Products and sums fused where they meet (`contract`): 2-4 ns of a molecule's 150, alternating runs; each step rounds
 # once instead of twice, and the numbers stay the same run to run.
 @njit(cache=True, nogil=True, fastmath={"contract"})
-def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table, max_hits, count, state, drift,
-          species_table, sides, tables, start, members, records, sums, rays=None, replay=None):
+def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table, max_hits, count, s, drift,
+          species_table, sides, tables, start, members, records, used, sums, column, rays, replay, stream):
     """Trace `count` molecules, one after the other, from where each first meets the spacecraft until it leaves.
 
     A molecule is drawn (`_face`, `_enter`: a face by its inward flux, a point on it, the velocity of the molecules
@@ -473,33 +475,32 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
     the line is blocked and the molecule ends with nothing, else it meets its face. At each interaction the
     velocity leaves by the kernel (`element_table` (n, 2 + J): the kernel's two parameters and `sqrt(2 R T_w / M_j)`
     per species), the momentum `v_in - v_out` and its moment about the body origin (`origin` + scene point) go to
-    the molecule's sums and, with the element, to a row of `records` (element, the 6 loads; room for `max_hits` rows a
-    molecule), and
+    the molecule's sums and, with the element, to a row of `records` (element, the 6 loads; from row `used` on, room
+    for `max_hits` rows a molecule), and
     the molecule goes on from the point along its new velocity: Embree's closest hit (`scene`, `first`: a
     `Visibility.hit_scene`) names the triangle, its row of `hit_table` (`Tracer.hit_table`) its unit normal, plane,
     elements and boxes; from the front it meets the front element, else the rear one. A ray that misses the box of
     `boxes` (`Tracer.clearance`) in front of the face it leaves meets nothing, and Embree is not asked for it (the
     backward ray included: then nothing blocks the line). A molecule ends on a miss, on a
     buried face (no element), when it stops (Newton's kernel at normal incidence) or after `max_hits`
-    interactions; its sums go into the next column of `sums` (6, count or more) (not those of a blocked one, which are
-    zero; `moments` adds them up).
+    interactions; its sums go into the next column of `sums` (6, k) from `column` on (not those of a blocked one,
+    which are zero; `moments` adds them up).
 
-    `state` (4,) the generator (advanced), `drift` (3,) the stream velocity, `species_table` (J, 2) per species the
+    `s` the generator's state (a tuple, `draws`), `drift` (3,) the stream velocity, `species_table` (J, 2) per species the
     most probable thermal speed and the cumulative chance of the species by mass flow, `sides` (S, `raytrace.SIDE_COLUMNS`)
     the faces, `tables` (J, G, 4) over their groups of one normal (`side_tables`), `start` (G + 1,) and `members`
     (S, 3) the groups' faces (`tpmc.FaceGroups`). For measurements (`scripts/bench_reflections.py`): every ray
-    is noted in `rays` (k, 7) float32 (origin, direction, 1 if Embree was asked) while it has room, and with `replay`
-    (the hit ids of those rays, in order) the molecules take those hits and Embree is not called. Returns
-    (`records`, its rows filled, rows of `sums` filled, the molecules' rays (segments), those Embree was asked, and the
-    first (6,) and second (6, 6) moments of the filled sums (`moments`), here: a call from Python cost 10-20 us).
+    is noted in `rays[stream]` (streams, k, 7) float32 (origin, direction, 1 if Embree was asked) while it has room,
+    and with `replay` (streams, k) (the hit ids of those rays, in order) the molecules take those hits and Embree is
+    not called. Returns (the row of `records` after the last filled, the columns of `sums` filled, the molecules' rays
+    (segments), those Embree was asked).
     """
     words, ids = ray_buffer()
-    s = load_state(state)
     # The drift as scalars and `records` never grown: an array used in the loop that numba cannot prove the same all
     # along (a reassigned one, one passed to an inlined function there) took a reference count per molecule or
     # interaction, atomic, on an array the threads share: 11 % of a molecule's time on one thread (perf).
     ux, uy, uz = drift[0], drift[1], drift[2]
-    used = ended = segments = traced = 0
+    ended = segments = traced = 0
     # Each molecule's face is drawn before the molecule before it is traced: its random reads (cache misses on a
     # large mesh) then overlap that molecule's work.
     jn, gn, kn, s = _face(species_table, tables, start, members, s)
@@ -510,7 +511,7 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
         px, py, pz, vx, vy, vz, nx, ny, nz, s = _enter(j, g, k, ux, uy, uz, species_table, sides, tables, s)
         plane = int(sides[k, CLEAR])
         h, asked = _hit(scene, words, ids, first, boxes, plane, px + offset * nx, py + offset * ny, pz + offset * nz,
-                        -vx, -vy, -vz, rays, replay, segments)
+                        -vx, -vy, -vz, rays, replay, stream, segments)
         segments += 1
         traced += asked
         if h >= 0:  # blocked on its way
@@ -539,7 +540,7 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
             # The ray Embree traces (float32), m/s: the point moves along it, in float64.
             dx, dy, dz = np.float64(np.float32(ox)), np.float64(np.float32(oy)), np.float64(np.float32(oz))
             h, asked = _hit(scene, words, ids, first, boxes, plane, px + offset * nx, py + offset * ny, pz + offset * nz,
-                            dx, dy, dz, rays, replay, segments)
+                            dx, dy, dz, rays, replay, stream, segments)
             segments += 1
             traced += asked
             if h < 0:
@@ -558,16 +559,74 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
             vx, vy, vz = ox, oy, oz
             if e < 0:
                 break
-        sums[0, ended], sums[1, ended], sums[2, ended], sums[3, ended], sums[4, ended], sums[5, ended] = f0, f1, f2, f3, f4, f5
+        c = column + ended
+        sums[0, c], sums[1, c], sums[2, c], sums[3, c], sums[4, c], sums[5, c] = f0, f1, f2, f3, f4, f5
         ended += 1
-    store_state(state, s)
-    first_moment, second_moment = moments(sums, ended)
-    return records, used, ended, segments, traced, first_moment, second_moment
+    return used, ended, segments, traced
+
+
+# How long the lead thread of a round waits, spinning, for a stream another thread has taken (`fold_round`): about a
+# millisecond, several streams' time; past it the caller waits for the threads instead (a machine with fewer cores
+# free than threads).
+SPINS = 1 << 20
+
+
+@njit(cache=True, nogil=True)
+def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_table, max_hits, drift, species_table,
+              sides, tables, start, members, root, key, sizes, width, counter, done, meta, firsts, seconds, records, sums,
+              part, lead, force, moment, total_first, total_second, rays=None, replay=None):
+    """Trace a round's streams of molecules (`trace`'s arguments up to `members`), taking them one at a time from
+    `counter` (1,) int64 (zero at the round's start, shared by the threads that run the round, each its own `part`),
+    until none is left; returns the first stream not yet added (`fold_round`) for the `lead` thread, 0 for the others.
+
+    Stream i is `sizes[i]` molecules drawn with the generator `draws.keyed_state(root, key + i)` (`root` (4,)
+    uint64, the attitude's): its numbers depend on the attitude and i only, not on the thread that takes it. Its
+    molecules' sums go to columns `i width` on of `sums` (6, k), its records to `records[part]` (parts, rows, 7)
+    after those of this part's streams before it; its moments to `firsts[i]` (6,), `seconds[i]` (6, 6); `meta[i]`
+    (5,) int64 the part, its first record's row, its records, segments and rays traced; then `done[i]` is set, after
+    all of them (atomically, `atomics`). The lead thread, once no stream is left, adds them all up in order
+    (`fold_round` into `force`, `moment`, `total_first`, `total_second`), waiting for those still running.
+    `rays`, `replay`: `trace`'s, per stream."""
+    used = 0
+    n = len(sizes)
+    while True:
+        i = fetch_add(counter, 0, 1)
+        if i >= n:
+            break
+        s = keyed_state(root[0], root[1], root[2], root[3], key + i)
+        column = i * width
+        end, ended, segments, traced = trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
+                                             max_hits, sizes[i], s, drift, species_table, sides, tables, start, members,
+                                             records[part], used, sums, column, rays, replay, i)
+        firsts[i], seconds[i] = moments(sums, column, ended)
+        meta[i, 0], meta[i, 1], meta[i, 2], meta[i, 3], meta[i, 4] = part, used, end - used, segments, traced
+        used = end
+        store(done, i, np.int64(1))
+    if not lead:
+        return 0
+    return fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, 0, n, SPINS)
+
+
+@njit(cache=True, nogil=True)
+def fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, begin, n, spins):
+    """Add streams `begin` to n of a round (`run_round`) to the attitude's sums, in order (so the sums do not depend on
+    which thread ran which stream): each stream's records to the per-element `force` and `moment` (n, 3), its moments
+    to `total_first` (6,), `total_second` (6, 6). A stream not yet done is waited for, spinning up to `spins` times;
+    returns the first stream not added (n when all are)."""
+    for i in range(begin, n):
+        waited = 0
+        while load(done, i) == 0:
+            waited += 1
+            if waited > spins:
+                return i
+        fold(force, moment, records[meta[i, 0], meta[i, 1]:meta[i, 1] + meta[i, 2]], firsts[i], seconds[i],
+             total_first, total_second)
+    return n
 
 
 @njit(cache=True, nogil=True)
 def fold(force, moment, records, first, second, total_first, total_second):
-    """Add a batch (`trace`'s) to its attitude's sums: the loads of its `records` (k, 7: element, then the 6 loads) to
+    """Add a stream (`trace`'s) to its attitude's sums: the loads of its `records` (k, 7: element, then the 6 loads) to
     the per-element `force` and `moment` (n, 3), in order, and its moments `first` (6,), `second` (6, 6) to
     `total_first`, `total_second`."""
     for k in range(len(records)):

@@ -73,15 +73,17 @@ Embree itself (`closest_compiled`), so each molecule runs from its entry to its 
 loop, with nothing between its rays. Embree names the hit triangle only, which the loop maps to
 elements, the distance coming from the triangle's plane (`Tracer.hits`).
 Each interaction is recorded with its element, and the records are added to the per-element
-loads batch after batch (`molecules.fold`). Molecules run in batches of `BATCH`, each with its own
-generator: the attitude's, seeded by `(seed, flow direction)` (`raytrace.direction_seed`), jumped
-2^128 draws on per batch (`draws.streams`), on a pool of
-threads (the compiled loops and Embree release the GIL): the numbers depend only on the seed, the flow direction (to 12
+loads stream after stream (`molecules.fold_round`). Molecules run in rounds of `ROUND`, made of streams
+of `STREAM`, each with its own generator: the attitude's, seeded by `(seed, flow direction)`
+(`raytrace.direction_seed`), keyed with the stream's number (`draws.keyed_state`). The threads of a
+round take its streams one at a time from a shared counter (`atomics`; the compiled loops and Embree
+release the GIL), so a thread that starts late or runs slow takes fewer, and the calling thread adds
+them up in order: the numbers depend only on the seed, the flow direction (to 12
 decimals, `raytrace.keyed`: the molecules run on it too) and the molecule count, not on the threads nor on which other
-attitudes share the call, so a table point and an orbit step equal `disturb run` at that attitude. With a standard-error target the batches run in
-rounds of `ROUND` and stop after the first round that reaches it. A call with at least
+attitudes share the call, so a table point and an orbit step equal `disturb run` at that attitude. With a
+standard-error target the rounds stop after the first that reaches it. A call with at least
 `ATTITUDES_PER_THREAD` attitudes per thread runs whole attitudes on each thread instead (the same
-numbers): no thread then waits for a round's last batch (11 % faster on 8 CubeSat attitudes).
+numbers): no thread then waits for a round's last stream (11 % faster on 8 CubeSat attitudes).
 """
 
 from __future__ import annotations
@@ -120,18 +122,19 @@ KERNEL_PARAMETERS = {
 }
 # The number the compiled kernels know each kernel by.
 KERNEL_ID = {name: i for i, name in enumerate(KERNEL_PARAMETERS)}
-# Molecules per batch, each with its own generator. On the CubeSat 8,192 molecules
-# give 0.26-0.48 % of the drag (aoa 0-90 degrees), so the standard error is checked every 8,192.
-BATCH = 4096
-# Batches per round when aiming at a standard error: the stopping point does not depend on the threads. At most two:
-# `_spread` hands a round's batches after the first to the other threads, one each (`_attitude` relies on it).
-ROUND = 2
+# Molecules a round: the standard error is checked after each. On the CubeSat 8,192 molecules give 0.26-0.48 % of
+# the drag (aoa 0-90 degrees).
+ROUND = 8192
+# Molecules a stream, each with its own generator: the piece of a round a thread takes at a time. Small enough that
+# the threads end a round within a stream's time of each other (40 us on the CubeSat), large enough that taking one
+# costs nothing (a generator keyed, an atomic add, the moments of its molecules).
+STREAM = 256
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
-# A batch's interaction records have room for as many a molecule: untouched, the rows cost no memory (1-1.3 are used
-# a molecule on the CubeSat).
+# Each thread's interaction records have room for as many a molecule of the round: untouched, the rows cost no memory
+# (1-1.3 are used a molecule on the CubeSat).
 MAX_INTERACTIONS = 200
 # Attitudes per thread from which `evaluate` runs whole attitudes on each thread rather than each attitude's
-# batches on all (fewer, and the last attitudes would leave threads idle).
+# streams on all (fewer, and the last attitudes would leave threads idle).
 ATTITUDES_PER_THREAD = 2
 
 
@@ -351,16 +354,16 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     threads = tracer.visibility.threads
     # Each attitude's per-element loads are added up in its rows of these: no copies per attitude.
     elements = ElementLoads(np.zeros((len(u), len(gas.elements), 3)), np.zeros((len(u), len(gas.elements), 3)))
-    at = lambda i, each: _attitude(tracer, gas, u[i], stream, settings, ElementLoads(elements.force[i], elements.moment[i]), each)
+    at = lambda i, threads: _attitude(tracer, gas, u[i], stream, settings, ElementLoads(elements.force[i], elements.moment[i]),
+                                      threads)
     runs = []
     with bar("TPMC", len(u), unit="attitudes", quiet=not settings.progress) as advance:
         if threads > 1 and len(u) >= ATTITUDES_PER_THREAD * threads:
-            # Whole attitudes on each thread, their batches in turn: no thread waits at a round's end, and one
+            # Whole attitudes on each thread, their streams in turn: no thread waits at a round's end, and one
             # attitude's serial work (its inflow tables, the standard errors) overlaps the others'.
-            work = _pool(threads).map(lambda i: at(i, map), range(len(u)))
+            work = _pool(threads).map(lambda i: at(i, 1), range(len(u)))
         else:
-            each = _spread(threads)
-            work = (at(i, each) for i in range(len(u)))
+            work = (at(i, threads) for i in range(len(u)))
         for run in work:
             runs.append(run)
             advance(1)
@@ -431,93 +434,93 @@ _TABLES, _TABLES_LOCK = LruCache(8), threading.Lock()
 
 
 def _attitude(tracer: Tracer, gas: _Gas, u: np.ndarray, stream: FreeStream, settings: TraceSettings, out: ElementLoads,
-              each=map) -> TpmcLoads:
-    """One attitude's run, its batches through `each` (`map`, or a pool's: the numbers are the same), its per-element
-    loads added to `out` ((n, 3) each, zero)."""
+              threads: int = 1) -> TpmcLoads:
+    """One attitude's run, each round's streams on this thread and `threads - 1` of the pool's (the numbers are the
+    same), its per-element loads added to `out` ((n, 3) each, zero)."""
     from . import molecules as compiled
-    from .draws import direction_state, streams
+    from .draws import direction_state
 
     inflow = gas.inflow(tracer, stream.speed * u, stream.density)
     mdot = inflow.mass_flow
     if mdot == 0.0:  # a vacuum: no molecules, no load
         return TpmcLoads(np.zeros(3), np.zeros(3), np.zeros((6, 6)), out, 0, 0, 0, 0)
     target = settings.molecules or settings.max_molecules
-    batch_count = -(-target // BATCH)  # batches of BATCH, the last what is left
     s1, s2 = np.zeros(6), np.zeros((6, 6))
     root = direction_state(settings.seed, u)
     molecules = segments = interactions = traced = 0
-    for first in range(0, batch_count, ROUND):
-        batches = range(first, min(first + ROUND, batch_count))
-        # A generator a batch, jumped on from the attitude's: a seed sequence a batch cost 60 us each.
-        states = streams(root, len(batches))
-        run = lambda b, first=first, states=states: _batch(tracer, gas, inflow, min(BATCH, target - b * BATCH),
-                                                           states[b - first])
-        # The records are added to the elements in the batches' order (the sums then do not depend on the threads),
-        # straight from the threads' rows, by this thread, whose cache holds the elements' loads (the other thread
-        # took three times as long to add its batch's). No thread starts its next batch, which overwrites its rows,
-        # before they are added: a round has one batch a thread (`ROUND`), or runs its batches in turn on one.
-        for records, count, rays, asked, first_moment, second_moment in each(run, batches):
-            compiled.fold(out.force, out.moment, records, first_moment, second_moment, s1, s2)
-            molecules += count
-            segments += rays
-            interactions += len(records)
-            traced += asked
-        if settings.molecules is None and molecules >= 2 * BATCH and compiled.drag_converged(
+    while molecules < target:
+        count = min(ROUND, target - molecules)
+        done = _round(tracer, gas, inflow, root, molecules // STREAM, count, out, s1, s2, threads)
+        molecules += count
+        interactions += done[0]
+        segments += done[1]
+        traced += done[2]
+        if settings.molecules is None and molecules >= ROUND and compiled.drag_converged(
                 s1, s2, molecules, u, settings.standard_error):
             break
     loads, covariance = compiled.closing(s1, s2, molecules, mdot, out.force, out.moment)
     return TpmcLoads(loads[:3], loads[3:], covariance, out, molecules, segments, interactions, traced)
 
 
-def _batch(tracer: Tracer, gas: _Gas, inflow: Inflow, count: int, state: np.ndarray):
-    """Trace `count` molecules of `inflow` (`molecules.trace`). Returns each interaction's element and (dv, r x dv)
-    (k, 7: a batch's hits as rows, not an (n, 6) array per batch, whose zeroing and adding cost 1.6 ms a batch on 86k
-    elements; rows of this thread's, which its next batch overwrites), the counts of molecules, segments and rays
-    traced, and the first and second moments of the molecules' (dv, r x dv)."""
+def _round(tracer: Tracer, gas: _Gas, inflow: Inflow, root: np.ndarray, key: int, count: int, out: ElementLoads,
+           s1: np.ndarray, s2: np.ndarray, threads: int = 1) -> tuple[int, int, int]:
+    """Trace a round of `count` molecules of `inflow` (`molecules.run_round`: streams `key` on of the attitude's
+    generator `root`) on this thread and `threads - 1` of the pool's, and add them to the per-element loads `out` and
+    the moments `s1` (6,), `s2` (6, 6). Returns the counts of interactions, segments and rays traced."""
     from . import molecules as compiled
 
+    sizes = np.full(-(-count // STREAM), STREAM, np.int64)
+    sizes[-1] = count - STREAM * (len(sizes) - 1)
+    parts = min(threads, len(sizes))
+    rows = _rows(parts)
+    rows.counter[0] = 0
+    done = rows.done[: len(sizes)]
+    done[:] = 0
     scene, first = tracer.visibility.hit_scene()
-    sums, records = _rows("sums", 6, count), _rows("records", MAX_INTERACTIONS * count, 7)
-    records, interactions, _, segments, traced, first_moment, second = compiled.trace(
-        scene.handle, first, tracer.hit_table, tracer.clearance_for(1).boxes, tracer.origin, tracer.offset, gas.kernel,
-        gas.elements, MAX_INTERACTIONS,
-        count, state, inflow.drift, inflow.species, tracer.sides[0], inflow.tables, inflow.groups.start,
-        inflow.groups.members, records, sums)
-    return records[:interactions], count, segments, traced, first_moment, second
+    args = (scene.handle, first, tracer.hit_table, tracer.clearance_for(1).boxes, tracer.origin, tracer.offset,
+            gas.kernel, gas.elements, MAX_INTERACTIONS, inflow.drift, inflow.species, tracer.sides[0], inflow.tables,
+            inflow.groups.start, inflow.groups.members, root, key, sizes, STREAM, rows.counter, done, rows.meta,
+            rows.firsts, rows.seconds, rows.records, rows.sums)
+    fold = (out.force, out.moment, s1, s2)
+    helpers = [_pool(threads - 1).submit(compiled.run_round, *args, part, False, *fold) for part in range(1, parts)]
+    added = compiled.run_round(*args, 0, True, *fold)
+    for helper in helpers:  # every stream done (a machine short of cores may have kept one waiting), and no error
+        helper.result()
+    if added < len(sizes):
+        compiled.fold_round(out.force, out.moment, rows.records, rows.meta, done, rows.firsts, rows.seconds, s1, s2,
+                            added, len(sizes), 0)
+    meta = rows.meta[: len(sizes)]
+    return int(meta[:, 2].sum()), int(meta[:, 3].sum()), int(meta[:, 4].sum())
 
 
-def _rows(name: str, count: int, width: int) -> np.ndarray:
-    """This thread's `count` rows of at least `width` for the molecules' sums (6 rows, a column a molecule) or the
-    interaction records (a row each), kept from batch to batch: new sums cost 6 % of a batch, and new room for the
-    records (`MAX_INTERACTIONS` rows a molecule, to be never grown) a 2 MB page zeroed (transparent huge pages) for
-    the few rows used."""
-    have = getattr(_local, name, None)
-    if have is None or have.shape[0] < count or have.shape[1] < width:
-        have = np.empty((count, width))
-        setattr(_local, name, have)
-    return have[:count]
+@dataclass
+class _Rows:
+    """A calling thread's arrays for its rounds (`molecules.run_round`), kept from round to round: new sums cost 6 %
+    of a round, and new room for the records (`MAX_INTERACTIONS` rows a molecule, to be never grown) a 2 MB page
+    zeroed (transparent huge pages) per part for the few rows used."""
+
+    counter: np.ndarray
+    done: np.ndarray
+    meta: np.ndarray
+    firsts: np.ndarray
+    seconds: np.ndarray
+    records: np.ndarray
+    sums: np.ndarray
+
+
+def _rows(parts: int) -> _Rows:
+    """This thread's `_Rows` for rounds of `ROUND` molecules in `parts` parts."""
+    streams, room = -(-ROUND // STREAM), MAX_INTERACTIONS * ROUND
+    have = getattr(_local, "rows", None)
+    if have is None or have.records.shape[0] < parts or have.records.shape[1] < room or len(have.done) < streams:
+        have = _Rows(np.zeros(1, np.int64), np.zeros(streams, np.int64), np.zeros((streams, 5), np.int64),
+                     np.zeros((streams, 6)), np.zeros((streams, 6, 6)), np.empty((parts, room, 7)),
+                     np.empty((6, STREAM * streams)))
+        _local.rows = have
+    return have
 
 
 _local = threading.local()
-
-
-def _spread(threads: int):
-    """A `map` that runs its first call on this thread and the others on `threads - 1` more, results in order: handing
-    every call to a pool's thread and waiting cost 0.1 ms a round on a 2-core VM (a thread waking), 3-4 % of an
-    attitude."""
-    if threads == 1:
-        return map
-    pool = _pool(threads - 1)
-
-    def each(f, items):
-        items = list(items)
-        if items:
-            later = [pool.submit(f, item) for item in items[1:]]  # run while this thread runs the first
-            yield f(items[0])  # and its caller adds it up while the others run
-            for result in later:
-                yield result.result()
-
-    return each
 
 
 @cache
