@@ -205,7 +205,8 @@ def test_an_attitudes_closing_is_the_mean_and_covariance_of_its_molecules():
 
     rng = np.random.default_rng(12)
     sums = rng.normal(size=(6, 1300)) + np.arange(6)[:, None]
-    first, second = molecules.moments(sums, 300, 1000)
+    first, second = np.empty(6), np.empty((6, 6))
+    molecules.moments(sums, 300, 1000, first, second)
     sums = sums[:, 300:]
     force, moment = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
     scaled = force * (2.5 / 1000), moment * (2.5 / 1000)
@@ -564,8 +565,9 @@ def test_the_molecules_flow_directions_are_the_keyed_units_to_the_bit(sphere):
 
 def test_an_attitudes_numbers_do_not_depend_on_who_runs_its_streams(sphere, monkeypatch):
     """A round's streams are taken from a shared counter by as many threads as the tracer has (`molecules.run_round`),
-    and added up in stream order: one attitude on 1, 2, 3 and 5 threads, and on 3 whose helpers start late (so that
-    this thread takes every stream), gives the same loads, covariance and per-element loads to the bit; each
+    and added up in stream order: one attitude on 1, 2, 3 and 5 threads, on 3 whose helpers start late (so that
+    this thread takes every stream), and on 3 that add up the streams still running only after the threads end (no
+    spinning), gives the same loads, covariance and per-element loads to the bit; each
     molecule count (two rounds and a part, a stream's part) the same counts of molecules."""
     import time as clock
 
@@ -595,6 +597,9 @@ def test_an_attitudes_numbers_do_not_depend_on_who_runs_its_streams(sphere, monk
 
     pool = tpmc._pool
     monkeypatch.setattr(tpmc, "_pool", lambda n: Late(pool(n)))
+    assert all(np.array_equal(a, b) for a, b in zip(once(3), alone))
+    monkeypatch.setattr(tpmc, "_pool", pool)
+    monkeypatch.setattr(tpmc, "SPINS", 0)  # no waiting: the streams still running are added after the threads end
     assert all(np.array_equal(a, b) for a, b in zip(once(3), alone))
     small = once(1, 100)
     monkeypatch.setattr(tpmc, "_pool", pool)

@@ -343,9 +343,9 @@ def seed(offset, drift, species_table, sides, tables, start, members, state, pos
 
 
 @njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
-def moments(sums, column, count):
+def moments(sums, column, count, first, second):
     """The first (6,) and second (6, 6) moments (sums over molecules) of `count` molecules' sums, the columns of
-    `sums` (6, k) from `column` on. Four passes over the columns, each with at most nine sums that stay in registers and that
+    `sums` (6, k) from `column` on, into `first` and `second`. Four passes over the columns, each with at most nine sums that stay in registers and that
     the compiler may reorder into vector lanes: 9 us for 4,096 molecules, against 40 for one pass with all 27 sums
     (they spill) and 16 for a pass a sum."""
     x0, x1, x2, x3, x4, x5 = sums[0], sums[1], sums[2], sums[3], sums[4], sums[5]
@@ -384,10 +384,11 @@ def moments(sums, column, count):
         s44 += x4[i] * x4[i]
         s45 += x4[i] * x5[i]
         s55 += x5[i] * x5[i]
-    first = np.array([f0, f1, f2, f3, f4, f5])
-    second = np.array([[s00, s01, s02, s03, s04, s05], [s01, s11, s12, s13, s14, s15], [s02, s12, s22, s23, s24, s25],
-                       [s03, s13, s23, s33, s34, s35], [s04, s14, s24, s34, s44, s45], [s05, s15, s25, s35, s45, s55]])
-    return first, second
+    first[0], first[1], first[2], first[3], first[4], first[5] = f0, f1, f2, f3, f4, f5
+    row = ((s00, s01, s02, s03, s04, s05), (s01, s11, s12, s13, s14, s15), (s02, s12, s22, s23, s24, s25),
+           (s03, s13, s23, s33, s34, s35), (s04, s14, s24, s34, s44, s45), (s05, s15, s25, s35, s45, s55))
+    for a in range(6):
+        second[a, 0], second[a, 1], second[a, 2], second[a, 3], second[a, 4], second[a, 5] = row[a]
 
 
 @njit(cache=True, nogil=True)
@@ -467,7 +468,7 @@ def _hit(scene, words, ids, first, boxes, plane, ox, oy, oz, dx, dy, dz, rays, r
 # once instead of twice, and the numbers stay the same run to run.
 @njit(cache=True, nogil=True, fastmath={"contract"})
 def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table, max_hits, count, s, drift,
-          species_table, sides, tables, start, members, records, used, sums, column, rays, replay, stream):
+          species_table, sides, tables, start, members, records, used, sums, column, rays, replay, stream, words, ids):
     """Trace `count` molecules, one after the other, from where each first meets the spacecraft until it leaves.
 
     A molecule is drawn (`_face`, `_enter`: a face by its inward flux, a point on it, the velocity of the molecules
@@ -492,10 +493,9 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
     (S, 3) the groups' faces (`tpmc.FaceGroups`). For measurements (`scripts/bench_reflections.py`): every ray
     is noted in `rays[stream]` (streams, k, 7) float32 (origin, direction, 1 if Embree was asked) while it has room,
     and with `replay` (streams, k) (the hit ids of those rays, in order) the molecules take those hits and Embree is
-    not called. Returns (the row of `records` after the last filled, the columns of `sums` filled, the molecules' rays
-    (segments), those Embree was asked).
+    not called. `words`, `ids`: the ray-hit buffer (`closest_compiled.ray_buffer`). Returns (the row of `records`
+    after the last filled, the columns of `sums` filled, the molecules' rays (segments), those Embree was asked).
     """
-    words, ids = ray_buffer()
     # The drift as scalars and `records` never grown: an array used in the loop that numba cannot prove the same all
     # along (a reassigned one, one passed to an inlined function there) took a reference count per molecule or
     # interaction, atomic, on an array the threads share: 11 % of a molecule's time on one thread (perf).
@@ -565,18 +565,12 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
     return used, ended, segments, traced
 
 
-# How long the lead thread of a round waits, spinning, for a stream another thread has taken (`fold_round`): about a
-# millisecond, several streams' time; past it the caller waits for the threads instead (a machine with fewer cores
-# free than threads).
-SPINS = 1 << 20
-
-
 @njit(cache=True, nogil=True)
 def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_table, max_hits, drift, species_table,
               sides, tables, start, members, root, key, sizes, width, counter, done, meta, firsts, seconds, records, sums,
-              part, lead, force, moment, total_first, total_second, rays=None, replay=None):
+              part, lead, spins, force, moment, total_first, total_second, rays=None, replay=None):
     """Trace a round's streams of molecules (`trace`'s arguments up to `members`), taking them one at a time from
-    `counter` (1,) int64 (zero at the round's start, shared by the threads that run the round, each its own `part`),
+    `counter[0]` ((4,) int64, zero at the round's start, shared by the threads that run the round, each its own `part`),
     until none is left; returns the first stream not yet added (`fold_round`) for the `lead` thread, 0 for the others.
 
     Stream i is `sizes[i]` molecules drawn with the generator `draws.keyed_state(root, key + i)` (`root` (4,)
@@ -585,10 +579,12 @@ def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_ta
     after those of this part's streams before it; its moments to `firsts[i]` (6,), `seconds[i]` (6, 6); `meta[i]`
     (5,) int64 the part, its first record's row, its records, segments and rays traced; then `done[i]` is set, after
     all of them (atomically, `atomics`). The lead thread, once no stream is left, adds them all up in order
-    (`fold_round` into `force`, `moment`, `total_first`, `total_second`), waiting for those still running.
+    (`fold_round` into `force`, `moment`, `total_first`, `total_second`), waiting for those still running up to
+    `spins` times a stream.
     `rays`, `replay`: `trace`'s, per stream."""
     used = 0
     n = len(sizes)
+    words, ids = ray_buffer()
     while True:
         i = fetch_add(counter, 0, 1)
         if i >= n:
@@ -597,22 +593,25 @@ def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_ta
         column = i * width
         end, ended, segments, traced = trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
                                              max_hits, sizes[i], s, drift, species_table, sides, tables, start, members,
-                                             records[part], used, sums, column, rays, replay, i)
-        firsts[i], seconds[i] = moments(sums, column, ended)
+                                             records[part], used, sums, column, rays, replay, i, words, ids)
+        moments(sums, column, ended, firsts[i], seconds[i])
         meta[i, 0], meta[i, 1], meta[i, 2], meta[i, 3], meta[i, 4] = part, used, end - used, segments, traced
         used = end
         store(done, i, np.int64(1))
     if not lead:
         return 0
-    return fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, 0, n, SPINS)
+    return fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, counter, 0, n,
+                      spins)
 
 
 @njit(cache=True, nogil=True)
-def fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, begin, n, spins):
+def fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, counter, begin, n,
+               spins):
     """Add streams `begin` to n of a round (`run_round`) to the attitude's sums, in order (so the sums do not depend on
     which thread ran which stream): each stream's records to the per-element `force` and `moment` (n, 3), its moments
-    to `total_first` (6,), `total_second` (6, 6). A stream not yet done is waited for, spinning up to `spins` times;
-    returns the first stream not added (n when all are)."""
+    to `total_first` (6,), `total_second` (6, 6), its counts of records, segments and rays traced to `counter[1:4]`.
+    A stream not yet done is waited for, spinning up to `spins` times; returns the first stream not added (n when all
+    are)."""
     for i in range(begin, n):
         waited = 0
         while load(done, i) == 0:
@@ -621,6 +620,8 @@ def fold_round(force, moment, records, meta, done, firsts, seconds, total_first,
                 return i
         fold(force, moment, records[meta[i, 0], meta[i, 1]:meta[i, 1] + meta[i, 2]], firsts[i], seconds[i],
              total_first, total_second)
+        for k in range(3):
+            counter[1 + k] += meta[i, 2 + k]
     return n
 
 

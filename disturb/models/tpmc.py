@@ -133,6 +133,10 @@ STREAM = 256
 # Each thread's interaction records have room for as many a molecule of the round: untouched, the rows cost no memory
 # (1-1.3 are used a molecule on the CubeSat).
 MAX_INTERACTIONS = 200
+# How long the calling thread waits for a stream another thread of its round has taken, spinning (`molecules.fold_round`):
+# about a millisecond, many streams' time (a sleeping thread took 30-40 us to wake on a 2-core VM); past it, it waits
+# for the threads instead (a machine with fewer cores free than threads).
+SPINS = 1 << 20
 # Attitudes per thread from which `evaluate` runs whole attitudes on each thread rather than each attitude's
 # streams on all (fewer, and the last attitudes would leave threads idle).
 ATTITUDES_PER_THREAD = 2
@@ -469,11 +473,10 @@ def _round(tracer: Tracer, gas: _Gas, inflow: Inflow, root: np.ndarray, key: int
     the moments `s1` (6,), `s2` (6, 6). Returns the counts of interactions, segments and rays traced."""
     from . import molecules as compiled
 
-    sizes = np.full(-(-count // STREAM), STREAM, np.int64)
-    sizes[-1] = count - STREAM * (len(sizes) - 1)
+    sizes = _sizes(count)
     parts = min(threads, len(sizes))
     rows = _rows(parts)
-    rows.counter[0] = 0
+    rows.counter[:] = 0
     done = rows.done[: len(sizes)]
     done[:] = 0
     scene, first = tracer.visibility.hit_scene()
@@ -482,15 +485,22 @@ def _round(tracer: Tracer, gas: _Gas, inflow: Inflow, root: np.ndarray, key: int
             inflow.groups.start, inflow.groups.members, root, key, sizes, STREAM, rows.counter, done, rows.meta,
             rows.firsts, rows.seconds, rows.records, rows.sums)
     fold = (out.force, out.moment, s1, s2)
-    helpers = [_pool(threads - 1).submit(compiled.run_round, *args, part, False, *fold) for part in range(1, parts)]
-    added = compiled.run_round(*args, 0, True, *fold)
+    helpers = [_pool(threads - 1).submit(compiled.run_round, *args, part, False, 0, *fold) for part in range(1, parts)]
+    added = compiled.run_round(*args, 0, True, SPINS, *fold)
     for helper in helpers:  # every stream done (a machine short of cores may have kept one waiting), and no error
         helper.result()
     if added < len(sizes):
         compiled.fold_round(out.force, out.moment, rows.records, rows.meta, done, rows.firsts, rows.seconds, s1, s2,
-                            added, len(sizes), 0)
-    meta = rows.meta[: len(sizes)]
-    return int(meta[:, 2].sum()), int(meta[:, 3].sum()), int(meta[:, 4].sum())
+                            rows.counter, added, len(sizes), 0)
+    return int(rows.counter[1]), int(rows.counter[2]), int(rows.counter[3])
+
+
+@cache
+def _sizes(count: int) -> np.ndarray:
+    """The molecules of each stream of a round of `count`: `STREAM`s, the last what is left."""
+    sizes = np.full(-(-count // STREAM), STREAM, np.int64)
+    sizes[-1] = count - STREAM * (len(sizes) - 1)
+    return sizes
 
 
 @dataclass
@@ -513,7 +523,7 @@ def _rows(parts: int) -> _Rows:
     streams, room = -(-ROUND // STREAM), MAX_INTERACTIONS * ROUND
     have = getattr(_local, "rows", None)
     if have is None or have.records.shape[0] < parts or have.records.shape[1] < room or len(have.done) < streams:
-        have = _Rows(np.zeros(1, np.int64), np.zeros(streams, np.int64), np.zeros((streams, 5), np.int64),
+        have = _Rows(np.zeros(4, np.int64), np.zeros(streams, np.int64), np.zeros((streams, 5), np.int64),
                      np.zeros((streams, 6)), np.zeros((streams, 6, 6)), np.empty((parts, room, 7)),
                      np.empty((6, STREAM * streams)))
         _local.rows = have
