@@ -578,11 +578,11 @@ def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_ta
     molecules' sums go to columns `i width` on of `sums` (6, k), its records to `records[part]` (parts, rows, 7)
     after those of this part's streams before it; its moments to `firsts[i]` (6,), `seconds[i]` (6, 6); `meta[i]`
     (5,) int64 the part, its first record's row, its records, segments and rays traced; then `done[i]` is set, after
-    all of them (atomically, `atomics`). The lead thread, once no stream is left, adds them all up in order
-    (`fold_round` into `force`, `moment`, `total_first`, `total_second`), waiting for those still running up to
-    `spins` times a stream.
+    all of them (atomically, `atomics`). The lead thread adds them up in order (`fold_round` into `force`, `moment`,
+    `total_first`, `total_second`): after each of its streams those done so far, and once no stream is left the rest,
+    waiting for those still running up to `spins` times a stream.
     `rays`, `replay`: `trace`'s, per stream."""
-    used = 0
+    used = added = 0
     n = len(sizes)
     words, ids = ray_buffer()
     while True:
@@ -598,10 +598,13 @@ def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_ta
         meta[i, 0], meta[i, 1], meta[i, 2], meta[i, 3], meta[i, 4] = part, used, end - used, segments, traced
         used = end
         store(done, i, np.int64(1))
+        if lead:  # the streams done so far, in order, while the others still run: the round's tail is then short
+            added = fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, counter,
+                               added, n, 0)
     if not lead:
         return 0
-    return fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, counter, 0, n,
-                      spins)
+    return fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, counter, added,
+                      n, spins)
 
 
 @njit(cache=True, nogil=True)
