@@ -261,8 +261,8 @@ def recorded(run):
                                 np.empty((len(sizes), ROOM * int(sizes.max()), 7), np.float32))
         out = real(*args, room)
         if given["lead"]:
-            assert out == len(sizes) and np.all(meta[: len(sizes), 3] <= room.shape[1]), "more rays than room"
-            rays.extend(room[i, : meta[i, 3]] for i in range(len(sizes)))
+            assert out == len(sizes) and np.all(meta[: len(sizes), 2] <= room.shape[1]), "more rays than room"
+            rays.extend(room[i, : meta[i, 2]] for i in range(len(sizes)))
         return out
 
     molecules.run_round = noting

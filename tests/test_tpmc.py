@@ -566,8 +566,8 @@ def test_the_molecules_flow_directions_are_the_keyed_units_to_the_bit(sphere):
 def test_an_attitudes_numbers_do_not_depend_on_who_runs_its_streams(sphere, monkeypatch):
     """A round's streams are taken from a shared counter by as many threads as the tracer has (`molecules.run_round`),
     and added up in stream order: one attitude on 1, 2, 3 and 5 threads, on 3 whose helpers start late (so that
-    this thread takes every stream), and on 3 that add up the streams still running only after the threads end (no
-    spinning), gives the same loads, covariance and per-element loads to the bit; each
+    this thread takes every stream), on 3 that add up the streams still running only after the threads end (no
+    spinning), and on 3 whose other threads have room for one stream's records only, gives the same loads, covariance and per-element loads to the bit; each
     molecule count (two rounds and a part, a stream's part) the same counts of molecules."""
     import time as clock
 
@@ -600,6 +600,9 @@ def test_an_attitudes_numbers_do_not_depend_on_who_runs_its_streams(sphere, monk
     assert all(np.array_equal(a, b) for a, b in zip(once(3), alone))
     monkeypatch.setattr(tpmc, "_pool", pool)
     monkeypatch.setattr(tpmc, "SPINS", 0)  # no waiting: the streams still running are added after the threads end
+    assert all(np.array_equal(a, b) for a, b in zip(once(3), alone))
+    room = tpmc._room  # the other threads' rows hold one stream: each takes one at most, this thread the rest
+    monkeypatch.setattr(tpmc, "_room", lambda parts: (room(parts)[0], tpmc.MAX_INTERACTIONS * tpmc.STREAM))
     assert all(np.array_equal(a, b) for a, b in zip(once(3), alone))
     small = once(1, 100)
     monkeypatch.setattr(tpmc, "_pool", pool)

@@ -568,24 +568,25 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
 @njit(cache=True, nogil=True)
 def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_table, max_hits, drift, species_table,
               sides, tables, start, members, root, key, sizes, width, counter, done, meta, firsts, seconds, records, sums,
-              part, lead, spins, force, moment, total_first, total_second, rays=None, replay=None):
+              rows_from, rows_to, lead, spins, force, moment, total_first, total_second, rays=None, replay=None):
     """Trace a round's streams of molecules (`trace`'s arguments up to `members`), taking them one at a time from
-    `counter[0]` ((4,) int64, zero at the round's start, shared by the threads that run the round, each its own `part`),
-    until none is left; returns the first stream not yet added (`fold_round`) for the `lead` thread, 0 for the others.
+    `counter[0]` ((4,) int64, zero at the round's start, shared by the threads that run the round) until none is left;
+    returns the first stream not yet added (`fold_round`) for the `lead` thread, 0 for the others.
 
-    Stream i is `sizes[i]` molecules drawn with the generator `draws.keyed_state(root, key + i)` (`root` (4,)
-    uint64, the attitude's): its numbers depend on the attitude and i only, not on the thread that takes it. Its
-    molecules' sums go to columns `i width` on of `sums` (6, k), its records to `records[part]` (parts, rows, 7)
-    after those of this part's streams before it; its moments to `firsts[i]` (6,), `seconds[i]` (6, 6); `meta[i]`
-    (5,) int64 the part, its first record's row, its records, segments and rays traced; then `done[i]` is set, after
-    all of them (atomically, `atomics`). The lead thread adds them up in order (`fold_round` into `force`, `moment`,
-    `total_first`, `total_second`): after each of its streams those done so far, and once no stream is left the rest,
-    waiting for those still running up to `spins` times a stream.
-    `rays`, `replay`: `trace`'s, per stream."""
-    used = added = 0
+    Stream i is `sizes[i]` molecules (at most `width`) drawn with the generator `draws.keyed_state(root, key + i)`
+    (`root` (4,) uint64, the attitude's): its numbers depend on the attitude and i only, not on the thread that takes
+    it. Its molecules' sums go to columns `i width` on of `sums` (6, k), its records to this thread's rows
+    `rows_from` to `rows_to` of `records` (k, 7), after those of its streams before; its moments to `firsts[i]` (6,),
+    `seconds[i]` (6, 6); `meta[i]` (4,) int64 its first record's row, its records, segments and rays traced; then
+    `done[i]` is set, after all of them (atomically, `atomics`). A thread other than the lead takes no stream its rows
+    might not hold (`max_hits` records a molecule): the lead's hold the whole round, so every stream is taken. The lead
+    adds them up in order (`fold_round` into `force`, `moment`, `total_first`, `total_second`): after each of its
+    streams those done so far, and once no stream is left the rest, waiting for those still running up to `spins`
+    times a stream. `rays`, `replay`: `trace`'s, per stream."""
+    used, added = rows_from, 0
     n = len(sizes)
     words, ids = ray_buffer()
-    while True:
+    while lead or used + max_hits * width <= rows_to:
         i = fetch_add(counter, 0, 1)
         if i >= n:
             break
@@ -593,9 +594,9 @@ def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_ta
         column = i * width
         end, ended, segments, traced = trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
                                              max_hits, sizes[i], s, drift, species_table, sides, tables, start, members,
-                                             records[part], used, sums, column, rays, replay, i, words, ids)
+                                             records, used, sums, column, rays, replay, i, words, ids)
         moments(sums, column, ended, firsts[i], seconds[i])
-        meta[i, 0], meta[i, 1], meta[i, 2], meta[i, 3], meta[i, 4] = part, used, end - used, segments, traced
+        meta[i, 0], meta[i, 1], meta[i, 2], meta[i, 3] = used, end - used, segments, traced
         used = end
         store(done, i, np.int64(1))
         if lead:  # the streams done so far, in order, while the others still run: the round's tail is then short
@@ -621,10 +622,10 @@ def fold_round(force, moment, records, meta, done, firsts, seconds, total_first,
             waited += 1
             if waited > spins:
                 return i
-        fold(force, moment, records[meta[i, 0], meta[i, 1]:meta[i, 1] + meta[i, 2]], firsts[i], seconds[i],
-             total_first, total_second)
+        fold(force, moment, records[meta[i, 0]:meta[i, 0] + meta[i, 1]], firsts[i], seconds[i], total_first,
+             total_second)
         for k in range(3):
-            counter[1 + k] += meta[i, 2 + k]
+            counter[1 + k] += meta[i, 1 + k]
     return n
 
 

@@ -485,14 +485,25 @@ def _round(tracer: Tracer, gas: _Gas, inflow: Inflow, root: np.ndarray, key: int
             inflow.groups.start, inflow.groups.members, root, key, sizes, STREAM, rows.counter, done, rows.meta,
             rows.firsts, rows.seconds, rows.records, rows.sums)
     fold = (out.force, out.moment, s1, s2)
-    helpers = [_pool(threads - 1).submit(compiled.run_round, *args, part, False, 0, *fold) for part in range(1, parts)]
-    added = compiled.run_round(*args, 0, True, SPINS, *fold)
+    lead, share = _room(parts)
+    helpers = [_pool(threads - 1).submit(compiled.run_round, *args, lead + (part - 1) * share, lead + part * share,
+                                         False, 0, *fold) for part in range(1, parts)]
+    added = compiled.run_round(*args, 0, lead, True, SPINS, *fold)
     for helper in helpers:  # every stream done (a machine short of cores may have kept one waiting), and no error
         helper.result()
     if added < len(sizes):
         compiled.fold_round(out.force, out.moment, rows.records, rows.meta, done, rows.firsts, rows.seconds, s1, s2,
                             rows.counter, added, len(sizes), 0)
     return int(rows.counter[1]), int(rows.counter[2]), int(rows.counter[3])
+
+
+def _room(parts: int) -> tuple[int, int]:
+    """Rows of the records for the calling thread of a round in `parts` parts, and for each other: the caller's hold a
+    whole round (`MAX_INTERACTIONS` a molecule), so it can take every stream; each other's twice its share of the
+    streams (the whole round on 2 threads), and it takes no stream its rows might not hold (`molecules.run_round`).
+    Untouched rows cost no memory, and the address space stays about three rounds' (90 MB each) at any thread count."""
+    streams = -(-ROUND // STREAM)
+    return MAX_INTERACTIONS * ROUND, MAX_INTERACTIONS * STREAM * -(-2 * streams // parts) if parts > 1 else 0
 
 
 @cache
@@ -506,8 +517,8 @@ def _sizes(count: int) -> np.ndarray:
 @dataclass
 class _Rows:
     """A calling thread's arrays for its rounds (`molecules.run_round`), kept from round to round: new sums cost 6 %
-    of a round, and new room for the records (`MAX_INTERACTIONS` rows a molecule, to be never grown) a 2 MB page
-    zeroed (transparent huge pages) per part for the few rows used."""
+    of a round, and new room for the records (`_room`: to be never grown) a 2 MB page zeroed (transparent huge pages)
+    per part for the few rows used."""
 
     counter: np.ndarray
     done: np.ndarray
@@ -520,11 +531,13 @@ class _Rows:
 
 def _rows(parts: int) -> _Rows:
     """This thread's `_Rows` for rounds of `ROUND` molecules in `parts` parts."""
-    streams, room = -(-ROUND // STREAM), MAX_INTERACTIONS * ROUND
+    streams = -(-ROUND // STREAM)
+    lead, share = _room(parts)
+    rows = lead + (parts - 1) * share
     have = getattr(_local, "rows", None)
-    if have is None or have.records.shape[0] < parts or have.records.shape[1] < room or len(have.done) < streams:
-        have = _Rows(np.zeros(4, np.int64), np.zeros(streams, np.int64), np.zeros((streams, 5), np.int64),
-                     np.zeros((streams, 6)), np.zeros((streams, 6, 6)), np.empty((parts, room, 7)),
+    if have is None or len(have.records) < rows or len(have.done) < streams:
+        have = _Rows(np.zeros(4, np.int64), np.zeros(streams, np.int64), np.zeros((streams, 4), np.int64),
+                     np.zeros((streams, 6)), np.zeros((streams, 6, 6)), np.empty((rows, 7)),
                      np.empty((6, STREAM * streams)))
         _local.rows = have
     return have
