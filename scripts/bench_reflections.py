@@ -25,8 +25,8 @@
    embreex's calls), each in `CHUNK`s through a pool and in one call a thread on equal parts,
    the fastest of the four the baseline; every column timed in turn with the others; the
    TPMC-minus-panel differences with their standard errors; every attitude in one call (as a
-   sweep's chunk: whole attitudes on each thread) against raw Embree on its rays; and one
-   attitude's batches on one thread, timed whole and with their hits replayed (the molecules'
+   sweep's chunk: whole attitudes on each thread) against raw Embree on its rays; and a round
+   of one attitude on one thread, timed whole and with its hits replayed (the molecules'
    own work, Embree not called), with the seeding timed apart on as many molecules.
    The raw rays are every ray of the molecules, those TPMC let go without Embree (they miss the box in front of
    the face they leave, `Tracer.clearance`) included, and Embree is checked to meet nothing on those.
@@ -34,7 +34,9 @@
    attitude (8,192 molecules), 16.7-18.4 M segments/s in `tpmc.evaluate`, 37-45 % of raw Embree on the same rays
    (37-49 M/s), 13-19 % for the whole attitude, 39-40 % for the four attitudes in one call; on one thread 45-47 %:
    154-155 ns a molecule, the seeding 68 of it, Embree asked for 7 % of the rays. In its bad spells (minutes long,
-   everything 1.6-1.8 times slower, the second core most) 29-35 %.
+   everything 1.6-1.8 times slower, the second core most) 29-35 %. The same VM in a long bad spell the same day,
+   after the rounds' streams shared through an atomic counter: 31-42 % in `tpmc.evaluate` (the tree before, run in
+   turn: 24-33 %), 14-16 % for the whole attitude, 27-31 % for the four in one call, 30-44 % on one thread.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
