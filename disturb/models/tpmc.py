@@ -90,7 +90,7 @@ from __future__ import annotations
 
 import threading
 import weakref
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from functools import cache
 
@@ -488,8 +488,13 @@ def _round(tracer: Tracer, gas: _Gas, inflow: Inflow, root: np.ndarray, key: int
     lead, share = _room(parts)
     helpers = [_pool(threads - 1).submit(compiled.run_round, *args, lead + (part - 1) * share, lead + part * share,
                                          False, 0, *fold) for part in range(1, parts)]
-    added = compiled.run_round(*args, 0, lead, True, SPINS, *fold)
-    for helper in helpers:  # every stream done (a machine short of cores may have kept one waiting), and no error
+    try:
+        added = compiled.run_round(*args, 0, lead, True, SPINS, *fold)
+    finally:
+        # Every stream done (a machine short of cores may have kept one waiting) before anything else, an interrupt
+        # included: a thread still running would take streams of this thread's next round with this round's inputs.
+        wait(helpers)
+    for helper in helpers:  # and no error
         helper.result()
     if added < len(sizes):
         compiled.fold_round(out.force, out.moment, rows.records, rows.meta, done, rows.firsts, rows.seconds, s1, s2,
