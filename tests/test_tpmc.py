@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 
 import numpy as np
@@ -607,3 +608,37 @@ def test_an_attitudes_numbers_do_not_depend_on_who_runs_its_streams(sphere, monk
     small = once(1, 100)
     monkeypatch.setattr(tpmc, "_pool", pool)
     assert all(np.array_equal(a, b) for a, b in zip(once(2, 100), small))
+
+
+def test_an_interrupted_round_leaves_nothing_running_into_the_next(sphere, monkeypatch):
+    """An interrupt in the calling thread while the other threads still run its round (here before this thread even
+    starts, so they run it all, and late): the next call's numbers are those of a call alone, to the bit (a thread
+    left running would take streams of the next round with the interrupted round's inputs; without the wait this
+    fails)."""
+    import time as clock
+
+    from disturb.models import molecules
+
+    material = sphere.material(wall_temperature=TEMPERATURE)
+    st = stream(4.0)
+    monkeypatch.setattr(sphere.tracer.visibility, "threads", 3)
+    call = lambda seed=0: tpmc.evaluate(sphere.tracer, material, X, st,
+                                        TraceSettings(aero_method="tpmc", molecules=20_000, seed=seed), np.zeros(3)).runs[0]
+    alone = call()
+    real = molecules.run_round
+    lead = list(inspect.signature(real.py_func).parameters).index("lead")
+
+    def interrupted(*args):
+        if args[lead]:  # the calling thread's call
+            raise KeyboardInterrupt
+        clock.sleep(0.002)  # the other threads start late: inside the next call's first round, were it not waited for
+        return real(*args)
+
+    monkeypatch.setattr(molecules, "run_round", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        call(seed=1)  # other molecules than the next call's
+    monkeypatch.setattr(molecules, "run_round", real)
+    again = call()
+    for name in ("force", "moment", "covariance"):
+        assert np.array_equal(getattr(again, name), getattr(alone, name))
+    assert np.array_equal(again.elements.force, alone.elements.force)
