@@ -235,9 +235,11 @@ _INTERRUPTED = threading.Event()
 
 
 def _unraisable(info) -> None:
-    """`sys.unraisablehook` while a command runs: Ctrl-C's KeyboardInterrupt swallowed in a callback is not reported
-    (`main` ends the command as interrupted); anything else is, as Python does."""
-    if not (_INTERRUPTED.is_set() and isinstance(info.exc_value, KeyboardInterrupt)):
+    """`sys.unraisablehook` while a command runs: after a Ctrl-C nothing is reported (`main` ends the command as
+    interrupted): its KeyboardInterrupt swallowed in a callback, nor what that leaves behind (distributed's gc
+    callback, cut off between its two halves, then fails its own assertion: "Exception ignored in ... GCDiagnosis",
+    1 run in 10 of `test_repeated_ctrl_c_prints_only_interrupted`); before it, everything is, as Python does."""
+    if not _INTERRUPTED.is_set():
         sys.__unraisablehook__(info)
 
 

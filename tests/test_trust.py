@@ -615,7 +615,8 @@ def test_repeated_ctrl_c_prints_only_interrupted(tmp_path, dask):
 def test_a_ctrl_c_swallowed_on_its_way_still_ends_the_command(capsys, monkeypatch):
     """Ctrl-C's KeyboardInterrupt raised inside a callback whose exceptions Python swallows (as distributed's gc
     callback did under CI load, the sweep then running on to exit 0): the command still ends as interrupted, 130 and
-    one line, and the swallowed exception is not reported."""
+    one line, and the swallowed exception is not reported, nor the error a later callback then raises (distributed's
+    gc callback, cut off between its halves, failed its own assertion: "Exception ignored in ... GCDiagnosis")."""
     import gc
 
     from disturb import cli as cli_module
@@ -625,8 +626,14 @@ def test_a_ctrl_c_swallowed_on_its_way_still_ends_the_command(capsys, monkeypatc
         def __del__(self):  # an exception here is "ignored" by Python, as in a gc callback
             cli_module._interrupt(signal.SIGINT, None)
 
+    class Broken:
+        def __del__(self):  # what the interrupted callback leaves behind: its next call fails on its own
+            raise AssertionError("self._cur_start is None")
+
     def command(args):
         Collected()
+        gc.collect()
+        Broken()
         gc.collect()
         return 0
 
@@ -634,6 +641,28 @@ def test_a_ctrl_c_swallowed_on_its_way_still_ends_the_command(capsys, monkeypatc
     assert main(["info", str(CUBESAT)]) == 130
     err = capsys.readouterr().err
     assert err.strip().splitlines() == ["disturb: interrupted"], err
+
+
+def test_an_error_in_a_callback_without_a_ctrl_c_is_reported_as_python_does(capsys, monkeypatch):
+    """The hook that hides what a Ctrl-C leaves behind hides nothing before one: an error in a callback is reported
+    ("Exception ignored in ...") and the command ends as it would."""
+    import gc
+
+    from disturb.commands import info
+
+    class Broken:
+        def __del__(self):
+            raise AssertionError("a real bug")
+
+    def command(args):
+        Broken()
+        gc.collect()
+        return 0
+
+    monkeypatch.setattr(info, "command", command)
+    assert main(["info", str(CUBESAT)]) == 0
+    err = capsys.readouterr().err
+    assert "Exception ignored" in err and "a real bug" in err, err
 
 
 def test_a_ctrl_c_turned_into_another_error_still_ends_the_command(capsys, monkeypatch):
