@@ -1,65 +1,11 @@
-"""The compiled generator's streams (`draws.streams`): each batch's generator is the one before 2^128 draws on."""
+"""The compiled generator's seeding (`draws`): SplitMix64's absorption of the entropy, the keyed states of TPMC's
+streams and of the bounces' lit elements, and an attitude's state from its seed and direction."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from disturb.models import draws
-
-BITS = 256
-
-
-def to_bits(state: np.ndarray) -> np.ndarray:
-    """(256,) 0/1 of a (4,) uint64 state, word by word, least significant bit first."""
-    return np.unpackbits(state.astype("<u8").view(np.uint8), bitorder="little").astype(float)
-
-
-def from_bits(bits: np.ndarray) -> np.ndarray:
-    return np.packbits(bits.astype(np.uint8), bitorder="little").view("<u8").astype(np.uint64)
-
-
-def step(state: np.ndarray) -> np.ndarray:
-    """The state after one draw (xoshiro256's linear engine, the reference code's `next`)."""
-    s0, s1, s2, s3 = (int(x) for x in state)
-    mask = (1 << 64) - 1
-    t = (s1 << 17) & mask
-    s2 ^= s0
-    s3 ^= s1
-    s1 ^= s2
-    s0 ^= s3
-    s2 ^= t
-    s3 = ((s3 << 45) | (s3 >> 19)) & mask
-    return np.array([s0, s1, s2, s3], np.uint64)
-
-
-def test_streams_are_the_generator_2_to_the_128_draws_on():
-    """The jump against an independent computation: the engine is linear over GF(2), so 2^128 draws are its
-    256 x 256 transition matrix squared 128 times (mod 2), applied to the state's bits; exact, for several states."""
-    basis = np.eye(BITS)
-    transition = np.column_stack([to_bits(step(from_bits(e))) for e in basis])
-    power = transition
-    for _ in range(128):
-        power = (power @ power) % 2.0  # entries below 2^53: float products are exact
-    rng = np.random.default_rng(4)
-    for state in [np.array([0, 0, 0, 1], np.uint64), *rng.integers(0, 2**63, (3, 4), dtype=np.uint64)]:
-        expected = from_bits((power @ to_bits(state)) % 2.0)
-        out = draws.streams(state.copy(), 2)
-        np.testing.assert_array_equal(out[0], state)
-        np.testing.assert_array_equal(out[1], expected)
-
-
-def test_streams_match_the_reference_jump_and_go_on_from_where_they_stop():
-    """From state (0, 0, 0, 1) the reference C `jump()` gives the words below; three streams at once are three
-    calls of one, and the state is left at the next stream."""
-    state = np.array([0, 0, 0, 1], np.uint64)
-    jumped = draws.streams(state.copy(), 2)[1]
-    assert [f"{int(x):016X}" for x in jumped] == ["934D05E8B2076310", "EABDD0BF76A1BE51", "75DD6A992ACCB1E8", "C660C602A7330187"]
-    together, one = state.copy(), state.copy()
-    three = draws.streams(together, 3)
-    singles = np.vstack([draws.streams(one, 1) for _ in range(3)])
-    np.testing.assert_array_equal(three, singles)
-    np.testing.assert_array_equal(together, one)
-    np.testing.assert_array_equal(draws.streams(together, 1)[0], draws.streams(state.copy(), 4)[3])
 
 
 def test_generator_state_is_splitmix64_and_every_word_counts():

@@ -156,29 +156,6 @@ def _fill(x):
     return _mix64(a), _mix64(b), _mix64(c), _mix64(c + _GOLDEN64)
 
 
-# xoshiro256's jump polynomial (Blackman & Vigna): the state it gives is the state 2^128 draws on.
-_JUMP = np.array([0x180EC6D33CFD0ABA, 0xD5A61266F0C9392C, 0xA9582618E03FC9AA, 0x39ABDC4529B1661C], np.uint64)
-
-
-@njit(cache=True, nogil=True)
-def streams(state, count):
-    """(count, 4) uint64 states of `count` generators, the first `state` (4,) and each the one before jumped 2^128
-    draws on (so no two overlap in any run); `state` is left jumped past the last, for the next streams."""
-    out = np.empty((count, 4), np.uint64)
-    s = load_state(state)
-    for k in range(count):
-        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = s
-        j0 = j1 = j2 = j3 = np.uint64(0)
-        for word in _JUMP:
-            for bit in range(64):
-                if (word >> np.uint64(bit)) & _U1:
-                    j0, j1, j2, j3 = j0 ^ s[0], j1 ^ s[1], j2 ^ s[2], j3 ^ s[3]
-                _, s = next_bits(s)
-        s = (j0, j1, j2, j3)
-    store_state(state, s)
-    return out
-
-
 # Each ziggurat draw has a fast path, inlined (no loop: inlining loops made compiling take minutes), and a
 # slow one for the draws outside the boxes (1-1.5 % of them), a call; both draw a box by the same inlined helper.
 @njit(cache=True, nogil=True, inline="always")
