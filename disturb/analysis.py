@@ -223,11 +223,11 @@ def _evaluate_batches(sc, envs: Environments, cases: Cases, models, gas_surface,
     parts = []
     for a in range(0, len(cases), batch):
         rows = slice(a, a + batch)
-        # One batch of every case (an attitude, a small sweep) keeps the environments as they are: taking them again
-        # rebuilt their arrays, 30-60 us.
-        sub = envs if batch >= len(cases) else envs.take(np.arange(len(cases))[rows])
-        parts.append(_evaluate(sc, sub, cases if batch >= len(cases) else cases[rows], models, gas_surface, keep_elements,
-                               tracing))
+        # One batch of every case (an attitude, a small sweep) keeps its cases and environments as they are: taking
+        # the environments again rebuilt their arrays, 30-60 us.
+        whole = batch >= len(cases)
+        sub = (cases, envs) if whole else (cases[rows], envs.take(np.arange(len(cases))[rows]))
+        parts.append(_evaluate(sc, sub[1], sub[0], models, gas_surface, keep_elements, tracing))
         if progress:
             progress(len(cases[rows]))
     by_model = {m: _concat([p[0][m] for p in parts]) for m in models}

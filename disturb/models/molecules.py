@@ -345,9 +345,9 @@ def seed(offset, drift, species_table, sides, tables, start, members, state, pos
 @njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
 def moments(sums, column, count, first, second):
     """The first (6,) and second (6, 6) moments (sums over molecules) of `count` molecules' sums, the columns of
-    `sums` (6, k) from `column` on, into `first` and `second`. Four passes over the columns, each with at most nine sums that stay in registers and that
-    the compiler may reorder into vector lanes: 9 us for 4,096 molecules, against 40 for one pass with all 27 sums
-    (they spill) and 16 for a pass a sum."""
+    `sums` (6, k) from `column` on, into `first` and `second`. Four passes over the columns, each with at most nine
+    sums that stay in registers and that the compiler may reorder into vector lanes: 9 us for 4,096 molecules, against
+    40 for one pass with all 27 sums (they spill) and 16 for a pass a sum."""
     x0, x1, x2, x3, x4, x5 = sums[0], sums[1], sums[2], sums[3], sums[4], sums[5]
     f0 = f1 = f2 = f3 = f4 = f5 = 0.0
     for i in range(column, column + count):
@@ -567,10 +567,11 @@ def trace(scene, first, hit_table, boxes, origin, offset, kernel, element_table,
 
 @njit(cache=True, nogil=True)
 def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_table, max_hits, drift, species_table,
-              sides, tables, start, members, root, key, sizes, width, counter, done, meta, firsts, seconds, records, sums,
-              rows_from, rows_to, lead, spins, force, moment, total_first, total_second, rays=None, replay=None):
+              sides, tables, start, members, root, key, sizes, width, counter, done, meta, firsts, seconds, records,
+              sums, rows_from, rows_to, lead, spins, force, moment, total_first, total_second, totals, rays=None,
+              replay=None):
     """Trace a round's streams of molecules (`trace`'s arguments up to `members`), taking them one at a time from
-    `counter[0]` ((4,) int64, zero at the round's start, shared by the threads that run the round) until none is left;
+    `counter` ((1,) int64, zero at the round's start, shared by the threads that run the round) until none is left;
     returns the first stream not yet added (`fold_round`) for the `lead` thread, 0 for the others.
 
     Stream i is `sizes[i]` molecules (at most `width`) drawn with the generator `draws.keyed_state(root, key + i)`
@@ -580,9 +581,9 @@ def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_ta
     `seconds[i]` (6, 6); `meta[i]` (4,) int64 its first record's row, its records, segments and rays traced; then
     `done[i]` is set, after all of them (atomically, `atomics`). A thread other than the lead takes no stream its rows
     might not hold (`max_hits` records a molecule): the lead's hold the whole round, so every stream is taken. The lead
-    adds them up in order (`fold_round` into `force`, `moment`, `total_first`, `total_second`): after each of its
-    streams those done so far, and once no stream is left the rest, waiting for those still running up to `spins`
-    times a stream. `rays`, `replay`: `trace`'s, per stream."""
+    adds them up in order (`fold_round` into `force`, `moment`, `total_first`, `total_second`, `totals`): after each
+    of its streams those done so far, and once no stream is left the rest, waiting for those still running up to
+    `spins` times a stream. `rays`, `replay`: `trace`'s, per stream."""
     used, added = rows_from, 0
     n = len(sizes)
     words, ids = ray_buffer()
@@ -600,20 +601,20 @@ def run_round(scene, first, hit_table, boxes, origin, offset, kernel, element_ta
         used = end
         store(done, i, np.int64(1))
         if lead:  # the streams done so far, in order, while the others still run: the round's tail is then short
-            added = fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, counter,
+            added = fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, totals,
                                added, n, 0)
     if not lead:
         return 0
-    return fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, counter, added,
+    return fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, totals, added,
                       n, spins)
 
 
 @njit(cache=True, nogil=True)
-def fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, counter, begin, n,
+def fold_round(force, moment, records, meta, done, firsts, seconds, total_first, total_second, totals, begin, n,
                spins):
     """Add streams `begin` to n of a round (`run_round`) to the attitude's sums, in order (so the sums do not depend on
     which thread ran which stream): each stream's records to the per-element `force` and `moment` (n, 3), its moments
-    to `total_first` (6,), `total_second` (6, 6), its counts of records, segments and rays traced to `counter[1:4]`.
+    to `total_first` (6,), `total_second` (6, 6), its counts of records, segments and rays traced to `totals` (3,).
     A stream not yet done is waited for, spinning up to `spins` times; returns the first stream not added (n when all
     are)."""
     for i in range(begin, n):
@@ -625,7 +626,7 @@ def fold_round(force, moment, records, meta, done, firsts, seconds, total_first,
         fold(force, moment, records[meta[i, 0]:meta[i, 0] + meta[i, 1]], firsts[i], seconds[i], total_first,
              total_second)
         for k in range(3):
-            counter[1 + k] += meta[i, 1 + k]
+            totals[k] += meta[i, 1 + k]
     return n
 
 

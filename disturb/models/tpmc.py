@@ -129,6 +129,7 @@ ROUND = 8192
 # the threads end a round within a stream's time of each other (40 us on the CubeSat), large enough that taking one
 # costs nothing (a generator keyed, an atomic add, the moments of its molecules).
 STREAM = 256
+STREAMS = -(-ROUND // STREAM)  # a round's
 # A molecule still on the spacecraft after this many interactions (a closed cavity) is dropped, with its load so far.
 # Each thread's interaction records have room for as many a molecule of the round: untouched, the rows cost no memory
 # (1-1.3 are used a molecule on the CubeSat).
@@ -349,9 +350,9 @@ def evaluate(tracer: Tracer, material: MaterialArrays, flows: np.ndarray, stream
     from . import molecules as compiled
 
     # Keyed (`raytrace.keyed`): on a face along the flow the sign of the drift picks `_inflow`'s draws.
-    flows = np.asarray(flows, float)
-    u = np.empty((len(flows), 3)) if flows.ndim == 2 and flows.shape[1] == 3 else None
-    if u is None or not compiled.stream_directions(np.ascontiguousarray(flows), u):
+    flows = np.ascontiguousarray(flows, float)
+    u = np.empty(flows.shape)
+    if flows.ndim != 2 or flows.shape[1] != 3 or not compiled.stream_directions(flows, u):
         u = keyed(-unit(flows, "flow direction"))  # names the row that is not a direction
     tracer.clearance_for(len(u))  # before anything reads the faces' table, which holds the boxes' rows
     gas = _Gas.of(material, stream, kernel_name(settings.kernel, gas_surface))
@@ -476,7 +477,8 @@ def _round(tracer: Tracer, gas: _Gas, inflow: Inflow, root: np.ndarray, key: int
     sizes = _sizes(count)
     parts = min(threads, len(sizes))
     rows = _rows(parts)
-    rows.counter[:] = 0
+    rows.counter[0] = 0
+    rows.totals[:] = 0
     done = rows.done[: len(sizes)]
     done[:] = 0
     scene, first = tracer.visibility.hit_scene()
@@ -484,7 +486,7 @@ def _round(tracer: Tracer, gas: _Gas, inflow: Inflow, root: np.ndarray, key: int
             gas.kernel, gas.elements, MAX_INTERACTIONS, inflow.drift, inflow.species, tracer.sides[0], inflow.tables,
             inflow.groups.start, inflow.groups.members, root, key, sizes, STREAM, rows.counter, done, rows.meta,
             rows.firsts, rows.seconds, rows.records, rows.sums)
-    fold = (out.force, out.moment, s1, s2)
+    fold = (out.force, out.moment, s1, s2, rows.totals)
     lead, share = _room(parts)
     helpers = [_pool(threads - 1).submit(compiled.run_round, *args, lead + (part - 1) * share, lead + part * share,
                                          False, 0, *fold) for part in range(1, parts)]
@@ -498,8 +500,8 @@ def _round(tracer: Tracer, gas: _Gas, inflow: Inflow, root: np.ndarray, key: int
         helper.result()
     if added < len(sizes):
         compiled.fold_round(out.force, out.moment, rows.records, rows.meta, done, rows.firsts, rows.seconds, s1, s2,
-                            rows.counter, added, len(sizes), 0)
-    return int(rows.counter[1]), int(rows.counter[2]), int(rows.counter[3])
+                            rows.totals, added, len(sizes), 0)
+    return int(rows.totals[0]), int(rows.totals[1]), int(rows.totals[2])
 
 
 def _room(parts: int) -> tuple[int, int]:
@@ -507,8 +509,7 @@ def _room(parts: int) -> tuple[int, int]:
     whole round (`MAX_INTERACTIONS` a molecule), so it can take every stream; each other's twice its share of the
     streams (the whole round on 2 threads), and it takes no stream its rows might not hold (`molecules.run_round`).
     Untouched rows cost no memory, and the address space stays about three rounds' (90 MB each) at any thread count."""
-    streams = -(-ROUND // STREAM)
-    return MAX_INTERACTIONS * ROUND, MAX_INTERACTIONS * STREAM * -(-2 * streams // parts) if parts > 1 else 0
+    return MAX_INTERACTIONS * ROUND, MAX_INTERACTIONS * STREAM * -(-2 * STREAMS // parts) if parts > 1 else 0
 
 
 @cache
@@ -523,9 +524,11 @@ def _sizes(count: int) -> np.ndarray:
 class _Rows:
     """A calling thread's arrays for its rounds (`molecules.run_round`), kept from round to round: new sums cost 6 %
     of a round, and new room for the records (`_room`: to be never grown) a 2 MB page zeroed (transparent huge pages)
-    per part for the few rows used."""
+    per part for the few rows used. `counter` hands out the streams (the only array the threads change together),
+    `totals` the round's counts of records, segments and rays traced."""
 
     counter: np.ndarray
+    totals: np.ndarray
     done: np.ndarray
     meta: np.ndarray
     firsts: np.ndarray
@@ -536,14 +539,13 @@ class _Rows:
 
 def _rows(parts: int) -> _Rows:
     """This thread's `_Rows` for rounds of `ROUND` molecules in `parts` parts."""
-    streams = -(-ROUND // STREAM)
     lead, share = _room(parts)
     rows = lead + (parts - 1) * share
     have = getattr(_local, "rows", None)
-    if have is None or len(have.records) < rows or len(have.done) < streams:
-        have = _Rows(np.zeros(4, np.int64), np.zeros(streams, np.int64), np.zeros((streams, 4), np.int64),
-                     np.zeros((streams, 6)), np.zeros((streams, 6, 6)), np.empty((rows, 7)),
-                     np.empty((6, STREAM * streams)))
+    if have is None or len(have.records) < rows:
+        have = _Rows(np.zeros(1, np.int64), np.zeros(3, np.int64), np.zeros(STREAMS, np.int64),
+                     np.zeros((STREAMS, 4), np.int64), np.zeros((STREAMS, 6)), np.zeros((STREAMS, 6, 6)),
+                     np.empty((rows, 7)), np.empty((6, STREAM * STREAMS)))
         _local.rows = have
     return have
 
