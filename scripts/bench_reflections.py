@@ -263,7 +263,9 @@ def recorded(run):
                                 np.empty((len(sizes), ROOM * int(sizes.max()), 7), np.float32))
         out = real(*args, room)
         if given["lead"]:
-            assert out == len(sizes) and np.all(meta[: len(sizes), 2] <= room.shape[1]), "more rays than room"
+            while not given["done"].all():  # streams the lead stopped waiting for (`tpmc.SPINS`) end on their threads
+                time.sleep(0)
+            assert np.all(meta[: len(sizes), 2] <= room.shape[1]), "more rays than room"
             rays.extend(room[i, : meta[i, 2]] for i in range(len(sizes)))
         return out
 

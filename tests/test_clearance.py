@@ -5,6 +5,7 @@ ray is traced, with Embree finding nothing on any ray the boxes let go."""
 from __future__ import annotations
 
 import inspect
+import time
 from fractions import Fraction
 
 import numpy as np
@@ -127,7 +128,9 @@ def noted_rays(run):
                                 np.empty((len(sizes), 12 * int(sizes.max()), 7), np.float32))
         out = real(*args, room)
         if given["lead"]:
-            assert out == len(sizes) and np.all(meta[: len(sizes), 2] <= room.shape[1])
+            while not given["done"].all():  # streams the lead stopped waiting for (`tpmc.SPINS`) end on their threads
+                time.sleep(0)
+            assert np.all(meta[: len(sizes), 2] <= room.shape[1])
             rays.extend(room[i, : meta[i, 2]] for i in range(len(sizes)))
         return out
 
