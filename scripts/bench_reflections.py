@@ -30,13 +30,11 @@
    own work, Embree not called), with the seeding timed apart on as many molecules.
    The raw rays are every ray of the molecules, those TPMC let go without Embree (they miss the box in front of
    the face they leave, `Tracer.clearance`) included, and Embree is checked to meet nothing on those.
-   Measured on 2 shared cores of an AMD EPYC VM (2026-12-17 late morning, the machine's good spells): 0.002 s per
-   attitude (8,192 molecules), 16.7-18.4 M segments/s in `tpmc.evaluate`, 37-45 % of raw Embree on the same rays
-   (37-49 M/s), 13-19 % for the whole attitude, 39-40 % for the four attitudes in one call; on one thread 45-47 %:
-   154-155 ns a molecule, the seeding 68 of it, Embree asked for 7 % of the rays. In its bad spells (minutes long,
-   everything 1.6-1.8 times slower, the second core most) 29-35 %. The same VM in a long bad spell the same day,
-   after the rounds' streams shared through an atomic counter: 31-42 % in `tpmc.evaluate` (the tree before, run in
-   turn: 24-33 %), 14-16 % for the whole attitude, 27-31 % for the four in one call, 30-44 % on one thread.
+   Measured on 2 shared cores of an AMD EPYC VM (2026-12-17, its good spells): 0.002 s per attitude (8,192
+   molecules), 16.7-18.4 M segments/s in `tpmc.evaluate`, 37-45 % of raw Embree on the same rays (37-49 M/s), 13-19 %
+   for the whole attitude, 39-40 % for the four attitudes in one call; on one thread 45-47 %: 154-155 ns a molecule,
+   the seeding 68 of it, Embree asked for 7 % of the rays; in its bad spells (minutes long, everything 1.6-2 times
+   slower) 29-45 % in `tpmc.evaluate`. Every figure before, and what each change bought: docs/performance.md.
 
 Timings are wall-clock on whatever machine runs this (shared machines are noisy); both
 columns of each comparison are measured in the same run, on the same number of rays.
