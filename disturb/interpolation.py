@@ -56,7 +56,8 @@ class Interpolator:
     aoa = -170, and the interpolation near +-180 uses the points on both sides); other
     axes must be queried inside their range. All variables are interpolated by one
     interpolator over their stacked values, so a call costs about the same for one
-    variable or all of them: build it once for the many lookups of a simulation. A TPMC table's
+    variable or all of them: build it once for the many lookups of a simulation (a linear lookup of one number per
+    axis takes its own path in plain floats, about 0.04 ms, the same to the bit as arrays). A TPMC table's
     standard errors (`*_se`) come out as those of the interpolated values (module notes).
 
     Examples
@@ -88,6 +89,7 @@ class Interpolator:
         self.axes, self.method = axes, method
         self.grids = {name: np.asarray(table[name].values, dtype=float) for name in axes}
         self.periods = {name: _period(x) if table[name].attrs.get("units") in ANGLE_UNITS else None for name, x in self.grids.items()}
+        self._ends = {name: (float(x[0]), float(x[-1]), self.periods[name]) for name, x in self.grids.items()}
         # An altitude axis that rises above the atmosphere's top: no gas at its last points, where the dynamic pressure
         # is 0 and the coefficients are undefined. The gas-filled points make a table of their own, interpolated per
         # dynamic pressure (one zero had turned that off for the whole table: a linear drag 50 % off between its
@@ -176,19 +178,23 @@ class Interpolator:
         Returns arrays of shape (points..., remaining dimensions...), e.g. (3,) for one
         point's force.
         """
-        queries, points = self._points(at)
-        if self._split is not None:
-            return self._parts(queries[0].shape, points)
-        inside = points[:, self._use]
-        if self._rgi is None:
-            flat = np.broadcast_to(self._values, (len(points),) + self._values.shape)
-        elif self.method == "linear" and len(points) == 1:  # a simulation's step
-            flat = _weighted(self._values, self._corners(inside[0].tolist()))[None]
+        step = self._step(at) if self._split is None and self._rgi is not None and self.method == "linear" else None
+        if step is not None:  # a simulation's step: numbers, in plain floats (numpy's checks cost 40 us a call)
+            points, lead = np.array([step]), ()
+            flat = _weighted(self._values, self._corners([step[k] for k in self._use]))[None]
         else:
-            flat = self._rgi(inside)
+            queries, points = self._points(at)
+            if self._split is not None:
+                return self._parts(queries[0].shape, points)
+            inside, lead = points[:, self._use], queries[0].shape
+            if self._rgi is None:
+                flat = np.broadcast_to(self._values, (len(points),) + self._values.shape)
+            elif self.method == "linear" and len(points) == 1:
+                flat = _weighted(self._values, self._corners(inside[0].tolist()))[None]
+            else:
+                flat = self._rgi(inside)
         if self._width is not None:
             flat = np.where(flat[:, self._width:] > 0.0, np.nan, flat[:, :self._width])
-        lead = queries[0].shape
         out = {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}
         if self._errors is not None:
             out |= self._errors(points, lead)
@@ -200,9 +206,32 @@ class Interpolator:
                 out[name] = out[name] * _along(out["dynamic_pressure"], rest["dynamic_pressure"], rest[name], len(lead))
         for name in self._unit:
             # Between grid points a chord of unit vectors is shorter than 1 (cos 2.5 degrees midway on a 5-degree grid).
+            if out[name].ndim == 1:  # one point: numpy's norm took 10 us; the same sum of squares, in order
+                norm = math.sqrt(sum(x * x for x in out[name].tolist()))
+                out[name] = out[name] / norm if norm > 0 else out[name].copy()
+                continue
             norm = np.linalg.norm(out[name], axis=-1, keepdims=True)
             out[name] = np.divide(out[name], norm, out=out[name].copy(), where=norm > 0)
         return out
+
+    def _step(self, at: dict) -> list[float] | None:
+        """The point of `at` as `_points` makes it (wrapped, clipped to the grid's ends), when it is one number per axis
+        inside the table; else None, and `_points` takes it (arrays, and the errors that name what is wrong)."""
+        if len(at) != len(self.axes):
+            return None
+        point = []
+        for name in self.axes:
+            q = at.get(name)
+            if not isinstance(q, (float, int)) or isinstance(q, bool) or not math.isfinite(q):
+                return None
+            low, high, period = self._ends[name]
+            if period:
+                point.append(low + (float(q) - low) % period)  # Python's float modulo is numpy's `mod`, to the bit
+            elif low - 1e-9 <= q <= high + 1e-9 and high > low:
+                point.append(min(max(float(q), low), high))
+            else:
+                return None
+        return point
 
     def _corners(self, point: list[float]) -> list[tuple[float, tuple[int, ...]]]:
         """The corners of the grid cell holding `point` (inside the grid) with a weight in a linear interpolation:

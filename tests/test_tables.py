@@ -343,6 +343,41 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
         at(aoa=10.0)
 
 
+
+def test_a_step_of_numbers_is_the_same_lookup_as_arrays(cubesat):
+    """`Interpolator` called with one number per axis (a simulation's step, its own path in plain floats) gives every
+    variable equal to the bit to the same point given as arrays: across the aoa wrap and at both ends of it, at the
+    ends of aos, with unit vectors normalised again, standard errors, undefined values beside the point; a number
+    outside the table is the same error."""
+    aoa, aos = np.arange(-180.0, 180.0, 30.0), np.arange(-60.0, 61.0, 30.0)
+    grid = interpolation.Interpolator(sweeps.build_table(cubesat, attitude.angle_grid(aoa, aos)), ["aoa", "aos"])
+    noisy = interpolation.Interpolator(_noisy_table(np.random.default_rng(3), 3), ["aoa", "aos", interpolation.ALTITUDE])
+    se = np.array([[1.0, 2.0, np.nan], [3.0, 4.0, np.nan]])
+    dims = ("aoa", "aos")
+    unknown = interpolation.Interpolator(xr.Dataset(
+        {"y": (dims, 10.0 * se), "y_se": (dims, se, {"statistic": "standard_error"})},
+        coords={"aoa": ("aoa", [0.0, 10.0]), "aos": ("aos", [0.0, 5.0, 10.0])}), list(dims))
+    rng = np.random.default_rng(11)
+    cases = [(grid, {"aoa": a, "aos": b}) for a, b in zip(
+        np.r_[rng.uniform(-180, 180, 20), -180.0, 180.0, 179.999, 165.0, 400.0, -0.0, 30],
+        np.r_[rng.uniform(-60, 60, 20), -60.0, 60.0, 0.0, 1e-10, 60.0 + 1e-10, -59.0, -60])]
+    cases += [(noisy, {"aoa": a, "aos": b, interpolation.ALTITUDE: h}) for a, b, h in zip(
+        rng.uniform(-180, 180, 10), rng.uniform(-20, 40, 10), rng.uniform(200, 500, 10))]
+    cases += [(unknown, {"aoa": a, "aos": b}) for a, b in [(5.0, 2.0), (5.0, 7.5), (10.0, 5.0), (3.0, 0.0)]]
+    for at, point in cases:
+        numbers, arrays = at(**point), at(**{k: np.asarray(v, float) for k, v in point.items()})
+        assert isinstance(point["aoa"], (float, int)) and numbers.keys() == arrays.keys()
+        for name in arrays:
+            assert numbers[name].shape == arrays[name].shape, name
+            np.testing.assert_array_equal(numbers[name], arrays[name], err_msg=f"{name} at {point}")
+    assert np.isnan(unknown(aoa=5.0, aos=7.5)["y"]) and not np.isnan(unknown(aoa=5.0, aos=2.0)["y_se"])
+    for bad in (61.0, float("nan")):
+        with pytest.raises(DisturbError) as numbers:
+            grid(aoa=0.0, aos=bad)
+        with pytest.raises(DisturbError) as arrays:
+            grid(aoa=np.array(0.0), aos=np.array(bad))
+        assert str(numbers.value) == str(arrays.value) and "aos" in str(numbers.value)
+
 def _noisy_table(rng, draws: int) -> xr.Dataset:
     """A table over a closed aoa turn, aos and altitude: `y` (..., draw) is `draws` noisy copies of a smooth field whose
     errors are independent between attitudes and the same along the altitude axis (as TPMC's: each attitude's
