@@ -76,7 +76,11 @@ def coefficient_figure(x: np.ndarray, curves: Mapping[str, np.ndarray], *, error
                 ax.errorbar(x, y, yerr=np.asarray(errors[name], float), fmt="none", ecolor=line.get_color(), capsize=2, lw=0.8)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize="small", ncols=min(len(group), 4))
+        # The legend in a band of its own above the curves: "best" placement avoids the points only, and on a sweep of
+        # a few attitudes it sat across the lines between them.
+        low, high = ax.get_ylim()
+        ax.set_ylim(low, high + 0.35 * (high - low))
+        ax.legend(fontsize="small", ncols=min(len(group), 4), loc="upper center")
     axes[-1].set_xlabel(xlabel)
     if title:
         axes[0].set_title(title)

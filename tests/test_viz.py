@@ -207,6 +207,24 @@ def test_tpmc_coefficient_curves_carry_their_standard_errors(cubesat, tmp_path, 
     np.testing.assert_allclose(heights, 2 * result.standard_error["CD"], rtol=1e-12)
 
 
+
+def test_coefficient_legends_lie_above_every_curve():
+    """On a sweep of three attitudes each panel's legend lies wholly above its curves (the vertices, and so the
+    straight lines between them): matplotlib's "best" placement had put it across the lines between the points."""
+    aoa = np.array([0.0, 45.0, 90.0])
+    curves = {"CD": np.array([2.22, 2.14, 2.22]), "CL": np.array([0.02, 0.01, 0.01]), "CR": np.array([1.22, 1.16, 1.21]),
+              "Cmx": np.array([0.0, 0.014, 0.004]), "Cmy": np.array([-0.03, -0.015, -0.033]),
+              "Cmz": np.array([-0.035, -0.015, 0.0])}
+    fig = plots.coefficient_figure(aoa, curves, errors={"CD": np.full(3, 0.01), "Cmx": np.full(3, 0.001)})
+    fig.canvas.draw()
+    for ax in fig.axes:
+        bottom = ax.get_legend().get_window_extent().y0
+        for line in ax.lines:
+            assert ax.transData.transform(line.get_xydata())[:, 1].max() < bottom, line.get_label()
+        for bars in ax.collections:  # the standard-error bars
+            for segment in bars.get_segments():
+                assert ax.transData.transform(segment)[:, 1].max() < bottom
+
 def test_flow_and_sun_arrows_are_apart_when_they_coincide():
     com, length = np.zeros(3), 1.0
     d = np.array([1.0, 0.0, 0.0])
