@@ -480,12 +480,14 @@ def plot(ds: xr.Dataset, path: str | Path):
         # A torque that is 0 (SRP in the Earth's shadow, albedo over the night side) is left out, not drawn
         # down to the log axis's bottom: that vertical line stood at the last sample before the shadow.
         axes[0].plot(minutes, np.where(mag > 0.0, mag, np.nan), label=str(m), lw=2.0 if m == "total" else 1.2)
-    peak = float(np.linalg.norm(ds["torque"].values, axis=-1).max())
+    magnitudes = np.linalg.norm(ds["torque"].values, axis=-1)
+    peak = float(magnitudes.max())
     if peak > 0:
         # Round-off (a gravity-gradient torque of 1e-24 N m where it vanishes by symmetry)
-        # would stretch the log axis over twenty decades: clip below LOG_FLOOR of the peak.
+        # would stretch the log axis over twenty decades: clip below LOG_FLOOR of the peak. Above that, down to
+        # half the smallest torque drawn: an empty band of decades under the curves squeezed them together.
         axes[0].set_yscale("log")
-        axes[0].set_ylim(bottom=LOG_FLOOR * peak, top=2.0 * peak)
+        axes[0].set_ylim(bottom=max(LOG_FLOOR * peak, 0.5 * float(magnitudes[magnitudes > 0].min())), top=2.0 * peak)
     axes[0].set_ylabel("|T| (N m)")
     axes[0].legend(fontsize="small", ncol=3)
     panels = (("torque", "total torque, body (N m)"), ("momentum_inertial", "H_I, ECI (N m s)"), ("momentum_body", "H_B = ∫T_B dt (N m s)"))

@@ -192,6 +192,22 @@ def test_orbit_plot_log_panel_clips_round_off(lvlh, tmp_path):
     assert bottom == pytest.approx(orbit_budget.LOG_FLOOR * peak, rel=1e-12) and top == pytest.approx(2 * peak, rel=1e-12)
 
 
+def test_orbit_plot_log_panel_ends_below_the_smallest_torque(lvlh, tmp_path):
+    """Where every torque drawn is above LOG_FLOOR of the peak, the |T| panel goes down to half the smallest one
+    (zeros, left out, aside), not to the floor: no empty decades under the curves."""
+    from disturb import orbit_budget
+
+    kept = lvlh.copy(deep=True)
+    small = 1e-3 * kept["torque"].sel(model="aero").values  # a torque a thousandth of the aerodynamic one ...
+    small[:3] = 0.0  # ... and zero at some steps (as SRP in the Earth's shadow)
+    kept["torque"].loc[{"model": "gravity_gradient"}] = small
+    magnitudes = np.linalg.norm(kept["torque"].values, axis=-1)
+    smallest, peak = magnitudes[magnitudes > 0].min(), magnitudes.max()
+    assert smallest > 10 * orbit_budget.LOG_FLOOR * peak
+    bottom, top = orbit_budget.plot(kept, tmp_path / "p.png").axes[0].get_ylim()
+    assert bottom == pytest.approx(0.5 * smallest, rel=1e-12) and top == pytest.approx(2 * peak, rel=1e-12)
+
+
 def test_orbit_plot_leaves_out_a_torque_that_is_zero(lvlh, tmp_path):
     """A torque that is 0 at some steps (SRP in the Earth's shadow) is left out of the log panel there (no line down
     to the bottom at the last nonzero sample), and drawn as it is everywhere else."""
