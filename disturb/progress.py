@@ -9,6 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 
 @contextmanager
@@ -75,12 +79,29 @@ def sweep_bar(show: bool, total: int, completed: int) -> Iterator[SweepBar]:
 
 def note_first_compile(module_file: str, what: str) -> None:
     """Say on stderr (a terminal only) that `what`'s compiled kernels are being built, when numba's
-    disk cache beside `module_file` holds none of them yet: the first use after an install takes
+    disk cache of `module_file` holds none of them yet: the first use after an install takes
     tens of seconds with no other sign of life."""
     import sys
     from pathlib import Path
 
-    cache = Path(module_file).parent / "__pycache__"
-    if sys.stderr.isatty() and not any(cache.glob(f"{Path(module_file).stem}.*.nbi")):
+    if sys.stderr.isatty() and not any(numba_cache(module_file).glob(f"{Path(module_file).stem}.*.nbi")):
         print(f"disturb: compiling the {what} kernels (first use after installing, about a minute; cached for later runs)",
               file=sys.stderr, flush=True)
+
+
+def numba_cache(module_file: str) -> Path:
+    """The folder where numba caches the compiled functions of `module_file`: the first of numba's places that takes
+    the file (`NUMBA_CACHE_DIR`, the file's own `__pycache__` where it can write, the user's cache folder, ...).
+    Looking beside the file only, a read-only install or `NUMBA_CACHE_DIR` announced a compile at every run."""
+    from pathlib import Path
+
+    try:
+        from numba.core.caching import CacheImpl
+
+        for locator in CacheImpl._locator_classes:
+            found = locator.from_function(numba_cache, module_file)
+            if found is not None:
+                return Path(found.get_cache_path())
+    except (ImportError, AttributeError, TypeError, OSError):  # numba's internals changed: its default place
+        pass
+    return Path(module_file).parent / "__pycache__"

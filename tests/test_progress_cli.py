@@ -83,3 +83,35 @@ def test_first_compile_is_announced_on_a_terminal_only(tmp_path, monkeypatch):
         monkeypatch.setattr("sys.stderr", err)
         note_first_compile(str(module), "TPMC")
         assert ("compiling the TPMC kernels" in err.getvalue()) == shown, (tty, cached)
+
+
+def test_first_compile_note_looks_where_numba_caches(tmp_path, monkeypatch):
+    """With `NUMBA_CACHE_DIR` set numba keeps its cache there, not beside the module: the note looks there too (it
+    announced a compile at every run), and says nothing once that cache holds the module's functions."""
+    import io
+
+    from numba.core import config
+
+    from disturb.progress import note_first_compile, numba_cache
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    module = tmp_path / "src" / "kernels.py"
+    module.parent.mkdir()
+    module.write_text("")
+    monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path / "cache"))
+    cache = numba_cache(str(module))
+    assert cache.is_relative_to(tmp_path / "cache")
+    for cached, shown in ((False, True), (True, False)):
+        if cached:
+            cache.mkdir(parents=True, exist_ok=True)
+            (cache / "kernels.settle-12.py311.nbi").write_bytes(b"")
+        err = Terminal()
+        monkeypatch.setattr("sys.stderr", err)
+        note_first_compile(str(module), "TPMC")
+        assert ("compiling the TPMC kernels" in err.getvalue()) == shown, cached
+    monkeypatch.setattr(config, "CACHE_DIR", "")
+    assert numba_cache(str(module)) == module.parent / "__pycache__"  # a writable folder: beside the module
+
