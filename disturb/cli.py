@@ -220,6 +220,28 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
 
 
+# Flags a newcomer guesses for a command's output, each command naming its own: `view` writes its recording with --rrd.
+_OUTPUT_GUESSES = ("--out", "--output", "-o", "--rrd", "--file")
+_OUTPUT_FLAGS = ("--out", "--rrd", "-o")
+
+
+def _did_you_mean(parser: argparse.ArgumentParser, unknown: list[str]) -> str:
+    """For the first unknown flag, the command's nearest one as "; did you mean X?" (its output flag for a guessed
+    output flag, else the nearest spelling), or ""."""
+    import difflib
+
+    flags = [flag for action in parser._actions for flag in action.option_strings]
+    for token in unknown:
+        if not token.startswith("-") or token[1:2].isdigit():
+            continue
+        name = token.split("=", 1)[0]
+        near = [flag for flag in _OUTPUT_FLAGS if flag in flags][:1] if name in _OUTPUT_GUESSES else []
+        near = near or difflib.get_close_matches(name, flags, n=1, cutoff=0.7)
+        if near:
+            return f"; did you mean {near[0]}?"
+    return ""
+
+
 def _interrupt(signum, frame) -> None:
     """The first Ctrl-C stops the command; the rest are ignored while it unwinds, and so is what other threads log
     meanwhile (Dask's event loop, cancelling the futures the interrupted wait held, logs its own tracebacks)."""
@@ -254,7 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args, unknown = parser.parse_known_args(tokens)
         if unknown:  # named by the command's parser, whose --help lists what it takes (the top one's does not)
-            parser.commands[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
+            command = parser.commands[args.command]
+            command.error(f"unrecognized arguments: {' '.join(unknown)}{_did_you_mean(command, unknown)}")
     except SystemExit as exc:  # --help, --version and argparse's errors
         return int(exc.code or 0)
     if threading.current_thread() is threading.main_thread():

@@ -299,3 +299,15 @@ def test_a_flag_the_command_does_not_take_points_to_its_own_help(capsys, argv):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"disturb {argv[0]}: error: unrecognized arguments: ")
     assert err[0].endswith(f"(see `disturb {argv[0]} --help`)")
+
+
+@pytest.mark.parametrize("argv, flag", [(["view", CUBESAT, "--out", "v.rrd"], "--rrd"),
+                                        (["orbit", CUBESAT, "--output", "o.nc"], "--out"),
+                                        (["run", CUBESAT, "--aoaa", "3"], "--aoa"),
+                                        (["view", CUBESAT, "--plto", "p.png"], "--plot")])
+def test_a_mistyped_or_guessed_flag_is_answered_with_the_commands_own(capsys, argv, flag):
+    """A guessed output flag gets the command's own (`view` writes its recording with --rrd), a misspelt one the
+    nearest the command takes, in the one line; a flag like none of them gets no guess (the test above)."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"unrecognized arguments: {' '.join(argv[2:])}; did you mean {flag}? (see" in err[0], err
