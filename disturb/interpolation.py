@@ -56,8 +56,8 @@ class Interpolator:
     aoa = -170, and the interpolation near +-180 uses the points on both sides); other
     axes must be queried inside their range. All variables are interpolated by one
     interpolator over their stacked values, so a call costs about the same for one
-    variable or all of them: build it once for the many lookups of a simulation (a linear lookup of one number per
-    axis takes its own path in plain floats, about 0.04 ms, the same to the bit as arrays). A TPMC table's
+    variable or all of them: build it once for the many lookups of a simulation (one number per axis is checked in
+    plain floats; a linear lookup of it takes about 0.04 ms, the same to the bit as arrays). A TPMC table's
     standard errors (`*_se`) come out as those of the interpolated values (module notes).
 
     Examples
@@ -178,21 +178,21 @@ class Interpolator:
         Returns arrays of shape (points..., remaining dimensions...), e.g. (3,) for one
         point's force.
         """
-        step = self._step(at) if self._split is None and self._rgi is not None and self.method == "linear" else None
-        if step is not None:  # a simulation's step: numbers, in plain floats (numpy's checks cost 40 us a call)
+        step = self._step(at) if self._split is None else None
+        if step is not None:  # a simulation's step: numbers, checked in plain floats (numpy's checks cost 40 us a call)
             points, lead = np.array([step]), ()
-            flat = _weighted(self._values, self._corners([step[k] for k in self._use]))[None]
         else:
             queries, points = self._points(at)
             if self._split is not None:
                 return self._parts(queries[0].shape, points)
-            inside, lead = points[:, self._use], queries[0].shape
-            if self._rgi is None:
-                flat = np.broadcast_to(self._values, (len(points),) + self._values.shape)
-            elif self.method == "linear" and len(points) == 1:
-                flat = _weighted(self._values, self._corners(inside[0].tolist()))[None]
-            else:
-                flat = self._rgi(inside)
+            lead = queries[0].shape
+        inside = points[:, self._use]
+        if self._rgi is None:
+            flat = np.broadcast_to(self._values, (len(points),) + self._values.shape)
+        elif self.method == "linear" and len(points) == 1:
+            flat = _weighted(self._values, self._corners(inside[0].tolist()))[None]
+        else:
+            flat = self._rgi(inside)
         if self._width is not None:
             flat = np.where(flat[:, self._width:] > 0.0, np.nan, flat[:, :self._width])
         out = {name: flat[:, cols].reshape(lead + shape) for name, _, shape, cols in self.layout}

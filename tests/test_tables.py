@@ -345,10 +345,11 @@ def test_interpolator_equals_one_interpolator_per_variable(cubesat, method):
 
 
 def test_a_step_of_numbers_is_the_same_lookup_as_arrays(cubesat):
-    """`Interpolator` called with one number per axis (a simulation's step, its own path in plain floats) gives every
+    """`Interpolator` called with one number per axis (a simulation's step, checked in plain floats) gives every
     variable equal to the bit to the same point given as arrays: across the aoa wrap and at both ends of it, at the
-    ends of aos, with unit vectors normalised again, standard errors, undefined values beside the point; a number
-    outside the table is the same error."""
+    ends of aos, with unit vectors normalised again, standard errors, undefined values beside the point, over an
+    altitude axis (loads per dynamic pressure, logarithms), linear and cubic; a number outside the table is the same
+    error."""
     aoa, aos = np.arange(-180.0, 180.0, 30.0), np.arange(-60.0, 61.0, 30.0)
     grid = interpolation.Interpolator(sweeps.build_table(cubesat, attitude.angle_grid(aoa, aos)), ["aoa", "aos"])
     noisy = interpolation.Interpolator(_noisy_table(np.random.default_rng(3), 3), ["aoa", "aos", interpolation.ALTITUDE])
@@ -364,6 +365,20 @@ def test_a_step_of_numbers_is_the_same_lookup_as_arrays(cubesat):
     cases += [(noisy, {"aoa": a, "aos": b, interpolation.ALTITUDE: h}) for a, b, h in zip(
         rng.uniform(-180, 180, 10), rng.uniform(-20, 40, 10), rng.uniform(200, 500, 10))]
     cases += [(unknown, {"aoa": a, "aos": b}) for a, b in [(5.0, 2.0), (5.0, 7.5), (10.0, 5.0), (3.0, 0.0)]]
+    # Over an altitude axis: the aerodynamic loads per dynamic pressure, it and the density as logarithms.
+    alt = np.array([200.0, 300.0, 400.0, 500.0])
+    q = 1e-2 * np.exp(-(alt - 200.0) / 60.0)
+    force = np.cos(np.radians(aoa))[:, None, None] * q[None, :, None] * np.array([1.0, 0.2, -0.1])
+    dims = ("aoa", interpolation.ALTITUDE)
+    flown = xr.Dataset({"force_aero": ((*dims, "axis"), force, {"model": "aero"}), "dynamic_pressure": (dims[1:], q),
+                        "density": (dims[1:], 2.0 * q / 7.7e3**2)},
+                       coords={"aoa": ("aoa", aoa, {"units": "degree"}), dims[1]: (dims[1], alt)})
+    for method in ("linear", "cubic"):
+        at = interpolation.Interpolator(flown, list(dims), method)
+        assert at._per_q == {"force_aero"} and at._log == {"dynamic_pressure", "density"}
+        cases += [(at, {"aoa": a, dims[1]: h}) for a, h in zip(rng.uniform(-180, 180, 6), rng.uniform(200, 500, 6))]
+    cases += [(interpolation.Interpolator(sweeps.build_table(cubesat, attitude.angle_grid(aoa, aos)), ["aoa", "aos"],
+                                          "cubic"), {"aoa": 17.5, "aos": -33.0})]
     for at, point in cases:
         numbers, arrays = at(**point), at(**{k: np.asarray(v, float) for k, v in point.items()})
         assert isinstance(point["aoa"], (float, int)) and numbers.keys() == arrays.keys()
