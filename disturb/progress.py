@@ -98,7 +98,7 @@ def numba_cache(module_file: str) -> Path:
     try:
         from numba.core.caching import CacheImpl
 
-        for locator in CacheImpl._locator_classes:
+        for locator in CacheImpl._locator_classes:  # any function of ours will do: the place follows the file alone
             found = locator.from_function(numba_cache, module_file)
             if found is not None:
                 return Path(found.get_cache_path())
