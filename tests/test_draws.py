@@ -41,3 +41,30 @@ def test_direction_state_is_the_generator_state_of_the_seed_and_the_keyed_direct
         np.testing.assert_array_equal(draws.direction_state(seed, u), expected)
         np.testing.assert_array_equal(draws.direction_state(seed, keyed(u)), expected)
     assert np.all(draws.direction_state(1, u) != draws.direction_state(2, u))
+
+
+def test_normals_are_standard_both_signs_and_the_tails_too():
+    """The ziggurat's normals (`draws.normal`, its sign a factor): mean 0, variance 1, each sign half of them, and the
+    draws beyond the base layer's edge r (drawn by the tail's own path, the sign carried there) as many as the normal
+    law gives, on each side: each within 4 standard errors of its estimate over 400,000 draws."""
+    from math import erfc, sqrt
+
+    from numba import njit
+
+    @njit
+    def normals(state, count):
+        s = draws.load_state(state)
+        out = np.empty(count)
+        for i in range(count):
+            out[i], s = draws.normal(s)
+        return out
+
+    n = 400_000
+    x = normals(draws.generator_state(11), n)
+    assert abs(x.mean()) < 4.0 / sqrt(n)
+    assert abs(x.var() - 1.0) < 4.0 * sqrt(2.0 / n)
+    assert abs(np.mean(x < 0.0) - 0.5) < 4.0 * 0.5 / sqrt(n)
+    r = draws._ZIG_R
+    tail = 0.5 * erfc(r / sqrt(2.0))  # P(x > r), 1.3e-4
+    for side in (x > r, x < -r):
+        assert abs(side.sum() - n * tail) < 4.0 * sqrt(n * tail)
