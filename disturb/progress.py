@@ -8,16 +8,15 @@ stays on the screen is the command's own output and its "wrote PATH" lines.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from pathlib import Path
 
 
-@contextmanager
-def bar(label: str, total: int, unit: str = "steps", quiet: bool = False) -> Iterator[Callable[[int], None]]:
-    """A transient bar of `total` `unit` on stderr; yields `advance(n)`.
+def bar(label: str, total: int, unit: str = "steps", quiet: bool = False) -> AbstractContextManager[Callable[[int], None]]:
+    """A transient bar of `total` `unit` on stderr, a context that gives `advance(n)`.
 
     Parameters
     ----------
@@ -26,9 +25,17 @@ def bar(label: str, total: int, unit: str = "steps", quiet: bool = False) -> Ite
     unit : what a unit is, shown after the count.
     quiet : no bar at all (the `--quiet` flag).
     """
-    if quiet:  # not even rich's objects: a millisecond, as much as a small TPMC attitude's serial work
-        yield lambda n: None
-        return
+    # Quiet, not even rich's objects (a millisecond) nor a generator's context (3 us): a TPMC attitude's serial
+    # work is 0.15-0.2 ms.
+    return nullcontext(_ignore) if quiet else _bar(label, total, unit)
+
+
+def _ignore(n: int) -> None:
+    """`advance` of no bar."""
+
+
+@contextmanager
+def _bar(label: str, total: int, unit: str) -> Iterator[Callable[[int], None]]:
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
