@@ -3,7 +3,8 @@
 A ray that leaves a face (from `offset` in front of it, away from it) stays in front of the face's plane, where only
 the triangles with a corner in front of the plane lie. Each side of a triangle gets the box of those (`Clearance`):
 a ray that misses the box misses everything, and TPMC's molecules then leave without asking Embree
-(`models.molecules.trace`), as bounced light does (`closest_hits.hits` with boxes, `models.bounces`); a face with
+(`models.molecules.trace`), as bounced light does (`closest_hits.hits` with boxes, `models.bounces`), and so do the
+lit-fraction rays of the evaluations that trace, an element's at once (`let_go`, `raytrace.LitFilter`); a face with
 nothing in front of it (on the convex hull: a box's sides, the outer faces of a convex part) has an empty box, and
 nothing leaving it is traced. The answer is Embree's: the box holds
 each triangle with a corner more than `offset / 2` in front, and is padded by `offset` beyond float32 rounding.
@@ -179,6 +180,30 @@ def misses(boxes, plane, ox, oy, oz, dx, dy, dz):
     t1, t2 = (lo_z - oz) * iz, (hi_z - oz) * iz
     near, far = max(near, min(t1, t2)), min(far, max(t1, t2))
     return near > far
+
+
+@njit(cache=True, nogil=True)
+def let_go(boxes, planes, elements, reach, directions, out):
+    """Fill `out` (k,) bool with whether every ray leaving each of `elements` (k,) along its direction (`directions`
+    (k, 3) float32) from anywhere in its box of origins `reach[element]` ((n, 6): low corner, high corner) misses
+    the box `planes[element]` of `boxes`: the ray from that box's centre misses the box grown by its half
+    extents."""
+    grown = np.empty((1, 6))
+    for i in range(len(elements)):
+        e = elements[i]
+        box = boxes[planes[e]]
+        if box[0] > box[3]:  # nothing in front of the face
+            out[i] = True
+            continue
+        cx, cy, cz = 0.5 * (reach[e, 0] + reach[e, 3]), 0.5 * (reach[e, 1] + reach[e, 4]), 0.5 * (reach[e, 2] + reach[e, 5])
+        # Half extents rounded up a little: the grown box then holds the Minkowski sum whatever the rounding.
+        hx = 0.5 * (reach[e, 3] - reach[e, 0]) * (1.0 + 1e-12)
+        hy = 0.5 * (reach[e, 4] - reach[e, 1]) * (1.0 + 1e-12)
+        hz = 0.5 * (reach[e, 5] - reach[e, 2]) * (1.0 + 1e-12)
+        grown[0, 0], grown[0, 1], grown[0, 2] = box[0] - hx, box[1] - hy, box[2] - hz
+        grown[0, 3], grown[0, 4], grown[0, 5] = box[3] + hx, box[4] + hy, box[5] + hz
+        out[i] = misses(grown, 0, cx, cy, cz, np.float64(directions[i, 0]), np.float64(directions[i, 1]),
+                        np.float64(directions[i, 2]))
 
 
 @njit(cache=True, nogil=True)

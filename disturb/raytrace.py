@@ -191,6 +191,7 @@ class Tracer:
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
         self.blocker_of_hit = np.ascontiguousarray(visibility.hit_blockers, np.int64)
         self._cleared: bool | None = None  # whether the rays are tested against `clearance` (`clearance_for`)
+        self._reaches: dict[int, np.ndarray] = {}  # `LitFilter`'s, per rays an element
 
     @cached_property
     def sides(self) -> tuple[np.ndarray, np.ndarray]:
@@ -240,6 +241,19 @@ class Tracer:
                 self._cleared = not self.visibility.moving_parts or uses * PAYBACK >= len(self.blocker_of_hit)
         return self.clearance if self._cleared else self._no_boxes
 
+    def lit_filter(self, uses: int) -> "LitFilter | None":
+        """For `Visibility.lit(..., let_go=)`: what lets go the lit-fraction rays that miss the box in front of their
+        element's face (nothing can block them), so that Embree is not asked for them; None where
+        `clearance_for(uses)` has no boxes. The lit fractions are Embree's either way."""
+        boxes = self.clearance_for(uses).boxes
+        if not len(boxes):
+            return None
+        planes = self.__dict__.get("_element_planes")
+        if planes is None:  # the first rows of `sides` are the exposed elements' own faces
+            planes = self.__dict__["_element_planes"] = np.ascontiguousarray(
+                self.sides[0][: len(self._elements[1]), CLEAR], np.int64)
+        return LitFilter(boxes, planes, self.visibility, self._reaches)
+
     @cached_property
     def _no_boxes(self):
         """A `clearance.Clearance` of no boxes, every plane row 0 (never read: no ray is tested)."""
@@ -277,3 +291,33 @@ class Tracer:
         from .closest_hits import hits
 
         return hits(*self.visibility.hit_scene(), origins, directions)
+
+
+class LitFilter:
+    """Which elements' `Visibility.lit` rays nothing can block (`Tracer.lit_filter`): those whose every ray misses the
+    box `boxes[plane]` in front of the element's face (`clearance`, `planes` (n,) its row per element).
+
+    An element's rays start in the box of its sample origins (`reaches`, per rays an element, made once per
+    tracer): they all miss a box when the ray from that box's centre misses the box grown by its half extents (their
+    Minkowski sum). Such an element is lit whole without a ray; Embree is asked for the others' (testing their rays
+    one by one let go a few more but saved nothing, measured).
+    """
+
+    def __init__(self, boxes: np.ndarray, planes: np.ndarray, visibility: Visibility,
+                 reaches: dict[int, np.ndarray]) -> None:
+        self.boxes, self.planes, self.visibility, self._reaches = boxes, planes, visibility, reaches
+
+    def __call__(self, elements: np.ndarray, directions: np.ndarray, samples: int) -> np.ndarray:
+        """(k,) bool: whether every one of the `samples` rays of each of `elements` (k,) towards `directions` (k, 3)
+        misses its box."""
+        from .clearance import let_go
+
+        reach = self._reaches.get(samples)
+        if reach is None:  # made by the first thread that asks: the same numbers in any
+            origins = self.visibility.sample_origins(samples)
+            reach = self._reaches[samples] = np.ascontiguousarray(
+                np.concatenate([origins.min(axis=1), origins.max(axis=1)], axis=1), float)
+        out = np.empty(len(elements), bool)
+        let_go(self.boxes, self.planes, np.ascontiguousarray(elements, np.int64), reach,
+               np.ascontiguousarray(directions, np.float32), out)
+        return out

@@ -369,19 +369,20 @@ class Visibility:
             directions[:, k] = direction[k]
         return origins, directions
 
-    def _lit_chunk(self, rows: np.ndarray, elements: np.ndarray, directions: np.ndarray, samples: int, keep_free: bool):
+    def _lit_chunk(self, rows: np.ndarray, elements: np.ndarray, directions: np.ndarray, samples: int, keep_free: bool,
+                   let_go=None):
         """Free-ray counts of some (direction, front-facing element) pairs, the lit centroids of
         the partly lit ones among them, and with `keep_free` whether each ray is free (else None)
         (runs in a worker thread)."""
-        if rows[0] == rows[-1]:
-            d = directions[rows[0]]
-        else:  # one per ray: each direction repeated over the rays of its run of elements
-            start = np.flatnonzero(np.diff(rows, prepend=-1))
-            d = np.repeat(directions[rows[start]], samples * np.diff(start, append=len(rows)), axis=0)
-        origins, dirs = self._ray_arrays(elements, d, samples)
-        # Embree writes -1 for rays that reach the source, 0 for blocked ones; as float32
+        # Embree's results, -1 for rays that reach the source, 0 for blocked ones; as float32
         # the free-ray count is a BLAS product, several times faster than count_nonzero.
-        free = self._run(origins, dirs).reshape(len(elements), samples).astype(np.float32)
+        if let_go is None:
+            free = self._embree(rows, elements, directions, samples)
+        else:  # rays only for the elements `let_go` cannot free whole
+            free = np.full((len(elements), samples), -1.0, np.float32)
+            some = np.flatnonzero(~let_go(elements, directions[rows], samples))
+            if len(some):
+                free[some] = self._embree(rows[some], elements[some], directions, samples)
         count = (free @ np.full(samples, -1.0, np.float32)).astype(np.int64)
         partial = np.flatnonzero((count > 0) & (count < samples))
         # The sum of the free sample points is (free @ weights) applied to the vertices:
@@ -390,7 +391,23 @@ class Visibility:
         centroid = np.einsum("fv,fvk->fk", vertex_weights, self._triangles[elements[partial]])
         return count, partial, centroid, (free.ravel() != 0.0) if keep_free else None
 
-    def lit(self, directions: np.ndarray, samples: int | None = None, keep_free: bool = False) -> Lit:
+    def _embree(self, rows: np.ndarray, elements: np.ndarray, directions: np.ndarray, samples: int) -> np.ndarray:
+        """(k, samples) float32 Embree occlusion results (-1 free, 0 blocked) of the rays of (direction `rows`, element
+        `elements`) pairs."""
+        if rows[0] == rows[-1]:
+            d = directions[rows[0]]
+        else:  # one per ray: each direction repeated over the rays of its run of elements
+            start = np.flatnonzero(np.diff(rows, prepend=-1))
+            d = np.repeat(directions[rows[start]], samples * np.diff(start, append=len(rows)), axis=0)
+        origins, dirs = self._ray_arrays(elements, d, samples)
+        return self._run(origins, dirs).reshape(len(elements), samples).astype(np.float32)
+
+    def sample_origins(self, samples: int) -> np.ndarray:
+        """(n, samples, 3) float32: where each element's `samples` rays start, recentred (subtract `origin`), off
+        the element by `offset`."""
+        return self._samples(samples)[1]
+
+    def lit(self, directions: np.ndarray, samples: int | None = None, keep_free: bool = False, let_go=None) -> Lit:
         """Lit fraction and lit centroid of every element for each source direction.
 
         Parameters
@@ -403,6 +420,10 @@ class Visibility:
         keep_free : bool
             Keep each sample ray's result (`Lit.free`): the bounce tracing starts from these
             rays and need not cast them again.
+        let_go : callable, optional
+            `f(elements, directions, samples)`: which elements (k,), each lit from its direction (k, 3), have
+            rays that nothing can block (`raytrace.LitFilter`, from `Tracer.lit_filter`: the box in front of the
+            element's face). Those are lit whole without a ray; the lit fractions are the same.
 
         Notes
         -----
@@ -426,7 +447,7 @@ class Visibility:
         rows, cols = np.nonzero(cos > 0.0)  # by direction, then element
         d32 = directions.astype(np.float32)
         tasks = [(rows[a : a + step], cols[a : a + step]) for a in range(0, len(rows), step)]
-        work = lambda task: self._lit_chunk(task[0], task[1], d32, samples, keep_free)
+        work = lambda task: self._lit_chunk(task[0], task[1], d32, samples, keep_free, let_go)
         results = self._map(work, tasks)
         counts, partial_rows, partial_cols, centroids = [], [np.zeros(0, int)], [np.zeros(0, int)], [np.zeros((0, 3))]
         for (r, c), (count, partial, centroid, _) in zip(tasks, results):

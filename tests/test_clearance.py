@@ -252,3 +252,64 @@ def test_a_pose_builds_its_boxes_only_for_enough_attitudes():
     rigid = build_spacecraft(load_config(CONFIGS / "cubesat-3u.toml"))
     (run,) = tpmc.evaluate(rigid.tracer, rigid.material, flows[:1], env.stream, settings, rigid.center_of_mass).runs
     assert "clearance" in rigid.tracer.__dict__ and run.traced < run.segments
+
+
+@pytest.mark.parametrize("name, angles", [("cubesat-3u.toml", None), ("l-shape.toml", None), ("sphere.toml", None),
+                                          ("box-wing-tracking.toml", [37.0])])
+def test_lit_fractions_with_the_elements_the_boxes_free_are_embrees(monkeypatch, name, angles):
+    """`Visibility.lit` with `Tracer.lit_filter` (the elements whose every ray misses the box in front of their face
+    lit whole, without a ray) against every ray traced, at 16 directions (random and the axes), 16 and 4 rays an
+    element: the same lit fractions, partly lit elements, lit centroids and ray results, bit for bit, on the CubeSat,
+    the L-shape (the partial shadow of the closed forms), the sphere and a pose of the box-wing's Sun-tracking
+    arrays; and Embree is asked for fewer rays: none on the convex sphere, under a fifth of them on the CubeSat."""
+    sc = build_spacecraft(load_config(CONFIGS / name))
+    if angles is not None:
+        sc = articulation.posed(sc, angles)
+    vis = sc.visibility
+    rng = np.random.default_rng(8)
+    d = np.r_[rng.normal(size=(10, 3)), np.eye(3), -np.eye(3)]
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    let_go = sc.tracer.lit_filter(len(sc.tracer.blocker_of_hit))  # enough uses that a pose has its boxes
+    assert let_go is not None
+    asked = []
+    real = type(vis)._run
+    monkeypatch.setattr(type(vis), "_run", lambda self, o, dd: (asked.append(len(o)), real(self, o, dd))[1])
+    for samples in (16, 4):
+        every = vis.lit(d, samples=samples, keep_free=True)
+        traced = sum(asked)
+        asked.clear()
+        freed = vis.lit(d, samples=samples, keep_free=True, let_go=let_go)
+        assert np.array_equal(freed.fraction, every.fraction) and np.array_equal(freed.free, every.free)
+        assert all(np.array_equal(a, b) for a, b in zip(freed.partial, every.partial))
+        assert np.array_equal(freed.partial_centroid, every.partial_centroid)
+        assert 0.0 < every.fraction.mean() < 1.0
+        if name == "sphere.toml":
+            assert sum(asked) == 0
+        if name == "cubesat-3u.toml":
+            assert sum(asked) < 0.2 * traced
+        asked.clear()
+
+
+def test_tpmc_and_bounced_srp_see_the_areas_of_every_ray_traced(monkeypatch):
+    """On the CubeSat at five attitudes, the projected areas of a TPMC run with bounced SRP (lit with the boxes) equal
+    those with every ray traced, bit for bit: along the flow the panel method's too (along the Sun the bounces light
+    the keyed direction, `raytrace.keyed`); and a run that traces nothing makes no tracer (no boxes, no compiled
+    loops)."""
+    from disturb import raytrace
+
+    config = load_config(CONFIGS / "cubesat-3u.toml")
+    env = from_config(config)
+    flows = FLOWS / np.linalg.norm(FLOWS, axis=1)[:, None]
+    cases = Cases(flows, np.roll(flows, 1, axis=0), np.tile([0.0, 0.0, 1.0], (len(flows), 1)))
+    panel_sc = build_spacecraft(config)
+    panel = evaluate(panel_sc, env, cases, ["aero", "srp"])
+    assert "_tracer" not in panel_sc.__dict__
+    settings = TraceSettings(aero_method="tpmc", molecules=2000, bounces=2, diffuse_rays=1)
+    traced = lambda: evaluate(build_spacecraft(config), env, cases, ["aero", "srp"], tracing=settings)
+    boxed = traced()
+    monkeypatch.setattr(raytrace.Tracer, "lit_filter", lambda self, uses: None)
+    every = traced()
+    assert np.array_equal(boxed.projected_area["flow"], panel.projected_area["flow"])
+    for key in ("flow", "sun"):
+        assert np.array_equal(boxed.projected_area[key], every.projected_area[key]), key
+    assert np.array_equal(boxed.by_model["srp"].force, every.by_model["srp"].force)
