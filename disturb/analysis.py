@@ -313,13 +313,12 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
     # whose rays are the Sun's: the single-bounce models keep the directions as given.
     sun_dir = keyed(cases.sun) if bounced else cases.sun
     flow_dir = sun_dir if same else cases.flow
-    # Where molecules or bounces are traced (the compiled loops are loaded, the boxes in front of the faces built),
-    # the elements whose rays miss the box in front of their face are lit without a ray: the same lit fractions,
-    # 2-2.5x faster on the bundled meshes (`raytrace.LitFilter`).
-    let_go = lambda uses, traced: sc.tracer.lit_filter(uses) if traced else None
+    # The elements whose rays miss the box in front of their face lit without a ray, where molecules or bounces are
+    # traced or the rays are many (`Spacecraft.lit_filter`): the same lit fractions, 2-2.5x faster on the bundled meshes.
+    let_go = lambda directions, traced: sc.lit_filter(len(directions), vis.samples, traced)
     if "aero" in models:
         lit = vis.lit(flow_dir, keep_free=same and bounced,
-                      let_go=let_go(len(flow_dir), tracing.aero_method == "tpmc" or (same and bounced)))
+                      let_go=let_go(flow_dir, tracing.aero_method == "tpmc" or (same and bounced)))
         area["flow"] = lit.projected_area(s.areas)
         if keep:
             fractions["flow"] = lit.fraction
@@ -343,7 +342,7 @@ def _evaluate(sc: Spacecraft, envs: Environments, cases: Cases, models: list[str
         if keep:
             elements["aero"] = _scatter_elements([(rows, kept) for rows, _, kept in parts], len(cases))
     if "srp" in models:
-        sun = lit if same else vis.lit(sun_dir, keep_free=bounced, let_go=let_go(len(sun_dir), bounced))
+        sun = lit if same else vis.lit(sun_dir, keep_free=bounced, let_go=let_go(sun_dir, bounced))
         area["sun"] = sun.projected_area(s.areas)
         if keep:
             fractions["sun"] = sun.fraction

@@ -40,6 +40,12 @@ if TYPE_CHECKING:
 
 # Nadir and altitude cases whose Earth-cap loads a spacecraft keeps: one Earth-pointing orbit needs one.
 EARTH_CACHE_CASES = 64
+# Lit rays (half the elements facing each direction) a spacecraft's evaluations that trace nothing ask for before they
+# let the boxes in front of the faces light whole elements too (`Spacecraft.lit_filter`): from there the boxes save
+# more than numba's start-up and their own cost, about a second (16 s once after installing, compiling them); they
+# save 10-16 ns a ray on the box-wing and the CubeSat. A panel sweep of 684 attitudes took 24 s on the box-wing refined
+# to 86k elements, 17-19 s with them from the start (its lit fractions 16.8 s, 10.3 s); 0.9 s on the CubeSat either way.
+LIT_BOXES_FROM = 100_000_000
 
 
 @dataclass
@@ -123,6 +129,22 @@ class Spacecraft:
             cached = self.__dict__["_tracer"] = Tracer(self.visibility, s.triangles, s.normals, self.blocker_of, self.back,
                                                               self.closed)
         return cached
+
+    def lit_filter(self, directions: int, samples: int, traced: bool):
+        """What lets `Visibility.lit` light whole the elements whose every ray misses the box in front of their face
+        (`raytrace.LitFilter`), for a call of `directions` directions at `samples` rays an element: where anything is
+        traced (`traced`: the compiled loops and the boxes are there anyway) or once this spacecraft's lit rays, this
+        call's included, are many enough to pay for them (`LIT_BOXES_FROM`); else None. The lit fractions are the same
+        either way."""
+        if not traced:
+            rays = self.__dict__["_lit_rays"] = self.__dict__.get("_lit_rays", 0) + directions * len(self) * samples // 2
+            if rays < LIT_BOXES_FROM:
+                return None
+            from . import clearance  # numba, and the compiled loops' first compile after installing
+            from .progress import note_first_compile
+
+            note_first_compile(clearance.__file__, "ray-box")
+        return self.tracer.lit_filter(directions)
 
     @cached_property
     def group_sums(self) -> GroupSums:

@@ -313,3 +313,38 @@ def test_tpmc_and_bounced_srp_see_the_areas_of_every_ray_traced(monkeypatch):
     for key in ("flow", "sun"):
         assert np.array_equal(boxed.projected_area[key], every.projected_area[key]), key
     assert np.array_equal(boxed.by_model["srp"].force, every.by_model["srp"].force)
+
+
+def test_a_big_panel_evaluation_lets_the_boxes_light_whole_elements_with_the_same_loads(monkeypatch):
+    """Evaluations that trace nothing use the boxes only once the spacecraft's lit rays reach `LIT_BOXES_FROM` (they
+    then pay for numba and the boxes): on the CubeSat at five attitudes, aero, SRP, albedo and Earth IR with the
+    threshold at one ray (boxes used, a tracer made) equal bit for bit those with the default (no tracer made: too few
+    rays); with the threshold between one call's rays and two calls', the second call uses them."""
+    from disturb import spacecraft
+
+    config = load_config(CONFIGS / "cubesat-3u.toml", ["environment.earth_elements=12"])
+    env = from_config(config)
+    flows = FLOWS / np.linalg.norm(FLOWS, axis=1)[:, None]
+    cases = Cases(flows, np.roll(flows, 2, axis=0), -np.roll(flows, 1, axis=0))
+    models = ["aero", "srp", "albedo", "earth_ir"]
+    small = build_spacecraft(config)
+    plain = evaluate(small, env, cases, models, keep_elements=True)
+    assert "_tracer" not in small.__dict__
+    monkeypatch.setattr(spacecraft, "LIT_BOXES_FROM", 1)
+    big = build_spacecraft(config)
+    boxed = evaluate(big, env, cases, models, keep_elements=True)
+    assert "_tracer" in big.__dict__
+    for key in models:
+        assert np.array_equal(boxed.by_model[key].force, plain.by_model[key].force), key
+        assert np.array_equal(boxed.by_model[key].torque, plain.by_model[key].torque), key
+        assert np.array_equal(boxed.elements[key].force, plain.elements[key].force), key
+    for key in ("flow", "sun"):
+        assert np.array_equal(boxed.lit_fraction[key], plain.lit_fraction[key])
+        assert np.array_equal(boxed.projected_area[key], plain.projected_area[key])
+    monkeypatch.setattr(spacecraft, "LIT_BOXES_FROM", 7 * len(small) * small.samples // 2)  # 5 directions a call
+    later = build_spacecraft(config)
+    evaluate(later, env, cases, ["aero"])
+    assert "_tracer" not in later.__dict__
+    again = evaluate(later, env, cases, ["aero"], keep_elements=True)
+    assert "_tracer" in later.__dict__
+    assert np.array_equal(again.elements["aero"].force, plain.elements["aero"].force)

@@ -288,8 +288,7 @@ def unit_cap_loads(sc: "Spacecraft", direction: np.ndarray, nadir: np.ndarray, r
     for a in range(0, len(key), step):
         k, c = key[a : a + step], cell[a : a + step]
         d = direction[case_of[k], c]
-        # Traced, the elements whose rays miss the box in front of their face are lit whole (`raytrace.LitFilter`).
-        let_go = None if traced is None else sc.tracer.lit_filter(len(d))
+        let_go = sc.lit_filter(len(d), sc.earth_samples, traced is not None)  # elements lit whole, where it pays
         lit = sc.visibility.lit(d, samples=sc.earth_samples, keep_free=traced is not None, let_go=let_go)
         per_direction = sc.total(radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False))
         force, torque = per_direction.panel_force, per_direction.panel_torque
@@ -321,7 +320,7 @@ def _element_loads(sc: "Spacecraft", src: EarthSources, pressure: dict[str, np.n
     for a in range(0, len(case), step):
         c, e = case[a : a + step], cell[a : a + step]
         d = src.direction[c, e]
-        let_go = sc.tracer.lit_filter(len(d)) if traces_earth(tracing) else None
+        let_go = sc.lit_filter(len(d), sc.earth_samples, traces_earth(tracing))
         lit = sc.visibility.lit(d, samples=sc.earth_samples, keep_free=traces_earth(tracing), let_go=let_go)
         el = radiation.surface_loads(s.areas, s.centroids, sc.material, lit, d, 1.0, thermal=False).elements(s.normals, s.centroids)
         if traces_earth(tracing):
