@@ -91,9 +91,15 @@ def note_first_compile(module_file: str, what: str) -> None:
     import sys
     from pathlib import Path
 
+    if module_file in _NOTED:  # once a process, whichever thread asks first
+        return
+    _NOTED.add(module_file)
     if sys.stderr.isatty() and not any(numba_cache(module_file).glob(f"{Path(module_file).stem}.*.nbi")):
         print(f"disturb: compiling the {what} kernels (first use after installing, about a minute; cached for later runs)",
               file=sys.stderr, flush=True)
+
+
+_NOTED: set[str] = set()
 
 
 def numba_cache(module_file: str) -> Path:

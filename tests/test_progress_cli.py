@@ -65,9 +65,11 @@ def test_view_keeps_its_default_recording_unless_forced(config, capsys):
 
 
 def test_first_compile_is_announced_on_a_terminal_only(tmp_path, monkeypatch):
-    """The note shows when numba's cache beside the module is empty and stderr is a terminal; not once cached, not in logs."""
+    """The note shows when numba's cache beside the module is empty and stderr is a terminal; not once cached, not in logs;
+    and once a process (two threads starting the same kernels printed it twice)."""
     import io
 
+    from disturb import progress
     from disturb.progress import note_first_compile
 
     class Terminal(io.StringIO):
@@ -81,8 +83,11 @@ def test_first_compile_is_announced_on_a_terminal_only(tmp_path, monkeypatch):
             (tmp_path / "__pycache__" / "kernels.settle-12.py311.nbi").write_bytes(b"")
         err = Terminal() if tty else io.StringIO()
         monkeypatch.setattr("sys.stderr", err)
+        monkeypatch.setattr(progress, "_NOTED", set())  # a new process
         note_first_compile(str(module), "TPMC")
         assert ("compiling the TPMC kernels" in err.getvalue()) == shown, (tty, cached)
+        note_first_compile(str(module), "TPMC")
+        assert err.getvalue().count("compiling") == shown
 
 
 def test_first_compile_note_looks_where_numba_caches(tmp_path, monkeypatch):
@@ -92,6 +97,7 @@ def test_first_compile_note_looks_where_numba_caches(tmp_path, monkeypatch):
 
     from numba.core import config
 
+    from disturb import progress
     from disturb.progress import note_first_compile, numba_cache
 
     class Terminal(io.StringIO):
@@ -110,6 +116,7 @@ def test_first_compile_note_looks_where_numba_caches(tmp_path, monkeypatch):
             (cache / "kernels.settle-12.py311.nbi").write_bytes(b"")
         err = Terminal()
         monkeypatch.setattr("sys.stderr", err)
+        monkeypatch.setattr(progress, "_NOTED", set())  # a new process
         note_first_compile(str(module), "TPMC")
         assert ("compiling the TPMC kernels" in err.getvalue()) == shown, cached
     monkeypatch.setattr(config, "CACHE_DIR", "")
