@@ -191,7 +191,6 @@ class Tracer:
         self.rear = np.where(side[:, 1] >= 0, side[:, 1], side[:, 0])
         self.blocker_of_hit = np.ascontiguousarray(visibility.hit_blockers, np.int64)
         self._cleared: bool | None = None  # whether the rays are tested against `clearance` (`clearance_for`)
-        self._reaches: dict[int, np.ndarray] = {}  # `LitFilter`'s, per rays an element
 
     @cached_property
     def sides(self) -> tuple[np.ndarray, np.ndarray]:
@@ -242,17 +241,15 @@ class Tracer:
         return self.clearance if self._cleared else self._no_boxes
 
     def lit_filter(self, uses: int) -> "LitFilter | None":
-        """For `Visibility.lit(..., let_go=)`: what lets go the lit-fraction rays that miss the box in front of their
-        element's face (nothing can block them), so that Embree is not asked for them; None where
+        """For `Visibility.lit(..., let_go=)`: what lights whole the elements whose every ray misses the box in front
+        of their face (nothing can block them), so that Embree is not asked for their rays; None where
         `clearance_for(uses)` has no boxes. The lit fractions are Embree's either way."""
-        boxes = self.clearance_for(uses).boxes
-        if not len(boxes):
-            return None
-        planes = self.__dict__.get("_element_planes")
-        if planes is None:  # the first rows of `sides` are the exposed elements' own faces
-            planes = self.__dict__["_element_planes"] = np.ascontiguousarray(
-                self.sides[0][: len(self._elements[1]), CLEAR], np.int64)
-        return LitFilter(boxes, planes, self.visibility, self._reaches)
+        return self._lit_filter if len(self.clearance_for(uses).boxes) else None
+
+    @cached_property
+    def _lit_filter(self) -> "LitFilter":
+        planes = self.sides[0][: len(self._elements[1]), CLEAR]  # the first rows: the exposed elements' own faces
+        return LitFilter(self.clearance.boxes, np.ascontiguousarray(planes, np.int64), self.visibility)
 
     @cached_property
     def _no_boxes(self):
@@ -297,15 +294,15 @@ class LitFilter:
     """Which elements' `Visibility.lit` rays nothing can block (`Tracer.lit_filter`): those whose every ray misses the
     box `boxes[plane]` in front of the element's face (`clearance`, `planes` (n,) its row per element).
 
-    An element's rays start in the box of its sample origins (`reaches`, per rays an element, made once per
-    tracer): they all miss a box when the ray from that box's centre misses the box grown by its half extents (their
-    Minkowski sum). Such an element is lit whole without a ray; Embree is asked for the others' (testing their rays
-    one by one let go a few more but saved nothing, measured).
+    An element's rays start in the box of its sample origins (made once per rays an element): they all miss a box
+    when the ray from that box's centre misses the box grown by its half extents (their Minkowski sum). Such an
+    element is lit whole without a ray; Embree is asked for the others' (testing their rays one by one let go a few
+    more but saved nothing, measured).
     """
 
-    def __init__(self, boxes: np.ndarray, planes: np.ndarray, visibility: Visibility,
-                 reaches: dict[int, np.ndarray]) -> None:
-        self.boxes, self.planes, self.visibility, self._reaches = boxes, planes, visibility, reaches
+    def __init__(self, boxes: np.ndarray, planes: np.ndarray, visibility: Visibility) -> None:
+        self.boxes, self.planes, self.visibility = boxes, planes, visibility
+        self._reaches: dict[int, np.ndarray] = {}
 
     def __call__(self, elements: np.ndarray, directions: np.ndarray, samples: int) -> np.ndarray:
         """(k,) bool: whether every one of the `samples` rays of each of `elements` (k,) towards `directions` (k, 3)
