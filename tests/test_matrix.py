@@ -130,6 +130,18 @@ MIXED = [(method, s) for method in METHODS for s in SUBSETS
          if (method == "tpmc" and "aero" in s) or (method == "bounces" and {"srp", "albedo", "earth_ir"} & set(s))]
 
 
+@pytest.mark.parametrize("models", SUBSETS, ids=["+".join(s) for s in SUBSETS])
+def test_every_model_subset_with_the_lit_boxes_is_the_same_run(models, capsys, monkeypatch):
+    """The panel models with the lit fractions' boxes from the first ray (`spacecraft.LIT_BOXES_FROM` = 1: the
+    elements whose every ray misses the box in front of their face lit whole) against the default (too few rays, no
+    boxes): every model subset's `run --json` the same to the bit."""
+    from disturb import spacecraft
+
+    plain = run_json(capsys, models)
+    monkeypatch.setattr(spacecraft, "LIT_BOXES_FROM", 1)
+    assert run_json(capsys, models) == plain
+
+
 @pytest.mark.parametrize("method, models", MIXED, ids=[f"{m}-" + "+".join(s) for m, s in MIXED])
 def test_run_every_model_subset_with_each_method(method, models, capsys):
     """The test-particle aerodynamics and the SRP bounces beside every other model: finite, total = sum."""
@@ -170,6 +182,9 @@ OPTIONS = {
                                                                          "--set", "models.aero_method=tpmc",
                                                                          "--set", "tpmc.molecules=4000", "--set", "radiation.bounces=2",
                                                                          "--set", "radiation.diffuse_rays=2"]),
+    # The panel models with the lit fractions' boxes from the first ray (`spacecraft.LIT_BOXES_FROM` set to 1 by the
+    # test): every model, the Earth cap's lit directions too.
+    "panel-lit-boxes": (CONFIGS / "cubesat-3u.toml", ["--set", "models.albedo=true", "--set", "models.earth_ir=true"]),
     "tpmc-mixture-dria": (CONFIGS / "cubesat-3u.toml", ["--set", "models.aero_method=tpmc", "--set", "tpmc.molecules=4000",
                                                         "--set", "models.gas_surface=dria", "--set", "environment.accommodation=goodman",
                                                         "--set", "environment.composition={O = 0.7, N2 = 0.3}"]),
@@ -183,6 +198,10 @@ def test_each_option_table_point_equals_run_and_both_lookups(option, capsys, tmp
         from disturb.models import bounces
 
         monkeypatch.setattr(bounces, "FIRST_RAYS", 48)  # 4 elements a block (4 samples, 2 diffuse rays): a dozen lit a source
+    if option == "panel-lit-boxes":
+        from disturb import spacecraft
+
+        monkeypatch.setattr(spacecraft, "LIT_BOXES_FROM", 1)
     extra = [*FAST, *extra]
     out = tmp_path / "t.nc"
     rc, _, err = cli(capsys, "sweep", config, "--aoa", "-30:60:30", "--aos", "-20:20:10", *extra, "--out", out, "--quiet")
@@ -248,6 +267,26 @@ def test_orbit_and_view_with_molecules_and_bounces_among_tracking_parts(capsys, 
     extra = [*FAST, "--set", "models.gravity_gradient=false", *METHODS["tpmc"], *METHODS["bounces"]]
     ds = orbit_and_view(capsys, tmp_path, CONFIGS / "box-wing-tracking.toml", extra)
     assert np.all(ds["torque_aero_se"].values > 0) and ds.attrs["aero_method"] == "tpmc"
+
+
+def test_orbit_and_view_with_the_lit_boxes_are_those_without(capsys, tmp_path, monkeypatch):
+    """Every model through `orbit` and `view` with the lit fractions' boxes from the first ray (`LIT_BOXES_FROM` = 1),
+    on the CubeSat and on the box-wing whose arrays track the Sun (a pose a step, each deciding its own boxes): the
+    orbit's table the same to the bit as without them."""
+    from disturb import spacecraft
+
+    default = spacecraft.LIT_BOXES_FROM
+    for config, extra in ((CONFIGS / "cubesat-3u.toml", flags(SUBSETS[-1])),
+                          (CONFIGS / "box-wing-tracking.toml", [*flags(SUBSETS[-1]), "--set", "models.gravity_gradient=false"])):
+        tables = {}
+        for name, threshold in (("plain", default), ("boxed", 1)):
+            monkeypatch.setattr(spacecraft, "LIT_BOXES_FROM", threshold)
+            folder = tmp_path / config.stem / name
+            folder.mkdir(parents=True)
+            ds = orbit_and_view(capsys, folder, config, extra)
+            tables[name] = {kind: ds[kind].values.copy() for kind in ("force", "torque")}
+        for kind in ("force", "torque"):
+            assert np.array_equal(tables["boxed"][kind], tables["plain"][kind]), (config.name, kind)
 
 
 def test_orbit_and_view_with_bounces_in_blocks(capsys, tmp_path, monkeypatch):
